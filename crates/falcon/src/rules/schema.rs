@@ -1,0 +1,280 @@
+//! A domain's attributes: names, channels and kinds.
+//!
+//! The schema is the single place that knows how an attribute maps to elements of a channel
+//! vector. Both the environment's encoder ([`Schema::encode`]) and the rule translation use it,
+//! so a rule and an observation of the same situation always line up element by element.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Which FALCON channel an attribute belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Role {
+    /// The state (sensory) channel: rule antecedents.
+    State,
+    /// The action (motor) channel: rule consequents.
+    Action,
+}
+
+/// How an attribute is coded.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Kind {
+    /// A number in [0, 1], complement coded as `(v, 1 − v)`: two elements.
+    Numeric,
+    /// One of the named values, one-hot coded: one element per value.
+    Categorical(Vec<String>),
+}
+
+/// One attribute of a schema.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Attribute {
+    /// The name used in rules (matched case-sensitively, as printed in the schema).
+    pub name: String,
+    /// The channel it is coded into.
+    pub role: Role,
+    /// How it is coded.
+    pub kind: Kind,
+    /// First element of its slot within its channel.
+    pub offset: usize,
+}
+
+impl Attribute {
+    /// Number of channel elements the attribute occupies.
+    pub fn width(&self) -> usize {
+        match &self.kind {
+            Kind::Numeric => 2,
+            Kind::Categorical(values) => values.len(),
+        }
+    }
+
+    /// Index of a categorical value by name, if the attribute has it.
+    pub fn value_index(&self, value: &str) -> Option<usize> {
+        match &self.kind {
+            Kind::Numeric => None,
+            Kind::Categorical(values) => values.iter().position(|v| v == value),
+        }
+    }
+}
+
+/// The value of one attribute in an observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AttrValue {
+    /// A numeric reading in [0, 1].
+    Numeric(f32),
+    /// The index of a categorical value.
+    Category(usize),
+}
+
+/// Errors building a schema or encoding with it.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SchemaError {
+    /// Two attributes share a name.
+    #[error("attribute `{0}` is declared twice")]
+    DuplicateAttribute(String),
+    /// A categorical attribute without values, or a value declared twice.
+    #[error("attribute `{attribute}`: {problem}")]
+    BadValues {
+        /// The attribute.
+        attribute: String,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A name that cannot be written in the rule language.
+    #[error("`{0}` is not a valid name: use letters, digits and `_`, starting with a letter")]
+    BadName(String),
+    /// The schema has no state or no action attribute.
+    #[error("a schema needs at least one state and one action attribute")]
+    MissingChannel,
+    /// Encoding was given the wrong number of values.
+    #[error("expected {expected} {role:?} values, got {got}")]
+    WrongCount {
+        /// The channel being encoded.
+        role: Role,
+        /// How many attributes it has.
+        expected: usize,
+        /// How many values were given.
+        got: usize,
+    },
+    /// A value does not fit its attribute.
+    #[error("attribute `{attribute}`: {problem}")]
+    BadValue {
+        /// The attribute.
+        attribute: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// A domain's attributes, in order. Build with [`Schema::builder`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Schema {
+    attributes: Vec<Attribute>,
+    state_width: usize,
+    action_width: usize,
+}
+
+/// Builder for a [`Schema`]; attributes are laid out in the order they are added.
+#[derive(Debug, Default, Clone)]
+pub struct SchemaBuilder {
+    attributes: Vec<(String, Role, Kind)>,
+}
+
+impl SchemaBuilder {
+    /// Add a numeric attribute (complement coded, two elements).
+    pub fn numeric(mut self, name: &str, role: Role) -> Self {
+        self.attributes.push((name.to_string(), role, Kind::Numeric));
+        self
+    }
+
+    /// Add a categorical attribute (one-hot, one element per value).
+    pub fn categorical(mut self, name: &str, role: Role, values: &[&str]) -> Self {
+        let values = values.iter().map(|v| v.to_string()).collect();
+        self.attributes
+            .push((name.to_string(), role, Kind::Categorical(values)));
+        self
+    }
+
+    /// Check the attributes and lay them out.
+    pub fn build(self) -> Result<Schema, SchemaError> {
+        let mut attributes: Vec<Attribute> = Vec::with_capacity(self.attributes.len());
+        let (mut state_width, mut action_width) = (0, 0);
+        for (name, role, kind) in self.attributes {
+            check_name(&name)?;
+            if attributes.iter().any(|a| a.name == name) {
+                return Err(SchemaError::DuplicateAttribute(name));
+            }
+            if let Kind::Categorical(values) = &kind {
+                if values.is_empty() {
+                    return Err(SchemaError::BadValues {
+                        attribute: name,
+                        problem: "a categorical attribute needs at least one value".into(),
+                    });
+                }
+                for (i, v) in values.iter().enumerate() {
+                    check_name(v)?;
+                    if values[..i].contains(v) {
+                        return Err(SchemaError::BadValues {
+                            attribute: name,
+                            problem: format!("value `{v}` is declared twice"),
+                        });
+                    }
+                }
+            }
+            let width = match role {
+                Role::State => &mut state_width,
+                Role::Action => &mut action_width,
+            };
+            let attribute = Attribute {
+                name,
+                role,
+                kind,
+                offset: *width,
+            };
+            *width += attribute.width();
+            attributes.push(attribute);
+        }
+        if state_width == 0 || action_width == 0 {
+            return Err(SchemaError::MissingChannel);
+        }
+        Ok(Schema {
+            attributes,
+            state_width,
+            action_width,
+        })
+    }
+}
+
+fn check_name(name: &str) -> Result<(), SchemaError> {
+    let mut chars = name.chars();
+    let starts_well = chars.next().is_some_and(|c| c.is_ascii_alphabetic());
+    if starts_well && chars.all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        Ok(())
+    } else {
+        Err(SchemaError::BadName(name.to_string()))
+    }
+}
+
+impl Schema {
+    /// Start building a schema.
+    pub fn builder() -> SchemaBuilder {
+        SchemaBuilder::default()
+    }
+
+    /// All attributes, in declaration order.
+    pub fn attributes(&self) -> &[Attribute] {
+        &self.attributes
+    }
+
+    /// The attributes of one channel, in order.
+    pub fn attributes_of(&self, role: Role) -> impl Iterator<Item = &Attribute> {
+        self.attributes.iter().filter(move |a| a.role == role)
+    }
+
+    /// An attribute by name.
+    pub fn attribute(&self, name: &str) -> Option<&Attribute> {
+        self.attributes.iter().find(|a| a.name == name)
+    }
+
+    /// Width of the state channel.
+    pub fn state_width(&self) -> usize {
+        self.state_width
+    }
+
+    /// Width of the action channel.
+    pub fn action_width(&self) -> usize {
+        self.action_width
+    }
+
+    /// Width of a channel.
+    pub fn width(&self, role: Role) -> usize {
+        match role {
+            Role::State => self.state_width,
+            Role::Action => self.action_width,
+        }
+    }
+
+    /// Encode one value per attribute of `role` (in schema order) into the channel vector:
+    /// numeric `v` → `(v, 1 − v)`, categorical `i` → one-hot.
+    pub fn encode(&self, role: Role, values: &[AttrValue]) -> Result<Vec<f32>, SchemaError> {
+        let mut out = vec![0.0; self.width(role)];
+        let attrs: Vec<&Attribute> = self.attributes_of(role).collect();
+        if attrs.len() != values.len() {
+            return Err(SchemaError::WrongCount {
+                role,
+                expected: attrs.len(),
+                got: values.len(),
+            });
+        }
+        for (attr, value) in attrs.into_iter().zip(values) {
+            let bad = |problem: String| SchemaError::BadValue {
+                attribute: attr.name.clone(),
+                problem,
+            };
+            match (&attr.kind, *value) {
+                (Kind::Numeric, AttrValue::Numeric(v)) => {
+                    if !(0.0..=1.0).contains(&v) {
+                        return Err(bad(format!("{v} is not in [0, 1]")));
+                    }
+                    out[attr.offset] = v;
+                    out[attr.offset + 1] = 1.0 - v;
+                }
+                (Kind::Categorical(values), AttrValue::Category(i)) => {
+                    if i >= values.len() {
+                        return Err(bad(format!(
+                            "category {i} is out of range ({} values)",
+                            values.len()
+                        )));
+                    }
+                    out[attr.offset + i] = 1.0;
+                }
+                (Kind::Numeric, AttrValue::Category(_)) => {
+                    return Err(bad("is numeric, got a category".into()));
+                }
+                (Kind::Categorical(_), AttrValue::Numeric(_)) => {
+                    return Err(bad("is categorical, got a number".into()));
+                }
+            }
+        }
+        Ok(out)
+    }
+}
