@@ -1,5 +1,7 @@
 //! FALCON and TD-FALCON: fusion ART networks that learn by reinforcement and take symbolic rules.
 
+pub mod agent;
+pub mod art;
 pub mod env;
 pub mod rules;
 

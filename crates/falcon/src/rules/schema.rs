@@ -122,7 +122,8 @@ pub struct SchemaBuilder {
 impl SchemaBuilder {
     /// Add a numeric attribute (complement coded, two elements).
     pub fn numeric(mut self, name: &str, role: Role) -> Self {
-        self.attributes.push((name.to_string(), role, Kind::Numeric));
+        self.attributes
+            .push((name.to_string(), role, Kind::Numeric));
         self
     }
 

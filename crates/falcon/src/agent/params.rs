@@ -1,0 +1,368 @@
+//! TD-FALCON's parameters and the variation points of SPEC 2.4, each a named option.
+//!
+//! Every field has a default through a preset ([`Preset`]); the struct (de)serializes with
+//! unknown keys refused, so a TOML file can set any subset of it on top of a preset.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::art::{ChannelParams, FusionArtParams, ParamError, ValidFusionArtParams};
+
+/// The parameters of one FALCON channel (its width comes from the environment).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelSettings {
+    /// Choice parameter α > 0.
+    pub alpha: f32,
+    /// Learning rate β in [0, 1].
+    pub beta: f32,
+    /// Contribution γ in [0, 1]; the three sum to 1.
+    pub gamma: f32,
+    /// Baseline vigilance ρ̄ in [0, 1].
+    pub vigilance: f32,
+}
+
+/// How `max_a' Q(s', a')` and the exploiting action are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Selection {
+    /// Present `S`, `A = (1,…,1)`, `R = (1, 0)`; the winner meeting the performance vigilances
+    /// gives the action (arg-max of its action weights) and its Q (the paper).
+    DirectCodeAccess,
+    /// Present `S` with each feasible one-hot action, read each winner's Q (no vigilance test),
+    /// take the best (Tan, Lu & Xiao 2008).
+    PerActionEvaluation,
+}
+
+/// The temporal-difference target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TdAlgorithm {
+    /// Q-learning: bootstrap from `max_a' Q(s', a')`.
+    QLearning,
+    /// SARSA: bootstrap from the Q of the action actually taken next.
+    Sarsa,
+}
+
+/// The Q update rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QUpdate {
+    /// `Q + α·TD·(1 − Q)` (the paper's bounded rule; absorbing at Q = 1).
+    Bounded,
+    /// `Q + α·TD·(1 − Q)` when TD ≥ 0, `Q + α·TD·Q` when TD < 0 (stays in [0, 1], not absorbing).
+    BoundedBothWays,
+    /// `Q + α·TD`, clamped to [0, 1].
+    UnboundedClamped,
+}
+
+/// The target of a terminal transition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerminalUpdate {
+    /// `max Q(s') = 0`, then the Q update rule (literal).
+    Td,
+    /// `Q_new = r` (α = 1 at terminal states).
+    Direct,
+}
+
+/// How a node's Q value is read from its reward weights `(w₁, w₂)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QReadout {
+    /// `w₁` (literal).
+    First,
+    /// The centre of the reward box, `(w₁ + 1 − w₂) / 2`.
+    BoxCentre,
+}
+
+/// What a learning presentation does after a perfect mismatch (SPEC 1.7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MismatchLearning {
+    /// Commit a new node (literal).
+    CommitNode,
+    /// Overwrite the failing node's reward weights when the reward channel failed; otherwise
+    /// commit a new node.
+    OverwriteReward,
+    /// Overwrite the whole failing node with the input.
+    OverwriteNode,
+}
+
+/// How the resonating node's reward weights learn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RewardLearning {
+    /// Fuzzy AND with β, like every other channel (literal: Q can only fall under β = 1).
+    FuzzyAnd,
+    /// Set the reward weights to the new `R`, so the node's Q can rise as well as fall.
+    Overwrite,
+}
+
+/// The form of ε-greedy exploration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Exploration {
+    /// Explore (uniform feasible action) with probability ε (literal).
+    Epsilon,
+    /// Exploit with probability `1 − ε + ε/|A|`, otherwise a uniform feasible action (the Java
+    /// lineage).
+    EpsilonOverActions,
+}
+
+/// All of TD-FALCON's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TdFalconParams {
+    /// State channel (the tracked channel).
+    pub state: ChannelSettings,
+    /// Action channel.
+    pub action: ChannelSettings,
+    /// Reward channel.
+    pub reward: ChannelSettings,
+    /// Match-tracking increment ε.
+    pub match_tracking_epsilon: f32,
+    /// TD learning rate α in [0, 1].
+    pub learning_rate: f32,
+    /// Discount factor γ in [0, 1].
+    pub discount: f32,
+    /// Q of a state-action pair no node answers for.
+    pub initial_q: f32,
+    /// Q-learning or SARSA.
+    pub algorithm: TdAlgorithm,
+    /// The Q update rule.
+    pub q_update: QUpdate,
+    /// The target of terminal transitions.
+    pub terminal_update: TerminalUpdate,
+    /// How Q is read from a node.
+    pub q_readout: QReadout,
+    /// Reaction to a perfect mismatch while learning.
+    pub perfect_mismatch: MismatchLearning,
+    /// How the reward channel learns.
+    pub reward_learning: RewardLearning,
+    /// Whether the reward channel counts in the choice function of learning presentations.
+    pub reward_in_learning_choice: bool,
+    /// Direct code access or per-action evaluation.
+    pub selection: Selection,
+    /// Performance vigilance on the state channel for direct code access; `None`: the state
+    /// channel's baseline vigilance.
+    pub performance_vigilance_state: Option<f32>,
+    /// Performance vigilance on the action channel.
+    pub performance_vigilance_action: f32,
+    /// Performance vigilance on the reward channel (0.5: only nodes predicting success count).
+    pub performance_vigilance_reward: f32,
+    /// ε at the first trial.
+    pub epsilon_start: f32,
+    /// ε decreases by this after every trial.
+    pub epsilon_decay: f32,
+    /// ε never goes below this.
+    pub epsilon_floor: f32,
+    /// The form of ε-greedy.
+    pub exploration: Exploration,
+}
+
+/// Named parameter sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// The literal reading of SPEC 1–2 with the paper's parameters.
+    Paper,
+    /// The combination of the Java implementation of the authors' lineage (SPEC 2.4).
+    JavaLineage,
+    /// The project's defaults, settled by measurement (docs/ablation.md).
+    Default,
+}
+
+impl Preset {
+    /// Every preset, for listings.
+    pub const ALL: [Preset; 3] = [Preset::Paper, Preset::JavaLineage, Preset::Default];
+
+    /// The preset's name as written on the command line and in config files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Paper => "paper",
+            Preset::JavaLineage => "java-lineage",
+            Preset::Default => "default",
+        }
+    }
+
+    /// A preset by name.
+    pub fn from_name(name: &str) -> Option<Preset> {
+        Preset::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// The parameters of the preset.
+    pub fn params(self) -> TdFalconParams {
+        match self {
+            Preset::Paper => TdFalconParams::paper(),
+            Preset::JavaLineage => TdFalconParams::java_lineage(),
+            Preset::Default => TdFalconParams::project_default(),
+        }
+    }
+}
+
+impl Default for TdFalconParams {
+    fn default() -> Self {
+        Self::project_default()
+    }
+}
+
+impl TdFalconParams {
+    /// The paper's parameters read literally (SPEC 1, 2).
+    pub fn paper() -> Self {
+        let third = 1.0 / 3.0;
+        Self {
+            state: ChannelSettings {
+                alpha: 0.1,
+                beta: 1.0,
+                gamma: third,
+                vigilance: 0.25,
+            },
+            action: ChannelSettings {
+                alpha: 0.001,
+                beta: 1.0,
+                gamma: third,
+                vigilance: 0.2,
+            },
+            reward: ChannelSettings {
+                alpha: 0.001,
+                beta: 1.0,
+                gamma: third,
+                vigilance: 0.5,
+            },
+            match_tracking_epsilon: 0.001,
+            learning_rate: 0.5,
+            discount: 0.9,
+            initial_q: 0.5,
+            algorithm: TdAlgorithm::QLearning,
+            q_update: QUpdate::Bounded,
+            terminal_update: TerminalUpdate::Td,
+            q_readout: QReadout::First,
+            perfect_mismatch: MismatchLearning::CommitNode,
+            reward_learning: RewardLearning::FuzzyAnd,
+            reward_in_learning_choice: true,
+            selection: Selection::DirectCodeAccess,
+            performance_vigilance_state: None,
+            performance_vigilance_action: 0.0,
+            performance_vigilance_reward: 0.0,
+            epsilon_start: 0.5,
+            epsilon_decay: 0.0005,
+            epsilon_floor: 0.005,
+            exploration: Exploration::Epsilon,
+        }
+    }
+
+    /// The Java-lineage combination described in SPEC 2.4.
+    pub fn java_lineage() -> Self {
+        let mut p = Self::paper();
+        p.state.vigilance = 0.2;
+        p.state.alpha = 0.1;
+        p.action.alpha = 0.1;
+        p.reward.alpha = 0.1;
+        p.reward_in_learning_choice = false;
+        p.perfect_mismatch = MismatchLearning::OverwriteNode;
+        p.selection = Selection::PerActionEvaluation;
+        p.terminal_update = TerminalUpdate::Direct;
+        p.exploration = Exploration::EpsilonOverActions;
+        p
+    }
+
+    /// The project's defaults (see docs/ablation.md for the measurements behind them).
+    pub fn project_default() -> Self {
+        Self::paper()
+    }
+
+    /// The fusion ART parameters for the given channel widths, checked.
+    pub fn art_params(
+        &self,
+        state_width: usize,
+        action_count: usize,
+    ) -> Result<ValidFusionArtParams, ParamError> {
+        let channel = |width: usize, c: &ChannelSettings| {
+            ChannelParams::new(width)
+                .alpha(c.alpha)
+                .beta(c.beta)
+                .gamma(c.gamma)
+                .vigilance(c.vigilance)
+        };
+        FusionArtParams::new()
+            .channel(channel(state_width, &self.state))
+            .channel(channel(action_count, &self.action))
+            .channel(channel(2, &self.reward))
+            .tracked_channel(0)
+            .match_tracking_epsilon(self.match_tracking_epsilon)
+            .check()
+    }
+
+    /// Check every parameter that is not a channel's (those are checked by
+    /// [`TdFalconParams::art_params`]).
+    pub fn check(&self) -> Result<(), AgentParamError> {
+        let unit = [
+            ("learning_rate", self.learning_rate),
+            ("discount", self.discount),
+            ("initial_q", self.initial_q),
+            (
+                "performance_vigilance_action",
+                self.performance_vigilance_action,
+            ),
+            (
+                "performance_vigilance_reward",
+                self.performance_vigilance_reward,
+            ),
+            ("epsilon_start", self.epsilon_start),
+            ("epsilon_decay", self.epsilon_decay),
+            ("epsilon_floor", self.epsilon_floor),
+        ];
+        for (name, value) in unit {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(AgentParamError::OutOfRange { name, value });
+            }
+        }
+        if let Some(value) = self.performance_vigilance_state
+            && !(0.0..=1.0).contains(&value)
+        {
+            return Err(AgentParamError::OutOfRange {
+                name: "performance_vigilance_state",
+                value,
+            });
+        }
+        if self.epsilon_floor > self.epsilon_start {
+            return Err(AgentParamError::EpsilonFloor {
+                floor: self.epsilon_floor,
+                start: self.epsilon_start,
+            });
+        }
+        Ok(())
+    }
+
+    /// The performance vigilances `(state, action, reward)` used by direct code access.
+    pub fn performance_vigilance(&self) -> [f32; 3] {
+        [
+            self.performance_vigilance_state
+                .unwrap_or(self.state.vigilance),
+            self.performance_vigilance_action,
+            self.performance_vigilance_reward,
+        ]
+    }
+}
+
+/// A TD or exploration parameter out of range.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum AgentParamError {
+    /// A value that must be in [0, 1].
+    #[error("{name} = {value} must be in [0, 1]")]
+    OutOfRange {
+        /// The parameter's name (as in config files).
+        name: &'static str,
+        /// The value given.
+        value: f32,
+    },
+    /// The ε floor above the start.
+    #[error("epsilon_floor = {floor} is above epsilon_start = {start}")]
+    EpsilonFloor {
+        /// The floor.
+        floor: f32,
+        /// The start.
+        start: f32,
+    },
+}
