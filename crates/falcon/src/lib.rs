@@ -4,5 +4,6 @@ pub mod agent;
 pub mod art;
 pub mod env;
 pub mod rules;
+pub mod synthetic;
 
 pub use env::{EnvError, Environment, Reset, Step};

@@ -29,6 +29,25 @@ fn step(bencher: Bencher) {
         .bench_local_refs(|(env, action)| env.step(*action));
 }
 
+/// Steady state: `Environment::step` with the first feasible move on one field kept hot in
+/// cache; when a trial ends the next iteration resets it (amortized over the trial).
+#[divan::bench]
+fn step_steady(bencher: Bencher) {
+    let (mut env, _) = fresh(1);
+    let mut mask = env.action_mask().to_vec();
+    let mut seed = 1;
+    bencher.bench_local(|| {
+        if !env.is_running() {
+            seed += 1;
+            mask = env.reset(seed).action_mask;
+        }
+        let action = mask.iter().position(|&ok| ok).unwrap_or(0);
+        if let Ok(step) = env.step(action) {
+            mask = step.action_mask;
+        }
+    });
+}
+
 /// One allocation-free `Minefield::act` followed by reading the observation and mask.
 #[divan::bench]
 fn act_and_observe(bencher: Bencher) {

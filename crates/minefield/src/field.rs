@@ -109,6 +109,7 @@ impl Minefield {
             turned_around: false,
         };
         field.generate(0);
+        field.start();
         Ok(field)
     }
 
@@ -129,9 +130,11 @@ impl Minefield {
         };
         config.check()?;
         layout.check()?;
+        let mut mines = layout.mines.clone();
+        mines.sort_unstable_by_key(|p| (p.y, p.x));
         let mut field = Self {
             mine_grid: vec![false; config.cells()],
-            mines: layout.mines.clone(),
+            mines,
             config,
             vehicle: layout.vehicle,
             heading: layout.heading.unwrap_or(Heading::North),
@@ -204,6 +207,7 @@ impl Minefield {
             self.mine_grid[cell as usize] = true;
             self.mines.push(at(cell));
         }
+        self.mines.sort_unstable_by_key(|p| (p.y, p.x));
         self.vehicle = at(vehicle);
         self.target = at(target);
         self.heading = self.heading_to_target();
@@ -287,7 +291,7 @@ impl Minefield {
         self.target
     }
 
-    /// The mines' cells, in the order they were placed.
+    /// The mines' cells, in row-major order (top row first, left to right within a row).
     pub fn mines(&self) -> &[Position] {
         &self.mines
     }

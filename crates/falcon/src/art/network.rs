@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
-use super::store::{LANES, WeightStore, scan};
+use super::store::{LANES, WeightStore, add_choice_term, best_lane, require_match, scan};
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
 /// to the choice and is not matched).
@@ -351,20 +351,25 @@ impl FusionArt {
         let n = self.node_count();
         let mut out = Vec::with_capacity(n.div_ceil(LANES) * LANES);
         let channels = self.params.channels();
-        scan(&self.store, input, |view| {
-            let mut t = [0.0f32; LANES];
-            for (k, c) in channels.iter().enumerate() {
-                if gammas[k] == 0.0 {
-                    continue;
+        scan(
+            &self.store,
+            input,
+            #[inline(always)]
+            |view| {
+                let mut t = [0.0f32; LANES];
+                for (k, c) in channels.iter().enumerate() {
+                    if gammas[k] == 0.0 {
+                        continue;
+                    }
+                    let norms = view.norms(k);
+                    let o = &view.overlaps[k];
+                    for l in 0..LANES {
+                        t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
+                    }
                 }
-                let norms = view.norms(k);
-                let o = &view.overlaps[k];
-                for l in 0..LANES {
-                    t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
-                }
-            }
-            out.extend_from_slice(&t);
-        });
+                out.extend_from_slice(&t);
+            },
+        );
         out.truncate(n);
         out
     }
@@ -422,31 +427,32 @@ impl FusionArt {
         let channels = self.params.channels();
         let n = self.node_count();
         let mut best: Option<Winner> = None;
-        scan(&self.store, input, |view| {
-            let mut t = [0.0f32; LANES];
-            let mut ok = [true; LANES];
-            for (k, c) in channels.iter().enumerate() {
-                if input[k].is_none() {
-                    continue;
-                }
-                let norms = view.norms(k);
-                let o = &view.overlaps[k];
-                if gammas[k] != 0.0 {
-                    for l in 0..LANES {
-                        t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
+        scan(
+            &self.store,
+            input,
+            #[inline(always)]
+            |view| {
+                let mut t = [0.0f32; LANES];
+                let mut ok = [true; LANES];
+                for (k, c) in channels.iter().enumerate() {
+                    if input[k].is_none() {
+                        continue;
                     }
+                    let o = &view.overlaps[k];
+                    if gammas[k] != 0.0 {
+                        add_choice_term(&mut t, gammas[k], c.alpha, o, view.norms(k));
+                    }
+                    require_match(&mut ok, o, input_norms[k], vigilance[k]);
                 }
-                for l in 0..LANES {
-                    ok[l] &= match_value(o[l], input_norms[k]) >= vigilance[k];
+                let first = view.block * LANES;
+                if let Some((l, choice)) = best_lane(&t, &ok, n - first, best.map(|b| b.choice)) {
+                    best = Some(Winner {
+                        node: first + l,
+                        choice,
+                    });
                 }
-            }
-            for l in 0..LANES {
-                let node = view.block * LANES + l;
-                if node < n && ok[l] && best.is_none_or(|b| t[l] > b.choice) {
-                    best = Some(Winner { node, choice: t[l] });
-                }
-            }
-        });
+            },
+        );
         Ok(best)
     }
 
@@ -480,54 +486,57 @@ impl FusionArt {
         let n = self.node_count();
         let mut best: Vec<Option<Winner>> = vec![None; width];
         let mut terms = vec![[0.0f32; LANES]; channels.len()];
-        scan(&self.store, &rest, |view| {
-            let mut ok = [true; LANES];
-            for (k, c) in channels.iter().enumerate() {
-                if rest[k].is_none() {
-                    continue;
+        scan(
+            &self.store,
+            &rest,
+            #[inline(always)]
+            |view| {
+                let mut ok = [true; LANES];
+                for (k, c) in channels.iter().enumerate() {
+                    if rest[k].is_none() {
+                        continue;
+                    }
+                    let o = &view.overlaps[k];
+                    terms[k] = [0.0; LANES];
+                    add_choice_term(&mut terms[k], gammas[k], c.alpha, o, view.norms(k));
+                    require_match(&mut ok, o, input_norms[k], vigilance[k]);
                 }
-                let norms = view.norms(k);
-                let o = &view.overlaps[k];
-                for l in 0..LANES {
-                    terms[k][l] = gammas[k] * o[l] / (c.alpha + norms[l]);
-                    ok[l] &= match_value(o[l], input_norms[k]) >= vigilance[k];
-                }
-            }
-            // Sum in channel order, as the generic choice does: channels before `channel`,
-            // then its term, then the channels after it.
-            let mut before = [0.0f32; LANES];
-            for k in (0..channel).filter(|&k| gammas[k] != 0.0) {
-                for l in 0..LANES {
-                    before[l] += terms[k][l];
-                }
-            }
-            let c = &channels[channel];
-            let norms = view.norms(channel);
-            for (a, best_a) in best.iter_mut().enumerate() {
-                let row = view.row(channel, a);
-                let mut t = before;
-                if use_one_hot {
+                // Sum in channel order, as the generic choice does: channels before `channel`,
+                // then its term, then the channels after it.
+                let mut before = [0.0f32; LANES];
+                for k in (0..channel).filter(|&k| gammas[k] != 0.0) {
                     for l in 0..LANES {
-                        t[l] += c.gamma * row[l] / (c.alpha + norms[l]);
+                        before[l] += terms[k][l];
                     }
                 }
-                for k in (channel + 1..channels.len()).filter(|&k| gammas[k] != 0.0) {
-                    for l in 0..LANES {
-                        t[l] += terms[k][l];
+                let c = &channels[channel];
+                let norms = view.norms(channel);
+                let first = view.block * LANES;
+                for (a, best_a) in best.iter_mut().enumerate() {
+                    let row = view.row(channel, a);
+                    let mut t = before;
+                    if use_one_hot {
+                        add_choice_term(&mut t, c.gamma, c.alpha, row, norms);
                     }
-                }
-                for l in 0..LANES {
-                    let node = view.block * LANES + l;
-                    if node < n
-                        && ok[l]
-                        && row[l] >= vigilance[channel]
-                        && best_a.is_none_or(|b| t[l] > b.choice)
+                    for k in (channel + 1..channels.len()).filter(|&k| gammas[k] != 0.0) {
+                        for l in 0..LANES {
+                            t[l] += terms[k][l];
+                        }
+                    }
+                    // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
+                    let mut ok_a = ok;
+                    require_match(&mut ok_a, row, 1.0, vigilance[channel]);
+                    if let Some((l, choice)) =
+                        best_lane(&t, &ok_a, n - first, best_a.map(|b| b.choice))
                     {
-                        *best_a = Some(Winner { node, choice: t[l] });
+                        *best_a = Some(Winner {
+                            node: first + l,
+                            choice,
+                        });
                     }
                 }
-            }
-        });
+            },
+        );
         Ok(best)
     }
 

@@ -141,16 +141,78 @@ pub fn min(a: f32, b: f32) -> f32 {
     if a < b { a } else { b }
 }
 
-/// Overlaps `|x ∧ w|` of one block's eight nodes.
+/// Blocks whose overlaps are computed together: their running sums are independent, so
+/// interleaving them hides the latency of the additions (each sum stays sequential over
+/// dimensions, so the result is unchanged).
+const GROUP: usize = 4;
+
+/// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (32 nodes) of one channel, starting
+/// at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are real. Portable
+/// version: the reference for the AVX2 one below.
 #[inline(always)]
-fn block_overlap(block: &[f32], x: &[f32]) -> [f32; LANES] {
-    let mut acc = [0.0f32; LANES];
-    for (row, &xd) in block.chunks_exact(LANES).zip(x) {
-        for l in 0..LANES {
-            acc[l] += min(xd, row[l]);
+fn group_overlaps(data: &[f32], width: usize, blocks: usize, x: &[f32]) -> [[f32; LANES]; GROUP] {
+    let mut acc = [[0.0f32; LANES]; GROUP];
+    let stride = width * LANES;
+    for (g, acc) in acc.iter_mut().enumerate().take(blocks) {
+        let (rows, _) = data[g * stride..(g + 1) * stride].as_chunks::<LANES>();
+        for (row, &xd) in rows.iter().zip(x) {
+            for l in 0..LANES {
+                acc[l] += min(xd, row[l]);
+            }
         }
     }
     acc
+}
+
+/// The same sums with AVX2 intrinsics: `_mm256_min_ps(x, w)` is `if x < w { x } else { w }`
+/// lane by lane, exactly [`min`], and each lane adds its dimensions in the same order, so the
+/// results are bit-identical to [`group_overlaps`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn group_overlaps_avx2(
+    data: &[f32],
+    width: usize,
+    blocks: usize,
+    x: &[f32],
+) -> [[f32; LANES]; GROUP] {
+    use std::arch::x86_64::*;
+    let stride = width * LANES;
+    if blocks < GROUP || data.len() < GROUP * stride || x.len() < width {
+        return group_overlaps(data, width, blocks, x);
+    }
+    let mut out = [[0.0f32; LANES]; GROUP];
+    let p = data.as_ptr();
+    let mut a0 = _mm256_setzero_ps();
+    let mut a1 = _mm256_setzero_ps();
+    let mut a2 = _mm256_setzero_ps();
+    let mut a3 = _mm256_setzero_ps();
+    for (d, &xd) in x.iter().enumerate().take(width) {
+        let xb = _mm256_set1_ps(xd);
+        let o = d * LANES;
+        // SAFETY: data holds GROUP * stride floats (checked above) and o + 3 * stride + 8 ≤
+        // GROUP * stride because d < width.
+        unsafe {
+            a0 = _mm256_add_ps(a0, _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o))));
+            a1 = _mm256_add_ps(a1, _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + stride))));
+            a2 = _mm256_add_ps(
+                a2,
+                _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + 2 * stride))),
+            );
+            a3 = _mm256_add_ps(
+                a3,
+                _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + 3 * stride))),
+            );
+        }
+    }
+    // SAFETY: each out[g] is 8 floats.
+    unsafe {
+        _mm256_storeu_ps(out[0].as_mut_ptr(), a0);
+        _mm256_storeu_ps(out[1].as_mut_ptr(), a1);
+        _mm256_storeu_ps(out[2].as_mut_ptr(), a2);
+        _mm256_storeu_ps(out[3].as_mut_ptr(), a3);
+    }
+    out
 }
 
 /// One block as seen by a [`scan`] visitor.
@@ -166,17 +228,71 @@ pub struct BlockView<'a> {
 impl BlockView<'_> {
     /// Norms of channel `k` for the block's lanes.
     #[inline(always)]
-    pub fn norms(&self, channel: usize) -> &[f32] {
-        &self.store.norms[channel][self.block * LANES..(self.block + 1) * LANES]
+    pub fn norms(&self, channel: usize) -> &[f32; LANES] {
+        &self.store.norms[channel].as_chunks::<LANES>().0[self.block]
     }
 
     /// Weights of element `dim` of channel `k` for the block's lanes.
     #[inline(always)]
-    pub fn row(&self, channel: usize, dim: usize) -> &[f32] {
+    pub fn row(&self, channel: usize, dim: usize) -> &[f32; LANES] {
         let w = self.store.widths[channel];
-        let start = self.block * w * LANES + dim * LANES;
-        &self.store.data[channel][start..start + LANES]
+        &self.store.data[channel].as_chunks::<LANES>().0[self.block * w + dim]
     }
+}
+
+/// Add one channel's choice term `γ·o / (α + |w|)` to the lanes of `t`.
+#[inline(always)]
+pub fn add_choice_term(
+    t: &mut [f32; LANES],
+    gamma: f32,
+    alpha: f32,
+    overlaps: &[f32; LANES],
+    norms: &[f32; LANES],
+) {
+    for l in 0..LANES {
+        t[l] += gamma * overlaps[l] / (alpha + norms[l]);
+    }
+}
+
+/// Clear the lanes of `ok` whose match `o / |x|` is below `rho`. Nothing fails when `rho` is 0
+/// or `|x|` is 0 (the match is then defined as 1).
+#[inline(always)]
+pub fn require_match(ok: &mut [bool; LANES], overlaps: &[f32; LANES], input_norm: f32, rho: f32) {
+    if rho > 0.0 && input_norm != 0.0 {
+        for l in 0..LANES {
+            ok[l] &= overlaps[l] / input_norm >= rho;
+        }
+    }
+}
+
+/// The lowest lane with the largest `t` among lanes that are `ok` and below `valid`, if its
+/// value beats `current` (strictly, so earlier blocks win ties).
+#[inline(always)]
+pub fn best_lane(
+    t: &[f32; LANES],
+    ok: &[bool; LANES],
+    valid: usize,
+    current: Option<f32>,
+) -> Option<(usize, f32)> {
+    let mut masked = [f32::NEG_INFINITY; LANES];
+    for l in 0..LANES {
+        if ok[l] && l < valid {
+            masked[l] = t[l];
+        }
+    }
+    // Usually no lane beats the best so far: one vector compare decides that.
+    let floor = current.unwrap_or(f32::NEG_INFINITY);
+    let mut beats = false;
+    for &v in &masked {
+        beats |= v > floor;
+    }
+    if !beats {
+        return None;
+    }
+    let top = masked
+        .iter()
+        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m });
+    masked.iter().position(|&v| v == top).map(|l| (l, top))
 }
 
 #[inline(always)]
@@ -184,21 +300,38 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
+    kernel: impl Fn(&[f32], usize, usize, &[f32]) -> [[f32; LANES]; GROUP],
 ) {
+    let blocks = store.blocks();
+    let ones: Vec<bool> = inputs
+        .iter()
+        .map(|x| x.is_some_and(|x| x.iter().all(|&v| v == 1.0)))
+        .collect();
+    let mut groups = vec![[[0.0f32; LANES]; GROUP]; inputs.len()];
     let mut overlaps = vec![[0.0f32; LANES]; inputs.len()];
-    for block in 0..store.blocks() {
+    for first in (0..blocks).step_by(GROUP) {
+        let count = GROUP.min(blocks - first);
         for (k, x) in inputs.iter().enumerate() {
-            if let Some(x) = x {
+            if ones[k] {
+                // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
+                for (g, out) in groups[k].iter_mut().enumerate().take(count) {
+                    *out = store.norms[k].as_chunks::<LANES>().0[first + g];
+                }
+            } else if let Some(x) = x {
                 let w = store.widths[k];
-                let start = block * w * LANES;
-                overlaps[k] = block_overlap(&store.data[k][start..start + w * LANES], x);
+                groups[k] = kernel(&store.data[k][first * w * LANES..], w, count, x);
             }
         }
-        visit(&BlockView {
-            block,
-            overlaps: &overlaps,
-            store,
-        });
+        for g in 0..count {
+            for (k, o) in overlaps.iter_mut().enumerate() {
+                *o = groups[k][g];
+            }
+            visit(&BlockView {
+                block: first + g,
+                overlaps: &overlaps,
+                store,
+            });
+        }
     }
 }
 
@@ -209,7 +342,9 @@ fn scan_avx2<F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    scan_body(store, inputs, visit)
+    scan_body(store, inputs, visit, |d, w, b, x| {
+        group_overlaps_avx2(d, w, b, x)
+    })
 }
 
 /// Visit every block once with the overlaps of every present channel. Inputs must have the
@@ -226,5 +361,5 @@ pub fn scan<F: FnMut(&BlockView<'_>)>(
             return unsafe { scan_avx2(store, inputs, &mut visit) };
         }
     }
-    scan_body(store, inputs, &mut visit)
+    scan_body(store, inputs, &mut visit, group_overlaps)
 }

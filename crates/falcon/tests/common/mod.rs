@@ -1,0 +1,124 @@
+//! A plain scalar fusion ART, written straight from SPEC 1 with `Vec<Vec<f32>>` weights, to
+//! check the blocked fast path against (same summation order, so results must be identical).
+#![allow(dead_code)]
+
+/// One node: weights per channel.
+pub type Node = Vec<Vec<f32>>;
+
+/// Reference parameters per channel: (alpha, gamma, vigilance).
+pub struct Reference {
+    pub alpha: Vec<f32>,
+    pub gamma: Vec<f32>,
+    pub nodes: Vec<Node>,
+}
+
+fn overlap(x: &[f32], w: &[f32]) -> f32 {
+    let mut acc = 0.0f32;
+    for (a, b) in x.iter().zip(w) {
+        acc += if *a < *b { *a } else { *b };
+    }
+    acc
+}
+
+fn norm(w: &[f32]) -> f32 {
+    let mut acc = 0.0f32;
+    for v in w {
+        acc += v;
+    }
+    acc
+}
+
+impl Reference {
+    /// Choice value of node j; `gammas[k] == 0` leaves channel k out.
+    pub fn choice(&self, j: usize, input: &[Option<Vec<f32>>], gammas: &[f32]) -> f32 {
+        let mut t = 0.0f32;
+        for (k, x) in input.iter().enumerate() {
+            if let Some(x) = x {
+                if gammas[k] != 0.0 {
+                    let w = &self.nodes[j][k];
+                    t += gammas[k] * overlap(x, w) / (self.alpha[k] + norm(w));
+                }
+            }
+        }
+        t
+    }
+
+    pub fn matches(&self, j: usize, input: &[Option<Vec<f32>>]) -> Vec<Option<f32>> {
+        input
+            .iter()
+            .enumerate()
+            .map(|(k, x)| {
+                x.as_ref().map(|x| {
+                    let n = norm(x);
+                    if n == 0.0 {
+                        1.0
+                    } else {
+                        overlap(x, &self.nodes[j][k]) / n
+                    }
+                })
+            })
+            .collect()
+    }
+
+    fn passes(&self, j: usize, input: &[Option<Vec<f32>>], vigilance: &[f32]) -> bool {
+        self.matches(j, input)
+            .iter()
+            .enumerate()
+            .all(|(k, m)| m.is_none_or(|m| m >= vigilance[k]))
+    }
+
+    /// Best node meeting fixed vigilances: (node, choice).
+    pub fn best_match(
+        &self,
+        input: &[Option<Vec<f32>>],
+        gammas: &[f32],
+        vigilance: &[f32],
+    ) -> Option<(usize, f32)> {
+        let mut best: Option<(usize, f32)> = None;
+        for j in 0..self.nodes.len() {
+            if self.passes(j, input, vigilance) {
+                let t = self.choice(j, input, gammas);
+                if best.is_none_or(|(_, bt)| t > bt) {
+                    best = Some((j, t));
+                }
+            }
+        }
+        best
+    }
+
+    /// Resonance search with match tracking on `tracked`: (resonating node, perfect mismatch
+    /// (node, channel), vigilances after each reset).
+    pub fn search(
+        &self,
+        input: &[Option<Vec<f32>>],
+        gammas: &[f32],
+        baseline: &[f32],
+        tracked: usize,
+        epsilon: f32,
+    ) -> (Option<usize>, Option<(usize, usize)>, Vec<f32>) {
+        let mut order: Vec<(usize, f32)> = (0..self.nodes.len())
+            .map(|j| (j, self.choice(j, input, gammas)))
+            .collect();
+        order.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        let mut rho = baseline.to_vec();
+        let mut trace = Vec::new();
+        for (j, _) in order {
+            let m = self.matches(j, input);
+            let failed = (0..m.len()).find(|&k| m[k].is_some_and(|m| m < rho[k]));
+            let Some(channel) = failed else {
+                return (Some(j), None, trace);
+            };
+            let mt = m[tracked].unwrap_or(1.0);
+            if mt >= 1.0 {
+                trace.push(rho[tracked]);
+                return (None, Some((j, channel)), trace);
+            }
+            rho[tracked] = rho[tracked].max(mt + epsilon);
+            trace.push(rho[tracked]);
+            if rho[tracked] > 1.0 {
+                return (None, None, trace);
+            }
+        }
+        (None, None, trace)
+    }
+}

@@ -1,0 +1,175 @@
+//! Property tests: generated fields, determinism, and invariants along random trials.
+
+use std::collections::HashSet;
+
+use falcon::env::Environment;
+use falcon::rules::Role;
+use minefield::{
+    Heading, Minefield, MinefieldConfig, Move, Outcome, Position, RewardMode, schema, state_values,
+};
+use proptest::prelude::*;
+
+fn configs() -> impl Strategy<Value = MinefieldConfig> {
+    (2usize..=12, 2usize..=12, 1u32..=40, any::<bool>()).prop_flat_map(|(w, h, steps, shaped)| {
+        (0..=w * h - 2).prop_map(move |mines| MinefieldConfig {
+            width: w,
+            height: h,
+            mines,
+            max_steps: steps,
+            reward: if shaped {
+                RewardMode::Immediate
+            } else {
+                RewardMode::Delayed
+            },
+        })
+    })
+}
+
+/// The sonar reading recomputed naively: walk `k` cells until a mine or the outside.
+fn reference_sonar(env: &Minefield, heading: Heading) -> f32 {
+    let (dx, dy) = heading.delta();
+    let v = env.vehicle();
+    for k in 1.. {
+        let x = v.x as isize + k * dx;
+        let y = v.y as isize + k * dy;
+        let outside = x < 0 || y < 0 || x >= env.width() as isize || y >= env.height() as isize;
+        if outside || env.is_mine(Position::new(x as usize, y as usize)) {
+            return 1.0 / k as f32;
+        }
+    }
+    unreachable!()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn generated_fields_have_distinct_cells(config in configs(), seed in any::<u64>()) {
+        let mut env = Minefield::new(config.clone()).expect("valid");
+        env.reset(seed);
+        let mut cells = HashSet::new();
+        let inside = |p: Position| p.x < config.width && p.y < config.height;
+        prop_assert!(inside(env.vehicle()) && inside(env.target()));
+        cells.insert(env.vehicle());
+        cells.insert(env.target());
+        for &m in env.mines() {
+            prop_assert!(inside(m));
+            prop_assert!(env.is_mine(m));
+            cells.insert(m);
+        }
+        prop_assert_eq!(env.mines().len(), config.mines);
+        prop_assert_eq!(cells.len(), config.mines + 2);
+        let mine_cells = (0..config.width)
+            .flat_map(|x| (0..config.height).map(move |y| Position::new(x, y)))
+            .filter(|&p| env.is_mine(p))
+            .count();
+        prop_assert_eq!(mine_cells, config.mines);
+        let info = env.info();
+        prop_assert!(info.start_distance >= 1);
+        prop_assert_eq!(info.start_distance as usize, env.vehicle().chebyshev(env.target()));
+    }
+
+    #[test]
+    fn same_seed_same_field(config in configs(), seed in any::<u64>(), other in any::<u64>()) {
+        let mut a = Minefield::new(config.clone()).expect("valid");
+        let mut b = Minefield::new(config).expect("valid");
+        let first = a.reset(seed);
+        b.reset(other);
+        let again = b.reset(seed);
+        prop_assert_eq!(first, again);
+        prop_assert_eq!(a.layout(), b.layout());
+        prop_assert_eq!(a.render(), b.render());
+    }
+
+    #[test]
+    fn trials_keep_their_invariants(
+        config in configs(),
+        seed in any::<u64>(),
+        choices in proptest::collection::vec(any::<u8>(), 40),
+    ) {
+        let schema = schema();
+        let mut env = Minefield::new(config.clone()).expect("valid");
+        let reset = env.reset(seed);
+        let mut mask = reset.action_mask;
+        let mut observation = reset.observation;
+        let mut ended = false;
+        for choice in choices {
+            // The state just returned.
+            for (m, s) in Move::ALL.into_iter().zip(env.sonar()) {
+                prop_assert!(s > 0.0 && s <= 1.0, "sonar {} = {}", m, s);
+                prop_assert_eq!(s, reference_sonar(&env, m.heading_from(env.heading())));
+            }
+            prop_assert!(observation.iter().all(|v| (0.0..=1.0).contains(v)));
+            let encoded = schema
+                .encode(Role::State, &state_values(&env.sonar(), env.bearing()))
+                .expect("valid values");
+            prop_assert_eq!(&observation, &encoded);
+            if ended {
+                break;
+            }
+            let feasible: Vec<usize> = (0..5).filter(|&a| mask[a]).collect();
+            prop_assert!(!feasible.is_empty(), "a running trial always has a move");
+            prop_assert_eq!(mask.clone(), env.action_mask().to_vec());
+            let action = feasible[choice as usize % feasible.len()];
+            let before = env.vehicle();
+            let step = env.step(action).expect("feasible");
+            prop_assert_eq!(before.chebyshev(env.vehicle()), 1);
+            prop_assert!(step.info.steps <= config.max_steps);
+            prop_assert!((0.0..=1.0).contains(&step.reward));
+            prop_assert!(!(step.terminated && step.truncated));
+            match step.info.outcome {
+                None => prop_assert!(!step.terminated && !step.truncated),
+                Some(Outcome::Success) => {
+                    prop_assert!(step.terminated);
+                    prop_assert_eq!(step.reward, 1.0);
+                    prop_assert_eq!(env.vehicle(), env.target());
+                }
+                Some(Outcome::Mine) => {
+                    prop_assert!(step.terminated);
+                    prop_assert_eq!(step.reward, 0.0);
+                    prop_assert!(env.is_mine(env.vehicle()));
+                }
+                Some(Outcome::Timeout) => {
+                    prop_assert!(step.truncated);
+                    prop_assert_eq!(step.info.steps, config.max_steps);
+                    prop_assert!(step.action_mask.contains(&true));
+                }
+            }
+            if step.terminated {
+                prop_assert!(!step.action_mask.contains(&true));
+            }
+            ended = step.terminated || step.truncated;
+            mask = step.action_mask;
+            observation = step.observation;
+        }
+    }
+}
+
+/// Vehicle cells are drawn uniformly: on a 4 × 4 field, 16 000 trials put the vehicle about
+/// 1 000 times on each cell (the bounds are about ±7 standard deviations).
+#[test]
+fn start_cells_are_uniform() {
+    let config = MinefieldConfig {
+        width: 4,
+        height: 4,
+        mines: 3,
+        ..MinefieldConfig::default()
+    };
+    let mut env = Minefield::new(config).expect("valid");
+    let mut vehicle = [0u32; 16];
+    let mut target = [0u32; 16];
+    let mut mine = [0u32; 16];
+    for seed in 0..16_000 {
+        env.reset(seed);
+        vehicle[env.vehicle().y * 4 + env.vehicle().x] += 1;
+        target[env.target().y * 4 + env.target().x] += 1;
+        for m in env.mines() {
+            mine[m.y * 4 + m.x] += 1;
+        }
+    }
+    for cell in 0..16 {
+        assert!((790..=1210).contains(&vehicle[cell]), "vehicle {vehicle:?}");
+        assert!((790..=1210).contains(&target[cell]), "target {target:?}");
+        assert!((2650..=3350).contains(&mine[cell]), "mine {mine:?}");
+    }
+}
