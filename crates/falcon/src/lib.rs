@@ -3,6 +3,7 @@
 pub mod agent;
 pub mod art;
 pub mod env;
+pub mod persist;
 pub mod rules;
 pub mod synthetic;
 

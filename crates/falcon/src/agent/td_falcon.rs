@@ -11,6 +11,7 @@ use super::params::{
     TdAlgorithm, TdFalconParams, TerminalUpdate,
 };
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions};
+use crate::rules::RuleBase;
 
 /// Channel indices of a TD-FALCON network.
 pub const STATE: usize = 0;
@@ -127,6 +128,9 @@ pub struct TdFalcon {
     trials: u64,
     /// How many exploiting selections each node decided.
     selections: Vec<u64>,
+    /// The rules inserted so far and their nodes (for the refinement report).
+    #[serde(default)]
+    rule_base: RuleBase,
     /// All-ones action vector and `(1, 0)` reward vector, kept to avoid rebuilding them.
     #[serde(skip)]
     scratch: Scratch,
@@ -159,6 +163,7 @@ impl TdFalcon {
             rng: Pcg64Mcg::seed_from_u64(seed),
             trials: 0,
             selections: Vec::new(),
+            rule_base: RuleBase::default(),
             scratch: Scratch::default(),
         }
     }
@@ -176,6 +181,16 @@ impl TdFalcon {
     /// The network, to insert rules into it.
     pub fn network_mut(&mut self) -> &mut FusionArt {
         &mut self.network
+    }
+
+    /// The rules inserted so far ([`TdFalcon::insert_rules`]) and the nodes holding them.
+    pub fn rule_base(&self) -> &RuleBase {
+        &self.rule_base
+    }
+
+    /// The record of inserted rules, to change it (e.g. to clear it).
+    pub fn rule_base_mut(&mut self) -> &mut RuleBase {
+        &mut self.rule_base
     }
 
     /// Width of the state channel.

@@ -146,16 +146,33 @@ pub fn min(a: f32, b: f32) -> f32 {
 /// dimensions, so the result is unchanged).
 const GROUP: usize = 4;
 
+/// The non-zero elements of an input, `(dimension, value)`: a zero element adds
+/// `min(0, w) = 0` to every sum, so skipping it changes no bit of the result (one-hot parts of
+/// an input, like the minefield's bearing, then cost one element instead of eight).
+fn nonzero(x: &[f32]) -> Vec<(usize, f32)> {
+    x.iter()
+        .copied()
+        .enumerate()
+        .filter(|&(_, v)| v != 0.0)
+        .collect()
+}
+
 /// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (32 nodes) of one channel, starting
-/// at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are real. Portable
-/// version: the reference for the AVX2 one below.
+/// at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are real; `x` holds
+/// the input's non-zero elements. Portable version: the reference for the AVX2 one below.
 #[inline(always)]
-fn group_overlaps(data: &[f32], width: usize, blocks: usize, x: &[f32]) -> [[f32; LANES]; GROUP] {
+fn group_overlaps(
+    data: &[f32],
+    width: usize,
+    blocks: usize,
+    x: &[(usize, f32)],
+) -> [[f32; LANES]; GROUP] {
     let mut acc = [[0.0f32; LANES]; GROUP];
     let stride = width * LANES;
     for (g, acc) in acc.iter_mut().enumerate().take(blocks) {
         let (rows, _) = data[g * stride..(g + 1) * stride].as_chunks::<LANES>();
-        for (row, &xd) in rows.iter().zip(x) {
+        for &(d, xd) in x {
+            let row = &rows[d];
             for l in 0..LANES {
                 acc[l] += min(xd, row[l]);
             }
@@ -174,11 +191,11 @@ fn group_overlaps_avx2(
     data: &[f32],
     width: usize,
     blocks: usize,
-    x: &[f32],
+    x: &[(usize, f32)],
 ) -> [[f32; LANES]; GROUP] {
     use std::arch::x86_64::*;
     let stride = width * LANES;
-    if blocks < GROUP || data.len() < GROUP * stride || x.len() < width {
+    if blocks < GROUP || data.len() < GROUP * stride || x.iter().any(|&(d, _)| d >= width) {
         return group_overlaps(data, width, blocks, x);
     }
     let mut out = [[0.0f32; LANES]; GROUP];
@@ -187,11 +204,11 @@ fn group_overlaps_avx2(
     let mut a1 = _mm256_setzero_ps();
     let mut a2 = _mm256_setzero_ps();
     let mut a3 = _mm256_setzero_ps();
-    for (d, &xd) in x.iter().enumerate().take(width) {
+    for &(d, xd) in x {
         let xb = _mm256_set1_ps(xd);
         let o = d * LANES;
-        // SAFETY: data holds GROUP * stride floats (checked above) and o + 3 * stride + 8 ≤
-        // GROUP * stride because d < width.
+        // SAFETY: data holds GROUP * stride floats and d < width (both checked above), so
+        // o + 3 * stride + LANES ≤ GROUP * stride.
         unsafe {
             a0 = _mm256_add_ps(a0, _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o))));
             a1 = _mm256_add_ps(a1, _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + stride))));
@@ -205,7 +222,7 @@ fn group_overlaps_avx2(
             );
         }
     }
-    // SAFETY: each out[g] is 8 floats.
+    // SAFETY: each out[g] holds LANES floats.
     unsafe {
         _mm256_storeu_ps(out[0].as_mut_ptr(), a0);
         _mm256_storeu_ps(out[1].as_mut_ptr(), a1);
@@ -300,12 +317,16 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
-    kernel: impl Fn(&[f32], usize, usize, &[f32]) -> [[f32; LANES]; GROUP],
+    kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)]) -> [[f32; LANES]; GROUP],
 ) {
     let blocks = store.blocks();
     let ones: Vec<bool> = inputs
         .iter()
         .map(|x| x.is_some_and(|x| x.iter().all(|&v| v == 1.0)))
+        .collect();
+    let sparse: Vec<Vec<(usize, f32)>> = inputs
+        .iter()
+        .map(|x| x.map_or_else(Vec::new, nonzero))
         .collect();
     let mut groups = vec![[[0.0f32; LANES]; GROUP]; inputs.len()];
     let mut overlaps = vec![[0.0f32; LANES]; inputs.len()];
@@ -317,9 +338,9 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
                 for (g, out) in groups[k].iter_mut().enumerate().take(count) {
                     *out = store.norms[k].as_chunks::<LANES>().0[first + g];
                 }
-            } else if let Some(x) = x {
+            } else if x.is_some() {
                 let w = store.widths[k];
-                groups[k] = kernel(&store.data[k][first * w * LANES..], w, count, x);
+                groups[k] = kernel(&store.data[k][first * w * LANES..], w, count, &sparse[k]);
             }
         }
         for g in 0..count {

@@ -93,18 +93,23 @@ fn number<'s>(input: &mut &'s str) -> winnow::Result<&'s str> {
 }
 
 fn operator<'s>(input: &mut &'s str) -> winnow::Result<Tok<'s>> {
+    // Two-character operators first, so that `<=` is not read as `<` then `=`.
     alt((
-        "==".value(Tok::Eq),
-        "!=".value(Tok::Ne),
-        "<>".value(Tok::Ne),
-        "<=".value(Tok::Le),
-        ">=".value(Tok::Ge),
-        "≠".value(Tok::Ne),
-        "≤".value(Tok::Le),
-        "≥".value(Tok::Ge),
-        "=".value(Tok::Eq),
-        "<".value(Tok::Lt),
-        ">".value(Tok::Gt),
+        alt((
+            "==".value(Tok::Eq),
+            "!=".value(Tok::Ne),
+            "<>".value(Tok::Ne),
+            "<=".value(Tok::Le),
+            ">=".value(Tok::Ge),
+        )),
+        alt((
+            '≠'.value(Tok::Ne),
+            '≤'.value(Tok::Le),
+            '≥'.value(Tok::Ge),
+            '='.value(Tok::Eq),
+            '<'.value(Tok::Lt),
+            '>'.value(Tok::Gt),
+        )),
     ))
     .parse_next(input)
 }
@@ -604,8 +609,7 @@ impl<'t, 's> LineParser<'t, 's> {
                         self.bump();
                         let (low, low_span) = self.number("a number (the lower bound)", line)?;
                         self.punct(Tok::Comma, "`,`", line)?;
-                        let (high, high_span) =
-                            self.number("a number (the upper bound)", line)?;
+                        let (high, high_span) = self.number("a number (the upper bound)", line)?;
                         self.punct(Tok::RBracket, "`]`", line)?;
                         (Test::Within { low, high }, vec![low_span, high_span])
                     }
@@ -705,11 +709,7 @@ impl<'t, 's> LineParser<'t, 's> {
         }
         self.bump();
         let mut conditions = Vec::new();
-        if self.at_keyword("TRUE")
-            && self
-                .peek_at(1)
-                .is_some_and(|t| is_keyword(&t.tok, "THEN"))
-        {
+        if self.at_keyword("TRUE") && self.peek_at(1).is_some_and(|t| is_keyword(&t.tok, "THEN")) {
             self.bump();
         } else {
             loop {
@@ -889,7 +889,11 @@ fn build_error(
 /// Parse a rule file. `file_name` is used in messages and recorded in every rule.
 ///
 /// Returns every rule, or every problem of the file at once (in order of line and column).
-pub fn parse_rules(schema: &Schema, file_name: &str, source: &str) -> Result<Vec<Rule>, RuleErrors> {
+pub fn parse_rules(
+    schema: &Schema,
+    file_name: &str,
+    source: &str,
+) -> Result<Vec<Rule>, RuleErrors> {
     let source_code = NamedSource::new(file_name, Arc::<str>::from(source));
     let mut rules = Vec::new();
     let mut errors = Vec::new();
@@ -963,9 +967,11 @@ pub fn parse_rules(schema: &Schema, file_name: &str, source: &str) -> Result<Vec
             }
         }
         line_errors.sort_by_key(|e| (e.start, e.end));
-        errors.extend(line_errors.into_iter().map(|e| {
-            build_error(e, file_name, line_no, line_text, line_offset, &source_code)
-        }));
+        errors.extend(
+            line_errors
+                .into_iter()
+                .map(|e| build_error(e, file_name, line_no, line_text, line_offset, &source_code)),
+        );
     }
     if errors.is_empty() {
         Ok(rules)

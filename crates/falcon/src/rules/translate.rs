@@ -97,7 +97,9 @@ pub enum TranslateError {
         expected: Vec<String>,
     },
     /// A name given to a numeric attribute.
-    #[error("`{value}` is not a value of numeric attribute `{attribute}` (expected a number in [0, 1])")]
+    #[error(
+        "`{value}` is not a value of numeric attribute `{attribute}` (expected a number in [0, 1])"
+    )]
     NotANumber {
         /// The attribute.
         attribute: String,
@@ -153,7 +155,9 @@ pub enum TranslateError {
         attribute: String,
     },
     /// An action attribute without a consequent.
-    #[error("no value for action attribute `{attribute}` (a rule gives one value per action attribute)")]
+    #[error(
+        "no value for action attribute `{attribute}` (a rule gives one value per action attribute)"
+    )]
     MissingConsequent {
         /// The attribute.
         attribute: String,
@@ -189,7 +193,12 @@ pub struct SchemaMismatch {
 
 /// Check that a network has the channels a schema translates to.
 pub(crate) fn check_fit(schema: &Schema, network: &FusionArt) -> Result<(), SchemaMismatch> {
-    let network: Vec<usize> = network.params().channels().iter().map(|c| c.width).collect();
+    let network: Vec<usize> = network
+        .params()
+        .channels()
+        .iter()
+        .map(|c| c.width)
+        .collect();
     if network == [schema.state_width(), schema.action_width(), 2] {
         Ok(())
     } else {
@@ -203,9 +212,9 @@ pub(crate) fn check_fit(schema: &Schema, network: &FusionArt) -> Result<(), Sche
 
 fn wrong_channel(attribute: &str, role: Role) -> String {
     match role {
-        Role::State => format!(
-            "`{attribute}` is a state attribute: it belongs in the IF part, not after THEN"
-        ),
+        Role::State => {
+            format!("`{attribute}` is a state attribute: it belongs in the IF part, not after THEN")
+        }
         Role::Action => format!(
             "`{attribute}` is an action attribute: it belongs after THEN, not in the IF part"
         ),
@@ -213,9 +222,7 @@ fn wrong_channel(attribute: &str, role: Role) -> String {
 }
 
 fn close_match<'a>(written: &str, candidates: &'a [String]) -> Option<&'a String> {
-    candidates
-        .iter()
-        .find(|c| c.eq_ignore_ascii_case(written))
+    candidates.iter().find(|c| c.eq_ignore_ascii_case(written))
 }
 
 impl TranslateError {
@@ -329,7 +336,8 @@ pub(crate) fn check_condition<'s>(
     condition: &Condition,
     margin: f32,
 ) -> Result<(&'s Attribute, Slot), Fault> {
-    let attr = lookup(schema, &condition.attribute, Role::State).map_err(|e| (e, Part::Attribute))?;
+    let attr =
+        lookup(schema, &condition.attribute, Role::State).map_err(|e| (e, Part::Attribute))?;
     let name = &attr.name;
     let slot = match (&attr.kind, &condition.test) {
         (Kind::Numeric, Test::Is(Value::Number(v))) => {

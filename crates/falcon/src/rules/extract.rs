@@ -1,0 +1,377 @@
+//! Rule extraction (SPEC 3.5): any node read back as a rule in the same language.
+//!
+//! | slot weights | written |
+//! |---|---|
+//! | numeric `(0, 0)` (spans [0, 1]) | omitted |
+//! | numeric `(v, 1 − v)` | `= v` (so `(0, 1)`, the paper's `!= 1`, is written `= 0`) |
+//! | numeric `(a, 0)` | `>= a` |
+//! | numeric `(0, 1 − b)` | `<= b` |
+//! | numeric `(a, 1 − b)` | `in [a, b]` |
+//! | categorical all zeros | omitted |
+//! | categorical one-hot | `= v` |
+//! | categorical ones on all values but one (three values or more) | `!= v` |
+//! | categorical other 0/1 patterns | `in {u, v, ...}` |
+//! | categorical fractional weights (slow learning) | rounded to 0/1 at 0.5, marked inexact |
+//! | action slot | the arg-max value (ties: the first), marked inexact unless one-hot |
+//! | reward `(p, 1 − p)` | `REWARD p`; other reward weights: the node's Q, marked inexact |
+//!
+//! Numbers are written with at most [`ExtractOptions::decimals`] decimals (trailing zeros
+//! trimmed) when that gives back exactly the same weight; otherwise, with
+//! [`ExtractOptions::exact`] (the default), with as many digits as the `f32` needs. So the
+//! nodes of a network that only had rules inserted extract to rules that translate to the
+//! very same weights, bit for bit. Every [`ExtractedRule`] says whether its rule is exact
+//! (checked by translating it back) and notes what was approximated.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::agent::{ACTION, QReadout, REWARD, STATE, TdFalcon};
+use crate::art::{ArtError, FusionArt};
+
+use super::rule::{Condition, Consequent, Rule, Test, Value, write_number};
+use super::schema::{Attribute, Kind, Role, Schema};
+use super::translate::{SchemaMismatch, check_fit};
+
+/// How extracted rules are written.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExtractOptions {
+    /// Numbers get at most this many decimals when that does not change the weight (3).
+    pub decimals: u32,
+    /// When rounding would change a weight: write every digit the `f32` needs (true, the
+    /// default: the round trip holds) or round anyway (false: shorter, inexact).
+    pub exact: bool,
+    /// How a node's Q is read when its reward weights are not complement coded (for
+    /// complement-coded weights `(p, 1 − p)` every read-out gives `p`).
+    pub q_readout: QReadout,
+}
+
+impl Default for ExtractOptions {
+    fn default() -> Self {
+        Self {
+            decimals: 3,
+            exact: true,
+            q_readout: QReadout::First,
+        }
+    }
+}
+
+/// A node read back as a rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtractedRule {
+    /// The node.
+    pub node: usize,
+    /// The rule, labelled `N1`, `N2`, ... after the node (index + 1).
+    pub rule: Rule,
+    /// Whether the rule translates back to exactly the node's weights.
+    pub exact: bool,
+    /// What was approximated, when something was.
+    pub notes: Vec<String>,
+}
+
+/// Why extraction failed.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ExtractError {
+    /// The schema does not fit the network.
+    #[error(transparent)]
+    Schema(#[from] SchemaMismatch),
+    /// A network error (e.g. no such node).
+    #[error(transparent)]
+    Art(#[from] ArtError),
+}
+
+/// Pick the number to write for `value`: the fewest decimals (up to `options.decimals`)
+/// whose `f32` passes `ok`, else `value` itself or a neighbour within a few ulps that passes,
+/// else (inexact) `value` rounded as the options say. Returns the number and whether it
+/// passes.
+fn pick(value: f32, ok: impl Fn(f32) -> bool, options: &ExtractOptions) -> (f32, bool) {
+    let value = if value == 0.0 { 0.0 } else { value };
+    let decimals = options.decimals.min(12) as usize;
+    for d in 0..=decimals {
+        if let Ok(x) = format!("{value:.d$}").parse::<f32>()
+            && ok(x)
+        {
+            return (x, true);
+        }
+    }
+    if options.exact {
+        let mut up = value;
+        let mut down = value;
+        for _ in 0..=8 {
+            for x in [up, down] {
+                if (0.0..=1.0).contains(&x) && ok(x) {
+                    return (x, true);
+                }
+            }
+            up = up.next_up();
+            down = down.next_down();
+        }
+        (value, false)
+    } else {
+        let x = format!("{value:.decimals$}")
+            .parse::<f32>()
+            .unwrap_or(value);
+        (x, ok(x))
+    }
+}
+
+fn fmt_weights(w: &[f32]) -> String {
+    let mut s = String::from("(");
+    for (i, v) in w.iter().enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        let _ = write_number(&mut s, *v);
+    }
+    s.push(')');
+    s
+}
+
+fn numeric_condition(
+    attr: &Attribute,
+    w0: f32,
+    w1: f32,
+    options: &ExtractOptions,
+    notes: &mut Vec<String>,
+) -> Option<Test> {
+    let name = &attr.name;
+    if w0 == 0.0 && w1 == 0.0 {
+        return None;
+    }
+    // The box [a, b] = [w0, 1 − w1]; b must give back w1 as 1 − b.
+    let (a, a_ok) = pick(w0, |x| x == w0, options);
+    let (b, b_ok) = pick(1.0 - w1, |x| 1.0 - x == w1, options);
+    let (test, ok) = if w1 == 1.0 - w0 {
+        (Test::Is(Value::Number(a)), a_ok)
+    } else if w0 > 1.0 - w1 {
+        notes.push(format!(
+            "{name}: the node's box {} is empty (lower bound above upper bound); written with the bounds swapped",
+            fmt_weights(&[w0, w1])
+        ));
+        (Test::Within { low: b, high: a }, true)
+    } else if w1 == 0.0 {
+        (Test::AtLeast(a), a_ok)
+    } else if w0 == 0.0 {
+        (Test::AtMost(b), b_ok)
+    } else {
+        (Test::Within { low: a, high: b }, a_ok && b_ok)
+    };
+    if !ok {
+        notes.push(format!("{name}: a bound is not written exactly"));
+    }
+    Some(test)
+}
+
+fn categorical_condition(
+    attr: &Attribute,
+    values: &[String],
+    w: &[f32],
+    notes: &mut Vec<String>,
+) -> Option<Test> {
+    let binary = w.iter().all(|&v| v == 0.0 || v == 1.0);
+    if !binary {
+        notes.push(format!(
+            "{}: weights {} are not 0/1; rounded at 0.5",
+            attr.name,
+            fmt_weights(w)
+        ));
+    }
+    let ones: Vec<usize> = (0..w.len())
+        .filter(|&i| w.get(i).is_some_and(|&v| v >= 0.5))
+        .collect();
+    let name = |i: usize| values.get(i).cloned().unwrap_or_default();
+    match ones.len() {
+        0 => None,
+        1 => ones.first().map(|&i| Test::Is(Value::Category(name(i)))),
+        n if n + 1 == values.len() && values.len() >= 3 => (0..values.len())
+            .find(|i| !ones.contains(i))
+            .map(|i| Test::IsNot(Value::Category(name(i)))),
+        _ => Some(Test::OneOf(ones.into_iter().map(name).collect())),
+    }
+}
+
+fn argmax(w: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, &v) in w.iter().enumerate() {
+        if w.get(best).is_some_and(|&b| v > b) {
+            best = i;
+        }
+    }
+    best
+}
+
+fn consequent(
+    attr: &Attribute,
+    w: &[f32],
+    options: &ExtractOptions,
+    notes: &mut Vec<String>,
+) -> Value {
+    match &attr.kind {
+        Kind::Numeric => {
+            let (w0, w1) = (
+                w.first().copied().unwrap_or(0.0),
+                w.get(1).copied().unwrap_or(0.0),
+            );
+            if w1 != 1.0 - w0 {
+                notes.push(format!(
+                    "{}: weights {} are not complement coded; wrote the first",
+                    attr.name,
+                    fmt_weights(w)
+                ));
+            }
+            let (v, ok) = pick(w0, |x| x == w0, options);
+            if !ok {
+                notes.push(format!("{}: the value is not written exactly", attr.name));
+            }
+            Value::Number(v)
+        }
+        Kind::Categorical(values) => {
+            let i = argmax(w);
+            let one_hot = w
+                .iter()
+                .enumerate()
+                .all(|(j, &v)| v == if j == i { 1.0 } else { 0.0 });
+            if !one_hot {
+                notes.push(format!(
+                    "{}: weights {} are not one-hot; wrote the arg-max",
+                    attr.name,
+                    fmt_weights(w)
+                ));
+            }
+            Value::Category(values.get(i).cloned().unwrap_or_default())
+        }
+    }
+}
+
+fn slot<'w>(weights: &'w [f32], attr: &Attribute) -> &'w [f32] {
+    weights
+        .get(attr.offset..attr.offset + attr.width())
+        .unwrap_or_default()
+}
+
+/// Read node `node` back as a rule (see the [module docs](self)).
+pub fn extract_node(
+    network: &FusionArt,
+    schema: &Schema,
+    node: usize,
+    options: &ExtractOptions,
+) -> Result<ExtractedRule, ExtractError> {
+    check_fit(schema, network)?;
+    let state = network.weights(node, STATE)?;
+    let action = network.weights(node, ACTION)?;
+    let reward = network.weights(node, REWARD)?;
+    let mut notes = Vec::new();
+    let mut conditions = Vec::new();
+    for attr in schema.attributes_of(Role::State) {
+        let w = slot(&state, attr);
+        let test = match &attr.kind {
+            Kind::Numeric => numeric_condition(
+                attr,
+                w.first().copied().unwrap_or(0.0),
+                w.get(1).copied().unwrap_or(0.0),
+                options,
+                &mut notes,
+            ),
+            Kind::Categorical(values) => categorical_condition(attr, values, w, &mut notes),
+        };
+        if let Some(test) = test {
+            conditions.push(Condition {
+                attribute: attr.name.clone(),
+                test,
+            });
+        }
+    }
+    let consequents = schema
+        .attributes_of(Role::Action)
+        .map(|attr| Consequent {
+            attribute: attr.name.clone(),
+            value: consequent(attr, slot(&action, attr), options, &mut notes),
+        })
+        .collect();
+    let (r0, r1) = (
+        reward.first().copied().unwrap_or(0.0),
+        reward.get(1).copied().unwrap_or(0.0),
+    );
+    let reward_factor = if r1 == 1.0 - r0 {
+        let (p, ok) = pick(r0, |x| x == r0, options);
+        if !ok {
+            notes.push("REWARD is not written exactly".into());
+        }
+        p
+    } else {
+        let q = match options.q_readout {
+            QReadout::First => r0,
+            QReadout::BoxCentre => (r0 + 1.0 - r1) / 2.0,
+        }
+        .clamp(0.0, 1.0);
+        notes.push(format!(
+            "reward weights {} are not complement coded; REWARD is the node's Q",
+            fmt_weights(&reward)
+        ));
+        pick(q, |x| x == q, options).0
+    };
+    let rule = Rule::new(
+        &format!("N{}", node + 1),
+        conditions,
+        consequents,
+        reward_factor,
+    );
+    let exact = match rule.translate(schema) {
+        Ok(t) => t.state == state && t.action == action && t.reward[..] == reward[..],
+        Err(e) => {
+            notes.push(format!("the rule does not translate: {e}"));
+            false
+        }
+    };
+    if !exact && notes.is_empty() {
+        notes.push("the rule does not translate back to exactly the node's weights".into());
+    }
+    Ok(ExtractedRule {
+        node,
+        rule,
+        exact,
+        notes,
+    })
+}
+
+/// Read every node of a network back as a rule, in node order.
+pub fn extract_network(
+    network: &FusionArt,
+    schema: &Schema,
+    options: &ExtractOptions,
+) -> Result<Vec<ExtractedRule>, ExtractError> {
+    (0..network.node_count())
+        .map(|j| extract_node(network, schema, j, options))
+        .collect()
+}
+
+/// Write extracted rules as a rule file: a header comment, then one rule per line; the notes
+/// of an inexact rule follow it as a comment on the same line.
+pub fn render_rules(rules: &[ExtractedRule]) -> String {
+    let mut s = format!(
+        "# {} rule{} extracted from the network's nodes (N1 is node 0)\n",
+        rules.len(),
+        if rules.len() == 1 { "" } else { "s" }
+    );
+    for r in rules {
+        s.push_str(&r.rule.to_string());
+        if !r.exact || !r.notes.is_empty() {
+            s.push_str("  # inexact: ");
+            s.push_str(&r.notes.join("; ").replace('\n', " "));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+impl TdFalcon {
+    /// Read every node of the agent's network back as a rule, `REWARD` read with the agent's
+    /// Q read-out.
+    pub fn extract_rules(&self, schema: &Schema) -> Result<Vec<ExtractedRule>, ExtractError> {
+        let options = ExtractOptions {
+            q_readout: self.params().q_readout,
+            ..ExtractOptions::default()
+        };
+        extract_network(self.network(), schema, &options)
+    }
+}

@@ -1,0 +1,367 @@
+//! Rule insertion (SPEC 3.4): each translated rule is presented with every vigilance at 1
+//! and learned with the fusion ART dynamics, before learning or at any point during it.
+//!
+//! At vigilance 1 a rule resonates with a node only when its vectors are element-wise ≤ the
+//! node's (it is at least as general) with the same action and reward; the node then becomes
+//! the rule. So identical rules share a node, a more general rule absorbs a more specific one
+//! with the same consequent and reward, and every other rule gets a node of its own.
+//!
+//! **Contradictions.** A rule states the value of an action in a situation, `Q(s, a)`. Two
+//! rules with the same antecedent and the same consequent (identical state and action
+//! vectors) but different rewards contradict each other. Insertion checks the whole set first:
+//! with [`Contradictions::Refuse`] (the default) it refuses the set, naming every
+//! contradicting pair, and leaves the network unchanged; with [`Contradictions::LaterWins`]
+//! the later rule replaces the earlier one. A rule is also checked against the nodes
+//! themselves: a node with the rule's exact antecedent and consequent but another reward
+//! (e.g. one whose value learning has changed, or one inserted without a record) is a
+//! contradiction too.
+//!
+//! **Departure from the paper.** The paper calls any mismatch of the motor field during
+//! insertion a contradiction. In TD-FALCON that would forbid stating the value of two actions
+//! in one situation, so a perfect mismatch on the action channel simply leads to a new node.
+//! A perfect mismatch on the reward channel whose antecedent is strictly more general than
+//! the node's (a general rule with another value than a specific one) is not a contradiction
+//! either: the general rule gets its own node and the specific one wins, by the choice
+//! function, where it applies.
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::agent::{ACTION, REWARD, STATE, TdFalcon};
+use crate::art::{ArtError, FusionArt, SearchOptions};
+
+use super::rule::{Rule, RuleRef};
+use super::schema::Schema;
+use super::translate::{
+    SchemaMismatch, TranslateError, TranslateOptions, TranslatedRule, check_fit,
+};
+
+/// What to do when a rule contradicts an earlier one.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Contradictions {
+    /// Refuse the whole set and name every contradiction (the default).
+    #[default]
+    Refuse,
+    /// The later rule wins: when the earlier rule's node still holds exactly that antecedent
+    /// and consequent, its reward weights are overwritten with the later rule's reward (and
+    /// any more specific rule it had absorbed with the old reward gets a node of its own);
+    /// otherwise (learning or a more general rule has changed the node) the later rule is
+    /// inserted normally. The earlier rule is marked as superseded.
+    LaterWins,
+}
+
+/// Options of [`insert_rules`] and [`RuleBase::insert`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InsertOptions {
+    /// What to do with contradictions.
+    pub contradictions: Contradictions,
+    /// How rules are translated.
+    pub translation: TranslateOptions,
+}
+
+/// A rule that was inserted, and where it went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InsertedRule {
+    /// The rule as written.
+    pub rule: Rule,
+    /// Its vectors.
+    pub translated: TranslatedRule,
+    /// The node that holds it.
+    pub node: usize,
+    /// Whether inserting it committed that node (false: it joined an existing node).
+    pub committed: bool,
+    /// The later rule that replaced it ([`Contradictions::LaterWins`]), if any.
+    pub superseded_by: Option<RuleRef>,
+}
+
+/// A rule contradicting an earlier rule or a node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Contradiction {
+    /// The later rule (the one being inserted).
+    pub rule: RuleRef,
+    /// Its reward.
+    pub reward: f32,
+    /// The earlier rule with the same antecedent and consequent, and its reward; `None` when
+    /// the contradicted node holds no such rule (its value was learned, or the rules were
+    /// inserted without a record).
+    pub earlier: Option<(RuleRef, f32)>,
+    /// The node (index) holding the earlier knowledge.
+    pub node: usize,
+    /// The node's first reward weight (its Q under the literal read-out) at that moment.
+    pub node_reward: f32,
+}
+
+impl fmt::Display for Contradiction {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.earlier {
+            Some((earlier, p)) => write!(
+                f,
+                "rule {} contradicts rule {earlier}: same antecedent and consequent, REWARD {} against {} (node N{})",
+                self.rule,
+                self.reward,
+                p,
+                self.node + 1
+            ),
+            None => write!(
+                f,
+                "rule {} contradicts node N{}: same antecedent and consequent, REWARD {} against the node's {} (the node holds no rule with that value: it was learned)",
+                self.rule,
+                self.node + 1,
+                self.reward,
+                self.node_reward
+            ),
+        }
+    }
+}
+
+fn contradictions_text(list: &[Contradiction]) -> String {
+    let mut s = format!(
+        "{} contradiction{} (rules with the same antecedent and consequent but different rewards); nothing was inserted:",
+        list.len(),
+        if list.len() == 1 { "" } else { "s" }
+    );
+    for c in list {
+        s.push_str("\n  ");
+        s.push_str(&c.to_string());
+    }
+    s
+}
+
+/// Why an insertion was refused. A refused insertion changes nothing.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum InsertError {
+    /// Rules contradict earlier rules or nodes ([`Contradictions::Refuse`]).
+    #[error("{}", contradictions_text(.0))]
+    Contradictions(Vec<Contradiction>),
+    /// A rule does not fit the schema.
+    #[error("rule {rule}: {error}")]
+    Translate {
+        /// The rule.
+        rule: RuleRef,
+        /// Why.
+        error: TranslateError,
+    },
+    /// The schema does not fit the network.
+    #[error(transparent)]
+    Schema(#[from] SchemaMismatch),
+    /// A network error.
+    #[error(transparent)]
+    Art(#[from] ArtError),
+}
+
+/// What an insertion did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InsertReport {
+    /// The rules given, in order, each with its node.
+    pub inserted: Vec<InsertedRule>,
+    /// Nodes committed.
+    pub committed: usize,
+    /// Contradictions resolved in favour of the later rule ([`Contradictions::LaterWins`]).
+    pub superseded: Vec<Contradiction>,
+}
+
+/// The record of the rules inserted into one network (the node → rules map). Kept by
+/// [`TdFalcon`] for the refinement report, and used to name the earlier rule of a
+/// contradiction.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RuleBase {
+    entries: Vec<InsertedRule>,
+}
+
+const ALL_ONES: [f32; 3] = [1.0; 3];
+
+fn rule_vigilance() -> SearchOptions<'static> {
+    SearchOptions {
+        vigilance: Some(&ALL_ONES),
+        in_choice: None,
+    }
+}
+
+/// The earlier knowledge a translated rule contradicts: (node, index of the earlier entry).
+fn find_contradiction(
+    network: &FusionArt,
+    entries: &[InsertedRule],
+    t: &TranslatedRule,
+) -> Result<Option<(usize, Option<usize>)>, ArtError> {
+    let same = |e: &InsertedRule| {
+        e.superseded_by.is_none()
+            && e.translated.state == t.state
+            && e.translated.action == t.action
+    };
+    if let Some(i) = entries
+        .iter()
+        .position(|e| same(e) && e.translated.reward != t.reward)
+    {
+        return Ok(entries.get(i).map(|e| (e.node, Some(i))));
+    }
+    for j in 0..network.node_count() {
+        if network.weights(j, STATE)? == t.state
+            && network.weights(j, ACTION)? == t.action
+            && network.weights(j, REWARD)? != t.reward
+        {
+            return Ok(Some((j, None)));
+        }
+    }
+    Ok(None)
+}
+
+impl RuleBase {
+    /// An empty record.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Every rule inserted so far, in order of insertion.
+    pub fn entries(&self) -> &[InsertedRule] {
+        &self.entries
+    }
+
+    /// The rules held by a node.
+    pub fn rules_of(&self, node: usize) -> impl Iterator<Item = &InsertedRule> {
+        self.entries.iter().filter(move |e| e.node == node)
+    }
+
+    /// Number of rules recorded.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether no rule was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Forget every record (the network keeps its nodes).
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+
+    /// Insert `rules` into `network` at vigilance 1 and record them. The whole set is
+    /// checked first: on any error neither the network nor the record changes.
+    pub fn insert(
+        &mut self,
+        network: &mut FusionArt,
+        schema: &Schema,
+        rules: &[Rule],
+        options: &InsertOptions,
+    ) -> Result<InsertReport, InsertError> {
+        check_fit(schema, network)?;
+        let translated = rules
+            .iter()
+            .map(|r| {
+                r.translate_with(schema, &options.translation)
+                    .map_err(|error| InsertError::Translate {
+                        rule: r.reference(),
+                        error,
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut net = network.clone();
+        let mut entries = self.entries.clone();
+        let first_new = entries.len();
+        let mut refused = Vec::new();
+        let mut superseded = Vec::new();
+        let mut committed = 0;
+        for (rule, t) in rules.iter().zip(translated) {
+            if let Some((node, earlier)) = find_contradiction(&net, &entries, &t)? {
+                let node_reward = net.weight(node, REWARD, 0)?;
+                let contradiction = Contradiction {
+                    rule: rule.reference(),
+                    reward: t.reward[0],
+                    earlier: earlier
+                        .and_then(|i| entries.get(i))
+                        .map(|e| (e.rule.reference(), e.translated.reward[0])),
+                    node,
+                    node_reward,
+                };
+                if options.contradictions == Contradictions::Refuse {
+                    refused.push(contradiction);
+                    continue;
+                }
+                superseded.push(contradiction);
+                for e in entries.iter_mut().filter(|e| {
+                    e.superseded_by.is_none()
+                        && e.translated.state == t.state
+                        && e.translated.action == t.action
+                }) {
+                    e.superseded_by = Some(rule.reference());
+                }
+                if net.weights(node, STATE)? == t.state && net.weights(node, ACTION)? == t.action {
+                    let old_reward = net.weights(node, REWARD)?;
+                    net.overwrite(node, REWARD, &t.reward)?;
+                    // More specific rules this node had absorbed, still carrying the old
+                    // value, keep it in nodes of their own.
+                    for e in entries.iter_mut().filter(|e| {
+                        e.node == node
+                            && e.superseded_by.is_none()
+                            && e.translated.reward[..] == old_reward[..]
+                    }) {
+                        let p = net.present(&e.translated.input(), &rule_vigilance())?;
+                        committed += usize::from(p.committed);
+                        e.node = p.node;
+                    }
+                    entries.push(InsertedRule {
+                        rule: rule.clone(),
+                        translated: t,
+                        node,
+                        committed: false,
+                        superseded_by: None,
+                    });
+                    continue;
+                }
+            }
+            let p = net.present(&t.input(), &rule_vigilance())?;
+            committed += usize::from(p.committed);
+            entries.push(InsertedRule {
+                rule: rule.clone(),
+                translated: t,
+                node: p.node,
+                committed: p.committed,
+                superseded_by: None,
+            });
+        }
+        if !refused.is_empty() {
+            return Err(InsertError::Contradictions(refused));
+        }
+        *network = net;
+        self.entries = entries;
+        Ok(InsertReport {
+            inserted: self.entries.get(first_new..).unwrap_or_default().to_vec(),
+            committed,
+            superseded,
+        })
+    }
+}
+
+/// Insert `rules` into a network at vigilance 1 (see the [module docs](self)), without a
+/// record of earlier insertions: contradictions are found within `rules` and against the
+/// network's nodes. Use [`RuleBase::insert`] or [`TdFalcon::insert_rules`] to keep the record.
+pub fn insert_rules(
+    network: &mut FusionArt,
+    schema: &Schema,
+    rules: &[Rule],
+    options: &InsertOptions,
+) -> Result<InsertReport, InsertError> {
+    RuleBase::new().insert(network, schema, rules, options)
+}
+
+impl TdFalcon {
+    /// Insert rules into the agent's network and record them in its [`RuleBase`] (for
+    /// contradictions with later insertions and for the refinement report). Works before
+    /// learning or at any point during it; a refused insertion changes nothing.
+    pub fn insert_rules(
+        &mut self,
+        schema: &Schema,
+        rules: &[Rule],
+        options: &InsertOptions,
+    ) -> Result<InsertReport, InsertError> {
+        let mut base = std::mem::take(self.rule_base_mut());
+        let result = base.insert(self.network_mut(), schema, rules, options);
+        *self.rule_base_mut() = base;
+        result
+    }
+}
