@@ -8,6 +8,9 @@
 //! terminal_update = "direct"
 //! state = { vigilance = 0.2 }
 //!
+//! [rules]                     # how rules are translated and inserted (InsertOptions)
+//! translation = { not_equal_margin = 0.5 }
+//!
 //! [minefield]                 # any field of MinefieldConfig
 //! mines = 10
 //!
@@ -23,6 +26,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use falcon::agent::{Preset, TdFalconParams};
+use falcon::rules::InsertOptions;
 use minefield::MinefieldConfig;
 use serde::{Deserialize, Serialize};
 
@@ -64,6 +68,8 @@ pub struct Config {
     pub preset: Preset,
     /// The agent's parameters (preset plus overrides).
     pub agent: TdFalconParams,
+    /// How rules are translated and inserted.
+    pub rules: InsertOptions,
     /// The minefield.
     pub minefield: MinefieldConfig,
     /// The experiment settings.
@@ -76,6 +82,7 @@ impl Config {
         Self {
             preset,
             agent: preset.params(),
+            rules: preset_insert_options(preset),
             minefield: MinefieldConfig::default(),
             experiment: ExperimentSettings::default(),
         }
@@ -92,8 +99,10 @@ impl Config {
     pub fn parse(text: &str, preset: Option<Preset>) -> Result<Self> {
         let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow!("{e}"))?;
         for key in table.keys() {
-            if !["preset", "agent", "minefield", "experiment"].contains(&key.as_str()) {
-                bail!("unknown key `{key}` (expected preset, agent, minefield or experiment)");
+            if !["preset", "agent", "rules", "minefield", "experiment"].contains(&key.as_str()) {
+                bail!(
+                    "unknown key `{key}` (expected preset, agent, rules, minefield or experiment)"
+                );
             }
         }
         let file_preset = match table.remove("preset") {
@@ -110,6 +119,13 @@ impl Config {
                 .agent
                 .art_params(18, 5)
                 .map_err(|e| anyhow!("[agent]: {e}"))?;
+        }
+        if let Some(over) = table.remove("rules") {
+            config.rules = merged(&config.rules, over, "rules")?;
+            let m = config.rules.translation.not_equal_margin;
+            if !(0.0..=1.0).contains(&m) {
+                bail!("[rules]: translation.not_equal_margin = {m} must be in [0, 1]");
+            }
         }
         if let Some(over) = table.remove("minefield") {
             config.minefield = merged(&config.minefield, over, "minefield")?;
@@ -130,15 +146,26 @@ impl Config {
         struct Out<'a> {
             preset: &'a str,
             agent: &'a TdFalconParams,
+            rules: &'a InsertOptions,
             minefield: &'a MinefieldConfig,
             experiment: &'a ExperimentSettings,
         }
         Ok(toml::to_string(&Out {
             preset: self.preset.name(),
             agent: &self.agent,
+            rules: &self.rules,
             minefield: &self.minefield,
             experiment: &self.experiment,
         })?)
+    }
+}
+
+/// The rule translation that goes with a preset: the paper's `!= 1 → (0, 1)` for `paper`
+/// and `java-lineage`; the project default is settled in docs/ablation.md.
+pub fn preset_insert_options(preset: Preset) -> InsertOptions {
+    match preset {
+        Preset::Paper | Preset::JavaLineage => InsertOptions::default(),
+        Preset::Default => InsertOptions::default(),
     }
 }
 

@@ -1,4 +1,14 @@
 //! `falcon`: the paper's experiment, training, evaluation, rules, replay and benchmarks.
+//!
+//! Every subcommand is described in `docs/cli.md`. Every failure prints `error: ...` on
+//! standard error and exits with status 1 (2 for bad command-line arguments).
+
+mod bench;
+mod common;
+mod eval;
+mod replay;
+mod rules_cmd;
+mod train;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,6 +34,17 @@ struct Cli {
 enum Command {
     /// Run the paper's experiment: five rule-initialisation schemes on the minefield.
     Experiment(ExperimentArgs),
+    /// Train one agent on the minefield (optionally with rules) and save it.
+    Train(train::TrainArgs),
+    /// Evaluate a saved agent's greedy policy, without learning.
+    Eval(eval::EvalArgs),
+    /// Check rule files, extract an agent's network as rules, report their refinement.
+    #[command(subcommand)]
+    Rules(rules_cmd::RulesCommand),
+    /// Replay one greedy episode of a saved agent, as text frames or an HTML page.
+    Replay(replay::ReplayArgs),
+    /// Time action selection, learning, environment steps and trials; report memory.
+    Bench(bench::BenchArgs),
 }
 
 #[derive(Args)]
@@ -86,7 +107,7 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     }
     let spec = ExperimentSpec {
         agent: config.agent.clone(),
-        insert: Default::default(),
+        insert: config.rules,
         minefield: config.minefield.clone(),
         schemes,
         runs: e.runs,
@@ -133,6 +154,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Experiment(args) => experiment(args),
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Rules(command) => rules_cmd::run(command),
+        Command::Replay(args) => replay::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

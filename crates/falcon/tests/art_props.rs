@@ -119,7 +119,7 @@ proptest! {
                 prop_assert_eq!(tj.to_bits(), reference.choice(j, &rinput, &gammas).to_bits());
             }
             // Best match under fixed vigilances: same winner, same value.
-            let opts = SearchOptions { vigilance: Some(&case.vigilance), in_choice: None };
+            let opts = SearchOptions { vigilance: Some(&case.vigilance), ..SearchOptions::default() };
             let fast = net.best_match(&input, &opts).unwrap().map(|w| (w.node, w.choice.to_bits()));
             let slow = reference.best_match(&rinput, &gammas, &case.vigilance).map(|(j, t)| (j, t.to_bits()));
             prop_assert_eq!(fast, slow);
@@ -177,7 +177,7 @@ proptest! {
             // At vigilance 1 on every channel some node qualifies, and the input w_j is at
             // least as general as it (w_j ≤ its weights element-wise, so m = 1 everywhere).
             let ones = vec![1.0; net.channel_count()];
-            let opts = SearchOptions { vigilance: Some(&ones), in_choice: None };
+            let opts = SearchOptions { vigilance: Some(&ones), ..SearchOptions::default() };
             let winner = net.best_match(&input, &opts).unwrap().unwrap();
             for (k, wk) in w.iter().enumerate() {
                 let other = net.weights(winner.node, k).unwrap();

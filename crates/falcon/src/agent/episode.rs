@@ -78,6 +78,7 @@ pub fn run_episode<E: Environment>(
                 terminated: step.terminated,
                 next_action: next.map(|(a, _)| a),
             })?;
+            agent.end_step();
         }
         on_step(StepRecord {
             state: std::mem::take(&mut state),

@@ -1,12 +1,14 @@
 //! TD-FALCON: reinforcement learning over a three-channel fusion ART network (SPEC section 2).
 
 pub mod episode;
+pub mod file;
 pub mod params;
 pub mod td_falcon;
 
 pub use episode::{Episode, Mode, StepRecord, run_episode};
+pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
-    AgentParamError, ChannelSettings, Exploration, MismatchLearning, Preset, QReadout, QUpdate,
+    AgentParamError, ChannelSettings, DecayUnit, Exploration, MismatchLearning, Preset, QReadout, QUpdate,
     RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
 };
 pub use td_falcon::{

@@ -110,6 +110,17 @@ pub enum Exploration {
     EpsilonOverActions,
 }
 
+/// When ε decreases by `epsilon_decay`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DecayUnit {
+    /// After every trial (SPEC 2.2's reading of the paper).
+    #[default]
+    Trial,
+    /// After every learning step (the paper does not say which; a variation point of ours).
+    Step,
+}
+
 /// All of TD-FALCON's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -151,12 +162,22 @@ pub struct TdFalconParams {
     pub performance_vigilance_action: f32,
     /// Performance vigilance on the reward channel (0.5: only nodes predicting success count).
     pub performance_vigilance_reward: f32,
+    /// Least coverage `|S ∧ w| / |w|` of a node's state template for it to answer in action
+    /// selection and `max Q(s')` (a variation point of ours, docs/ablation.md): 0 is the
+    /// paper (any node may answer, however little of its box the state lies in); 1 lets a
+    /// node answer only for states inside its box, so a rule answers only where its
+    /// conditions hold.
+    #[serde(default)]
+    pub performance_coverage: f32,
     /// ε at the first trial.
     pub epsilon_start: f32,
     /// ε decreases by this after every trial.
     pub epsilon_decay: f32,
     /// ε never goes below this.
     pub epsilon_floor: f32,
+    /// Whether ε decays after every trial or after every step.
+    #[serde(default)]
+    pub epsilon_decay_unit: DecayUnit,
     /// The form of ε-greedy.
     pub exploration: Exploration,
 }
@@ -245,9 +266,11 @@ impl TdFalconParams {
             performance_vigilance_state: None,
             performance_vigilance_action: 0.0,
             performance_vigilance_reward: 0.0,
+            performance_coverage: 0.0,
             epsilon_start: 0.5,
             epsilon_decay: 0.0005,
             epsilon_floor: 0.005,
+            epsilon_decay_unit: DecayUnit::Trial,
             exploration: Exploration::Epsilon,
         }
     }

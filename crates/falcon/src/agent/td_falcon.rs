@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::params::{
-    AgentParamError, Exploration, MismatchLearning, QReadout, QUpdate, RewardLearning, Selection,
+    AgentParamError, DecayUnit, Exploration, MismatchLearning, QReadout, QUpdate, RewardLearning, Selection,
     TdAlgorithm, TdFalconParams, TerminalUpdate,
 };
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions};
@@ -228,9 +228,23 @@ impl TdFalcon {
         self.selections.get(node).copied().unwrap_or(0)
     }
 
-    /// End a trial: ε decreases linearly, never below its floor.
+    /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.
     pub fn end_trial(&mut self) {
         self.trials += 1;
+        if self.params.epsilon_decay_unit == DecayUnit::Trial {
+            self.decay_epsilon();
+        }
+    }
+
+    /// End a learning step; ε decreases when it decays per step.
+    pub fn end_step(&mut self) {
+        if self.params.epsilon_decay_unit == DecayUnit::Step {
+            self.decay_epsilon();
+        }
+    }
+
+    /// Decrease ε by its decay, never below its floor.
+    pub fn decay_epsilon(&mut self) {
         self.epsilon = (self.epsilon - self.params.epsilon_decay).max(self.params.epsilon_floor);
     }
 
@@ -285,7 +299,7 @@ impl TdFalcon {
         let zero = [0.0; 3];
         let options = SearchOptions {
             vigilance: Some(&zero),
-            in_choice: None,
+            ..SearchOptions::default()
         };
         match self
             .network
@@ -297,12 +311,15 @@ impl TdFalcon {
     }
 
     /// `Q(s, a)` of every action in one pass (per-action evaluation): entry `a` holds the
-    /// deciding node and its Q, or `None` when the network is empty.
+    /// deciding node and its Q, or `None` when no node answers (an empty network, or none
+    /// covering the state under `performance_coverage`).
     pub fn q_values(&self, state: &[f32]) -> Result<Vec<Option<(usize, f32)>>, AgentError> {
         let zero = [0.0; 3];
+        let coverage = [self.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&zero),
-            in_choice: None,
+            coverage: Some(&coverage),
+            ..SearchOptions::default()
         };
         let winners =
             self.network
@@ -322,9 +339,11 @@ impl TdFalcon {
         let ones = vec![1.0; self.action_count()];
         let reward = [1.0, 0.0];
         let vigilance = self.params.performance_vigilance();
+        let coverage = [self.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
-            in_choice: None,
+            coverage: Some(&coverage),
+            ..SearchOptions::default()
         };
         let winner = self
             .network
@@ -511,8 +530,8 @@ impl TdFalcon {
         let input = [Some(state), Some(a), Some(&r[..])];
         let in_choice = [true, true, self.params.reward_in_learning_choice];
         let options = SearchOptions {
-            vigilance: None,
             in_choice: Some(&in_choice),
+            ..SearchOptions::default()
         };
         let search = self.network.search(&input, &options)?;
         let mismatch = search.perfect_mismatch;

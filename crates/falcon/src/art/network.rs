@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
-use super::store::{LANES, WeightStore, add_choice_term, best_lane, require_match, scan};
+use super::store::{
+    LANES, WeightStore, add_choice_term, best_lane, require_coverage, require_match, scan,
+};
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
 /// to the choice and is not matched).
@@ -102,6 +104,11 @@ pub struct SearchOptions<'a> {
     /// Which channels count in the choice function; a present channel left out here is still
     /// matched against its vigilance. `None`: every present channel.
     pub in_choice: Option<&'a [bool]>,
+    /// Queries only ([`FusionArt::best_match`], [`FusionArt::evaluate_one_hot`]): per channel,
+    /// the least coverage `|x ∧ w| / |w|` a node needs, i.e. how much of the node's template
+    /// (for a rule: of its conditions) the input must satisfy; 1 means the input lies inside
+    /// the node's box. `None` or 0: no requirement (the paper).
+    pub coverage: Option<&'a [f32]>,
 }
 
 /// A reset during a search: `node` failed the vigilance of `channel`; match tracking then set
@@ -315,6 +322,20 @@ impl FusionArt {
                 return Err(ArtError::Vigilance { channel, value });
             }
         }
+        if let Some(c) = options.coverage {
+            if c.len() != n {
+                return Err(ArtError::OptionLength {
+                    what: "coverage",
+                    expected: n,
+                    got: c.len(),
+                });
+            }
+            if let Some((channel, &value)) =
+                c.iter().enumerate().find(|(_, v)| !(0.0..=1.0).contains(*v))
+            {
+                return Err(ArtError::Vigilance { channel, value });
+            }
+        }
         if let Some(c) = options.in_choice
             && c.len() != n
         {
@@ -420,6 +441,7 @@ impl FusionArt {
         self.check_options(options)?;
         let gammas = self.choice_weights(input, options.in_choice);
         let vigilance = self.vigilances(options);
+        let coverage = self.coverages(options);
         let input_norms: Vec<f32> = input
             .iter()
             .map(|x| x.map_or(0.0, |x| x.iter().sum()))
@@ -443,6 +465,7 @@ impl FusionArt {
                         add_choice_term(&mut t, gammas[k], c.alpha, o, view.norms(k));
                     }
                     require_match(&mut ok, o, input_norms[k], vigilance[k]);
+                    require_coverage(&mut ok, o, view.norms(k), coverage[k]);
                 }
                 let first = view.block * LANES;
                 if let Some((l, choice)) = best_lane(&t, &ok, n - first, best.map(|b| b.choice)) {
@@ -478,6 +501,7 @@ impl FusionArt {
         let use_one_hot = options.in_choice.is_none_or(|m| m[channel]);
         let gammas = self.choice_weights(&rest, options.in_choice);
         let vigilance = self.vigilances(options);
+        let coverage = self.coverages(options);
         let input_norms: Vec<f32> = rest
             .iter()
             .map(|x| x.map_or(0.0, |x| x.iter().sum()))
@@ -500,6 +524,7 @@ impl FusionArt {
                     terms[k] = [0.0; LANES];
                     add_choice_term(&mut terms[k], gammas[k], c.alpha, o, view.norms(k));
                     require_match(&mut ok, o, input_norms[k], vigilance[k]);
+                    require_coverage(&mut ok, o, view.norms(k), coverage[k]);
                 }
                 // Sum in channel order, as the generic choice does: channels before `channel`,
                 // then its term, then the channels after it.
@@ -526,6 +551,7 @@ impl FusionArt {
                     // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
                     let mut ok_a = ok;
                     require_match(&mut ok_a, row, 1.0, vigilance[channel]);
+                    require_coverage(&mut ok_a, row, norms, coverage[channel]);
                     if let Some((l, choice)) =
                         best_lane(&t, &ok_a, n - first, best_a.map(|b| b.choice))
                     {
@@ -538,6 +564,13 @@ impl FusionArt {
             },
         );
         Ok(best)
+    }
+
+    fn coverages(&self, options: &SearchOptions<'_>) -> Vec<f32> {
+        match options.coverage {
+            Some(c) => c.to_vec(),
+            None => vec![0.0; self.channel_count()],
+        }
     }
 
     fn vigilances(&self, options: &SearchOptions<'_>) -> Vec<f32> {

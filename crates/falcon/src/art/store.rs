@@ -282,6 +282,17 @@ pub fn require_match(ok: &mut [bool; LANES], overlaps: &[f32; LANES], input_norm
     }
 }
 
+/// Clear the lanes of `ok` whose coverage `o / |w|` (the share of the node's template that the
+/// input satisfies) is below `rho`. A node with `|w| = 0` covers everything.
+#[inline(always)]
+pub fn require_coverage(ok: &mut [bool; LANES], overlaps: &[f32; LANES], norms: &[f32; LANES], rho: f32) {
+    if rho > 0.0 {
+        for l in 0..LANES {
+            ok[l] &= norms[l] == 0.0 || overlaps[l] / norms[l] >= rho;
+        }
+    }
+}
+
 /// The lowest lane with the largest `t` among lanes that are `ok` and below `valid`, if its
 /// value beats `current` (strictly, so earlier blocks win ties).
 #[inline(always)]

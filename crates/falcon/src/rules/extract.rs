@@ -156,8 +156,14 @@ fn numeric_condition(
     } else {
         (Test::Within { low: a, high: b }, a_ok && b_ok)
     };
-    if !ok {
-        notes.push(format!("{name}: a bound is not written exactly"));
+    if !ok && options.exact {
+        notes.push(format!(
+            "{name}: the weights {} cannot be written exactly (no f32 b gives 1 − b = {} exactly); the nearest bound is written",
+            fmt_weights(&[w0, w1]),
+            w1
+        ));
+    } else if !ok {
+        notes.push(format!("{name}: rounded to {} decimals", options.decimals));
     }
     Some(test)
 }
@@ -221,7 +227,10 @@ fn consequent(
             }
             let (v, ok) = pick(w0, |x| x == w0, options);
             if !ok {
-                notes.push(format!("{}: the value is not written exactly", attr.name));
+                notes.push(format!(
+                    "{}: rounded to {} decimals",
+                    attr.name, options.decimals
+                ));
             }
             Value::Number(v)
         }
@@ -295,7 +304,7 @@ pub fn extract_node(
     let reward_factor = if r1 == 1.0 - r0 {
         let (p, ok) = pick(r0, |x| x == r0, options);
         if !ok {
-            notes.push("REWARD is not written exactly".into());
+            notes.push(format!("REWARD: rounded to {} decimals", options.decimals));
         }
         p
     } else {
@@ -340,6 +349,7 @@ pub fn extract_network(
     schema: &Schema,
     options: &ExtractOptions,
 ) -> Result<Vec<ExtractedRule>, ExtractError> {
+    check_fit(schema, network)?;
     (0..network.node_count())
         .map(|j| extract_node(network, schema, j, options))
         .collect()
@@ -373,5 +383,59 @@ impl TdFalcon {
             ..ExtractOptions::default()
         };
         extract_network(self.network(), schema, &options)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pick_prefers_short_decimals_that_give_the_weight_back() {
+        let options = ExtractOptions::default();
+        // The upper bound of `<= 0.3`: 1 − 0.3 is rounded in f32, yet "0.3" gives it back.
+        let w1 = 1.0f32 - 0.3;
+        assert_eq!(pick(1.0 - w1, |x| 1.0 - x == w1, &options), (0.3, true));
+        assert_eq!(pick(0.5, |x| x == 0.5, &options), (0.5, true));
+        // No short decimal: every digit.
+        let v = 0.123_456_79f32;
+        assert_eq!(pick(v, |x| x == v, &options), (v, true));
+        // Rounding on request.
+        let rounded = ExtractOptions {
+            exact: false,
+            ..options
+        };
+        assert_eq!(pick(v, |x| x == v, &rounded), (0.123, false));
+    }
+
+    #[test]
+    fn categorical_patterns() {
+        let attr = Attribute {
+            name: "B".into(),
+            role: Role::State,
+            kind: Kind::Categorical(vec!["X".into(), "Y".into(), "Z".into()]),
+            offset: 0,
+        };
+        let values = ["X".to_string(), "Y".into(), "Z".into()];
+        let mut notes = Vec::new();
+        let mut test = |w: &[f32]| categorical_condition(&attr, &values, w, &mut notes);
+        assert_eq!(test(&[0.0, 0.0, 0.0]), None);
+        assert_eq!(
+            test(&[0.0, 1.0, 0.0]),
+            Some(Test::Is(Value::Category("Y".into())))
+        );
+        assert_eq!(
+            test(&[1.0, 0.0, 1.0]),
+            Some(Test::IsNot(Value::Category("Y".into())))
+        );
+        assert_eq!(
+            test(&[1.0, 1.0, 1.0]),
+            Some(Test::OneOf(vec!["X".into(), "Y".into(), "Z".into()]))
+        );
+        assert_eq!(
+            test(&[0.2, 0.7, 0.0]),
+            Some(Test::Is(Value::Category("Y".into())))
+        );
+        assert_eq!(notes.len(), 1);
     }
 }

@@ -143,7 +143,7 @@ pub enum InsertError {
         /// The rule.
         rule: RuleRef,
         /// Why.
-        error: TranslateError,
+        error: Box<TranslateError>,
     },
     /// The schema does not fit the network.
     #[error(transparent)]
@@ -177,7 +177,7 @@ const ALL_ONES: [f32; 3] = [1.0; 3];
 fn rule_vigilance() -> SearchOptions<'static> {
     SearchOptions {
         vigilance: Some(&ALL_ONES),
-        in_choice: None,
+        ..SearchOptions::default()
     }
 }
 
@@ -256,7 +256,7 @@ impl RuleBase {
                 r.translate_with(schema, &options.translation)
                     .map_err(|error| InsertError::Translate {
                         rule: r.reference(),
-                        error,
+                        error: Box::new(error),
                     })
             })
             .collect::<Result<Vec<_>, _>>()?;

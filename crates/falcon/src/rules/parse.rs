@@ -440,6 +440,7 @@ struct RawRule {
 }
 
 struct LineParser<'t, 's> {
+    schema: &'t Schema,
     tokens: &'t [Token<'s>],
     pos: usize,
     /// Byte length of the line (where "end of line" errors point).
@@ -499,6 +500,24 @@ impl<'t, 's> LineParser<'t, 's> {
         }
     }
 
+    /// When `attribute = before` is followed by the word at the cursor and the two words
+    /// joined are a value of the attribute (`Diagonal Right`), say so.
+    fn joined_hint(&self, attribute: &str, before: &Value, mut e: LineError) -> LineError {
+        if let (Value::Category(v), Some(Tok::Word(w))) = (before, self.peek().map(|t| t.tok)) {
+            let joined = format!("{v}{w}");
+            if self
+                .schema
+                .attribute(attribute)
+                .is_some_and(|a| a.value_index(&joined).is_some())
+            {
+                e.help = Some(format!(
+                    "did you mean `{joined}`? (value names have no spaces)"
+                ));
+            }
+        }
+        e
+    }
+
     fn word(&mut self, what: &str, line: &str) -> Result<(&'s str, Span), LineError> {
         match self.peek() {
             Some(Token {
@@ -536,17 +555,23 @@ impl<'t, 's> LineParser<'t, 's> {
         }
     }
 
-    fn value(&mut self, line: &str) -> Result<(Value, Span), LineError> {
+    /// A value (a number or a name). `THEN`, `AND` and `REWARD` are not taken as values, so
+    /// that a forgotten value is reported where it is missing.
+    fn value(&mut self, what: &str, line: &str) -> Result<(Value, Span), LineError> {
         match self.peek().map(|t| t.tok) {
             Some(Tok::Number(_)) => {
-                let (v, span) = self.number("a value", line)?;
+                let (v, span) = self.number(what, line)?;
                 Ok((Value::Number(v), span))
             }
-            Some(Tok::Word(_)) => {
-                let (w, span) = self.word("a value", line)?;
+            Some(tok @ Tok::Word(_))
+                if !["THEN", "AND", "REWARD"]
+                    .iter()
+                    .any(|k| is_keyword(&tok, k)) =>
+            {
+                let (w, span) = self.word(what, line)?;
                 Ok((Value::Category(w.to_string()), span))
             }
-            _ => Err(self.expected("a value", line)),
+            _ => Err(self.expected(what, line)),
         }
     }
 
@@ -567,12 +592,12 @@ impl<'t, 's> LineParser<'t, 's> {
         let (test, values) = match op_token.map(|t| t.tok) {
             Some(Tok::Eq) => {
                 self.bump();
-                let (v, span) = self.value(line)?;
+                let (v, span) = self.value("a value after `=`", line)?;
                 (Test::Is(v), vec![span])
             }
             Some(Tok::Ne) => {
                 self.bump();
-                let (v, span) = self.value(line)?;
+                let (v, span) = self.value("a value after `!=`", line)?;
                 (Test::IsNot(v), vec![span])
             }
             Some(Tok::Le) => {
@@ -659,7 +684,7 @@ impl<'t, 's> LineParser<'t, 's> {
         if self.peek().is_some_and(|t| t.tok == Tok::Eq) {
             self.bump();
         }
-        let (value, value_span) = self.value(line)?;
+        let (value, value_span) = self.value(&format!("a value for `{attribute}`"), line)?;
         Ok(RawConsequent {
             attribute: attribute.to_string(),
             attribute_span,
@@ -699,6 +724,24 @@ impl<'t, 's> LineParser<'t, 's> {
                 }
             }
         }
+        if label.is_none()
+            && let (
+                Some(Token {
+                    tok: Tok::Word(w), ..
+                }),
+                Some(second),
+            ) = (self.peek(), self.peek_at(1))
+            && is_keyword(&second.tok, "IF")
+            && !is_keyword(&Tok::Word(w), "IF")
+        {
+            return Err(LineError {
+                kind: RuleErrorKind::Syntax,
+                message: format!("expected `:` after the label `{w}`, found `IF`"),
+                start: second.start,
+                end: second.end,
+                help: None,
+            });
+        }
         if !self.at_keyword("IF") {
             let what = if label.is_none() {
                 "`IF` (or a label followed by `:`)"
@@ -713,13 +756,23 @@ impl<'t, 's> LineParser<'t, 's> {
             self.bump();
         } else {
             loop {
-                conditions.push(self.condition(line)?);
+                let c = self.condition(line)?;
+                let before = match &c.test {
+                    Test::Is(v) | Test::IsNot(v) => Some(v.clone()),
+                    _ => None,
+                };
+                let attribute = c.attribute.clone();
+                conditions.push(c);
                 if self.at_keyword("AND") {
                     self.bump();
                 } else if self.at_keyword("THEN") {
                     break;
                 } else {
-                    return Err(self.expected("`AND` or `THEN`", line));
+                    let e = self.expected("`AND` or `THEN`", line);
+                    return Err(match before {
+                        Some(v) => self.joined_hint(&attribute, &v, e),
+                        None => e,
+                    });
                 }
             }
         }
@@ -743,12 +796,14 @@ impl<'t, 's> LineParser<'t, 's> {
             reward = Some(self.reward_value(line)?);
         }
         if self.peek().is_some() {
-            let what = if reward.is_some() {
-                "the end of the rule"
-            } else {
-                "`AND`, `REWARD` or the end of the rule"
-            };
-            return Err(self.expected(what, line));
+            if reward.is_some() {
+                return Err(self.expected("the end of the rule", line));
+            }
+            let e = self.expected("`AND`, `REWARD` or the end of the rule", line);
+            return Err(match consequents.last() {
+                Some(c) => self.joined_hint(&c.attribute, &c.value, e),
+                None => e,
+            });
         }
         Ok(RawRule {
             label,
@@ -913,6 +968,7 @@ pub fn parse_rules(
             continue;
         }
         let mut parser = LineParser {
+            schema,
             tokens: &tokens,
             pos: 0,
             len: code.trim_end().len(),

@@ -285,9 +285,14 @@ pub(crate) fn lookup<'s>(
     }
 }
 
+/// `-0` is read as `0`, so that no negative zero reaches the weights.
+fn positive_zero(v: f32) -> f32 {
+    if v == 0.0 { 0.0 } else { v }
+}
+
 fn unit(attribute: &str, v: f32, part: Part) -> Result<f32, Fault> {
     if (0.0..=1.0).contains(&v) {
-        Ok(v)
+        Ok(positive_zero(v))
     } else {
         Err((
             TranslateError::OutOfRange {
@@ -347,7 +352,8 @@ pub(crate) fn check_condition<'s>(
         (Kind::Numeric, Test::IsNot(Value::Number(v))) => {
             let v = unit(name, *v, Part::Value(0))?;
             if v == 1.0 {
-                Slot::Pair(0.0, margin)
+                // Exactly `<= 1 − m`, so that extraction can write the slot back.
+                Slot::Pair(0.0, 1.0 - (1.0 - margin))
             } else if v == 0.0 {
                 Slot::Pair(margin, 0.0)
             } else {
@@ -483,6 +489,7 @@ pub(crate) fn check_consequent<'s>(
 /// Check a reward factor.
 pub(crate) fn check_reward(reward: f32) -> Result<[f32; 2], TranslateError> {
     if (0.0..=1.0).contains(&reward) {
+        let reward = positive_zero(reward);
         Ok([reward, 1.0 - reward])
     } else {
         Err(TranslateError::RewardOutOfRange { value: reward })
@@ -531,7 +538,7 @@ impl Rule {
         schema: &Schema,
         options: &TranslateOptions,
     ) -> Result<TranslatedRule, TranslateError> {
-        let margin = options.not_equal_margin;
+        let margin = positive_zero(options.not_equal_margin);
         if !(0.0..=1.0).contains(&margin) {
             return Err(TranslateError::Margin(margin));
         }
