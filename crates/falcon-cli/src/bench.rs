@@ -296,7 +296,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     };
     let want = |name: &str| wanted.iter().any(|w| w == name);
     if cfg!(debug_assertions) {
-        eprintln!("warning: this is a debug build; timings are not representative (build with --release)");
+        eprintln!(
+            "warning: this is a debug build; timings are not representative (build with --release)"
+        );
     }
     let params = load_config(args.preset.as_deref(), None)?.agent;
     let bench = Bench {
@@ -324,7 +326,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         steps_per_trial: None,
     };
     for &nodes in &args.nodes {
-        let direct = random_agent(with_selection(&params, Selection::DirectCodeAccess), nodes, 1)?;
+        let direct = random_agent(
+            with_selection(&params, Selection::DirectCodeAccess),
+            nodes,
+            1,
+        )?;
         if want("select") {
             let t = timing("select", Some(nodes), select(&bench, &direct, &states)?);
             emit(t, args.json)?;

@@ -24,6 +24,8 @@ pub const META_SEED: &str = "seed";
 pub const META_RULES: &str = "rules";
 /// Metadata key: the command line that wrote the file.
 pub const META_COMMAND: &str = "command";
+/// Metadata key: how rules were translated and inserted (`InsertOptions`, compact JSON).
+pub const META_INSERT: &str = "insert_options";
 
 /// Write text to standard output; a closed pipe (e.g. `| head`) is not an error.
 pub fn print(text: &str) -> Result<()> {
@@ -88,6 +90,8 @@ pub struct LoadedAgent {
     pub agent: TdFalcon,
     /// The minefield it was trained on (the default one when the file does not say).
     pub minefield: MinefieldConfig,
+    /// How its rules were inserted (the file's record, else its preset's, else the default).
+    pub insert: InsertOptions,
     /// The file's metadata.
     pub file: AgentFile,
 }
@@ -131,9 +135,23 @@ pub fn load_agent(path: &Path) -> Result<LoadedAgent> {
             config
         }
     };
+    let insert = match file.metadata.get(META_INSERT) {
+        Some(json) => serde_json::from_str(json).with_context(|| {
+            format!(
+                "agent file {}: bad `{META_INSERT}` metadata",
+                path.display()
+            )
+        })?,
+        None => file
+            .metadata
+            .get(META_PRESET)
+            .and_then(|p| Preset::from_name(p))
+            .map_or_else(InsertOptions::default, InsertOptions::for_preset),
+    };
     Ok(LoadedAgent {
         agent,
         minefield,
+        insert,
         file,
     })
 }
@@ -143,15 +161,14 @@ pub fn save_agent(
     path: &Path,
     agent: &TdFalcon,
     minefield: &MinefieldConfig,
+    insert: &InsertOptions,
     extra: &[(&str, String)],
 ) -> Result<()> {
     let mut file = AgentFile::new(agent.clone())
         .with_metadata(META_ENVIRONMENT, "minefield")
         .with_metadata(META_MINEFIELD, serde_json::to_string(minefield)?)
-        .with_metadata(
-            META_COMMAND,
-            std::env::args().collect::<Vec<_>>().join(" "),
-        );
+        .with_metadata(META_INSERT, serde_json::to_string(insert)?)
+        .with_metadata(META_COMMAND, std::env::args().collect::<Vec<_>>().join(" "));
     for (k, v) in extra {
         file = file.with_metadata(*k, v.clone());
     }
@@ -271,16 +288,16 @@ pub fn train(spec: &TrainSpec, from: Option<TdFalcon>) -> Result<Trained> {
         let episode = run_episode(
             &mut agent,
             &mut env,
-            field_seed(spec.seed, 0, start + t),
+            field_seed(spec.seed, 0, start.wrapping_add(t)),
             Mode::Learn,
             |_| {},
         )
-        .with_context(|| format!("trial {}", start + t + 1))?;
+        .with_context(|| format!("trial {}", start.wrapping_add(t).wrapping_add(1)))?;
         all.add(&episode.last_info);
         if t >= window_start {
             last.add(&episode.last_info);
         }
-        if t % 20 == 0 {
+        if t.is_multiple_of(20) {
             bar.set_position(t as u64);
         }
     }

@@ -82,7 +82,7 @@ impl Config {
         Self {
             preset,
             agent: preset.params(),
-            rules: preset_insert_options(preset),
+            rules: InsertOptions::for_preset(preset),
             minefield: MinefieldConfig::default(),
             experiment: ExperimentSettings::default(),
         }
@@ -157,15 +157,6 @@ impl Config {
             minefield: &self.minefield,
             experiment: &self.experiment,
         })?)
-    }
-}
-
-/// The rule translation that goes with a preset: the paper's `!= 1 → (0, 1)` for `paper`
-/// and `java-lineage`; the project default is settled in docs/ablation.md.
-pub fn preset_insert_options(preset: Preset) -> InsertOptions {
-    match preset {
-        Preset::Paper | Preset::JavaLineage => InsertOptions::default(),
-        Preset::Default => InsertOptions::default(),
     }
 }
 

@@ -279,7 +279,7 @@ impl ExperimentSpec {
         let done = AtomicU64::new(0);
         let tick = || {
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if n % 50 == 0 {
+            if n.is_multiple_of(50) {
                 bar.set_position(n);
             }
         };

@@ -144,8 +144,10 @@ fn record(agent: &mut TdFalcon, env: Minefield, seed: u64, name: String) -> Resu
         snapshots: Vec::new(),
     };
     let mut steps = Vec::new();
-    let episode = run_episode(agent, &mut recorder, seed, Mode::Evaluate, |s| steps.push(s))
-        .context("replaying the episode")?;
+    let episode = run_episode(agent, &mut recorder, seed, Mode::Evaluate, |s| {
+        steps.push(s)
+    })
+    .context("replaying the episode")?;
     let env = &recorder.env;
     let mut frames = Vec::with_capacity(recorder.snapshots.len());
     for (i, snap) in recorder.snapshots.iter().enumerate() {
@@ -166,7 +168,9 @@ fn record(agent: &mut TdFalcon, env: Minefield, seed: u64, name: String) -> Resu
             bearing_index: snap.bearing.index(),
             mask: snap.mask,
             q,
-            action: step.and_then(|s| Move::from_index(s.action)).map(Move::name),
+            action: step
+                .and_then(|s| Move::from_index(s.action))
+                .map(Move::name),
             choice: step.map(|s| choice_text(s.choice)),
             reward: step.map(|s| s.reward),
             turned_around: snap.info.turned_around,
@@ -276,12 +280,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
     let loaded = load_agent(&args.agent)?;
     let mut agent = loaded.agent;
     let env = Minefield::new(loaded.minefield)?;
-    let replay = record(
-        &mut agent,
-        env,
-        args.seed,
-        args.agent.display().to_string(),
-    )?;
+    let replay = record(&mut agent, env, args.seed, args.agent.display().to_string())?;
     match &args.html {
         Some(path) => {
             write_atomically(path, html(&replay)?.as_bytes())

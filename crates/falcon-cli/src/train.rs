@@ -5,8 +5,6 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use falcon::rules::InsertOptions;
-
 use crate::common::{
     META_PRESET, META_RULES, META_SEED, TrainSpec, Trained, insert_options, load_agent,
     load_config, percent, print, read_rule_files, save_agent, train,
@@ -68,7 +66,7 @@ impl TrainArgs {
                 (
                     loaded.agent.params().clone(),
                     loaded.minefield,
-                    InsertOptions::default(),
+                    loaded.insert,
                     preset,
                     Some(loaded.agent),
                     defaults,
@@ -169,6 +167,7 @@ pub fn save(
         path,
         &trained.agent,
         &spec.minefield,
+        &spec.insert,
         &[
             (META_PRESET, preset),
             (META_SEED, spec.seed.to_string()),

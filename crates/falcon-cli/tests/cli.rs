@@ -45,7 +45,11 @@ fn fails(cmd: &mut Command) -> String {
         "{cmd:?} should fail\nstdout:\n{}",
         String::from_utf8_lossy(&out.stdout)
     );
-    assert_ne!(out.status.code(), Some(101), "a panic's exit code: {stderr}");
+    assert_ne!(
+        out.status.code(),
+        Some(101),
+        "a panic's exit code: {stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(stderr.contains("error"), "no error message: {stderr}");
     stderr
@@ -67,6 +71,19 @@ fn trained(dir: &TempDir, name: &str, trials: usize) -> PathBuf {
         .arg("--save")
         .arg(&path));
     path
+}
+
+#[test]
+fn help_lists_every_subcommand() {
+    let mut assert = falcon().arg("--help").assert().success();
+    for sub in ["experiment", "train", "eval", "rules", "replay", "bench"] {
+        assert = assert.stdout(predicate::str::contains(sub));
+    }
+    falcon()
+        .args(["rules", "--help"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("check").and(predicate::str::contains("refine")));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -126,7 +143,9 @@ fn experiment_writes_its_outputs_identically_on_one_and_two_threads() {
         .arg(p1())
         .arg("--save")
         .arg(&agent));
-    let nodes = json_file(&agent)["agent"]["network"]["nodes"].as_u64().unwrap();
+    let nodes = json_file(&agent)["agent"]["network"]["nodes"]
+        .as_u64()
+        .unwrap();
     assert_eq!(nodes.to_string(), p1_run1[5]);
 }
 
@@ -156,7 +175,10 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
             .arg("--save")
             .arg(&path));
         assert!(out.contains("8 nodes"), "{out}");
-        let eval = ok(falcon().arg("eval").arg(&path).args(["--trials", "5", "--json"]));
+        let eval = ok(falcon()
+            .arg("eval")
+            .arg(&path)
+            .args(["--trials", "5", "--json"]));
         let report: Value = serde_json::from_str(eval.trim()).unwrap();
         assert_eq!(report["nodes"], 8);
         assert_eq!(report["trained_trials"], 0);
@@ -166,7 +188,13 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
     assert_eq!(file["version"], 1);
     assert_eq!(file["metadata"]["environment"], "minefield");
     assert_eq!(file["agent"]["network"]["nodes"], 8);
-    assert_eq!(file["agent"]["rule_base"]["entries"].as_array().unwrap().len(), 8);
+    assert_eq!(
+        file["agent"]["rule_base"]["entries"]
+            .as_array()
+            .unwrap()
+            .len(),
+        8
+    );
     let binary = std::fs::read(dir.path().join("p1.falcon")).unwrap();
     assert_eq!(&binary[..8], b"\x89FALCON\n");
 }
@@ -178,7 +206,10 @@ fn train_save_eval_extract_and_reinsert_give_the_same_network() {
     let summary = ok(falcon().arg("eval").arg(&agent).args(["--trials", "20"]));
     assert!(summary.contains("success rate"), "{summary}");
     assert!(summary.contains("normalized step"), "{summary}");
-    let eval = ok(falcon().arg("eval").arg(&agent).args(["--trials", "20", "--json"]));
+    let eval = ok(falcon()
+        .arg("eval")
+        .arg(&agent)
+        .args(["--trials", "20", "--json"]));
     let report: Value = serde_json::from_str(eval.trim()).unwrap();
     assert_eq!(report["trials"], 20);
     assert!(report["success_rate"].as_f64().unwrap() <= 1.0);
@@ -192,7 +223,10 @@ fn train_save_eval_extract_and_reinsert_give_the_same_network() {
         .arg("-o")
         .arg(&rules));
     assert_eq!(std::fs::read_to_string(&rules).unwrap(), text);
-    assert!(text.lines().nth(1).unwrap().starts_with("N1: IF "), "{text}");
+    assert!(
+        text.lines().nth(1).unwrap().starts_with("N1: IF "),
+        "{text}"
+    );
     let check = ok(falcon().args(["rules", "check"]).arg(&rules));
     assert!(check.contains("OK"), "{check}");
 
@@ -217,7 +251,9 @@ fn continuing_a_saved_agent_is_the_same_as_training_straight_on() {
     let half = trained(&dir, "half.falcon", 30);
     let resumed = dir.path().join("resumed.json");
     ok(falcon()
-        .args(["train", "--trials", "30", "--seed", "2", "--quiet", "--from"])
+        .args([
+            "train", "--trials", "30", "--seed", "2", "--quiet", "--from",
+        ])
         .arg(&half)
         .arg("--save")
         .arg(&resumed));
@@ -238,7 +274,14 @@ fn bad_agent_files_are_clean_errors() {
     for cut in [0, 5, 30, json_bytes.len() / 2, json_bytes.len() - 3] {
         cases.push((format!("cut{cut}.json"), json_bytes[..cut].to_vec(), ""));
     }
-    for cut in [4, 10, 23, 24, binary_bytes.len() / 2, binary_bytes.len() - 1] {
+    for cut in [
+        4,
+        10,
+        23,
+        24,
+        binary_bytes.len() / 2,
+        binary_bytes.len() - 1,
+    ] {
         cases.push((
             format!("cut{cut}.falcon"),
             binary_bytes[..cut].to_vec(),
@@ -255,7 +298,8 @@ fn bad_agent_files_are_clean_errors() {
     let text = String::from_utf8(json_bytes.clone()).unwrap();
     cases.push((
         "v9.json".into(),
-        text.replacen("\"version\": 1", "\"version\": 9", 1).into_bytes(),
+        text.replacen("\"version\": 1", "\"version\": 9", 1)
+            .into_bytes(),
         "version 9",
     ));
     cases.push((
@@ -269,15 +313,27 @@ fn bad_agent_files_are_clean_errors() {
         text.replacen("\"nodes\": ", "\"nodes\": 1", 1).into_bytes(),
         "",
     ));
-    cases.push(("garbage.falcon".into(), b"hello, world".to_vec(), "not a falcon agent file"));
+    cases.push((
+        "garbage.falcon".into(),
+        b"hello, world".to_vec(),
+        "not a falcon agent file",
+    ));
     for (name, bytes, expected) in &cases {
         let path = dir.path().join(name);
         std::fs::write(&path, bytes).unwrap();
-        for sub in [&["eval"][..], &["replay"], &["rules", "extract"], &["rules", "refine"]] {
+        for sub in [
+            &["eval"][..],
+            &["replay"],
+            &["rules", "extract"],
+            &["rules", "refine"],
+        ] {
             let err = fails(falcon().args(sub).arg(&path));
             assert!(err.starts_with("error: agent file"), "{name}: {err}");
             assert!(err.contains(name.as_str()), "{name}: {err}");
-            assert!(err.contains(expected), "{name}: expected `{expected}` in {err}");
+            assert!(
+                err.contains(expected),
+                "{name}: expected `{expected}` in {err}"
+            );
         }
     }
     let err = fails(falcon().arg("eval").arg(dir.path().join("missing.falcon")));
@@ -307,10 +363,11 @@ fn rules_check_accepts_the_papers_sets() {
         assert!(out.contains("OK"), "{out}");
     }
     let out = ok(falcon()
-        .args(["rules", "check", "--verbose"])
+        .args(["rules", "check", "--verbose", "--preset", "paper"])
         .arg(p1())
         .arg(rules_dir().join("n.rules")));
     assert!(out.contains("13 rules in all"), "{out}");
+    // The paper's translation of `FrontSonar != 1`.
     assert!(out.contains("FrontSonar [0 1]"), "{out}");
     assert!(out.contains("action  [0 0 1 0 0]"), "{out}");
     assert!(out.contains("reward  [1 0]"), "{out}");
@@ -340,7 +397,11 @@ fn rules_check_reports_every_error_and_fails() {
         assert!(err.contains("error: 2 errors in"), "{err}");
     }
     // Training refuses the file too, with the same messages.
-    let err = fails(falcon().args(["train", "--trials", "0", "--rules"]).arg(&bad));
+    let err = fails(
+        falcon()
+            .args(["train", "--trials", "0", "--rules"])
+            .arg(&bad),
+    );
     assert!(err.contains("unknown value `Fronts`"), "{err}");
     let err = fails(
         falcon()
@@ -407,7 +468,10 @@ fn rules_refine_reports_on_a_saved_or_a_fresh_agent() {
     let dir = TempDir::new().unwrap();
     let agent = trained(&dir, "a.json", 50);
     let out = ok(falcon().args(["rules", "refine"]).arg(&agent));
-    assert!(out.contains("refinement of 8 inserted rules after 50 trials"), "{out}");
+    assert!(
+        out.contains("refinement of 8 inserted rules after 50 trials"),
+        "{out}"
+    );
     for label in ["P1R1", "P1R8"] {
         assert!(out.contains(label), "{out}");
     }
@@ -420,11 +484,16 @@ fn rules_refine_reports_on_a_saved_or_a_fresh_agent() {
     assert!(rows.iter().all(|r| r["verdict"].is_string()));
 
     let out = ok(falcon()
-        .args(["rules", "refine", "--trials", "30", "--seed", "4", "--quiet"])
+        .args([
+            "rules", "refine", "--trials", "30", "--seed", "4", "--quiet",
+        ])
         .arg("--rules")
         .arg(p1()));
     assert!(out.contains("trained 30 trials"), "{out}");
-    assert!(out.contains("refinement of 8 inserted rules after 30 trials"), "{out}");
+    assert!(
+        out.contains("refinement of 8 inserted rules after 30 trials"),
+        "{out}"
+    );
 
     // An agent without rules has nothing to report.
     let plain = dir.path().join("plain.json");
@@ -467,7 +536,14 @@ fn replay_writes_one_self_contained_html_page() {
         .arg(&page));
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>"));
-    for needle in ["<svg", "id=\"play\"", "id=\"back\"", "id=\"step\"", "sonar", "bearing"] {
+    for needle in [
+        "<svg",
+        "id=\"play\"",
+        "id=\"back\"",
+        "id=\"step\"",
+        "sonar",
+        "bearing",
+    ] {
         assert!(html.contains(needle), "{needle}");
     }
     // Nothing is loaded from elsewhere.
@@ -483,7 +559,10 @@ fn replay_writes_one_self_contained_html_page() {
     assert!(frames[0]["bearing"].is_string());
     assert!(frames[0]["action"].is_string());
     let outcome = data["outcome"].as_str().unwrap();
-    assert!(["success", "mine", "timeout"].contains(&outcome), "{outcome}");
+    assert!(
+        ["success", "mine", "timeout"].contains(&outcome),
+        "{outcome}"
+    );
     assert_eq!(frames.last().unwrap()["outcome"], outcome);
     assert_eq!(data["steps"].as_u64().unwrap() as usize, frames.len() - 1);
 }
@@ -512,7 +591,14 @@ fn bench_json_lines_parse_with_the_expected_names() {
     names.dedup();
     assert_eq!(
         names,
-        ["env_step", "learn", "memory", "select", "select_per_action", "trial"]
+        [
+            "env_step",
+            "learn",
+            "memory",
+            "select",
+            "select_per_action",
+            "trial"
+        ]
     );
     for l in &lines {
         match l["name"].as_str().unwrap() {
@@ -530,7 +616,15 @@ fn bench_json_lines_parse_with_the_expected_names() {
         }
     }
     let table = ok(falcon().args([
-        "bench", "--nodes", "10", "--min-ms", "1", "--repeats", "1", "--only", "select,memory",
+        "bench",
+        "--nodes",
+        "10",
+        "--min-ms",
+        "1",
+        "--repeats",
+        "1",
+        "--only",
+        "select,memory",
     ]));
     assert!(table.contains("select"), "{table}");
     assert!(table.contains("ratio"), "{table}");
@@ -594,10 +688,14 @@ fn bad_config_files_are_clean_errors() {
             let mut cmd = falcon();
             cmd.args([sub, "--trials", "200", "--config"]).arg(&path);
             if sub == "experiment" {
-                cmd.args(["--runs", "1", "--out"]).arg(dir.path().join("out"));
+                cmd.args(["--runs", "1", "--out"])
+                    .arg(dir.path().join("out"));
             }
             let err = fails(&mut cmd);
-            assert!(err.contains(expected), "{name}: expected `{expected}` in {err}");
+            assert!(
+                err.contains(expected),
+                "{name}: expected `{expected}` in {err}"
+            );
         }
     }
     let err = fails(

@@ -13,6 +13,7 @@ struct Case {
     alpha: Vec<f32>,
     beta: Vec<f32>,
     vigilance: Vec<f32>,
+    coverage: Vec<f32>,
     nodes: Vec<Vec<Vec<f32>>>,
     inputs: Vec<Vec<Vec<f32>>>,
 }
@@ -35,17 +36,21 @@ fn case(max_nodes: usize) -> impl Strategy<Value = Case> {
             proptest::collection::vec(0.001f32..1.0, k),
             proptest::collection::vec(prop_oneof![Just(1.0f32), 0.0f32..=1.0], k),
             proptest::collection::vec(unit(), k),
+            proptest::collection::vec(prop_oneof![Just(0.0f32), unit()], k),
             proptest::collection::vec(node.clone(), 0..max_nodes),
             proptest::collection::vec(node, 1..8),
         )
-            .prop_map(|(widths, alpha, beta, vigilance, nodes, inputs)| Case {
-                widths,
-                alpha,
-                beta,
-                vigilance,
-                nodes,
-                inputs,
-            })
+            .prop_map(
+                |(widths, alpha, beta, vigilance, coverage, nodes, inputs)| Case {
+                    widths,
+                    alpha,
+                    beta,
+                    vigilance,
+                    coverage,
+                    nodes,
+                    inputs,
+                },
+            )
     })
 }
 
@@ -119,9 +124,13 @@ proptest! {
                 prop_assert_eq!(tj.to_bits(), reference.choice(j, &rinput, &gammas).to_bits());
             }
             // Best match under fixed vigilances: same winner, same value.
-            let opts = SearchOptions { vigilance: Some(&case.vigilance), ..SearchOptions::default() };
+            let opts = SearchOptions {
+                vigilance: Some(&case.vigilance),
+                coverage: Some(&case.coverage),
+                ..SearchOptions::default()
+            };
             let fast = net.best_match(&input, &opts).unwrap().map(|w| (w.node, w.choice.to_bits()));
-            let slow = reference.best_match(&rinput, &gammas, &case.vigilance).map(|(j, t)| (j, t.to_bits()));
+            let slow = reference.best_match(&rinput, &gammas, &case.vigilance, &case.coverage).map(|(j, t)| (j, t.to_bits()));
             prop_assert_eq!(fast, slow);
             // Resonance search with match tracking: same node, same perfect mismatch, same trace.
             let s = net.search(&input, &SearchOptions::default()).unwrap();
@@ -138,7 +147,7 @@ proptest! {
                 e[a] = 1.0;
                 let mut r = rinput.clone();
                 r[last] = Some(e);
-                let slow = reference.best_match(&r, &gammas, &case.vigilance).map(|(j, t)| (j, t.to_bits()));
+                let slow = reference.best_match(&r, &gammas, &case.vigilance, &case.coverage).map(|(j, t)| (j, t.to_bits()));
                 prop_assert_eq!(w.map(|w| (w.node, w.choice.to_bits())), slow);
             }
         }

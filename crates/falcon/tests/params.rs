@@ -148,7 +148,8 @@ fn bad_inputs_are_errors() {
 
 #[test]
 fn bad_agent_parameters() {
-    let cases: Vec<(&str, Box<dyn Fn(&mut TdFalconParams)>)> = vec![
+    type Setter = Box<dyn Fn(&mut TdFalconParams)>;
+    let cases: Vec<(&str, Setter)> = vec![
         ("learning_rate", Box::new(|p| p.learning_rate = 1.5)),
         ("discount", Box::new(|p| p.discount = -0.1)),
         ("initial_q", Box::new(|p| p.initial_q = f32::NAN)),

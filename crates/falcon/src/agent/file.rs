@@ -44,7 +44,8 @@
 //! ```
 //!
 //! The network's weights are stored per channel, node after node (`nodes × width` values).
-//! Numbers are written so that they read back to the very same `f32`.
+//! Numbers are written so that they read back to the very same `f32`; arrays of numbers are
+//! packed several to a line.
 //!
 //! **Binary** (any other extension, [`Format::Binary`]): a 24-byte header, then the payload.
 //!
@@ -342,7 +343,7 @@ fn encode(agent: &TdFalcon, metadata: &Metadata, format: Format) -> Result<Vec<u
     let falcon = env!("CARGO_PKG_VERSION");
     match format {
         Format::Json => {
-            let mut bytes = serde_json::to_vec_pretty(&Out {
+            let text = serde_json::to_string_pretty(&Out {
                 format: FORMAT_NAME,
                 version: FORMAT_VERSION,
                 falcon,
@@ -350,8 +351,7 @@ fn encode(agent: &TdFalcon, metadata: &Metadata, format: Format) -> Result<Vec<u
                 agent,
             })
             .map_err(|e| FileProblem::Encode(e.to_string()))?;
-            bytes.push(b'\n');
-            Ok(bytes)
+            Ok(pack_number_arrays(&text, 100).into_bytes())
         }
         Format::Binary => {
             let payload = postcard::to_stdvec(&BinaryOut {
@@ -507,7 +507,21 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
     if !(0.0..=1.0).contains(&epsilon) {
         return Err(format!("epsilon {epsilon} is not in [0, 1]"));
     }
+    // Counters that could not be reached by running, and would overflow when counted on.
+    const COUNTER_LIMIT: u64 = 1 << 62;
+    if agent.trials() >= COUNTER_LIMIT {
+        return Err(format!(
+            "trial count {} is out of range (at most 2^62)",
+            agent.trials()
+        ));
+    }
     let nodes = agent.node_count();
+    if let Some(j) = (0..nodes).find(|&j| agent.selection_count(j) >= COUNTER_LIMIT) {
+        return Err(format!(
+            "node {j}'s selection count {} is out of range (at most 2^62)",
+            agent.selection_count(j)
+        ));
+    }
     if let Some(e) = agent.rule_base().entries().iter().find(|e| e.node >= nodes) {
         return Err(format!(
             "rule {} is recorded at node {} but the network has {nodes} nodes",
@@ -516,6 +530,75 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+fn is_number(item: &str) -> bool {
+    !item.is_empty()
+        && item
+            .bytes()
+            .all(|b| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E'))
+}
+
+/// Pretty JSON with arrays of numbers packed several to a line (up to `width` columns)
+/// instead of one per line. Works line by line: a JSON string never holds a raw line break.
+fn pack_number_arrays(text: &str, width: usize) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < lines.len() {
+        let line = lines[i];
+        if line.ends_with('[') {
+            let mut j = i + 1;
+            let mut items = Vec::new();
+            while let Some(next) = lines.get(j) {
+                let item = next.trim();
+                let item = item.strip_suffix(',').unwrap_or(item);
+                if !is_number(item) {
+                    break;
+                }
+                items.push(item);
+                j += 1;
+            }
+            if let Some(close) = lines.get(j)
+                && !items.is_empty()
+                && close.trim_start().starts_with(']')
+            {
+                let indent = &lines[i + 1][..lines[i + 1].len() - lines[i + 1].trim_start().len()];
+                out.push_str(line);
+                let mut current = String::new();
+                for (k, item) in items.iter().enumerate() {
+                    let piece = if k + 1 < items.len() {
+                        format!("{item},")
+                    } else {
+                        (*item).to_string()
+                    };
+                    if !current.is_empty() && indent.len() + current.len() + 1 + piece.len() > width
+                    {
+                        out.push('\n');
+                        out.push_str(indent);
+                        out.push_str(&current);
+                        current.clear();
+                    }
+                    if !current.is_empty() {
+                        current.push(' ');
+                    }
+                    current.push_str(&piece);
+                }
+                out.push('\n');
+                out.push_str(indent);
+                out.push_str(&current);
+                out.push('\n');
+                out.push_str(close);
+                out.push('\n');
+                i = j + 1;
+                continue;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+        i += 1;
+    }
+    out
 }
 
 /// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).
@@ -554,9 +637,28 @@ mod tests {
     fn agent() -> TdFalcon {
         let mut a = TdFalcon::new(TdFalconParams::paper(), 4, 2, 3).unwrap();
         a.network_mut()
-            .commit(&[Some(&[0.2, 0.8, 1.0, 0.0]), Some(&[1.0, 0.0]), Some(&[0.7, 0.3])])
+            .commit(&[
+                Some(&[0.2, 0.8, 1.0, 0.0]),
+                Some(&[1.0, 0.0]),
+                Some(&[0.7, 0.3]),
+            ])
             .unwrap();
         a
+    }
+
+    #[test]
+    fn number_arrays_are_packed() {
+        let text =
+            "{\n  \"a\": [\n    1,\n    2.5,\n    -3e-7\n  ],\n  \"b\": [\n    \"x\"\n  ]\n}";
+        assert_eq!(
+            pack_number_arrays(text, 100),
+            "{\n  \"a\": [\n    1, 2.5, -3e-7\n  ],\n  \"b\": [\n    \"x\"\n  ]\n}\n"
+        );
+        let long = format!("[\n{}\n]", vec!["  0.125"; 30].join(",\n"));
+        let packed = pack_number_arrays(&long, 20);
+        assert!(packed.lines().all(|l| l.len() <= 20), "{packed}");
+        let back: Vec<f32> = serde_json::from_str(&packed).unwrap();
+        assert_eq!(back, vec![0.125; 30]);
     }
 
     #[test]

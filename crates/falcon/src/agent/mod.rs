@@ -8,8 +8,8 @@ pub mod td_falcon;
 pub use episode::{Episode, Mode, StepRecord, run_episode};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
-    AgentParamError, ChannelSettings, DecayUnit, Exploration, MismatchLearning, Preset, QReadout, QUpdate,
-    RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
+    AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, MismatchLearning, Preset,
+    QReadout, QUpdate, RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
 };
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, LearnReport, REWARD, STATE, TdFalcon, Transition,

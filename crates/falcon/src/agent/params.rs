@@ -110,6 +110,19 @@ pub enum Exploration {
     EpsilonOverActions,
 }
 
+/// When the deciding node is credited with a transition's outcome.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Credit {
+    /// Never (literal).
+    #[default]
+    Never,
+    /// At terminal transitions (the outcome is known, not bootstrapped).
+    Terminal,
+    /// At every transition.
+    Always,
+}
+
 /// When ε decreases by `epsilon_decay`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -153,6 +166,13 @@ pub struct TdFalconParams {
     pub reward_learning: RewardLearning,
     /// Whether the reward channel counts in the choice function of learning presentations.
     pub reward_in_learning_choice: bool,
+    /// When the node that chose an exploited action also learns the TD target on its reward
+    /// weights (a variation point of ours, docs/ablation.md). Literal (`never`): only the node
+    /// that resonates with `(S, a, R)` learns, which may never be the node that keeps
+    /// choosing `a` (a reward reset sends a target far from its value to another node), so an
+    /// over-valued node, a wrong rule among them, can answer forever.
+    #[serde(default)]
+    pub credit_deciding_node: Credit,
     /// Direct code access or per-action evaluation.
     pub selection: Selection,
     /// Performance vigilance on the state channel for direct code access; `None`: the state
@@ -262,6 +282,7 @@ impl TdFalconParams {
             perfect_mismatch: MismatchLearning::CommitNode,
             reward_learning: RewardLearning::FuzzyAnd,
             reward_in_learning_choice: true,
+            credit_deciding_node: Credit::Never,
             selection: Selection::DirectCodeAccess,
             performance_vigilance_state: None,
             performance_vigilance_action: 0.0,
@@ -290,9 +311,21 @@ impl TdFalconParams {
         p
     }
 
-    /// The project's defaults (see docs/ablation.md for the measurements behind them).
+    /// The project's defaults, settled by the ablation in docs/ablation.md: the paper's
+    /// parameters with a direct terminal update, the unbounded (clamped) Q update, reward
+    /// vigilance 0.7, slow learning (β = 0.5) on the state channel, ε decaying per step, a
+    /// reward performance vigilance of 0.5 and a state coverage of 0.9 for answering nodes.
+    /// Rules go with a `!=` margin of 0.5 ([`crate::rules::InsertOptions::for_preset`]).
     pub fn project_default() -> Self {
-        Self::paper()
+        let mut p = Self::paper();
+        p.terminal_update = TerminalUpdate::Direct;
+        p.q_update = QUpdate::UnboundedClamped;
+        p.reward.vigilance = 0.7;
+        p.state.beta = 0.5;
+        p.epsilon_decay_unit = DecayUnit::Step;
+        p.performance_vigilance_reward = 0.5;
+        p.performance_coverage = 0.9;
+        p
     }
 
     /// The fusion ART parameters for the given channel widths, checked.

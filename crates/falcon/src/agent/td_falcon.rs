@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::params::{
-    AgentParamError, DecayUnit, Exploration, MismatchLearning, QReadout, QUpdate, RewardLearning, Selection,
-    TdAlgorithm, TdFalconParams, TerminalUpdate,
+    AgentParamError, Credit, DecayUnit, Exploration, MismatchLearning, QReadout, QUpdate,
+    RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
 };
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions};
 use crate::rules::RuleBase;
@@ -503,6 +503,39 @@ impl TdFalcon {
             committed,
             perfect_mismatch,
         })
+    }
+
+    /// Learn a transition whose action was chosen as `choice` says. Like [`TdFalcon::learn`];
+    /// in addition, with `credit_deciding_node`, the node that chose an exploited action has
+    /// its reward weights learn the new target too, when another node learned it: the node
+    /// that claimed a value for the action is the one corrected by the outcome. The credit sets
+    /// its reward weights to the point `(q, 1 − q)`, with `q` the new target (under fuzzy-AND
+    /// reward learning, the smaller of it and the node's value).
+    pub fn learn_decided(
+        &mut self,
+        t: &Transition<'_>,
+        choice: Choice,
+    ) -> Result<LearnReport, AgentError> {
+        let report = self.learn(t)?;
+        let credit = match self.params.credit_deciding_node {
+            Credit::Never => false,
+            Credit::Terminal => t.terminated,
+            Credit::Always => true,
+        };
+        if let (true, Choice::Exploited { node }) = (credit, choice)
+            && node != report.node
+            && node < self.network.node_count()
+        {
+            // Keep the template a point (w₁ + w₂ = 1): a fuzzy AND with R would widen the
+            // reward box and the node would stop matching any reward. Under fuzzy-AND reward
+            // learning a node's value only falls, so the credit only lowers it.
+            let q = match self.params.reward_learning {
+                RewardLearning::FuzzyAnd => self.node_q(node)?.min(report.q_new),
+                RewardLearning::Overwrite => report.q_new,
+            };
+            self.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
+        }
+        Ok(report)
     }
 
     /// Present `(S, one-hot a, (q, 1 − q))` for learning, with the variation points of

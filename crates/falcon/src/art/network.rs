@@ -330,8 +330,10 @@ impl FusionArt {
                     got: c.len(),
                 });
             }
-            if let Some((channel, &value)) =
-                c.iter().enumerate().find(|(_, v)| !(0.0..=1.0).contains(*v))
+            if let Some((channel, &value)) = c
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(0.0..=1.0).contains(*v))
             {
                 return Err(ArtError::Vigilance { channel, value });
             }

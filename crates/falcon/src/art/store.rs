@@ -98,7 +98,7 @@ impl WeightStore {
     /// Append a node; `weights[k]` is its template on channel k.
     pub fn push(&mut self, weights: &[&[f32]]) -> usize {
         let node = self.nodes;
-        if node % LANES == 0 {
+        if node.is_multiple_of(LANES) {
             for (k, &w) in self.widths.iter().enumerate() {
                 grow_zeroed(&mut self.data[k], w * LANES);
                 grow_zeroed(&mut self.norms[k], LANES);
@@ -285,7 +285,12 @@ pub fn require_match(ok: &mut [bool; LANES], overlaps: &[f32; LANES], input_norm
 /// Clear the lanes of `ok` whose coverage `o / |w|` (the share of the node's template that the
 /// input satisfies) is below `rho`. A node with `|w| = 0` covers everything.
 #[inline(always)]
-pub fn require_coverage(ok: &mut [bool; LANES], overlaps: &[f32; LANES], norms: &[f32; LANES], rho: f32) {
+pub fn require_coverage(
+    ok: &mut [bool; LANES],
+    overlaps: &[f32; LANES],
+    norms: &[f32; LANES],
+    rho: f32,
+) {
     if rho > 0.0 {
         for l in 0..LANES {
             ok[l] &= norms[l] == 0.0 || overlaps[l] / norms[l] >= rho;
@@ -323,6 +328,8 @@ pub fn best_lane(
     masked.iter().position(|&v| v == top).map(|l| (l, top))
 }
 
+// `g` walks the blocks of a group across every channel's overlaps: an index reads clearest.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn scan_body<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,

@@ -63,6 +63,19 @@ pub struct InsertOptions {
     pub translation: TranslateOptions,
 }
 
+impl InsertOptions {
+    /// The rule translation that goes with a parameter preset: the paper's (`!= 1 → (0, 1)`)
+    /// for `paper` and `java-lineage`; a `!=` margin of 0.5 for the project's `default`, which
+    /// covers every minefield sonar reading below 1 (docs/ablation.md).
+    pub fn for_preset(preset: crate::agent::Preset) -> Self {
+        let mut options = Self::default();
+        if preset == crate::agent::Preset::Default {
+            options.translation.not_equal_margin = 0.5;
+        }
+        options
+    }
+}
+
 /// A rule that was inserted, and where it went.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InsertedRule {

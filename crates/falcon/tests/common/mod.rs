@@ -33,11 +33,11 @@ impl Reference {
     pub fn choice(&self, j: usize, input: &[Option<Vec<f32>>], gammas: &[f32]) -> f32 {
         let mut t = 0.0f32;
         for (k, x) in input.iter().enumerate() {
-            if let Some(x) = x {
-                if gammas[k] != 0.0 {
-                    let w = &self.nodes[j][k];
-                    t += gammas[k] * overlap(x, w) / (self.alpha[k] + norm(w));
-                }
+            if let Some(x) = x
+                && gammas[k] != 0.0
+            {
+                let w = &self.nodes[j][k];
+                t += gammas[k] * overlap(x, w) / (self.alpha[k] + norm(w));
             }
         }
         t
@@ -67,16 +67,28 @@ impl Reference {
             .all(|(k, m)| m.is_none_or(|m| m >= vigilance[k]))
     }
 
+    /// Coverage `|x ∧ w| / |w|` of node j per present channel (1 when `|w| = 0`).
+    pub fn covers(&self, j: usize, input: &[Option<Vec<f32>>], coverage: &[f32]) -> bool {
+        input.iter().enumerate().all(|(k, x)| {
+            x.as_ref().is_none_or(|x| {
+                let w = &self.nodes[j][k];
+                let n = norm(w);
+                coverage[k] == 0.0 || n == 0.0 || overlap(x, w) / n >= coverage[k]
+            })
+        })
+    }
+
     /// Best node meeting fixed vigilances: (node, choice).
     pub fn best_match(
         &self,
         input: &[Option<Vec<f32>>],
         gammas: &[f32],
         vigilance: &[f32],
+        coverage: &[f32],
     ) -> Option<(usize, f32)> {
         let mut best: Option<(usize, f32)> = None;
         for j in 0..self.nodes.len() {
-            if self.passes(j, input, vigilance) {
+            if self.passes(j, input, vigilance) && self.covers(j, input, coverage) {
                 let t = self.choice(j, input, gammas);
                 if best.is_none_or(|(_, bt)| t > bt) {
                     best = Some((j, t));

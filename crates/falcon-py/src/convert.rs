@@ -1,0 +1,332 @@
+//! Conversions between Python objects and the Rust library's types: numpy arrays of values in
+//! [0, 1], action masks, and JSON-like data (for parameter overrides).
+//!
+//! **Arrays.** Any object `numpy.asarray` accepts is taken: float32 arrays are read as they
+//! are; every other real dtype (float64, float16, integers, bool) is converted to float64,
+//! checked, then rounded to float32. Complex, object and string arrays are a `TypeError`. Every
+//! value must be finite and in [0, 1] (a `ValueError` naming the element otherwise), checked
+//! before rounding, so `1.0000001` in float64 is refused rather than rounded to 1.
+
+use numpy::prelude::*;
+use numpy::{PyArrayDyn, PyUntypedArray};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use serde_json::{Map, Number, Value};
+
+/// Values of a 1-D or 2-D array, row-major, with its shape.
+#[derive(Debug, Clone)]
+pub struct Matrix {
+    /// The values, row after row.
+    pub data: Vec<f32>,
+    /// Number of rows; `None` for a 1-D array (one sample).
+    pub rows: Option<usize>,
+    /// Elements per row (the length of a 1-D array).
+    pub cols: usize,
+}
+
+impl Matrix {
+    /// Row `i` (the whole vector for a 1-D array).
+    pub fn row(&self, i: usize) -> &[f32] {
+        &self.data[i * self.cols..(i + 1) * self.cols]
+    }
+
+    /// How many samples: the rows of a 2-D array, 1 for a 1-D array.
+    pub fn samples(&self) -> usize {
+        self.rows.unwrap_or(1)
+    }
+}
+
+fn numpy(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
+    py.import("numpy")
+}
+
+/// `numpy.asarray(obj)` with a real dtype, else a `TypeError`.
+fn real_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Bound<'py, PyUntypedArray>> {
+    let py = obj.py();
+    let array = match obj.cast::<PyUntypedArray>() {
+        Ok(a) => a.clone(),
+        Err(_) => {
+            let converted = numpy(py)?.call_method1("asarray", (obj,)).map_err(|e| {
+                PyValueError::new_err(format!("{what}: cannot be read as an array: {e}"))
+            })?;
+            converted.cast_into::<PyUntypedArray>().map_err(|_| {
+                PyTypeError::new_err(format!("{what}: numpy.asarray did not give an array"))
+            })?
+        }
+    };
+    let kind = array.dtype().kind();
+    if !matches!(kind, b'f' | b'i' | b'u' | b'b') {
+        return Err(PyTypeError::new_err(format!(
+            "{what}: dtype {} is not a real number type (use float32 or float64)",
+            array.dtype()
+        )));
+    }
+    Ok(array)
+}
+
+fn index_text(flat: usize, shape: &[usize]) -> String {
+    match shape {
+        [_, cols] if *cols > 0 => format!("[{}, {}]", flat / cols, flat % cols),
+        _ => format!("[{flat}]"),
+    }
+}
+
+fn check_unit(value: f64, flat: usize, shape: &[usize], what: &str) -> PyResult<()> {
+    if value.is_finite() && (0.0..=1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what}{}: value {value} is not a finite number in [0, 1]",
+            index_text(flat, shape)
+        )))
+    }
+}
+
+/// Read an array of values in [0, 1] with `ndim` in `1..=max_ndim` (see the module docs).
+pub fn unit_array(obj: &Bound<'_, PyAny>, what: &str, max_ndim: usize) -> PyResult<Matrix> {
+    let array = real_array(obj, what)?;
+    let shape = array.shape().to_vec();
+    if shape.is_empty() || shape.len() > max_ndim {
+        let expected = if max_ndim == 1 {
+            "a 1-D array".to_string()
+        } else {
+            "a 1-D array (one sample) or a 2-D array (a batch, one sample a row)".to_string()
+        };
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected {expected}, got shape {shape:?}"
+        )));
+    }
+    let data: Vec<f32> = if let Ok(a) = array.cast::<PyArrayDyn<f32>>() {
+        let ro = a.readonly();
+        let view = ro.as_array();
+        let mut out = Vec::with_capacity(view.len());
+        for (i, &v) in view.iter().enumerate() {
+            check_unit(f64::from(v), i, &shape, what)?;
+            out.push(v);
+        }
+        out
+    } else {
+        let as64 = match array.cast::<PyArrayDyn<f64>>() {
+            Ok(a) => a.clone(),
+            Err(_) => array
+                .call_method1("astype", ("float64",))?
+                .cast_into::<PyArrayDyn<f64>>()
+                .map_err(|_| PyTypeError::new_err(format!("{what}: cannot convert to float64")))?,
+        };
+        let ro = as64.readonly();
+        let view = ro.as_array();
+        let mut out = Vec::with_capacity(view.len());
+        for (i, &v) in view.iter().enumerate() {
+            check_unit(v, i, &shape, what)?;
+            out.push(v as f32);
+        }
+        out
+    };
+    Ok(match shape[..] {
+        [cols] => Matrix {
+            data,
+            rows: None,
+            cols,
+        },
+        [rows, cols] => Matrix {
+            data,
+            rows: Some(rows),
+            cols,
+        },
+        _ => unreachable!("ndim checked above"),
+    })
+}
+
+/// A 1-D vector of values in [0, 1] (an observation).
+pub fn unit_vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f32>> {
+    unit_array(obj, what, 1).map(|m| m.data)
+}
+
+/// An action mask: `None` means every action is feasible; otherwise a 1-D array of `count`
+/// booleans (bool, or integers / floats that are 0 or 1).
+pub fn mask(obj: Option<&Bound<'_, PyAny>>, count: usize, what: &str) -> PyResult<Vec<bool>> {
+    let Some(obj) = obj.filter(|o| !o.is_none()) else {
+        return Ok(vec![true; count]);
+    };
+    let array = real_array(obj, what)?;
+    let shape = array.shape().to_vec();
+    if shape != [count] {
+        return Err(PyValueError::new_err(format!(
+            "{what}: expected a 1-D array of {count} entries (one per action), got shape {shape:?}"
+        )));
+    }
+    let as64 = array
+        .call_method1("astype", ("float64",))?
+        .cast_into::<PyArrayDyn<f64>>()
+        .map_err(|_| PyTypeError::new_err(format!("{what}: cannot convert to float64")))?;
+    let ro = as64.readonly();
+    ro.as_array()
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            if v == 0.0 || v == 1.0 {
+                Ok(v == 1.0)
+            } else {
+                Err(PyValueError::new_err(format!(
+                    "{what}[{i}]: value {v} is not a boolean (0 or 1)"
+                )))
+            }
+        })
+        .collect()
+}
+
+/// A Python value as JSON (None, bool, int, float, str, dict with str keys, list, tuple, and
+/// numpy scalars); `path` names the value in error messages.
+pub fn py_to_json(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
+    if obj.is_none() {
+        return Ok(Value::Null);
+    }
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok(Value::Bool(b.is_true()));
+    }
+    if obj.is_instance_of::<PyInt>() {
+        if let Ok(i) = obj.extract::<i64>() {
+            return Ok(Value::from(i));
+        }
+        if let Ok(u) = obj.extract::<u64>() {
+            return Ok(Value::from(u));
+        }
+        return Err(PyValueError::new_err(format!(
+            "{path}: integer {obj} is too large"
+        )));
+    }
+    if let Ok(s) = obj.cast::<PyString>() {
+        return Ok(Value::String(s.to_cow()?.into_owned()));
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut map = Map::new();
+        for (k, v) in d.iter() {
+            let Ok(key) = k.extract::<String>() else {
+                return Err(PyTypeError::new_err(format!(
+                    "{path}: keys must be strings, got {}",
+                    k.repr()?
+                )));
+            };
+            let here = if path.is_empty() {
+                key.clone()
+            } else {
+                format!("{path}.{key}")
+            };
+            map.insert(key, py_to_json(&v, &here)?);
+        }
+        return Ok(Value::Object(map));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let mut out = Vec::new();
+        for (i, item) in obj.try_iter()?.enumerate() {
+            out.push(py_to_json(&item?, &format!("{path}[{i}]"))?);
+        }
+        return Ok(Value::Array(out));
+    }
+    // numpy scalars and other numbers (np.float32, np.int64, np.bool_, ...).
+    let type_name = obj.get_type().name()?.to_string();
+    if type_name == "bool_" || type_name == "bool" {
+        if let Ok(b) = obj.extract::<bool>() {
+            return Ok(Value::Bool(b));
+        }
+    }
+    if obj.hasattr("__index__")? {
+        if let Ok(i) = obj.call_method0("__index__")?.extract::<i64>() {
+            return Ok(Value::from(i));
+        }
+    }
+    if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? {
+        let f: f64 = obj
+            .extract()
+            .or_else(|_| obj.call_method0("__float__")?.extract())?;
+        return Number::from_f64(f)
+            .map(Value::Number)
+            .ok_or_else(|| PyValueError::new_err(format!("{path}: {f} is not a finite number")));
+    }
+    Err(PyTypeError::new_err(format!(
+        "{path}: cannot use a value of type {type_name} as a parameter"
+    )))
+}
+
+/// JSON as Python objects (dicts, lists, str, int, float, bool, None).
+pub fn json_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Number(n) => {
+            if let Some(i) = n.as_i64() {
+                i.into_pyobject(py)?.into_any()
+            } else if let Some(u) = n.as_u64() {
+                u.into_pyobject(py)?.into_any()
+            } else {
+                n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any()
+            }
+        }
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(json_to_py(py, item)?)?;
+            }
+            list.into_any()
+        }
+        Value::Object(map) => {
+            let dict = PyDict::new(py);
+            for (k, v) in map {
+                dict.set_item(k, json_to_py(py, v)?)?;
+            }
+            dict.into_any()
+        }
+    })
+}
+
+/// Merge `over` into `base`: objects key by key (recursively), anything else replaced. A key
+/// that `base` does not have is an error naming its path and the keys that exist, so a
+/// misspelt parameter never passes silently.
+pub fn merge(base: &mut Value, over: Value, path: &str) -> Result<(), String> {
+    match (base, over) {
+        (Value::Object(base), Value::Object(over)) => {
+            for (key, value) in over {
+                let here = if path.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{path}.{key}")
+                };
+                match base.get_mut(&key) {
+                    Some(slot) => merge(slot, value, &here)?,
+                    None => {
+                        let known: Vec<&str> = base.keys().map(String::as_str).collect();
+                        return Err(format!(
+                            "unknown parameter `{here}` (expected one of {})",
+                            known.join(", ")
+                        ));
+                    }
+                }
+            }
+            Ok(())
+        }
+        (slot, over) => {
+            *slot = over;
+            Ok(())
+        }
+    }
+}
+
+/// Write every non-integer number of `value` with the shortest decimal that gives back the
+/// same `f32` (parameters are `f32` in Rust: `0.1` rather than `0.10000000149011612`).
+pub fn shortest_f32(value: &mut Value) {
+    match value {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(f) = n.as_f64() {
+                let short: f64 = format!("{}", f as f32).parse().unwrap_or(f);
+                if let Some(m) = Number::from_f64(short) {
+                    *n = m;
+                }
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(shortest_f32),
+        Value::Object(map) => map.values_mut().for_each(shortest_f32),
+        _ => {}
+    }
+}
