@@ -121,7 +121,9 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
         args.threads
     };
     let result = spec.run(threads, !args.quiet)?;
-    let command: Vec<String> = std::env::args().collect();
+    let command: Vec<String> = std::iter::once("falcon".to_string())
+        .chain(std::env::args().skip(1))
+        .collect();
     let toml = config.to_toml()?;
     write_all(
         &result,

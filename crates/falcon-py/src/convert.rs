@@ -11,7 +11,7 @@ use numpy::prelude::*;
 use numpy::{PyArrayDyn, PyUntypedArray};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyString, PyTuple};
 use serde_json::{Map, Number, Value};
 
 /// Values of a 1-D or 2-D array, row-major, with its shape.
@@ -224,6 +224,10 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
         }
         return Ok(Value::Array(out));
     }
+    // numpy arrays as the lists (or, 0-d, the scalars) they hold.
+    if let Ok(array) = obj.cast::<PyUntypedArray>() {
+        return py_to_json(&array.call_method0("tolist")?, path);
+    }
     // numpy scalars and other numbers (np.float32, np.int64, np.bool_, ...).
     let type_name = obj.get_type().name()?.to_string();
     if type_name == "bool_" || type_name == "bool" {
@@ -231,15 +235,13 @@ pub fn py_to_json(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
             return Ok(Value::Bool(b));
         }
     }
-    if obj.hasattr("__index__")? {
-        if let Ok(i) = obj.call_method0("__index__")?.extract::<i64>() {
-            return Ok(Value::from(i));
-        }
+    if let Ok(i) = obj
+        .call_method0("__index__")
+        .and_then(|i| i.extract::<i64>())
+    {
+        return Ok(Value::from(i));
     }
-    if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? {
-        let f: f64 = obj
-            .extract()
-            .or_else(|_| obj.call_method0("__float__")?.extract())?;
+    if let Ok(f) = obj.extract::<f64>() {
         return Number::from_f64(f)
             .map(Value::Number)
             .ok_or_else(|| PyValueError::new_err(format!("{path}: {f} is not a finite number")));

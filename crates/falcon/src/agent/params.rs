@@ -314,7 +314,8 @@ impl TdFalconParams {
     /// The project's defaults, settled by the ablation in docs/ablation.md: the paper's
     /// parameters with a direct terminal update, the unbounded (clamped) Q update, reward
     /// vigilance 0.7, slow learning (β = 0.5) on the state channel, ε decaying per step, a
-    /// reward performance vigilance of 0.5 and a state coverage of 0.9 for answering nodes.
+    /// reward performance vigilance of 0.5, a state coverage of 0.9 for answering nodes, and
+    /// the deciding node credited with terminal outcomes.
     /// Rules go with a `!=` margin of 0.5 ([`crate::rules::InsertOptions::for_preset`]).
     pub fn project_default() -> Self {
         let mut p = Self::paper();
@@ -325,6 +326,7 @@ impl TdFalconParams {
         p.epsilon_decay_unit = DecayUnit::Step;
         p.performance_vigilance_reward = 0.5;
         p.performance_coverage = 0.9;
+        p.credit_deciding_node = Credit::Terminal;
         p
     }
 
