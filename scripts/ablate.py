@@ -5,7 +5,8 @@ per scheme, worst final run, collapsed runs below 80 %, nodes at the end).
 
 usage: scripts/ablate.py --runs N [--trials T] [--schemes S] [--falcon BIN] CELL [CELL ...]
        where CELL is a config name (docs/ablation/configs/CELL.toml)
-Rows are appended to docs/ablation/results.jsonl (one JSON object per cell and run count).
+Rows are appended to docs/ablation/results.jsonl (one JSON object per cell and run count);
+scripts/ablation_table.py turns them into docs/ablation.md.
 """
 import argparse, csv, collections, json, os, subprocess, sys, time
 
@@ -44,6 +45,7 @@ def main():
     ap.add_argument("--schemes", default="AV,P1-AV,P1P2-AV,N-AV,P1N-AV")
     ap.add_argument("--falcon", default=os.path.join(ROOT, "target", "release", "falcon"))
     ap.add_argument("--out", default="/tmp/falcon-ablation")
+    ap.add_argument("--results", default=RESULTS, help="JSON-lines file the rows are appended to")
     ap.add_argument("cells", nargs="+")
     a = ap.parse_args()
     for cell in a.cells:
@@ -54,10 +56,11 @@ def main():
         t0 = time.time()
         subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
         res = summarise(os.path.join(out, "curves.csv"))
+        command = ["falcon", "experiment", "--config", f"docs/ablation/configs/{cell}.toml",
+                   "--runs", str(a.runs), "--trials", str(a.trials)]
         row = {"cell": cell, "runs": a.runs, "trials": a.trials, "seconds": round(time.time() - t0, 1),
-               "command": " ".join(["falcon"] + cmd[1:6] + cmd[6:10] + ["--schemes", a.schemes]),
-               "schemes": res}
-        with open(RESULTS, "a") as f:
+               "command": " ".join(command), "schemes": res}
+        with open(a.results, "a") as f:
             f.write(json.dumps(row) + "\n")
         line = " | ".join(f"{s} {v['first']:.0f}->{v['final']:.0f} (min {v['min_final']:.0f}, c {v['collapsed']}, n {v['nodes']:.0f})"
                           for s, v in res.items())

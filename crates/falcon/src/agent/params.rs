@@ -313,7 +313,7 @@ impl TdFalconParams {
 
     /// The project's defaults, settled by the ablation in docs/ablation.md: the paper's
     /// parameters with a direct terminal update, the unbounded (clamped) Q update, reward
-    /// vigilance 0.7, slow learning (β = 0.5) on the state channel, ε decaying per step, a
+    /// vigilance 0.7, state vigilance 0.2 with slow learning (β = 0.5), ε decaying per step, a
     /// reward performance vigilance of 0.5, a state coverage of 0.9 for answering nodes, and
     /// the deciding node credited with terminal outcomes.
     /// Rules go with a `!=` margin of 0.5 ([`crate::rules::InsertOptions::for_preset`]).
@@ -322,6 +322,7 @@ impl TdFalconParams {
         p.terminal_update = TerminalUpdate::Direct;
         p.q_update = QUpdate::UnboundedClamped;
         p.reward.vigilance = 0.7;
+        p.state.vigilance = 0.2;
         p.state.beta = 0.5;
         p.epsilon_decay_unit = DecayUnit::Step;
         p.performance_vigilance_reward = 0.5;
