@@ -277,6 +277,9 @@ impl ExperimentSpec {
         let total = (self.schemes.len() * self.runs * self.trials) as u64;
         let bar = progress_bar(total, show_progress && std::io::stderr().is_terminal());
         let done = AtomicU64::new(0);
+        let runs_done = AtomicU64::new(0);
+        let total_runs = jobs_count(self);
+        bar.set_message(format!("runs 0/{total_runs}"));
         let tick = || {
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             if n.is_multiple_of(50) {
@@ -294,7 +297,12 @@ impl ExperimentSpec {
             .context("cannot start the thread pool")?;
         let runs: Result<Vec<RunResult>> = pool.install(|| {
             jobs.par_iter()
-                .map(|&(s, r)| self.run_one(s, r, &tick))
+                .map(|&(s, r)| {
+                    let result = self.run_one(s, r, &tick);
+                    let n = runs_done.fetch_add(1, Ordering::Relaxed) + 1;
+                    bar.set_message(format!("runs {n}/{total_runs}"));
+                    result
+                })
                 .collect()
         });
         bar.finish_and_clear();
@@ -305,13 +313,17 @@ impl ExperimentSpec {
     }
 }
 
+fn jobs_count(spec: &ExperimentSpec) -> usize {
+    spec.schemes.len() * spec.runs
+}
+
 fn progress_bar(total: u64, visible: bool) -> ProgressBar {
     if !visible {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
     if let Ok(style) = ProgressStyle::with_template(
-        "{bar:40} {percent:>3}% {human_pos}/{human_len} trials  {per_sec}  eta {eta}",
+        "{bar:40} {percent:>3}% {msg}  {human_pos}/{human_len} trials  {per_sec}  eta {eta}",
     ) {
         bar.set_style(style);
     }

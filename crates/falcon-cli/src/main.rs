@@ -67,7 +67,7 @@ struct ExperimentArgs {
     /// Parameter preset: paper, java-lineage or default.
     #[arg(long)]
     preset: Option<String>,
-    /// TOML file with any parameter (see docs/configuration.md).
+    /// TOML file with any parameter (see docs/cli.md, "Configuration").
     #[arg(long)]
     config: Option<PathBuf>,
     /// Output folder.

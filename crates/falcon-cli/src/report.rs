@@ -140,6 +140,11 @@ fn draw(
         .configure_mesh()
         .x_desc("trials")
         .y_desc(measure.label())
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| match measure {
+            Measure::NormalizedStep => format!("{y:.2}"),
+            _ => format!("{y:.0}"),
+        })
         .draw()
         .map_err(|e| err(&e))?;
     for scheme in result.schemes() {

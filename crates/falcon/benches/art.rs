@@ -24,10 +24,8 @@ fn selection_params(selection: Selection) -> TdFalconParams {
     p
 }
 
-/// One greedy action selection by direct code access (one pass over the nodes).
-#[divan::bench(args = SIZES)]
-fn select_direct_access(bencher: Bencher, nodes: usize) {
-    let agent = random_agent(selection_params(Selection::DirectCodeAccess), nodes, 1).unwrap();
+fn bench_selection(bencher: Bencher, nodes: usize, selection: Selection) {
+    let agent = random_agent(selection_params(selection), nodes, 1).unwrap();
     let mut rng = Pcg64Mcg::seed_from_u64(2);
     let states: Vec<Vec<f32>> = (0..64).map(|_| random_state(&mut rng)).collect();
     let mask = [true; 5];
@@ -38,18 +36,16 @@ fn select_direct_access(bencher: Bencher, nodes: usize) {
     });
 }
 
+/// One greedy action selection by direct code access (one pass over the nodes).
+#[divan::bench(args = SIZES)]
+fn select_direct_access(bencher: Bencher, nodes: usize) {
+    bench_selection(bencher, nodes, Selection::DirectCodeAccess);
+}
+
 /// One greedy action selection by per-action evaluation (all five actions in one pass).
 #[divan::bench(args = SIZES)]
 fn select_per_action(bencher: Bencher, nodes: usize) {
-    let agent = random_agent(selection_params(Selection::PerActionEvaluation), nodes, 1).unwrap();
-    let mut rng = Pcg64Mcg::seed_from_u64(2);
-    let states: Vec<Vec<f32>> = (0..64).map(|_| random_state(&mut rng)).collect();
-    let mask = [true; 5];
-    let mut i = 0;
-    bencher.bench_local(|| {
-        i = (i + 1) % states.len();
-        agent.greedy_action(&states[i], &mask).unwrap()
-    });
+    bench_selection(bencher, nodes, Selection::PerActionEvaluation);
 }
 
 /// One learning step: the TD target (two queries) and a learning presentation (search with

@@ -14,7 +14,7 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    LANES, WeightStore, add_choice_term, best_lane, require_coverage, require_match, scan,
+    LANES, WeightStore, add_choice_term, best_lane, meets, require_coverage, require_match, scan,
 };
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
@@ -70,9 +70,11 @@ pub enum ArtError {
         /// Entries given.
         got: usize,
     },
-    /// A vigilance outside [0, 1].
-    #[error("channel {channel}: vigilance {value} is not in [0, 1]")]
-    Vigilance {
+    /// A per-channel option (vigilance, coverage) outside [0, 1].
+    #[error("channel {channel}: {what} {value} is not in [0, 1]")]
+    OptionValue {
+        /// Which option.
+        what: &'static str,
         /// Channel index.
         channel: usize,
         /// The value.
@@ -304,40 +306,39 @@ impl FusionArt {
         Ok(())
     }
 
+    /// A per-channel option: one value per channel, each in [0, 1].
+    fn check_per_channel(
+        &self,
+        what: &'static str,
+        values: Option<&[f32]>,
+    ) -> Result<(), ArtError> {
+        let Some(values) = values else { return Ok(()) };
+        let n = self.channel_count();
+        if values.len() != n {
+            return Err(ArtError::OptionLength {
+                what,
+                expected: n,
+                got: values.len(),
+            });
+        }
+        match values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(0.0..=1.0).contains(*v))
+        {
+            Some((channel, &value)) => Err(ArtError::OptionValue {
+                what,
+                channel,
+                value,
+            }),
+            None => Ok(()),
+        }
+    }
+
     fn check_options(&self, options: &SearchOptions<'_>) -> Result<(), ArtError> {
         let n = self.channel_count();
-        if let Some(v) = options.vigilance {
-            if v.len() != n {
-                return Err(ArtError::OptionLength {
-                    what: "vigilance",
-                    expected: n,
-                    got: v.len(),
-                });
-            }
-            if let Some((channel, &value)) = v
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !(0.0..=1.0).contains(*v))
-            {
-                return Err(ArtError::Vigilance { channel, value });
-            }
-        }
-        if let Some(c) = options.coverage {
-            if c.len() != n {
-                return Err(ArtError::OptionLength {
-                    what: "coverage",
-                    expected: n,
-                    got: c.len(),
-                });
-            }
-            if let Some((channel, &value)) = c
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !(0.0..=1.0).contains(*v))
-            {
-                return Err(ArtError::Vigilance { channel, value });
-            }
-        }
+        self.check_per_channel("vigilance", options.vigilance)?;
+        self.check_per_channel("coverage", options.coverage)?;
         if let Some(c) = options.in_choice
             && c.len() != n
         {
@@ -599,6 +600,10 @@ impl FusionArt {
         let tracked = self.params.tracked_channel();
         let epsilon = self.params.match_tracking_epsilon();
         let choices = self.all_choices(input, &gammas);
+        let input_norms: Vec<f32> = input
+            .iter()
+            .map(|x| x.map_or(0.0, |x| x.iter().sum()))
+            .collect();
         let mut result = SearchResult {
             resonance: None,
             perfect_mismatch: None,
@@ -620,10 +625,18 @@ impl FusionArt {
         let mut next = Some(Candidate(first_t, first));
         while let Some(Candidate(choice, node)) = next {
             let matches = self.matches_of(node, input);
-            let failed = matches
+            let failed = input
                 .iter()
                 .enumerate()
-                .find(|(k, m)| m.is_some_and(|m| m < vigilance[*k]))
+                .find(|(k, x)| {
+                    x.is_some_and(|x| {
+                        !meets(
+                            self.store.overlap(*k, node, x),
+                            input_norms[*k],
+                            vigilance[*k],
+                        )
+                    })
+                })
                 .map(|(k, _)| k);
             let Some(channel) = failed else {
                 result.resonance = Some(Winner { node, choice });

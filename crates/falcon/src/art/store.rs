@@ -271,15 +271,24 @@ pub fn add_choice_term(
     }
 }
 
-/// Clear the lanes of `ok` whose match `o / |x|` is below `rho`. Nothing fails when `rho` is 0
-/// or `|x|` is 0 (the match is then defined as 1).
+/// Clear the lanes of `ok` whose match `o / |x|` is below `rho` (tested by [`meets`]). Nothing
+/// fails when `rho` is 0 or `|x|` is 0 (the match is then defined as 1).
 #[inline(always)]
 pub fn require_match(ok: &mut [bool; LANES], overlaps: &[f32; LANES], input_norm: f32, rho: f32) {
     if rho > 0.0 && input_norm != 0.0 {
         for l in 0..LANES {
-            ok[l] &= overlaps[l] / input_norm >= rho;
+            ok[l] &= meets(overlaps[l], input_norm, rho);
         }
     }
+}
+
+/// The vigilance test `m = |x ∧ w| / |x| ≥ ρ`, computed without a division as
+/// `|x ∧ w| ≥ ρ·|x|` (which also makes `|x| = 0`, where `m` is defined as 1, pass). Every
+/// vigilance and coverage test of the network goes through here, so queries and learning
+/// searches agree to the last bit.
+#[inline(always)]
+pub fn meets(overlap: f32, norm: f32, rho: f32) -> bool {
+    overlap >= rho * norm
 }
 
 /// Clear the lanes of `ok` whose coverage `o / |w|` (the share of the node's template that the
@@ -293,7 +302,7 @@ pub fn require_coverage(
 ) {
     if rho > 0.0 {
         for l in 0..LANES {
-            ok[l] &= norms[l] == 0.0 || overlaps[l] / norms[l] >= rho;
+            ok[l] &= meets(overlaps[l], norms[l], rho);
         }
     }
 }

@@ -60,11 +60,17 @@ impl Reference {
             .collect()
     }
 
+    /// The vigilance test `m ≥ ρ`, written as `|x ∧ w| ≥ ρ·|x|` (the network's definition,
+    /// which needs no division and makes `|x| = 0` pass).
+    fn meets(&self, j: usize, k: usize, x: &[f32], rho: f32) -> bool {
+        overlap(x, &self.nodes[j][k]) >= rho * norm(x)
+    }
+
     fn passes(&self, j: usize, input: &[Option<Vec<f32>>], vigilance: &[f32]) -> bool {
-        self.matches(j, input)
+        input
             .iter()
             .enumerate()
-            .all(|(k, m)| m.is_none_or(|m| m >= vigilance[k]))
+            .all(|(k, x)| x.as_ref().is_none_or(|x| self.meets(j, k, x, vigilance[k])))
     }
 
     /// Coverage `|x ∧ w| / |w|` of node j per present channel (1 when `|w| = 0`).
@@ -73,7 +79,7 @@ impl Reference {
             x.as_ref().is_none_or(|x| {
                 let w = &self.nodes[j][k];
                 let n = norm(w);
-                coverage[k] == 0.0 || n == 0.0 || overlap(x, w) / n >= coverage[k]
+                overlap(x, w) >= coverage[k] * n
             })
         })
     }
@@ -116,7 +122,11 @@ impl Reference {
         let mut trace = Vec::new();
         for (j, _) in order {
             let m = self.matches(j, input);
-            let failed = (0..m.len()).find(|&k| m[k].is_some_and(|m| m < rho[k]));
+            let failed = (0..m.len()).find(|&k| {
+                input[k]
+                    .as_ref()
+                    .is_some_and(|x| !self.meets(j, k, x, rho[k]))
+            });
             let Some(channel) = failed else {
                 return (Some(j), None, trace);
             };
