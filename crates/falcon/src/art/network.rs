@@ -457,20 +457,30 @@ impl FusionArt {
             input,
             #[inline(always)]
             |view| {
-                let mut t = [0.0f32; LANES];
+                // Vigilance and coverage first: a block where no node qualifies needs no
+                // choice values (and their divisions) at all.
                 let mut ok = [true; LANES];
-                for (k, c) in channels.iter().enumerate() {
-                    if input[k].is_none() {
-                        continue;
-                    }
+                for k in (0..channels.len()).filter(|&k| input[k].is_some()) {
                     let o = &view.overlaps[k];
-                    if gammas[k] != 0.0 {
-                        add_choice_term(&mut t, gammas[k], c.alpha, o, view.norms(k));
-                    }
                     require_match(&mut ok, o, input_norms[k], vigilance[k]);
                     require_coverage(&mut ok, o, view.norms(k), coverage[k]);
                 }
                 let first = view.block * LANES;
+                if !ok.iter().take(n - first).any(|&q| q) {
+                    return;
+                }
+                let mut t = [0.0f32; LANES];
+                for (k, c) in channels.iter().enumerate() {
+                    if input[k].is_some() && gammas[k] != 0.0 {
+                        add_choice_term(
+                            &mut t,
+                            gammas[k],
+                            c.alpha,
+                            &view.overlaps[k],
+                            view.norms(k),
+                        );
+                    }
+                }
                 if let Some((l, choice)) = best_lane(&t, &ok, n - first, best.map(|b| b.choice)) {
                     best = Some(Winner {
                         node: first + l,
@@ -519,15 +529,20 @@ impl FusionArt {
             #[inline(always)]
             |view| {
                 let mut ok = [true; LANES];
-                for (k, c) in channels.iter().enumerate() {
-                    if rest[k].is_none() {
-                        continue;
-                    }
+                for k in (0..channels.len()).filter(|&k| rest[k].is_some()) {
                     let o = &view.overlaps[k];
-                    terms[k] = [0.0; LANES];
-                    add_choice_term(&mut terms[k], gammas[k], c.alpha, o, view.norms(k));
                     require_match(&mut ok, o, input_norms[k], vigilance[k]);
                     require_coverage(&mut ok, o, view.norms(k), coverage[k]);
+                }
+                if !ok.iter().take(n - view.block * LANES).any(|&q| q) {
+                    return;
+                }
+                for (k, c) in channels.iter().enumerate() {
+                    if rest[k].is_some() {
+                        terms[k] = [0.0; LANES];
+                        let o = &view.overlaps[k];
+                        add_choice_term(&mut terms[k], gammas[k], c.alpha, o, view.norms(k));
+                    }
                 }
                 // Sum in channel order, as the generic choice does: channels before `channel`,
                 // then its term, then the channels after it.
