@@ -13,7 +13,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCHEMES = ["AV", "P1-AV", "P1P2-AV", "N-AV", "P1N-AV"]
 GROUPS = [
     ("From the literal reading (`paper` preset), one factor at a time",
-     lambda c: c == "lit" or c.startswith("lit+") or c == "java"),
+     lambda c: c == "lit" or c.startswith("lit+")),
+    ("From the Java-lineage set (`java-lineage` preset), one factor at a time",
+     lambda c: c == "java" or c.startswith("java+")),
     ("Combinations: terminal update × Q update × reward learning (`c.*`)", lambda c: c.startswith("c.")),
     ("Direct terminal + unbounded or both-ways update, one more factor (`g.*`)", lambda c: c.startswith("g.")),
     ("Towards the default: SARSA, reward vigilance, state β, ε schedule, margin, coverage (`k.*`, `t*`)",
