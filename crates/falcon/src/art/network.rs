@@ -14,7 +14,8 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    LANES, WeightStore, add_choice_term, best_lane, meets, require_coverage, require_match, scan,
+    ALL_LANES, LANES, WeightStore, add_choice_term, any_lane, best_lane, meets, require_coverage,
+    require_match, scan,
 };
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
@@ -459,14 +460,14 @@ impl FusionArt {
             |view| {
                 // Vigilance and coverage first: a block where no node qualifies needs no
                 // choice values (and their divisions) at all.
-                let mut ok = [true; LANES];
+                let mut ok = ALL_LANES;
                 for k in (0..channels.len()).filter(|&k| input[k].is_some()) {
                     let o = &view.overlaps[k];
                     require_match(&mut ok, o, input_norms[k], vigilance[k]);
                     require_coverage(&mut ok, o, view.norms(k), coverage[k]);
                 }
                 let first = view.block * LANES;
-                if !ok.iter().take(n - first).any(|&q| q) {
+                if !any_lane(&ok, n - first) {
                     return;
                 }
                 let mut t = [0.0f32; LANES];
@@ -528,13 +529,13 @@ impl FusionArt {
             &rest,
             #[inline(always)]
             |view| {
-                let mut ok = [true; LANES];
+                let mut ok = ALL_LANES;
                 for k in (0..channels.len()).filter(|&k| rest[k].is_some()) {
                     let o = &view.overlaps[k];
                     require_match(&mut ok, o, input_norms[k], vigilance[k]);
                     require_coverage(&mut ok, o, view.norms(k), coverage[k]);
                 }
-                if !ok.iter().take(n - view.block * LANES).any(|&q| q) {
+                if !any_lane(&ok, n - view.block * LANES) {
                     return;
                 }
                 for (k, c) in channels.iter().enumerate() {

@@ -144,7 +144,7 @@ pub fn min(a: f32, b: f32) -> f32 {
 /// Blocks whose overlaps are computed together: their running sums are independent, so
 /// interleaving them hides the latency of the additions (each sum stays sequential over
 /// dimensions, so the result is unchanged).
-const GROUP: usize = 4;
+const GROUP: usize = 8;
 
 /// The non-zero elements of an input, `(dimension, value)`: a zero element adds
 /// `min(0, w) = 0` to every sum, so skipping it changes no bit of the result (one-hot parts of
@@ -200,34 +200,20 @@ fn group_overlaps_avx2(
     }
     let mut out = [[0.0f32; LANES]; GROUP];
     let p = data.as_ptr();
-    let mut a0 = _mm256_setzero_ps();
-    let mut a1 = _mm256_setzero_ps();
-    let mut a2 = _mm256_setzero_ps();
-    let mut a3 = _mm256_setzero_ps();
+    let mut acc = [_mm256_setzero_ps(); GROUP];
     for &(d, xd) in x {
         let xb = _mm256_set1_ps(xd);
         let o = d * LANES;
-        // SAFETY: data holds GROUP * stride floats and d < width (both checked above), so
-        // o + 3 * stride + LANES ≤ GROUP * stride.
-        unsafe {
-            a0 = _mm256_add_ps(a0, _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o))));
-            a1 = _mm256_add_ps(a1, _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + stride))));
-            a2 = _mm256_add_ps(
-                a2,
-                _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + 2 * stride))),
-            );
-            a3 = _mm256_add_ps(
-                a3,
-                _mm256_min_ps(xb, _mm256_loadu_ps(p.add(o + 3 * stride))),
-            );
+        for (g, acc) in acc.iter_mut().enumerate() {
+            // SAFETY: data holds GROUP * stride floats and d < width (both checked above), so
+            // o + g * stride + LANES ≤ GROUP * stride.
+            let w = unsafe { _mm256_loadu_ps(p.add(o + g * stride)) };
+            *acc = _mm256_add_ps(*acc, _mm256_min_ps(xb, w));
         }
     }
-    // SAFETY: each out[g] holds LANES floats.
-    unsafe {
-        _mm256_storeu_ps(out[0].as_mut_ptr(), a0);
-        _mm256_storeu_ps(out[1].as_mut_ptr(), a1);
-        _mm256_storeu_ps(out[2].as_mut_ptr(), a2);
-        _mm256_storeu_ps(out[3].as_mut_ptr(), a3);
+    for (out, acc) in out.iter_mut().zip(acc) {
+        // SAFETY: each out[g] holds LANES floats.
+        unsafe { _mm256_storeu_ps(out.as_mut_ptr(), acc) };
     }
     out
 }
@@ -271,13 +257,25 @@ pub fn add_choice_term(
     }
 }
 
+/// Which lanes of a block still qualify: all ones or zero per lane, 32 bits wide like the
+/// floats they are computed from, so the compares stay in vector registers.
+pub type LaneMask = [u32; LANES];
+
+/// Every lane qualifies.
+pub const ALL_LANES: LaneMask = [u32::MAX; LANES];
+
+#[inline(always)]
+fn lane_bit(b: bool) -> u32 {
+    (b as u32).wrapping_neg()
+}
+
 /// Clear the lanes of `ok` whose match `o / |x|` is below `rho` (tested by [`meets`]). Nothing
 /// fails when `rho` is 0 or `|x|` is 0 (the match is then defined as 1).
 #[inline(always)]
-pub fn require_match(ok: &mut [bool; LANES], overlaps: &[f32; LANES], input_norm: f32, rho: f32) {
+pub fn require_match(ok: &mut LaneMask, overlaps: &[f32; LANES], input_norm: f32, rho: f32) {
     if rho > 0.0 && input_norm != 0.0 {
         for l in 0..LANES {
-            ok[l] &= meets(overlaps[l], input_norm, rho);
+            ok[l] &= lane_bit(meets(overlaps[l], input_norm, rho));
         }
     }
 }
@@ -295,16 +293,26 @@ pub fn meets(overlap: f32, norm: f32, rho: f32) -> bool {
 /// input satisfies) is below `rho`. A node with `|w| = 0` covers everything.
 #[inline(always)]
 pub fn require_coverage(
-    ok: &mut [bool; LANES],
+    ok: &mut LaneMask,
     overlaps: &[f32; LANES],
     norms: &[f32; LANES],
     rho: f32,
 ) {
     if rho > 0.0 {
         for l in 0..LANES {
-            ok[l] &= meets(overlaps[l], norms[l], rho);
+            ok[l] &= lane_bit(meets(overlaps[l], norms[l], rho));
         }
     }
+}
+
+/// Whether any of the first `valid` lanes is `ok`, without a branch per lane.
+#[inline(always)]
+pub fn any_lane(ok: &LaneMask, valid: usize) -> bool {
+    let mut any = 0u32;
+    for (l, &q) in ok.iter().enumerate() {
+        any |= q & lane_bit(l < valid);
+    }
+    any != 0
 }
 
 /// The lowest lane with the largest `t` among lanes that are `ok` and below `valid`, if its
@@ -312,13 +320,13 @@ pub fn require_coverage(
 #[inline(always)]
 pub fn best_lane(
     t: &[f32; LANES],
-    ok: &[bool; LANES],
+    ok: &LaneMask,
     valid: usize,
     current: Option<f32>,
 ) -> Option<(usize, f32)> {
     let mut masked = [f32::NEG_INFINITY; LANES];
     for l in 0..LANES {
-        if ok[l] && l < valid {
+        if ok[l] != 0 && l < valid {
             masked[l] = t[l];
         }
     }
