@@ -117,7 +117,7 @@ impl Config {
             config.agent.check().map_err(|e| anyhow!("[agent]: {e}"))?;
             config
                 .agent
-                .art_params(18, 5)
+                .art_params(minefield::STATE_WIDTH, minefield::Move::COUNT)
                 .map_err(|e| anyhow!("[agent]: {e}"))?;
         }
         if let Some(over) = table.remove("rules") {

@@ -200,7 +200,8 @@ impl ExperimentSpec {
             );
         }
         self.agent.check()?;
-        self.agent.art_params(minefield::STATE_WIDTH, 5)?;
+        self.agent
+            .art_params(minefield::STATE_WIDTH, minefield::Move::COUNT)?;
         self.minefield.check()?;
         Ok(())
     }
@@ -210,7 +211,7 @@ impl ExperimentSpec {
         let mut agent = TdFalcon::new(
             self.agent.clone(),
             minefield::STATE_WIDTH,
-            5,
+            minefield::Move::COUNT,
             agent_seed(self.seed, run),
         )?;
         let rules = scheme.rules()?;
@@ -278,8 +279,6 @@ impl ExperimentSpec {
         let bar = progress_bar(total, show_progress && std::io::stderr().is_terminal());
         let done = AtomicU64::new(0);
         let runs_done = AtomicU64::new(0);
-        let total_runs = jobs_count(self);
-        bar.set_message(format!("runs 0/{total_runs}"));
         let tick = || {
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             if n.is_multiple_of(50) {
@@ -291,6 +290,8 @@ impl ExperimentSpec {
             .iter()
             .flat_map(|&s| (0..self.runs).map(move |r| (s, r)))
             .collect();
+        let total_runs = jobs.len();
+        bar.set_message(format!("runs 0/{total_runs}"));
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -311,10 +312,6 @@ impl ExperimentSpec {
             wall_time: start.elapsed(),
         })
     }
-}
-
-fn jobs_count(spec: &ExperimentSpec) -> usize {
-    spec.schemes.len() * spec.runs
 }
 
 fn progress_bar(total: u64, visible: bool) -> ProgressBar {

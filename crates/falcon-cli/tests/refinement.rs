@@ -1,7 +1,8 @@
 //! Rules stay refinable: a deliberately wrong rule inserted with REWARD 1 is driven down by
 //! learning and stops being followed (docs/reproduction.md, "Refining rules").
 
-use falcon::agent::{Credit, Mode, Preset, TdFalcon, TdFalconParams, run_episode};
+use falcon::agent::{Credit, Mode, Preset, TdFalcon, TdFalconParams, Transition, run_episode};
+use falcon::env::Environment;
 use falcon::rules::{InsertOptions, Verdict, VerdictThresholds, parse_rules};
 use falcon_cli::experiment::{RULES_P1, field_seed};
 use minefield::{Minefield, MinefieldConfig};
@@ -61,4 +62,53 @@ fn without_the_credit_the_wrong_rule_keeps_its_value() {
     assert_eq!(q, 1.0);
     assert_eq!(verdict, Verdict::Kept);
     assert!(selections > 10, "followed only {selections} times");
+}
+
+#[test]
+fn the_credit_works_in_a_hand_written_loop_too() {
+    // The Gymnasium order (act, step, learn, act, ...), as the Python bindings drive the agent:
+    // the credit goes through `learn` itself, not through `run_episode`.
+    let schema = minefield::schema();
+    let mut rules = parse_rules(&schema, "p1.rules", RULES_P1).unwrap();
+    rules.extend(parse_rules(&schema, "wrong.rules", WRONG).unwrap());
+    let mut agent = TdFalcon::new(TdFalconParams::project_default(), 18, 5, 11).unwrap();
+    agent
+        .insert_rules(&schema, &rules, &InsertOptions::for_preset(Preset::Default))
+        .unwrap();
+    let mut env = Minefield::new(MinefieldConfig::default()).unwrap();
+    for trial in 0..600 {
+        let reset = env.reset(field_seed(5, 0, trial));
+        let (mut state, mut mask) = (reset.observation, reset.action_mask);
+        loop {
+            let action = agent.act(&state, &mask).unwrap().action;
+            let step = env.step(action).unwrap();
+            agent
+                .learn(&Transition {
+                    state: &state,
+                    action,
+                    reward: step.reward,
+                    next_state: &step.observation,
+                    next_mask: &step.action_mask,
+                    terminated: step.terminated,
+                    next_action: None,
+                })
+                .unwrap();
+            agent.end_step();
+            if step.terminated || step.truncated {
+                break;
+            }
+            (state, mask) = (step.observation, step.action_mask);
+        }
+        agent.end_trial();
+    }
+    let report = agent
+        .refinement_report(&VerdictThresholds::default())
+        .unwrap();
+    let row = report.iter().find(|r| r.rule.label == "WRONG").unwrap();
+    assert_eq!(row.verdict, Verdict::Overruled);
+    assert!(
+        row.selections <= 3,
+        "the wrong rule was followed {} times",
+        row.selections
+    );
 }

@@ -69,18 +69,15 @@ pub fn run_episode<E: Environment>(
             Some(choose(agent, &step.observation, &step.action_mask, mode)?)
         };
         if mode == Mode::Learn {
-            agent.learn_decided(
-                &Transition {
-                    state: &state,
-                    action: decision.0,
-                    reward: step.reward,
-                    next_state: &step.observation,
-                    next_mask: &step.action_mask,
-                    terminated: step.terminated,
-                    next_action: next.map(|(a, _)| a),
-                },
-                decision.1,
-            )?;
+            agent.learn(&Transition {
+                state: &state,
+                action: decision.0,
+                reward: step.reward,
+                next_state: &step.observation,
+                next_mask: &step.action_mask,
+                terminated: step.terminated,
+                next_action: next.map(|(a, _)| a),
+            })?;
             agent.end_step();
         }
         on_step(StepRecord {

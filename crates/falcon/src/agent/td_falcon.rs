@@ -139,6 +139,10 @@ pub struct TdFalcon {
 #[derive(Debug, Clone, Default)]
 struct Scratch {
     one_hot: Vec<f32>,
+    /// The last two decisions, `(state, action, deciding node if exploited)`, until the
+    /// transitions they started are learned: the nodes `credit_deciding_node` credits. Two,
+    /// because an episode loop chooses the next action before it learns the last transition.
+    decided: Vec<(Vec<f32>, usize, Option<usize>)>,
 }
 
 impl TdFalcon {
@@ -431,9 +435,13 @@ impl TdFalcon {
                 self.epsilon * (1.0 - 1.0 / self.action_count() as f32)
             }
         };
+        if self.scratch.decided.len() >= 2 {
+            self.scratch.decided.remove(0);
+        }
         let u: f32 = self.rng.random();
         if u < explore_probability {
             let action = self.random_feasible(mask);
+            self.scratch.decided.push((state.to_vec(), action, None));
             return Ok(Decision {
                 action,
                 choice: Choice::Explored,
@@ -445,15 +453,22 @@ impl TdFalcon {
                     self.selections.resize(node + 1, 0);
                 }
                 self.selections[node] += 1;
+                self.scratch
+                    .decided
+                    .push((state.to_vec(), action, Some(node)));
                 Ok(Decision {
                     action,
                     choice: Choice::Exploited { node },
                 })
             }
-            None => Ok(Decision {
-                action: self.random_feasible(mask),
-                choice: Choice::NoNode,
-            }),
+            None => {
+                let action = self.random_feasible(mask);
+                self.scratch.decided.push((state.to_vec(), action, None));
+                Ok(Decision {
+                    action,
+                    choice: Choice::NoNode,
+                })
+            }
         }
     }
 
@@ -492,37 +507,47 @@ impl TdFalcon {
         Ok((q, q_new.clamp(0.0, 1.0)))
     }
 
-    /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`.
+    /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
+    /// then, with `credit_deciding_node`, credit the node whose exploited decision took `a`.
     pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
         let (q_old, q_new) = self.td_target(t)?;
         let (node, committed, perfect_mismatch) = self.learn_value(t.state, t.action, q_new)?;
-        Ok(LearnReport {
+        let report = LearnReport {
             q_old,
             q_new,
             node,
             committed,
             perfect_mismatch,
-        })
+        };
+        self.credit_decision(t, &report)?;
+        Ok(report)
     }
 
-    /// Learn a transition whose action was chosen as `choice` says. Like [`TdFalcon::learn`];
-    /// in addition, with `credit_deciding_node`, the node that chose an exploited action has
-    /// its reward weights learn the new target too, when another node learned it: the node
-    /// that claimed a value for the action is the one corrected by the outcome. The credit sets
-    /// its reward weights to the point `(q, 1 − q)`, with `q` the new target (under fuzzy-AND
-    /// reward learning, the smaller of it and the node's value).
-    pub fn learn_decided(
+    /// With `credit_deciding_node`, the node that chose the transition's action (the last
+    /// exploited [`TdFalcon::act`] for this state and action) also learns the new target
+    /// when another node learned it: the node that claimed a value for the action is the one
+    /// corrected by the outcome. Its reward weights become the point `(q, 1 − q)`, `q` the new
+    /// target (under fuzzy-AND reward learning, the smaller of it and the node's value).
+    fn credit_decision(
         &mut self,
         t: &Transition<'_>,
-        choice: Choice,
-    ) -> Result<LearnReport, AgentError> {
-        let report = self.learn(t)?;
+        report: &LearnReport,
+    ) -> Result<(), AgentError> {
+        let decided = &mut self.scratch.decided;
+        let Some(i) = decided
+            .iter()
+            .position(|(s, a, _)| *a == t.action && s == t.state)
+        else {
+            return Ok(());
+        };
+        let node = decided[i].2;
+        decided.drain(..=i);
         let credit = match self.params.credit_deciding_node {
             Credit::Never => false,
             Credit::Terminal => t.terminated,
             Credit::Always => true,
         };
-        if let (true, Choice::Exploited { node }) = (credit, choice)
+        if let (true, Some(node)) = (credit, node)
             && node != report.node
             && node < self.network.node_count()
         {
@@ -535,7 +560,7 @@ impl TdFalcon {
             };
             self.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
         }
-        Ok(report)
+        Ok(())
     }
 
     /// Present `(S, one-hot a, (q, 1 − q))` for learning, with the variation points of
