@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Run ablation cells: each cell is a TOML config under docs/ablation/configs/, run with
-`falcon experiment`, and summarised as one row (success % at 200 and at the last checkpoint
+`tdfalcon experiment`, and summarised as one row (success % at 200 and at the last checkpoint
 per scheme, worst final run, collapsed runs below 80 %, nodes at the end).
 
 usage: scripts/ablate.py --runs N [--trials T] [--schemes S] [--falcon BIN] CELL [CELL ...]
@@ -43,8 +43,8 @@ def main():
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--trials", type=int, default=3000)
     ap.add_argument("--schemes", default="AV,P1-AV,P1P2-AV,N-AV,P1N-AV")
-    ap.add_argument("--falcon", default=os.path.join(ROOT, "target", "release", "falcon"))
-    ap.add_argument("--out", default="/tmp/falcon-ablation")
+    ap.add_argument("--falcon", default=os.path.join(ROOT, "target", "release", "tdfalcon"))
+    ap.add_argument("--out", default="/tmp/tdfalcon-ablation")
     ap.add_argument("--results", default=RESULTS, help="JSON-lines file the rows are appended to")
     ap.add_argument("cells", nargs="+")
     a = ap.parse_args()
@@ -56,7 +56,7 @@ def main():
         t0 = time.time()
         subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
         res = summarise(os.path.join(out, "curves.csv"))
-        command = ["falcon", "experiment", "--config", f"docs/ablation/configs/{cell}.toml",
+        command = ["tdfalcon", "experiment", "--config", f"docs/ablation/configs/{cell}.toml",
                    "--runs", str(a.runs), "--trials", str(a.trials)]
         row = {"cell": cell, "runs": a.runs, "trials": a.trials, "seconds": round(time.time() - t0, 1),
                "command": " ".join(command), "schemes": res}

@@ -1,8 +1,8 @@
 //! Benchmarks of the minefield's hot path: one step (move, sense, encode).
 
 use divan::Bencher;
-use falcon::env::Environment;
 use minefield::{Minefield, MinefieldConfig, Move};
+use tdfalcon::env::Environment;
 
 fn main() {
     divan::main();

@@ -1,6 +1,6 @@
 //! The task's schema and the 18-value state vector.
 
-use falcon::rules::{AttrValue, Role, Schema};
+use tdfalcon::rules::{AttrValue, Role, Schema};
 
 use crate::geometry::{Bearing, Move};
 

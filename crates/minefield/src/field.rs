@@ -1,9 +1,9 @@
 //! The minefield environment: the world, its dynamics, sensors and rewards.
 
-use falcon::env::{EnvError, Environment, Reset, Step};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
+use tdfalcon::env::{EnvError, Environment, Reset, Step};
 
 use crate::config::{ConfigError, MinefieldConfig, RewardMode};
 use crate::encode::{SONAR_COUNT, STATE_WIDTH, encode_state};

@@ -2,10 +2,10 @@
 //!
 //! An autonomous vehicle must reach a target across a field with hidden mines, sensing the
 //! mines with five sonars and the target by its bearing. [`Minefield`] implements
-//! [`falcon::env::Environment`]; [`schema`] gives the attribute names used by the rules.
+//! [`tdfalcon::env::Environment`]; [`schema`] gives the attribute names used by the rules.
 //!
 //! ```
-//! use falcon::env::Environment;
+//! use tdfalcon::env::Environment;
 //! use minefield::{Minefield, MinefieldConfig};
 //!
 //! let mut env = Minefield::new(MinefieldConfig::default())?;
@@ -81,7 +81,7 @@
 //!
 //! # Trials
 //!
-//! [`reset(seed)`](falcon::env::Environment::reset) draws a new field from
+//! [`reset(seed)`](tdfalcon::env::Environment::reset) draws a new field from
 //! `rand_pcg::Pcg64Mcg::seed_from_u64(seed)`: the vehicle's cell, then the target's, then each
 //! mine's, each uniform among the cells still free; the same seed and configuration always
 //! give the same field. A trial ends
@@ -113,7 +113,7 @@ pub use encode::{
     BEARING_ATTRIBUTE, MOVE_ATTRIBUTE, SONAR_ATTRIBUTES, SONAR_COUNT, STATE_WIDTH, encode_state,
     schema, state_values,
 };
-pub use falcon::env::EnvError;
 pub use field::{Minefield, Outcome, Transition, TrialInfo};
 pub use geometry::{Bearing, Heading, Move, Position};
 pub use layout::{Layout, LayoutError};
+pub use tdfalcon::env::EnvError;

@@ -1,11 +1,11 @@
 //! Trials end to end, errors, configurations, the encoder and the rendering.
 
-use falcon::env::{EnvError, Environment};
-use falcon::rules::{Kind, Role};
 use minefield::{
     Bearing, ConfigError, Heading, Layout, LayoutError, Minefield, MinefieldConfig, Move, Outcome,
     Position, RewardMode, encode_state, schema, state_values,
 };
+use tdfalcon::env::{EnvError, Environment};
+use tdfalcon::rules::{Kind, Role};
 
 fn config(reward: RewardMode, max_steps: u32) -> MinefieldConfig {
     MinefieldConfig {

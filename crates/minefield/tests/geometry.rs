@@ -490,7 +490,7 @@ fn turn_around_after_a_move_into_a_corner() {
         ",
     );
     assert!(!env.info().turned_around);
-    let step = falcon::env::Environment::step(&mut env, Move::Front.index()).expect("feasible");
+    let step = tdfalcon::env::Environment::step(&mut env, Move::Front.index()).expect("feasible");
     assert_eq!(env.vehicle(), Position::new(0, 0));
     assert_eq!(env.heading(), Heading::SouthEast);
     assert!(step.info.turned_around);
@@ -504,7 +504,7 @@ fn turn_around_after_a_move_into_a_corner() {
     assert_eq!(env.bearing(), Bearing::Front);
     assert_eq!(step.observation, env.observation().to_vec());
     // The next move clears the flag.
-    let step = falcon::env::Environment::step(&mut env, Move::DiagonalLeft.index()).expect("ok");
+    let step = tdfalcon::env::Environment::step(&mut env, Move::DiagonalLeft.index()).expect("ok");
     assert!(!step.info.turned_around);
     assert_eq!(env.vehicle(), Position::new(1, 0));
 }
@@ -521,7 +521,7 @@ fn turn_around_in_the_smallest_field() {
     assert_eq!(env.heading(), Heading::SouthEast);
     assert!(env.info().turned_around);
     assert_eq!(env.action_mask(), [false, true, true, true, false]);
-    let step = falcon::env::Environment::step(&mut env, Move::DiagonalLeft.index()).expect("ok");
+    let step = tdfalcon::env::Environment::step(&mut env, Move::DiagonalLeft.index()).expect("ok");
     // Moved east to (1, 0), facing east: every move but Right (south, onto the target) leaves
     // the field, and one feasible move is enough: no turn-around.
     assert_eq!(env.vehicle(), Position::new(1, 0));

@@ -2,12 +2,12 @@
 
 use std::collections::HashSet;
 
-use falcon::env::Environment;
-use falcon::rules::Role;
 use minefield::{
     Heading, Minefield, MinefieldConfig, Move, Outcome, Position, RewardMode, schema, state_values,
 };
 use proptest::prelude::*;
+use tdfalcon::env::Environment;
+use tdfalcon::rules::Role;
 
 fn configs() -> impl Strategy<Value = MinefieldConfig> {
     (2usize..=12, 2usize..=12, 1u32..=40, any::<bool>()).prop_flat_map(|(w, h, steps, shaped)| {

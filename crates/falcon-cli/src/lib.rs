@@ -1,5 +1,0 @@
-//! The `falcon` command's library: configuration, the paper's experiment and its report.
-
-pub mod config;
-pub mod experiment;
-pub mod report;

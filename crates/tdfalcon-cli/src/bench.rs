@@ -1,0 +1,418 @@
+//! `tdfalcon bench`: timings of the hot paths at growing network sizes, and memory.
+//!
+//! Every measurement runs a calibrated number of operations taking at least `--min-ms`
+//! (50 ms by default), repeats that `--repeats` times (5) and reports the median time per
+//! operation. Operations that change the network (learning) are timed one by one, on a copy
+//! of the network that is renewed (untimed) before it has grown by a tenth, so the size
+//! stays what it says; the cost of reading the clock is measured and subtracted.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use anyhow::{Result, bail};
+use clap::Args;
+use minefield::{Minefield, MinefieldConfig};
+use serde::Serialize;
+use tdfalcon::agent::{Mode, Selection, TdFalcon, TdFalconParams, Transition, run_episode};
+use tdfalcon::env::Environment;
+use tdfalcon::synthetic::{random_agent, raw_weight_bytes};
+
+use crate::common::{load_config, print};
+
+/// Every benchmark, in output order.
+pub const NAMES: [&str; 5] = ["select", "select_per_action", "learn", "env_step", "trial"];
+
+/// Options of `tdfalcon bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Network sizes (committed nodes), comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [10usize, 100, 1_000, 10_000, 100_000])]
+    pub nodes: Vec<usize>,
+    /// One JSON object per line instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Least time of one measurement, in milliseconds.
+    #[arg(long, default_value_t = 50)]
+    pub min_ms: u64,
+    /// Measurements per benchmark; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Only these benchmarks (comma-separated: select, select_per_action, learn, env_step,
+    /// trial, memory).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Option<Vec<String>>,
+    /// Parameter preset of the agents: paper, java-lineage or default.
+    #[arg(long)]
+    pub preset: Option<String>,
+}
+
+/// One timing.
+#[derive(Debug, Clone, Serialize)]
+struct Timing {
+    name: &'static str,
+    /// Network size; `None` for the environment alone.
+    nodes: Option<usize>,
+    ns_per_op: f64,
+    ns_per_node: Option<f64>,
+    /// Operations per measurement.
+    iterations: u64,
+    repeats: usize,
+    /// Mean steps per trial (for `trial`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    steps_per_trial: Option<f64>,
+}
+
+/// Memory of the weights at one size.
+#[derive(Debug, Clone, Serialize)]
+struct Memory {
+    name: &'static str,
+    nodes: usize,
+    weight_heap_bytes: usize,
+    raw_weight_bytes: usize,
+    ratio: f64,
+}
+
+struct Bench {
+    min: Duration,
+    repeats: usize,
+    /// Cost of one `Instant::now()` pair, subtracted from per-operation timings.
+    clock: Duration,
+}
+
+impl Bench {
+    /// Run `batch(n)` (which returns the time of `n` operations) with `n` doubled until it
+    /// takes `min`, then `repeats` times; the median time per operation in nanoseconds and
+    /// `n`.
+    fn measure(&self, mut batch: impl FnMut(u64) -> Duration) -> (f64, u64) {
+        let mut n = 1u64;
+        loop {
+            let t = batch(n);
+            if t >= self.min || n >= 1 << 40 {
+                break;
+            }
+            // Aim straight for the target once there is a usable time.
+            let factor = if t.as_nanos() > 0 {
+                (self.min.as_secs_f64() / t.as_secs_f64() * 1.1).clamp(2.0, 100.0)
+            } else {
+                100.0
+            };
+            n = ((n as f64) * factor).ceil() as u64;
+        }
+        let mut samples: Vec<f64> = (0..self.repeats)
+            .map(|_| batch(n).as_nanos() as f64 / n as f64)
+            .collect();
+        samples.sort_by(f64::total_cmp);
+        (samples[samples.len() / 2], n)
+    }
+
+    /// Time of one call of `f`, the clock's cost removed.
+    fn time_one<T>(&self, f: impl FnOnce() -> T) -> Duration {
+        let start = Instant::now();
+        black_box(f());
+        start.elapsed().saturating_sub(self.clock)
+    }
+}
+
+fn clock_cost() -> Duration {
+    let mut samples: Vec<Duration> = (0..5)
+        .map(|_| {
+            let n = 100_000u32;
+            let start = Instant::now();
+            for _ in 0..n {
+                black_box(Instant::now().elapsed());
+            }
+            start.elapsed() / n
+        })
+        .collect();
+    samples.sort();
+    samples[2]
+}
+
+/// Real minefield states (starts of trials and the states after a few moves).
+fn states(count: usize) -> Result<Vec<Vec<f32>>> {
+    let mut env = Minefield::new(MinefieldConfig::default())?;
+    let mut out = Vec::with_capacity(count);
+    let mut seed = 0;
+    while out.len() < count {
+        seed += 1;
+        let reset = env.reset(seed);
+        out.push(reset.observation);
+        let mut mask = reset.action_mask;
+        for k in 0..3 {
+            let Some(a) = (0..5).map(|i| (i + k) % 5).find(|&a| mask[a]) else {
+                break;
+            };
+            let step = env.step(a)?;
+            if step.terminated || step.truncated {
+                break;
+            }
+            out.push(step.observation);
+            mask = step.action_mask;
+        }
+    }
+    out.truncate(count);
+    Ok(out)
+}
+
+fn with_selection(params: &TdFalconParams, selection: Selection) -> TdFalconParams {
+    let mut p = params.clone();
+    p.selection = selection;
+    p
+}
+
+fn select(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, u64)> {
+    let mask = [true; 5];
+    agent.greedy_action(&states[0], &mask)?;
+    Ok(bench.measure(|n| {
+        let start = Instant::now();
+        for i in 0..n as usize {
+            let _ = black_box(agent.greedy_action(&states[i % states.len()], &mask));
+        }
+        start.elapsed()
+    }))
+}
+
+fn learn(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, u64)> {
+    let nodes = agent.node_count();
+    let renew_after = (nodes / 10).max(1);
+    let mut work = agent.clone();
+    let mut since = 0usize;
+    let mut i = 0usize;
+    let mut error = None;
+    let result = bench.measure(|n| {
+        let mut total = Duration::ZERO;
+        for _ in 0..n {
+            if since >= renew_after {
+                work = agent.clone();
+                since = 0;
+            }
+            i = (i + 1) % (states.len() - 1);
+            let t = Transition {
+                state: &states[i],
+                action: i % 5,
+                reward: 0.0,
+                next_state: &states[i + 1],
+                next_mask: &[true; 5],
+                terminated: false,
+                next_action: None,
+            };
+            total += bench.time_one(|| {
+                if let Err(e) = work.learn(&t) {
+                    error = Some(e);
+                }
+            });
+            since += 1;
+        }
+        total
+    });
+    match error {
+        Some(e) => Err(e.into()),
+        None => Ok(result),
+    }
+}
+
+fn env_step(bench: &Bench) -> Result<(f64, u64)> {
+    let mut env = Minefield::new(MinefieldConfig::default())?;
+    let mut seed = 1;
+    let mut mask = env.reset(seed).action_mask;
+    let mut running = true;
+    Ok(bench.measure(|n| {
+        let start = Instant::now();
+        for _ in 0..n {
+            if !running {
+                seed += 1;
+                mask = env.reset(seed).action_mask;
+                running = true;
+            }
+            let action = mask.iter().position(|&ok| ok).unwrap_or(0);
+            match env.step(action) {
+                Ok(step) => {
+                    running = !(step.terminated || step.truncated);
+                    mask = step.action_mask;
+                }
+                Err(_) => running = false,
+            }
+        }
+        start.elapsed()
+    }))
+}
+
+fn trial(bench: &Bench, agent: &TdFalcon) -> Result<(f64, u64, f64)> {
+    let mut env = Minefield::new(MinefieldConfig::default())?;
+    let mut seed = 0u64;
+    let (mut steps, mut trials) = (0usize, 0usize);
+    let mut error = None;
+    let result = bench.measure(|n| {
+        let mut total = Duration::ZERO;
+        for _ in 0..n {
+            let mut work = agent.clone();
+            seed += 1;
+            total += bench.time_one(|| {
+                match run_episode(&mut work, &mut env, seed, Mode::Learn, |_| {}) {
+                    Ok(e) => {
+                        steps += e.steps;
+                        trials += 1;
+                    }
+                    Err(e) => error = Some(e),
+                }
+            });
+        }
+        total
+    });
+    if let Some(e) = error {
+        return Err(e.into());
+    }
+    Ok((result.0, result.1, steps as f64 / trials.max(1) as f64))
+}
+
+/// Run `tdfalcon bench`.
+pub fn run(args: BenchArgs) -> Result<()> {
+    if args.nodes.is_empty() {
+        bail!("--nodes is empty");
+    }
+    if args.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
+    if let Some(&n) = args.nodes.iter().find(|&&n| n > 10_000_000) {
+        bail!("--nodes {n} is too large (at most 10000000)");
+    }
+    let wanted: Vec<String> = match &args.only {
+        Some(list) => {
+            for name in list {
+                if !NAMES.contains(&name.as_str()) && name != "memory" {
+                    bail!(
+                        "unknown benchmark `{name}` (expected {} or memory)",
+                        NAMES.join(", ")
+                    );
+                }
+            }
+            list.clone()
+        }
+        None => NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .chain(["memory".into()])
+            .collect(),
+    };
+    let want = |name: &str| wanted.iter().any(|w| w == name);
+    if cfg!(debug_assertions) {
+        eprintln!(
+            "warning: this is a debug build; timings are not representative (build with --release)"
+        );
+    }
+    let params = load_config(args.preset.as_deref(), None)?.agent;
+    let bench = Bench {
+        min: Duration::from_millis(args.min_ms),
+        repeats: args.repeats,
+        clock: clock_cost(),
+    };
+    let states = states(64)?;
+    let mut timings: Vec<Timing> = Vec::new();
+    let mut memory: Vec<Memory> = Vec::new();
+    let mut emit = |t: Timing, json: bool| -> Result<()> {
+        if json {
+            print(&(serde_json::to_string(&t)? + "\n"))?;
+        }
+        timings.push(t);
+        Ok(())
+    };
+    let timing = |name, nodes: Option<usize>, (ns, iterations): (f64, u64)| Timing {
+        name,
+        nodes,
+        ns_per_op: ns,
+        ns_per_node: nodes.map(|n| ns / n.max(1) as f64),
+        iterations,
+        repeats: args.repeats,
+        steps_per_trial: None,
+    };
+    for &nodes in &args.nodes {
+        let direct = random_agent(
+            with_selection(&params, Selection::DirectCodeAccess),
+            nodes,
+            1,
+        )?;
+        if want("select") {
+            let t = timing("select", Some(nodes), select(&bench, &direct, &states)?);
+            emit(t, args.json)?;
+        }
+        if want("select_per_action") {
+            let per_action = random_agent(
+                with_selection(&params, Selection::PerActionEvaluation),
+                nodes,
+                1,
+            )?;
+            let t = timing(
+                "select_per_action",
+                Some(nodes),
+                select(&bench, &per_action, &states)?,
+            );
+            emit(t, args.json)?;
+        }
+        let agent = random_agent(params.clone(), nodes, 1)?;
+        if want("learn") {
+            let t = timing("learn", Some(nodes), learn(&bench, &agent, &states)?);
+            emit(t, args.json)?;
+        }
+        if want("trial") {
+            let (ns, iterations, steps) = trial(&bench, &agent)?;
+            let mut t = timing("trial", Some(nodes), (ns, iterations));
+            t.steps_per_trial = Some(steps);
+            emit(t, args.json)?;
+        }
+        if want("memory") {
+            let heap = agent.network().weight_heap_bytes();
+            let raw = raw_weight_bytes(nodes);
+            let m = Memory {
+                name: "memory",
+                nodes,
+                weight_heap_bytes: heap,
+                raw_weight_bytes: raw,
+                ratio: if raw == 0 {
+                    0.0
+                } else {
+                    heap as f64 / raw as f64
+                },
+            };
+            if args.json {
+                print(&(serde_json::to_string(&m)? + "\n"))?;
+            }
+            memory.push(m);
+        }
+    }
+    if want("env_step") {
+        let t = timing("env_step", None, env_step(&bench)?);
+        emit(t, args.json)?;
+    }
+    if args.json {
+        return Ok(());
+    }
+    let mut out = format!(
+        "{:<18} {:>8} {:>14} {:>10} {:>12}\n",
+        "benchmark", "nodes", "ns/op", "ns/node", "iterations"
+    );
+    for t in &timings {
+        out += &format!(
+            "{:<18} {:>8} {:>14.1} {:>10} {:>12}{}\n",
+            t.name,
+            t.nodes.map_or("-".to_string(), |n| n.to_string()),
+            t.ns_per_op,
+            t.ns_per_node.map_or("-".to_string(), |n| format!("{n:.3}")),
+            t.iterations,
+            t.steps_per_trial
+                .map_or(String::new(), |s| format!("  ({s:.1} steps per trial)")),
+        );
+    }
+    if !memory.is_empty() {
+        out += &format!(
+            "\n{:>8} {:>18} {:>16} {:>7}\n",
+            "nodes", "weight heap bytes", "raw weight bytes", "ratio"
+        );
+        for m in &memory {
+            out += &format!(
+                "{:>8} {:>18} {:>16} {:>7.3}\n",
+                m.nodes, m.weight_heap_bytes, m.raw_weight_bytes, m.ratio
+            );
+        }
+    }
+    print(&out)
+}

@@ -1,0 +1,206 @@
+//! The TOML configuration: a preset plus overrides of any agent or minefield parameter, and
+//! the experiment's settings, so any ablation cell is one file.
+//!
+//! ```toml
+//! preset = "paper"            # paper | java-lineage | default
+//!
+//! [agent]                     # any field of TdFalconParams
+//! terminal_update = "direct"
+//! state = { vigilance = 0.2 }
+//!
+//! [rules]                     # how rules are translated and inserted (InsertOptions)
+//! translation = { not_equal_margin = 0.5 }
+//!
+//! [minefield]                 # any field of MinefieldConfig
+//! mines = 10
+//!
+//! [experiment]
+//! runs = 30
+//! trials = 3000
+//! ```
+//!
+//! Overrides are merged onto the preset's values, then the whole is read back with unknown
+//! keys refused, so a misspelt key or a bad value is an error naming it.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow, bail};
+use minefield::MinefieldConfig;
+use serde::{Deserialize, Serialize};
+use tdfalcon::agent::{Preset, TdFalconParams};
+use tdfalcon::rules::InsertOptions;
+
+/// Settings of `tdfalcon experiment` that a config file may set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExperimentSettings {
+    /// Scheme names, e.g. `["AV", "P1-AV"]`.
+    pub schemes: Vec<String>,
+    /// Independent runs per scheme.
+    pub runs: usize,
+    /// Trials per run.
+    pub trials: usize,
+    /// The experiment seed.
+    pub seed: u64,
+    /// Trials per checkpoint window.
+    pub checkpoint: usize,
+}
+
+impl Default for ExperimentSettings {
+    fn default() -> Self {
+        Self {
+            schemes: crate::experiment::Scheme::ALL
+                .iter()
+                .map(|s| s.name().to_string())
+                .collect(),
+            runs: 30,
+            trials: 3000,
+            seed: 1,
+            checkpoint: 200,
+        }
+    }
+}
+
+/// Everything a run needs: agent parameters, the task, the experiment settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// The preset the agent parameters started from.
+    pub preset: Preset,
+    /// The agent's parameters (preset plus overrides).
+    pub agent: TdFalconParams,
+    /// How rules are translated and inserted.
+    pub rules: InsertOptions,
+    /// The minefield.
+    pub minefield: MinefieldConfig,
+    /// The experiment settings.
+    pub experiment: ExperimentSettings,
+}
+
+impl Config {
+    /// The defaults of a preset.
+    pub fn from_preset(preset: Preset) -> Self {
+        Self {
+            preset,
+            agent: preset.params(),
+            rules: InsertOptions::for_preset(preset),
+            minefield: MinefieldConfig::default(),
+            experiment: ExperimentSettings::default(),
+        }
+    }
+
+    /// Read a TOML file; `preset` (from the command line) wins over the file's own `preset`.
+    pub fn load(path: &Path, preset: Option<Preset>) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config file {}", path.display()))?;
+        Self::parse(&text, preset).with_context(|| format!("in config file {}", path.display()))
+    }
+
+    /// Parse TOML text (see the module docs).
+    pub fn parse(text: &str, preset: Option<Preset>) -> Result<Self> {
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow!("{e}"))?;
+        for key in table.keys() {
+            if !["preset", "agent", "rules", "minefield", "experiment"].contains(&key.as_str()) {
+                bail!(
+                    "unknown key `{key}` (expected preset, agent, rules, minefield or experiment)"
+                );
+            }
+        }
+        let file_preset = match table.remove("preset") {
+            None => None,
+            Some(toml::Value::String(name)) => Some(parse_preset(&name)?),
+            Some(other) => bail!("`preset` must be a string, got {}", other.type_str()),
+        };
+        let preset = preset.or(file_preset).unwrap_or(Preset::Default);
+        let mut config = Self::from_preset(preset);
+        if let Some(over) = table.remove("agent") {
+            config.agent = merged(&config.agent, over, "agent")?;
+            config.agent.check().map_err(|e| anyhow!("[agent]: {e}"))?;
+            config
+                .agent
+                .art_params(minefield::STATE_WIDTH, minefield::Move::COUNT)
+                .map_err(|e| anyhow!("[agent]: {e}"))?;
+        }
+        if let Some(over) = table.remove("rules") {
+            config.rules = merged(&config.rules, over, "rules")?;
+            let m = config.rules.translation.not_equal_margin;
+            if !(0.0..=1.0).contains(&m) {
+                bail!("[rules]: translation.not_equal_margin = {m} must be in [0, 1]");
+            }
+        }
+        if let Some(over) = table.remove("minefield") {
+            config.minefield = merged(&config.minefield, over, "minefield")?;
+            config
+                .minefield
+                .check()
+                .map_err(|e| anyhow!("[minefield]: {e}"))?;
+        }
+        if let Some(over) = table.remove("experiment") {
+            config.experiment = merged(&config.experiment, over, "experiment")?;
+        }
+        Ok(config)
+    }
+
+    /// The whole configuration as TOML (what `report.md` records, and a template to edit).
+    pub fn to_toml(&self) -> Result<String> {
+        #[derive(Serialize)]
+        struct Out<'a> {
+            preset: &'a str,
+            agent: &'a TdFalconParams,
+            rules: &'a InsertOptions,
+            minefield: &'a MinefieldConfig,
+            experiment: &'a ExperimentSettings,
+        }
+        Ok(toml::to_string(&Out {
+            preset: self.preset.name(),
+            agent: &self.agent,
+            rules: &self.rules,
+            minefield: &self.minefield,
+            experiment: &self.experiment,
+        })?)
+    }
+}
+
+/// A preset by name, with the list of names in the error.
+pub fn parse_preset(name: &str) -> Result<Preset> {
+    Preset::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+        anyhow!(
+            "unknown preset `{name}` (expected one of {})",
+            names.join(", ")
+        )
+    })
+}
+
+/// `base` with the keys of `over` replaced (tables merged recursively), read back strictly.
+fn merged<T: Serialize + for<'de> Deserialize<'de>>(
+    base: &T,
+    over: toml::Value,
+    section: &str,
+) -> Result<T> {
+    let mut value = toml::Value::try_from(base)?;
+    merge(&mut value, over, section)?;
+    value
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow!("[{section}]: {}", e.message()))
+}
+
+fn merge(base: &mut toml::Value, over: toml::Value, path: &str) -> Result<()> {
+    match (base, over) {
+        (toml::Value::Table(base), toml::Value::Table(over)) => {
+            for (key, value) in over {
+                let here = format!("{path}.{key}");
+                match base.get_mut(&key) {
+                    Some(slot) => merge(slot, value, &here)?,
+                    None => {
+                        base.insert(key, value);
+                    }
+                }
+            }
+            Ok(())
+        }
+        (slot, over) => {
+            *slot = over;
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,482 @@
+//! The paper's experiment (SPEC 4.5): five rule-initialisation schemes, many independent runs
+//! of TD-FALCON on the minefield, success rate / normalized step / node count per checkpoint.
+//!
+//! Reproducibility: every run draws its agent seed and the seed of each trial's field from the
+//! experiment seed and the run index alone (SplitMix64), so run r of every scheme meets the
+//! same sequence of fields (common random numbers, which sharpens the comparison between
+//! schemes), and results do not depend on the thread count or on scheduling: runs are
+//! collected in (scheme, run) order whatever order they finish in.
+
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use minefield::{Minefield, MinefieldConfig, Outcome};
+use rayon::prelude::*;
+use tdfalcon::agent::{Mode, TdFalcon, TdFalconParams, run_episode};
+use tdfalcon::rules::{InsertOptions, Rule, parse_rules};
+
+/// The paper's rule sets, built into the binary (the same files as `rules/`).
+pub const RULES_N: &str = include_str!("../../../rules/n.rules");
+/// Table IV: the P1 rules.
+pub const RULES_P1: &str = include_str!("../../../rules/p1.rules");
+/// Our reconstruction of the lost Table V: the P2 rules.
+pub const RULES_P2: &str = include_str!("../../../rules/p2.rules");
+
+/// A rule-initialisation scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Scheme {
+    /// No rules.
+    Av,
+    /// P1.
+    P1Av,
+    /// P1 + P2.
+    P1P2Av,
+    /// N.
+    NAv,
+    /// P1 + N.
+    P1NAv,
+}
+
+impl Scheme {
+    /// The five schemes in the paper's order.
+    pub const ALL: [Scheme; 5] = [
+        Scheme::Av,
+        Scheme::P1Av,
+        Scheme::P1P2Av,
+        Scheme::NAv,
+        Scheme::P1NAv,
+    ];
+
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Av => "AV",
+            Scheme::P1Av => "P1-AV",
+            Scheme::P1P2Av => "P1P2-AV",
+            Scheme::NAv => "N-AV",
+            Scheme::P1NAv => "P1N-AV",
+        }
+    }
+
+    /// A scheme by name.
+    pub fn from_name(name: &str) -> Result<Scheme> {
+        Scheme::ALL
+            .into_iter()
+            .find(|s| s.name().eq_ignore_ascii_case(name))
+            .ok_or_else(|| {
+                anyhow!(
+                    "unknown scheme `{name}` (expected one of {})",
+                    Scheme::ALL.map(|s| s.name()).join(", ")
+                )
+            })
+    }
+
+    /// The rule files it inserts, as (file name, text).
+    pub fn rule_sources(self) -> Vec<(&'static str, &'static str)> {
+        match self {
+            Scheme::Av => vec![],
+            Scheme::P1Av => vec![("p1.rules", RULES_P1)],
+            Scheme::P1P2Av => vec![("p1.rules", RULES_P1), ("p2.rules", RULES_P2)],
+            Scheme::NAv => vec![("n.rules", RULES_N)],
+            Scheme::P1NAv => vec![("p1.rules", RULES_P1), ("n.rules", RULES_N)],
+        }
+    }
+
+    /// The parsed rules of the scheme.
+    pub fn rules(self) -> Result<Vec<Rule>> {
+        let schema = minefield::schema();
+        let mut all = Vec::new();
+        for (file, text) in self.rule_sources() {
+            all.extend(parse_rules(&schema, file, text).map_err(|e| anyhow!("{e}"))?);
+        }
+        Ok(all)
+    }
+}
+
+/// What an experiment runs.
+#[derive(Debug, Clone)]
+pub struct ExperimentSpec {
+    /// Agent parameters.
+    pub agent: TdFalconParams,
+    /// How rules are inserted (translation options included).
+    pub insert: InsertOptions,
+    /// The task.
+    pub minefield: MinefieldConfig,
+    /// Schemes, in output order.
+    pub schemes: Vec<Scheme>,
+    /// Runs per scheme.
+    pub runs: usize,
+    /// Trials per run.
+    pub trials: usize,
+    /// Window length of a checkpoint.
+    pub checkpoint: usize,
+    /// Experiment seed.
+    pub seed: u64,
+}
+
+/// The measures of one run at one checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Checkpoint {
+    /// Trials done (the window is the `checkpoint` trials ending here).
+    pub trial: usize,
+    /// Successful trials in the window, as a fraction.
+    pub success_rate: f64,
+    /// Mean of steps / start distance over the window's successful trials (`None` without
+    /// any).
+    pub normalized_step: Option<f64>,
+    /// Committed nodes at the checkpoint.
+    pub nodes: usize,
+}
+
+/// One run of one scheme.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// The scheme.
+    pub scheme: Scheme,
+    /// Run index (0-based).
+    pub run: usize,
+    /// Nodes right after rule insertion.
+    pub initial_nodes: usize,
+    /// Its checkpoints.
+    pub checkpoints: Vec<Checkpoint>,
+}
+
+/// All runs, in (scheme, run) order, and the wall time.
+#[derive(Debug, Clone)]
+pub struct ExperimentResult {
+    /// The runs.
+    pub runs: Vec<RunResult>,
+    /// Wall time of the whole experiment.
+    pub wall_time: Duration,
+}
+
+/// SplitMix64: derives independent seeds from (seed, stream, index).
+pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
+    let mut z = seed
+        .wrapping_add(stream.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+        .wrapping_add(index.wrapping_mul(0xD1B5_4A32_D192_ED03));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+const STREAM_AGENT: u64 = 1;
+const STREAM_FIELDS: u64 = 2;
+
+/// The seed of the agent of run `run`.
+pub fn agent_seed(seed: u64, run: usize) -> u64 {
+    derive_seed(seed, STREAM_AGENT, run as u64)
+}
+
+/// The seed of the field of trial `trial` (0-based) of run `run`.
+pub fn field_seed(seed: u64, run: usize, trial: usize) -> u64 {
+    derive_seed(
+        derive_seed(seed, STREAM_FIELDS, run as u64),
+        0,
+        trial as u64,
+    )
+}
+
+impl ExperimentSpec {
+    /// Check the settings before spending time on them.
+    pub fn check(&self) -> Result<()> {
+        if self.schemes.is_empty() {
+            bail!("no scheme to run");
+        }
+        if self.runs == 0 {
+            bail!("--runs must be at least 1");
+        }
+        if self.checkpoint == 0 {
+            bail!("the checkpoint window must be at least 1 trial");
+        }
+        if self.trials < self.checkpoint {
+            bail!(
+                "--trials {} is shorter than one checkpoint window ({})",
+                self.trials,
+                self.checkpoint
+            );
+        }
+        self.agent.check()?;
+        self.agent
+            .art_params(minefield::STATE_WIDTH, minefield::Move::COUNT)?;
+        self.minefield.check()?;
+        Ok(())
+    }
+
+    /// A new agent for `scheme`, run `run`, with its rules inserted.
+    pub fn agent(&self, scheme: Scheme, run: usize) -> Result<TdFalcon> {
+        let mut agent = TdFalcon::new(
+            self.agent.clone(),
+            minefield::STATE_WIDTH,
+            minefield::Move::COUNT,
+            agent_seed(self.seed, run),
+        )?;
+        let rules = scheme.rules()?;
+        if !rules.is_empty() {
+            agent
+                .insert_rules(&minefield::schema(), &rules, &self.insert)
+                .map_err(|e| anyhow!("{}: {e}", scheme.name()))?;
+        }
+        Ok(agent)
+    }
+
+    /// Run one scheme's run `run`; `progress` is told after every trial.
+    pub fn run_one(&self, scheme: Scheme, run: usize, progress: &dyn Fn()) -> Result<RunResult> {
+        let mut agent = self.agent(scheme, run)?;
+        let initial_nodes = agent.node_count();
+        let mut env = Minefield::new(self.minefield.clone())?;
+        let mut checkpoints = Vec::with_capacity(self.trials / self.checkpoint);
+        let (mut successes, mut step_sum, mut step_count) = (0usize, 0.0f64, 0usize);
+        for trial in 0..self.trials {
+            let episode = run_episode(
+                &mut agent,
+                &mut env,
+                field_seed(self.seed, run, trial),
+                Mode::Learn,
+                |_| {},
+            )
+            .with_context(|| format!("{} run {run} trial {trial}", scheme.name()))?;
+            let info = episode.last_info;
+            if info.outcome == Some(Outcome::Success) {
+                successes += 1;
+                if let Some(n) = info.normalized_step() {
+                    step_sum += n;
+                    step_count += 1;
+                }
+            }
+            progress();
+            if (trial + 1) % self.checkpoint == 0 {
+                checkpoints.push(Checkpoint {
+                    trial: trial + 1,
+                    success_rate: successes as f64 / self.checkpoint as f64,
+                    normalized_step: (step_count > 0).then(|| step_sum / step_count as f64),
+                    nodes: agent.node_count(),
+                });
+                (successes, step_sum, step_count) = (0, 0.0, 0);
+            }
+        }
+        Ok(RunResult {
+            scheme,
+            run,
+            initial_nodes,
+            checkpoints,
+        })
+    }
+
+    /// Run every scheme and run on `threads` threads (0: all cores), with a progress bar on
+    /// stderr when it is a terminal and `show_progress` is set.
+    pub fn run(&self, threads: usize, show_progress: bool) -> Result<ExperimentResult> {
+        self.check()?;
+        // Fail on bad rules before starting the pool.
+        for &s in &self.schemes {
+            self.agent(s, 0)?;
+        }
+        let start = Instant::now();
+        let total = (self.schemes.len() * self.runs * self.trials) as u64;
+        let bar = progress_bar(total, show_progress && std::io::stderr().is_terminal());
+        let done = AtomicU64::new(0);
+        let runs_done = AtomicU64::new(0);
+        let tick = || {
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if n.is_multiple_of(50) {
+                bar.set_position(n);
+            }
+        };
+        let jobs: Vec<(Scheme, usize)> = self
+            .schemes
+            .iter()
+            .flat_map(|&s| (0..self.runs).map(move |r| (s, r)))
+            .collect();
+        let total_runs = jobs.len();
+        bar.set_message(format!("runs 0/{total_runs}"));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .context("cannot start the thread pool")?;
+        let runs: Result<Vec<RunResult>> = pool.install(|| {
+            jobs.par_iter()
+                .map(|&(s, r)| {
+                    let result = self.run_one(s, r, &tick);
+                    let n = runs_done.fetch_add(1, Ordering::Relaxed) + 1;
+                    bar.set_message(format!("runs {n}/{total_runs}"));
+                    result
+                })
+                .collect()
+        });
+        bar.finish_and_clear();
+        Ok(ExperimentResult {
+            runs: runs?,
+            wall_time: start.elapsed(),
+        })
+    }
+}
+
+fn progress_bar(total: u64, visible: bool) -> ProgressBar {
+    if !visible {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template(
+        "{bar:40} {percent:>3}% {msg}  {human_pos}/{human_len} trials  {per_sec}  eta {eta}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// Two-sided 95 % Student t quantile for `df` degrees of freedom.
+pub fn t_quantile_95(df: usize) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        1..=30 => TABLE[df - 1],
+        31..=60 => 2.042 - (df - 30) as f64 * (2.042 - 2.000) / 30.0,
+        61..=120 => 2.000 - (df - 60) as f64 * (2.000 - 1.980) / 60.0,
+        _ => 1.960,
+    }
+}
+
+/// Mean and 95 % confidence half-width (Student t) of a sample; the half-width is 0 for a
+/// single value.
+pub fn mean_ci95(values: &[f64]) -> Option<(f64, f64)> {
+    let n = values.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    if n == 1 {
+        return Some((mean, 0.0));
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    Some((mean, t_quantile_95(n - 1) * (var / n as f64).sqrt()))
+}
+
+/// Summary of one scheme at one checkpoint, over runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SummaryRow {
+    /// The scheme.
+    pub scheme: Scheme,
+    /// The checkpoint.
+    pub trial: usize,
+    /// Mean success rate.
+    pub success_mean: f64,
+    /// Its 95 % half-width.
+    pub success_ci95: f64,
+    /// Mean normalized step over runs with a success in the window (`None` without any).
+    pub normalized_step_mean: Option<f64>,
+    /// Its 95 % half-width.
+    pub normalized_step_ci95: Option<f64>,
+    /// Mean node count.
+    pub nodes_mean: f64,
+    /// Its 95 % half-width.
+    pub nodes_ci95: f64,
+}
+
+impl ExperimentResult {
+    /// The runs of one scheme.
+    pub fn runs_of(&self, scheme: Scheme) -> impl Iterator<Item = &RunResult> {
+        self.runs.iter().filter(move |r| r.scheme == scheme)
+    }
+
+    /// The schemes present, in order of first appearance.
+    pub fn schemes(&self) -> Vec<Scheme> {
+        let mut out: Vec<Scheme> = Vec::new();
+        for r in &self.runs {
+            if !out.contains(&r.scheme) {
+                out.push(r.scheme);
+            }
+        }
+        out
+    }
+
+    /// Per scheme and checkpoint: means and confidence intervals over runs.
+    pub fn summary(&self) -> Vec<SummaryRow> {
+        let mut rows = Vec::new();
+        for scheme in self.schemes() {
+            let runs: Vec<&RunResult> = self.runs_of(scheme).collect();
+            let Some(first) = runs.first() else { continue };
+            for (i, c) in first.checkpoints.iter().enumerate() {
+                let at = |f: &dyn Fn(&Checkpoint) -> Option<f64>| -> Vec<f64> {
+                    runs.iter()
+                        .filter_map(|r| r.checkpoints.get(i).and_then(f))
+                        .collect()
+                };
+                let success = mean_ci95(&at(&|c| Some(c.success_rate))).unwrap_or((0.0, 0.0));
+                let steps = mean_ci95(&at(&|c| c.normalized_step));
+                let nodes = mean_ci95(&at(&|c| Some(c.nodes as f64))).unwrap_or((0.0, 0.0));
+                rows.push(SummaryRow {
+                    scheme,
+                    trial: c.trial,
+                    success_mean: success.0,
+                    success_ci95: success.1,
+                    normalized_step_mean: steps.map(|s| s.0),
+                    normalized_step_ci95: steps.map(|s| s.1),
+                    nodes_mean: nodes.0,
+                    nodes_ci95: nodes.1,
+                });
+            }
+        }
+        rows
+    }
+
+    /// `curves.csv`: `scheme,run,trial,success_rate,normalized_step,nodes` (an empty
+    /// normalized step when the window had no success).
+    pub fn curves_csv(&self) -> String {
+        let mut out = String::from("scheme,run,trial,success_rate,normalized_step,nodes\n");
+        for r in &self.runs {
+            for c in &r.checkpoints {
+                let step = c
+                    .normalized_step
+                    .map(|s| format!("{s:.6}"))
+                    .unwrap_or_default();
+                out += &format!(
+                    "{},{},{},{:.6},{},{}\n",
+                    r.scheme.name(),
+                    r.run + 1,
+                    c.trial,
+                    c.success_rate,
+                    step,
+                    c.nodes
+                );
+            }
+        }
+        out
+    }
+
+    /// `summary.csv`: `scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean`.
+    pub fn summary_csv(&self) -> String {
+        let mut out = String::from(
+            "scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean\n",
+        );
+        for row in self.summary() {
+            let step = row
+                .normalized_step_mean
+                .map(|s| format!("{s:.6}"))
+                .unwrap_or_default();
+            out += &format!(
+                "{},{},{:.6},{:.6},{},{:.3}\n",
+                row.scheme.name(),
+                row.trial,
+                row.success_mean,
+                row.success_ci95,
+                step,
+                row.nodes_mean
+            );
+        }
+        out
+    }
+
+    /// Final success rate of every run of `scheme`, in run order.
+    pub fn finals(&self, scheme: Scheme) -> Vec<f64> {
+        self.runs_of(scheme)
+            .filter_map(|r| r.checkpoints.last().map(|c| c.success_rate))
+            .collect()
+    }
+}

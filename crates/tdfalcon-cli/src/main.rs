@@ -1,0 +1,172 @@
+//! `tdfalcon`: the paper's experiment, training, evaluation, rules, replay and benchmarks.
+//!
+//! Every subcommand is described in `docs/cli.md`. Every failure prints `error: ...` on
+//! standard error and exits with status 1 (2 for bad command-line arguments).
+
+mod bench;
+mod common;
+mod eval;
+mod replay;
+mod rules_cmd;
+mod train;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Result, bail};
+use clap::{Args, Parser, Subcommand};
+use tdfalcon_cli::config::{Config, parse_preset};
+use tdfalcon_cli::experiment::{ExperimentSpec, Scheme};
+use tdfalcon_cli::report::{ReportContext, write_all};
+
+#[derive(Parser)]
+#[command(
+    name = "tdfalcon",
+    version,
+    about = "TD-FALCON: fusion ART that learns by reinforcement and takes IF-THEN rules"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the paper's experiment: five rule-initialisation schemes on the minefield.
+    Experiment(ExperimentArgs),
+    /// Train one agent on the minefield (optionally with rules) and save it.
+    Train(train::TrainArgs),
+    /// Evaluate a saved agent's greedy policy, without learning.
+    Eval(eval::EvalArgs),
+    /// Check rule files, extract an agent's network as rules, report their refinement.
+    #[command(subcommand)]
+    Rules(rules_cmd::RulesCommand),
+    /// Replay one greedy episode of a saved agent, as text frames or an HTML page.
+    Replay(replay::ReplayArgs),
+    /// Time action selection, learning, environment steps and trials; report memory.
+    Bench(bench::BenchArgs),
+}
+
+#[derive(Args)]
+struct ExperimentArgs {
+    /// Comma-separated schemes (AV, P1-AV, P1P2-AV, N-AV, P1N-AV).
+    #[arg(long, value_delimiter = ',')]
+    schemes: Option<Vec<String>>,
+    /// Independent runs per scheme [default: 30].
+    #[arg(long)]
+    runs: Option<usize>,
+    /// Trials per run [default: 3000].
+    #[arg(long)]
+    trials: Option<usize>,
+    /// Experiment seed [default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Parameter preset: paper, java-lineage or default.
+    #[arg(long)]
+    preset: Option<String>,
+    /// TOML file with any parameter (see docs/cli.md, "Configuration").
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn experiment(args: ExperimentArgs) -> Result<()> {
+    let preset = args.preset.as_deref().map(parse_preset).transpose()?;
+    let mut config = match &args.config {
+        Some(path) => Config::load(path, preset)?,
+        None => Config::from_preset(preset.unwrap_or(tdfalcon::agent::Preset::Default)),
+    };
+    let e = &mut config.experiment;
+    if let Some(s) = args.schemes {
+        e.schemes = s;
+    }
+    if let Some(r) = args.runs {
+        e.runs = r;
+    }
+    if let Some(t) = args.trials {
+        e.trials = t;
+    }
+    if let Some(s) = args.seed {
+        e.seed = s;
+    }
+    let schemes = e
+        .schemes
+        .iter()
+        .map(|s| Scheme::from_name(s.trim()))
+        .collect::<Result<Vec<_>>>()?;
+    if schemes.is_empty() {
+        bail!("--schemes is empty");
+    }
+    let spec = ExperimentSpec {
+        agent: config.agent.clone(),
+        insert: config.rules,
+        minefield: config.minefield.clone(),
+        schemes,
+        runs: e.runs,
+        trials: e.trials,
+        checkpoint: e.checkpoint,
+        seed: e.seed,
+    };
+    let threads = if args.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        args.threads
+    };
+    let result = spec.run(threads, !args.quiet)?;
+    let command: Vec<String> = std::iter::once("tdfalcon".to_string())
+        .chain(std::env::args().skip(1))
+        .collect();
+    let toml = config.to_toml()?;
+    write_all(
+        &result,
+        &ReportContext {
+            config_toml: &toml,
+            command: &command.join(" "),
+            threads,
+        },
+        &args.out,
+    )?;
+    let table: Vec<String> = spec
+        .schemes
+        .iter()
+        .map(|&s| {
+            let finals = result.finals(s);
+            let mean = finals.iter().sum::<f64>() / finals.len().max(1) as f64;
+            format!("{} {:.1} %", s.name(), mean * 100.0)
+        })
+        .collect();
+    eprintln!(
+        "final success: {} ({:.1} s); wrote {}",
+        table.join(", "),
+        result.wall_time.as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Experiment(args) => experiment(args),
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Rules(command) => rules_cmd::run(command),
+        Command::Replay(args) => replay::run(args),
+        Command::Bench(args) => bench::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

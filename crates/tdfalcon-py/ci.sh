@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The Python package's CI: a fresh virtual environment, the package built and installed with
+# pip (maturin, in release mode), then its tests. Run from anywhere; needs only Rust (cargo)
+# and Python >= 3.9 with venv and pip. Called by the repository's .ci/run.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+cd "$root"
+
+python="${PYTHON:-python3}"
+venv="$(mktemp -d "${TMPDIR:-/tmp}/tdfalcon-py-ci.XXXXXX")"
+trap 'rm -rf "$venv"' EXIT
+
+echo "== tdfalcon-py: virtual environment in $venv ($("$python" --version))"
+"$python" -m venv "$venv"
+export PATH="$venv/bin:$PATH"   # maturin, for the build without isolation below
+"$venv/bin/python" -m pip install --quiet --upgrade pip
+"$venv/bin/python" -m pip install --quiet "maturin>=1,<2" gymnasium numpy pytest
+
+echo "== tdfalcon-py: pip install ./crates/tdfalcon-py"
+# Keep the Rust build out of the source tree, and reuse it between runs when CARGO_TARGET_DIR
+# is set by the caller.
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target/tdfalcon-py}"
+"$venv/bin/python" -m pip install --quiet --no-build-isolation ./crates/tdfalcon-py
+
+echo "== tdfalcon-py: pytest"
+cd "$here"
+"$venv/bin/python" -m pytest -q -p no:cacheprovider tests

@@ -1,0 +1,680 @@
+//! `tdfalcon.TDFalcon`: the TD-FALCON agent, its rules and its files.
+
+use std::path::{Path, PathBuf};
+
+use tdfalcon::agent::{
+    ACTION, AgentError, AgentFile, Choice, Format, Metadata, Mode, Preset, REWARD, STATE, TdFalcon,
+    TdFalconParams, Transition, run_episode,
+};
+use tdfalcon::rules::{
+    Contradictions, InsertOptions, VerdictThresholds, parse_rules, render_refinement, render_rules,
+};
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList, PyString};
+
+use crate::art::{PyFusionArt, art_error, py_index, weights_array};
+use crate::convert::{json_to_py, mask, merge, py_to_json, shortest_f32, unit_vector};
+use crate::env::{PyMinefield, outcome_name};
+use crate::errors::{agent_file_error, io_error, rules_error, value_error};
+
+/// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
+const META_PRESET: &str = "preset";
+
+/// An agent error: a network error keeps its mapping, everything else is a `ValueError`.
+fn agent_error(e: AgentError) -> PyErr {
+    match e {
+        AgentError::Art(a) => art_error(a),
+        other => value_error(other),
+    }
+}
+
+/// A preset by name, with the names in the error.
+fn preset_by_name(name: &str) -> PyResult<Preset> {
+    Preset::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+        PyValueError::new_err(format!(
+            "unknown preset `{name}` (expected one of {})",
+            names.join(", ")
+        ))
+    })
+}
+
+/// The preset's parameters with `overrides` merged in (nested dicts for the channels), read
+/// back strictly: an unknown key is an error naming it.
+fn params_with(preset: Preset, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<TdFalconParams> {
+    let mut value = serde_json::to_value(preset.params()).map_err(value_error)?;
+    if let Some(overrides) = overrides {
+        let over = py_to_json(overrides.as_any(), "")?;
+        merge(&mut value, over, "").map_err(PyValueError::new_err)?;
+    }
+    let params: TdFalconParams = serde_json::from_value(value)
+        .map_err(|e| PyValueError::new_err(format!("invalid agent parameters: {e}")))?;
+    params.check().map_err(value_error)?;
+    Ok(params)
+}
+
+/// A TD-FALCON channel by index or by name (`"state"`, `"action"`, `"reward"`).
+fn channel_index(channel: &Bound<'_, PyAny>) -> PyResult<usize> {
+    if let Ok(name) = channel.cast::<PyString>() {
+        return match name.to_cow()?.as_ref() {
+            "state" => Ok(STATE),
+            "action" => Ok(ACTION),
+            "reward" => Ok(REWARD),
+            other => Err(PyValueError::new_err(format!(
+                "unknown channel `{other}` (expected state, action or reward, or 0, 1, 2)"
+            ))),
+        };
+    }
+    let index: isize = channel.extract().map_err(|_| {
+        PyTypeError::new_err("a channel is an index (0, 1, 2) or a name (state, action, reward)")
+    })?;
+    py_index(index, 3, "channel")
+}
+
+fn choice_dict<'py>(py: Python<'py>, choice: Choice) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let (how, node) = match choice {
+        Choice::Explored => ("explored", None),
+        Choice::Exploited { node } => ("exploited", Some(node)),
+        Choice::NoNode => ("no-node", None),
+    };
+    d.set_item("choice", how)?;
+    d.set_item("node", node)?;
+    Ok(d)
+}
+
+/// A seed: an integer in `0..2**64` (a `ValueError` otherwise).
+pub fn seed_of(seed: i128) -> PyResult<u64> {
+    u64::try_from(seed)
+        .map_err(|_| PyValueError::new_err(format!("seed {seed} must be an integer in [0, 2**64)")))
+}
+
+fn action_index(action: i64, count: usize) -> PyResult<usize> {
+    usize::try_from(action)
+        .ok()
+        .filter(|&a| a < count)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "action {action} is out of range: the agent has {count} actions"
+            ))
+        })
+}
+
+/// Where rule text comes from: a file (path-like, or a string naming an existing file), or
+/// the string itself.
+fn rule_source(rules: &Bound<'_, PyAny>, name: Option<String>) -> PyResult<(String, String)> {
+    let read = |path: &Path| -> PyResult<(String, String)> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| io_error(&e, format!("cannot read rule file {}: {e}", path.display())))?;
+        Ok((
+            name.clone().unwrap_or_else(|| path.display().to_string()),
+            text,
+        ))
+    };
+    if let Ok(s) = rules.cast::<PyString>() {
+        let s: String = s.extract()?;
+        let s = s.as_str();
+        let path = Path::new(s);
+        let one_line = !s.contains('\n');
+        if one_line && !s.is_empty() && path.is_file() {
+            return read(path);
+        }
+        if one_line && s.trim_end().ends_with(".rules") {
+            // Looks like a file name, but there is no such file: say so rather than
+            // reporting a syntax error in "p1.rules".
+            return read(path);
+        }
+        return Ok((name.unwrap_or_else(|| "<rules>".to_string()), s.to_string()));
+    }
+    if rules.hasattr("__fspath__")? {
+        let path: PathBuf = rules.extract()?;
+        return read(&path);
+    }
+    Err(PyTypeError::new_err(format!(
+        "rules must be rule text, a path string or an os.PathLike, got {}",
+        rules.get_type().name()?
+    )))
+}
+
+/// A TD-FALCON agent (SPEC section 2): a three-channel fusion ART network (state, action,
+/// reward) that learns Q values by temporal differences and takes IF-THEN rules.
+///
+/// ```python
+/// agent = tdfalcon.TDFalcon(preset="default", seed=1, terminal_update="direct",
+///                         state={"vigilance": 0.2})
+/// ```
+///
+/// `preset` is `"default"`, `"paper"` or `"java-lineage"`; any keyword overrides a field of
+/// the preset's parameters (nested dicts for the `state`, `action`, `reward` channels), as the
+/// `[agent]` section of a `tdfalcon` config file does. Unknown keys and out-of-range values are a
+/// `ValueError` naming them. `state_width` and `actions` size the network (18 and 5 for the
+/// minefield); `seed` seeds the agent's own random generator (PCG-64).
+#[pyclass(name = "TDFalcon", module = "tdfalcon")]
+pub struct PyTdFalcon {
+    agent: TdFalcon,
+    metadata: Metadata,
+}
+
+/// The preset an agent's metadata names, if any.
+fn preset_of(metadata: &Metadata) -> Option<Preset> {
+    metadata.get(META_PRESET).and_then(|n| Preset::from_name(n))
+}
+
+impl PyTdFalcon {
+    fn schema(&self) -> tdfalcon::rules::Schema {
+        minefield::schema()
+    }
+
+    fn from_file(file: AgentFile) -> Self {
+        Self {
+            agent: file.agent,
+            metadata: file.metadata,
+        }
+    }
+
+    fn file(&self) -> AgentFile {
+        let mut file = AgentFile::new(self.agent.clone());
+        file.metadata = self.metadata.clone();
+        file
+    }
+}
+
+#[pymethods]
+impl PyTdFalcon {
+    #[new]
+    #[pyo3(signature = (preset="default", *, state_width=18, actions=5, seed=0, **overrides))]
+    fn new(
+        preset: &str,
+        state_width: usize,
+        actions: usize,
+        seed: i128,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let seed = seed_of(seed)?;
+        let p = preset_by_name(preset)?;
+        let params = params_with(p, overrides)?;
+        let agent = TdFalcon::new(params, state_width, actions, seed).map_err(agent_error)?;
+        let mut metadata = Metadata::new();
+        metadata.insert(META_PRESET.into(), p.name().into());
+        Ok(Self { agent, metadata })
+    }
+
+    /// The parameters of a preset as a dict (the starting point of the keyword overrides).
+    #[staticmethod]
+    fn preset_params<'py>(py: Python<'py>, preset: &str) -> PyResult<Bound<'py, PyAny>> {
+        let mut value =
+            serde_json::to_value(preset_by_name(preset)?.params()).map_err(value_error)?;
+        shortest_f32(&mut value);
+        json_to_py(py, &value)
+    }
+
+    /// The agent's parameters as a dict.
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut value = serde_json::to_value(self.agent.params()).map_err(value_error)?;
+        shortest_f32(&mut value);
+        json_to_py(py, &value)
+    }
+
+    /// The free-form metadata saved with the agent (a copy; `preset` is set at creation).
+    #[getter]
+    fn metadata(&self) -> Metadata {
+        self.metadata.clone()
+    }
+
+    /// Committed nodes.
+    #[getter]
+    fn node_count(&self) -> usize {
+        self.agent.node_count()
+    }
+
+    /// Width of the state channel.
+    #[getter]
+    fn state_width(&self) -> usize {
+        self.agent.state_width()
+    }
+
+    /// Number of actions.
+    #[getter]
+    fn action_count(&self) -> usize {
+        self.agent.action_count()
+    }
+
+    /// Trials finished (`end_trial` calls).
+    #[getter]
+    fn trials(&self) -> u64 {
+        self.agent.trials()
+    }
+
+    /// The exploration rate ε; settable (a value in [0, 1]).
+    #[getter]
+    fn epsilon(&self) -> f32 {
+        self.agent.epsilon()
+    }
+
+    #[setter]
+    fn set_epsilon(&mut self, epsilon: f32) -> PyResult<()> {
+        if !(0.0..=1.0).contains(&epsilon) {
+            return Err(PyValueError::new_err(format!(
+                "epsilon = {epsilon} must be in [0, 1]"
+            )));
+        }
+        self.agent.set_epsilon(epsilon);
+        Ok(())
+    }
+
+    /// ε-greedy action selection among the feasible actions (`action_mask`: one bool per
+    /// action, `None` for all). Returns the action; with `return_info=True`, `(action,
+    /// {"choice": "explored" | "exploited" | "no-node", "node": int | None})`.
+    #[pyo3(signature = (obs, action_mask=None, return_info=false))]
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+        action_mask: Option<&Bound<'py, PyAny>>,
+        return_info: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let state = unit_vector(obs, "obs")?;
+        let mask = mask(action_mask, self.agent.action_count(), "action_mask")?;
+        let d = self.agent.act(&state, &mask).map_err(agent_error)?;
+        if return_info {
+            Ok((d.action, choice_dict(py, d.choice)?)
+                .into_pyobject(py)?
+                .into_any())
+        } else {
+            Ok(d.action.into_pyobject(py)?.into_any())
+        }
+    }
+
+    /// The greedy action among the feasible ones, or `None` when no node answers for the
+    /// state (an empty network, say). Draws no random number and learns nothing.
+    #[pyo3(signature = (obs, action_mask=None))]
+    fn greedy(
+        &self,
+        obs: &Bound<'_, PyAny>,
+        action_mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Option<usize>> {
+        let state = unit_vector(obs, "obs")?;
+        let mask = mask(action_mask, self.agent.action_count(), "action_mask")?;
+        self.agent
+            .network()
+            .check_channel(STATE, &state)
+            .map_err(art_error)?;
+        let g = self
+            .agent
+            .greedy_action(&state, &mask)
+            .map_err(agent_error)?;
+        Ok(g.map(|(a, _)| a))
+    }
+
+    /// `Q(s, a)` of every action by per-action evaluation (float32, one per action; the
+    /// initial Q where no node answers).
+    fn q_values<'py>(
+        &self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let state = unit_vector(obs, "obs")?;
+        let initial = self.agent.params().initial_q;
+        let q = self.agent.q_values(&state).map_err(agent_error)?;
+        Ok(PyArray1::from_vec(
+            py,
+            q.into_iter()
+                .map(|v| v.map_or(initial, |(_, q)| q))
+                .collect(),
+        ))
+    }
+
+    /// Learn one transition (SPEC 2.3): the TD target from `reward` and `next_obs` (not
+    /// bootstrapped when `terminated`), then a learning presentation of `(obs, action,
+    /// Q_new)`. `next_action_mask` is the feasibility in `next_obs` (`None`: all feasible);
+    /// `next_action` is the action taken next, for SARSA. Also ends the step (ε decays here
+    /// when `epsilon_decay_unit` is `"step"`). Returns `{"q_old", "q_new", "node",
+    /// "committed"}`.
+    #[pyo3(signature = (obs, action, reward, next_obs, terminated, next_action_mask=None, next_action=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn learn<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+        action: i64,
+        reward: f64,
+        next_obs: &Bound<'py, PyAny>,
+        terminated: bool,
+        next_action_mask: Option<&Bound<'py, PyAny>>,
+        next_action: Option<i64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let count = self.agent.action_count();
+        let state = unit_vector(obs, "obs")?;
+        let next_state = unit_vector(next_obs, "next_obs")?;
+        let action = action_index(action, count)?;
+        if !(reward.is_finite() && (0.0..=1.0).contains(&reward)) {
+            return Err(PyValueError::new_err(format!(
+                "reward {reward} is not in [0, 1]"
+            )));
+        }
+        let next_mask = if terminated {
+            // Not used at a terminal state; an all-false mask (as environments return) is fine.
+            vec![true; count]
+        } else {
+            mask(next_action_mask, count, "next_action_mask")?
+        };
+        let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
+        let report = self
+            .agent
+            .learn(&Transition {
+                state: &state,
+                action,
+                reward: reward as f32,
+                next_state: &next_state,
+                next_mask: &next_mask,
+                terminated,
+                next_action,
+            })
+            .map_err(agent_error)?;
+        self.agent.end_step();
+        let d = PyDict::new(py);
+        d.set_item("q_old", report.q_old)?;
+        d.set_item("q_new", report.q_new)?;
+        d.set_item("node", report.node)?;
+        d.set_item("committed", report.committed)?;
+        Ok(d)
+    }
+
+    /// Decrease ε by `epsilon_decay`, never below `epsilon_floor`.
+    fn decay_epsilon(&mut self) {
+        self.agent.decay_epsilon();
+    }
+
+    /// End a trial: count it and, when ε decays per trial (the default), decay ε.
+    fn end_trial(&mut self) {
+        self.agent.end_trial();
+    }
+
+    /// Run one episode of a minefield (`tdfalcon.MinefieldEnv` or the native `Minefield`) from
+    /// the field of `seed`, entirely in Rust: ε-greedy with learning and `end_trial` when
+    /// `learn`, greedy without learning otherwise. Returns `{"outcome", "success", "steps",
+    /// "total_reward", "terminated", "truncated", "start_distance", "normalized_step"}`.
+    /// `tdfalcon.run_episode` takes any Gymnasium environment.
+    #[pyo3(signature = (env, seed, learn=true))]
+    fn run_episode<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: &Bound<'py, PyAny>,
+        seed: i128,
+        learn: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let seed = seed_of(seed)?;
+        let native = match env.cast::<PyMinefield>() {
+            Ok(n) => n.clone(),
+            Err(_) => env
+                .getattr("unwrapped")
+                .and_then(|u| u.getattr("_native"))
+                .ok()
+                .and_then(|n| n.cast_into::<PyMinefield>().ok())
+                .ok_or_else(|| {
+                    PyTypeError::new_err(
+                        "TDFalcon.run_episode needs a tdfalcon.MinefieldEnv (or the native \
+                         Minefield); use tdfalcon.run_episode for other environments",
+                    )
+                })?,
+        };
+        let mut native = native.borrow_mut();
+        let mode = if learn { Mode::Learn } else { Mode::Evaluate };
+        let episode = run_episode(&mut self.agent, &mut native.env, seed, mode, |_| {})
+            .map_err(agent_error)?;
+        let info = episode.last_info;
+        let d = PyDict::new(py);
+        d.set_item("outcome", outcome_name(info.outcome))?;
+        d.set_item("success", info.outcome == Some(minefield::Outcome::Success))?;
+        d.set_item("steps", episode.steps)?;
+        d.set_item("total_reward", f64::from(episode.total_reward))?;
+        d.set_item("terminated", episode.terminated)?;
+        d.set_item("truncated", episode.truncated)?;
+        d.set_item("start_distance", info.start_distance)?;
+        d.set_item("normalized_step", info.normalized_step())?;
+        Ok(d)
+    }
+
+    /// Insert IF-THEN rules (SPEC 3.4) parsed against the minefield's schema: `rules` is a
+    /// path (an `os.PathLike`, or a string naming an existing file) or rule text. Every
+    /// vigilance is 1 during insertion. `not_equal_margin` (in [0, 1]) sets how numeric
+    /// `!= 1` / `!= 0` translate (`!= 1` → `(0, m)`); by default it is the preset's, as in the
+    /// `tdfalcon` command (0.5 for `default`, the paper's 1 for `paper` and `java-lineage`); with `later_wins` a contradicting later rule
+    /// replaces the earlier one instead of refusing the set. `name` names the text in messages.
+    /// Errors (every problem of the text at once, with line, column and caret, or the
+    /// contradictions) are a `tdfalcon.RulesError` (a `ValueError`); a refused insertion changes
+    /// nothing. Returns `{"committed": int, "rules": [{"label", "file", "line", "node",
+    /// "committed"}, ...], "superseded": [str, ...]}`.
+    #[pyo3(signature = (rules, not_equal_margin=None, later_wins=false, name=None))]
+    fn insert_rules<'py>(
+        &mut self,
+        py: Python<'py>,
+        rules: &Bound<'py, PyAny>,
+        not_equal_margin: Option<f32>,
+        later_wins: bool,
+        name: Option<String>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let base = preset_of(&self.metadata)
+            .map_or_else(InsertOptions::default, InsertOptions::for_preset);
+        let mut translation = base.translation;
+        if let Some(m) = not_equal_margin {
+            if !(0.0..=1.0).contains(&m) {
+                return Err(PyValueError::new_err(format!(
+                    "not_equal_margin = {m} must be in [0, 1]"
+                )));
+            }
+            translation.not_equal_margin = m;
+        }
+        let options = InsertOptions {
+            contradictions: if later_wins {
+                Contradictions::LaterWins
+            } else {
+                Contradictions::Refuse
+            },
+            translation,
+        };
+        let (file, text) = rule_source(rules, name)?;
+        let schema = self.schema();
+        let parsed = parse_rules(&schema, &file, &text).map_err(rules_error)?;
+        let report = self
+            .agent
+            .insert_rules(&schema, &parsed, &options)
+            .map_err(rules_error)?;
+        let list = PyList::empty(py);
+        for r in &report.inserted {
+            let d = PyDict::new(py);
+            d.set_item("label", &r.rule.label)?;
+            d.set_item("file", &r.rule.file)?;
+            d.set_item("line", r.rule.line)?;
+            d.set_item("node", r.node)?;
+            d.set_item("committed", r.committed)?;
+            list.append(d)?;
+        }
+        let out = PyDict::new(py);
+        out.set_item("committed", report.committed)?;
+        out.set_item("rules", list)?;
+        out.set_item(
+            "superseded",
+            report
+                .superseded
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>(),
+        )?;
+        Ok(out)
+    }
+
+    /// Every node read back as a rule (SPEC 3.5), as a rule file's text (`N1` is node 0).
+    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead.
+    #[pyo3(signature = (as_list=false))]
+    fn extract_rules<'py>(&self, py: Python<'py>, as_list: bool) -> PyResult<Bound<'py, PyAny>> {
+        let rules = self
+            .agent
+            .extract_rules(&self.schema())
+            .map_err(value_error)?;
+        if !as_list {
+            return Ok(render_rules(&rules).into_pyobject(py)?.into_any());
+        }
+        let list = PyList::empty(py);
+        for r in &rules {
+            let d = PyDict::new(py);
+            d.set_item("node", r.node)?;
+            d.set_item("rule", r.rule.to_string())?;
+            d.set_item("exact", r.exact)?;
+            d.set_item("notes", r.notes.clone())?;
+            list.append(d)?;
+        }
+        Ok(list.into_any())
+    }
+
+    /// What learning did to every inserted rule: a list of `{"rule", "file", "line", "node",
+    /// "reward", "q", "selections", "action_changed", "verdict"}` (verdict: kept,
+    /// strengthened, weakened, overruled, superseded), or the text table with `as_text=True`.
+    #[pyo3(signature = (as_text=false))]
+    fn refinement_report<'py>(
+        &self,
+        py: Python<'py>,
+        as_text: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let rows = self
+            .agent
+            .refinement_report(&VerdictThresholds::default())
+            .map_err(agent_error)?;
+        if as_text {
+            return Ok(render_refinement(&rows).into_pyobject(py)?.into_any());
+        }
+        let list = PyList::empty(py);
+        for r in &rows {
+            let d = PyDict::new(py);
+            d.set_item("rule", &r.rule.label)?;
+            d.set_item("file", &r.rule.file)?;
+            d.set_item("line", r.rule.line)?;
+            d.set_item("node", r.node)?;
+            d.set_item("reward", r.reward)?;
+            d.set_item("q", r.q)?;
+            d.set_item("selections", r.selections)?;
+            d.set_item("action_changed", r.action_changed)?;
+            d.set_item("verdict", r.verdict.to_string())?;
+            list.append(d)?;
+        }
+        Ok(list.into_any())
+    }
+
+    /// A node's weights on a channel (an index or `"state"`, `"action"`, `"reward"`).
+    fn weights<'py>(
+        &self,
+        py: Python<'py>,
+        node: isize,
+        channel: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let channel = channel_index(channel)?;
+        let node = py_index(node, self.agent.node_count(), "node")?;
+        let w = self
+            .agent
+            .network()
+            .weights(node, channel)
+            .map_err(art_error)?;
+        Ok(PyArray1::from_vec(py, w))
+    }
+
+    /// Every node's weights on a channel, shape `(nodes, width)`.
+    fn weights_array<'py>(
+        &self,
+        py: Python<'py>,
+        channel: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let channel = channel_index(channel)?;
+        weights_array(py, self.agent.network(), channel)
+    }
+
+    /// The Q value of a node (the agent's Q read-out).
+    fn node_q(&self, node: isize) -> PyResult<f32> {
+        let node = py_index(node, self.agent.node_count(), "node")?;
+        self.agent.node_q(node).map_err(agent_error)
+    }
+
+    /// A copy of the agent's network as a `FusionART`.
+    #[getter]
+    fn network(&self) -> PyFusionArt {
+        PyFusionArt::from_network(self.agent.network().clone())
+    }
+
+    /// Save the agent in the `tdfalcon` command's agent file format (JSON for a `.json` path,
+    /// the checksummed binary form otherwise), atomically. `metadata` (str → str) is added to
+    /// the agent's own.
+    #[pyo3(signature = (path, metadata=None))]
+    fn save(&self, path: PathBuf, metadata: Option<Metadata>) -> PyResult<()> {
+        let mut file = self.file();
+        file.metadata.extend(metadata.unwrap_or_default());
+        file.save(&path).map_err(agent_file_error)
+    }
+
+    /// Load an agent file written by `save` or by the `tdfalcon` command (either form). A file
+    /// that cannot be read is an `OSError`; one whose content is wrong a
+    /// `tdfalcon.AgentFileError` (a `ValueError`).
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        AgentFile::load(&path)
+            .map(Self::from_file)
+            .map_err(agent_file_error)
+    }
+
+    /// The agent file's bytes (binary form, or JSON with `json=True`).
+    #[pyo3(signature = (json=false))]
+    fn to_bytes<'py>(&self, py: Python<'py>, json: bool) -> PyResult<Bound<'py, PyBytes>> {
+        let format = if json { Format::Json } else { Format::Binary };
+        let bytes = self.file().to_bytes(format).map_err(value_error)?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// An agent from `to_bytes`' bytes (either form, checked as `load` checks a file).
+    #[staticmethod]
+    fn from_bytes(data: &[u8]) -> PyResult<Self> {
+        AgentFile::from_bytes(data)
+            .map(Self::from_file)
+            .map_err(|p| crate::errors::AgentFileError::new_err(p.to_string()))
+    }
+
+    /// A copy of the agent (its random generator included: both go on identically).
+    fn copy(&self) -> Self {
+        Self {
+            agent: self.agent.clone(),
+            metadata: self.metadata.clone(),
+        }
+    }
+
+    fn __copy__(&self) -> Self {
+        self.copy()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyDict>) -> Self {
+        self.copy()
+    }
+
+    /// Pickle support (through the binary agent file form).
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let py = slf.py();
+        let bytes = slf.borrow().to_bytes(py, false)?;
+        Ok((slf.get_type().getattr("from_bytes")?, (bytes,)))
+    }
+
+    fn __repr__(&self) -> String {
+        let preset = self
+            .metadata
+            .get(META_PRESET)
+            .map_or("?", String::as_str)
+            .to_string();
+        format!(
+            "TDFalcon(preset={preset:?}, state_width={}, actions={}, nodes={}, epsilon={})",
+            self.agent.state_width(),
+            self.agent.action_count(),
+            self.agent.node_count(),
+            self.agent.epsilon()
+        )
+    }
+}

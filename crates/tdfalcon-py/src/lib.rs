@@ -1,0 +1,76 @@
+//! Python bindings of the `tdfalcon` workspace: the native module `tdfalcon._tdfalcon`.
+//!
+//! - [`art`]: `FusionART`, a fusion ART network with any channels.
+//! - [`agent`]: `TDFalcon`, the reinforcement learner with rule insertion and extraction.
+//! - [`env`]: `Minefield`, the native minefield (the Gymnasium `MinefieldEnv` wraps it in
+//!   Python).
+//! - [`convert`]: numpy arrays and parameter dicts to Rust values, with their checks.
+//! - [`errors`]: Rust errors as Python exceptions.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+pub mod agent;
+pub mod art;
+pub mod convert;
+pub mod env;
+pub mod errors;
+
+/// The rule sets shipped with the project, by name.
+const RULES: [(&str, &str); 3] = [
+    ("p1", include_str!("../../../rules/p1.rules")),
+    ("n", include_str!("../../../rules/n.rules")),
+    ("p2", include_str!("../../../rules/p2.rules")),
+];
+
+/// The text of a rule set shipped with the project: `"p1"` (Table IV of the paper, the best
+/// action per bearing), `"n"` (Table III, the moves into an adjacent obstacle) or `"p2"` (our
+/// reconstruction of the lost Table V, the second-best actions).
+#[pyfunction]
+fn rules_text(name: &str) -> PyResult<&'static str> {
+    let key = name.to_ascii_lowercase();
+    RULES
+        .iter()
+        .find(|(n, _)| *n == key)
+        .map(|(_, text)| *text)
+        .ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "unknown rule set `{name}` (expected one of p1, n, p2)"
+            ))
+        })
+}
+
+/// The minefield's rule schema: `{"state": [(name, kind, values), ...], "action": [...]}`,
+/// kind `"numeric"` (values `None`) or `"categorical"` (the value names in encoding order).
+#[pyfunction]
+fn minefield_schema<'py>(py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    use tdfalcon::rules::{Kind, Role};
+    let schema = minefield::schema();
+    let out = pyo3::types::PyDict::new(py);
+    for (role, key) in [(Role::State, "state"), (Role::Action, "action")] {
+        let attrs: Vec<(String, &str, Option<Vec<String>>)> = schema
+            .attributes_of(role)
+            .map(|a| match &a.kind {
+                Kind::Numeric => (a.name.clone(), "numeric", None),
+                Kind::Categorical(values) => (a.name.clone(), "categorical", Some(values.clone())),
+            })
+            .collect();
+        out.set_item(key, attrs)?;
+    }
+    Ok(out)
+}
+
+/// The native part of the `tdfalcon` Python package.
+#[pymodule]
+fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<art::PyFusionArt>()?;
+    m.add_class::<agent::PyTdFalcon>()?;
+    m.add_class::<env::PyMinefield>()?;
+    m.add_function(wrap_pyfunction!(rules_text, m)?)?;
+    m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;
+    m.add("RulesError", py.get_type::<errors::RulesError>())?;
+    m.add("AgentFileError", py.get_type::<errors::AgentFileError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,727 @@
+//! Saved agents: one versioned file holds a whole [`TdFalcon`] — its parameters, its network,
+//! the state of its random generator, ε, the trial count, the per-node selection counts and
+//! the record of inserted rules — so a loaded agent goes on exactly where the saved one
+//! stopped (same actions, same learning, same random draws).
+//!
+//! ```
+//! use tdfalcon::agent::{AgentFile, TdFalcon, TdFalconParams};
+//!
+//! let dir = std::env::temp_dir().join(format!("tdfalcon-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let agent = TdFalcon::new(TdFalconParams::paper(), 18, 5, 7)?;
+//!
+//! // Readable JSON for a `.json` path, the compact binary form otherwise.
+//! agent.save(dir.join("agent.json"))?;
+//! let loaded = TdFalcon::load(dir.join("agent.json"))?;
+//! assert_eq!(loaded.node_count(), agent.node_count());
+//!
+//! // With free-form metadata (the `tdfalcon` command records the task and how it trained).
+//! AgentFile::new(agent).with_metadata("environment", "minefield").save(dir.join("agent.falcon"))?;
+//! let file = AgentFile::load(dir.join("agent.falcon"))?;
+//! assert_eq!(file.metadata["environment"], "minefield");
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Format (version 1)
+//!
+//! **JSON** (chosen by a `.json` extension, [`Format::Json`]): one object,
+//!
+//! ```text
+//! {
+//!   "format": "falcon-agent",
+//!   "version": 1,
+//!   "falcon": "0.1.0",              // the library version that wrote it (information only)
+//!   "metadata": { "key": "value", ... },
+//!   "agent": {
+//!     "params": { ... },          // TdFalconParams, as in a TOML config's [agent] section
+//!     "network": { "params": ..., "nodes": N, "weights": [[...], [...], [...]] },
+//!     "rng": { "state": ... },    // PCG-64 MCG state (a 128-bit integer)
+//!     "epsilon": 0.45, "trials": 100, "selections": [...],
+//!     "rule_base": { "entries": [...] }
+//!   }
+//! }
+//! ```
+//!
+//! The network's weights are stored per channel, node after node (`nodes × width` values).
+//! Numbers are written so that they read back to the very same `f32`; arrays of numbers are
+//! packed several to a line.
+//!
+//! **Binary** (any other extension, [`Format::Binary`]): a 24-byte header, then the payload.
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 0–7 | magic [`MAGIC`], `89 46 41 4C 43 4F 4E 0A` (`\x89FALCON\n`) |
+//! | 8–11 | format version, `u32` little endian ([`FORMAT_VERSION`]) |
+//! | 12–19 | payload length in bytes, `u64` little endian |
+//! | 20–23 | CRC-32 (IEEE 802.3, as in zlib and PNG) of the payload, `u32` little endian |
+//! | 24– | payload: the library version, the metadata and the agent, in the [postcard] encoding of the same serde structure as the JSON form |
+//!
+//! [postcard]: https://postcard.jamesmunns.com/wire-format
+//!
+//! **Loading** recognises the form by content (the magic, or a JSON object), whatever the
+//! extension. A file that is not an agent file, a truncated or corrupt file (bad checksum,
+//! undecodable data, extra bytes), a file of another format version, or a file whose agent is
+//! inconsistent (parameters out of range, a network that does not fit the parameters, a rule
+//! record pointing past the last node, ε outside [0, 1]) is refused with an
+//! [`AgentFileError`] naming the file and the problem. Loading never panics.
+//!
+//! **Saving** goes through [`write_atomically`](crate::persist::write_atomically): an
+//! interrupted save leaves the old file or the new one, never half of one.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon};
+
+/// The format name written in JSON files.
+pub const FORMAT_NAME: &str = "falcon-agent";
+
+/// The format version this library writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The first eight bytes of a binary agent file.
+pub const MAGIC: [u8; 8] = *b"\x89FALCON\n";
+
+/// Bytes before the payload of a binary file: magic, version, length, checksum.
+pub const BINARY_HEADER_LEN: usize = 24;
+
+/// Free-form metadata saved with an agent (sorted by key).
+pub type Metadata = BTreeMap<String, String>;
+
+/// The two forms of an agent file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Format {
+    /// Readable JSON.
+    Json,
+    /// Compact binary: header, then the postcard encoding.
+    Binary,
+}
+
+impl Format {
+    /// JSON for a path ending in `.json` (any case), binary otherwise.
+    pub fn from_path(path: &Path) -> Format {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("json") => Format::Json,
+            _ => Format::Binary,
+        }
+    }
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Format::Json => "JSON",
+            Format::Binary => "binary",
+        })
+    }
+}
+
+/// What is wrong with agent file contents (see [`AgentFileError`] for the file's name).
+#[derive(Debug, Error)]
+pub enum FileProblem {
+    /// The file could not be read.
+    #[error("cannot read it: {0}")]
+    Read(std::io::Error),
+    /// The file could not be written.
+    #[error("cannot write it: {0}")]
+    Write(std::io::Error),
+    /// Neither the binary magic nor a JSON object.
+    #[error(
+        "not a tdfalcon agent file (it starts neither with the binary magic nor with a JSON object)"
+    )]
+    NotAnAgentFile,
+    /// A JSON object whose `format` is not `falcon-agent`.
+    #[error("the file's format is {found}, not `{FORMAT_NAME}`")]
+    WrongFormat {
+        /// What the file says (`missing` when it says nothing).
+        found: String,
+    },
+    /// Another format version.
+    #[error(
+        "format version {found} is not supported: this build of tdfalcon reads version {FORMAT_VERSION}"
+    )]
+    UnsupportedVersion {
+        /// The file's version.
+        found: u64,
+    },
+    /// The file ends before its data does.
+    #[error("the file is truncated: {0}")]
+    Truncated(String),
+    /// The binary payload's checksum does not match.
+    #[error(
+        "the file is corrupt: payload checksum {found:08x} does not match the header's {expected:08x}"
+    )]
+    Checksum {
+        /// The checksum in the header.
+        expected: u32,
+        /// The checksum of the payload read.
+        found: u32,
+    },
+    /// The data cannot be decoded.
+    #[error("the file is corrupt: {0}")]
+    Corrupt(String),
+    /// The data decodes, but the agent does not hold together.
+    #[error("the saved agent is inconsistent: {0}")]
+    Inconsistent(String),
+    /// The agent could not be encoded.
+    #[error("cannot encode the agent: {0}")]
+    Encode(String),
+}
+
+/// Loading or saving an agent file failed: the file and the problem.
+#[derive(Debug, Error)]
+#[error("agent file {}: {problem}", path.display())]
+pub struct AgentFileError {
+    /// The file.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub problem: FileProblem,
+}
+
+impl AgentFileError {
+    fn new(path: &Path, problem: FileProblem) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            problem,
+        }
+    }
+}
+
+/// An agent with its metadata, as saved in a file.
+#[derive(Debug, Clone)]
+pub struct AgentFile {
+    /// Free-form metadata, e.g. the environment the agent was trained on.
+    pub metadata: Metadata,
+    /// The library version that wrote the file (this one's for a new file).
+    pub written_by: String,
+    /// The agent.
+    pub agent: TdFalcon,
+}
+
+/// The serde structure of both forms (JSON writes the header fields too).
+#[derive(Serialize)]
+struct Out<'a> {
+    format: &'a str,
+    version: u32,
+    falcon: &'a str,
+    metadata: &'a Metadata,
+    agent: &'a TdFalcon,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct In {
+    #[allow(dead_code)]
+    format: String,
+    #[allow(dead_code)]
+    version: u64,
+    falcon: String,
+    #[serde(default)]
+    metadata: Metadata,
+    agent: TdFalcon,
+}
+
+/// The header fields alone (everything else skipped), to check them before the agent.
+#[derive(Deserialize)]
+struct Header {
+    format: Option<serde_json::Value>,
+    version: Option<serde_json::Value>,
+}
+
+#[derive(Serialize)]
+struct BinaryOut<'a> {
+    falcon: &'a str,
+    metadata: &'a Metadata,
+    agent: &'a TdFalcon,
+}
+
+#[derive(Deserialize)]
+struct BinaryIn {
+    falcon: String,
+    metadata: Metadata,
+    agent: TdFalcon,
+}
+
+impl AgentFile {
+    /// An agent with no metadata.
+    pub fn new(agent: TdFalcon) -> Self {
+        Self {
+            metadata: Metadata::new(),
+            written_by: env!("CARGO_PKG_VERSION").to_string(),
+            agent,
+        }
+    }
+
+    /// Add (or replace) a metadata entry.
+    pub fn with_metadata(mut self, key: impl Into<String>, value: impl Into<String>) -> Self {
+        self.metadata.insert(key.into(), value.into());
+        self
+    }
+
+    /// The file's bytes in the given form.
+    pub fn to_bytes(&self, format: Format) -> Result<Vec<u8>, FileProblem> {
+        encode(&self.agent, &self.metadata, format)
+    }
+
+    /// Read file contents in either form (recognised by content) and check the agent.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, FileProblem> {
+        let (written_by, metadata, agent) = if bytes.starts_with(&MAGIC) {
+            decode_binary(bytes)?
+        } else if bytes.len() < MAGIC.len() && !bytes.is_empty() && MAGIC.starts_with(bytes) {
+            return Err(FileProblem::Truncated(format!(
+                "{} bytes, inside the binary header",
+                bytes.len()
+            )));
+        } else if bytes.trim_ascii_start().first() == Some(&b'{') {
+            decode_json(bytes)?
+        } else if bytes.is_empty() {
+            return Err(FileProblem::Truncated("it is empty".into()));
+        } else {
+            return Err(FileProblem::NotAnAgentFile);
+        };
+        validate(&agent).map_err(FileProblem::Inconsistent)?;
+        Ok(Self {
+            metadata,
+            written_by,
+            agent,
+        })
+    }
+
+    /// Save atomically, JSON for a `.json` path and binary otherwise ([`Format::from_path`]).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), AgentFileError> {
+        let path = path.as_ref();
+        self.save_as(path, Format::from_path(path))
+    }
+
+    /// Save atomically in the given form.
+    pub fn save_as(&self, path: impl AsRef<Path>, format: Format) -> Result<(), AgentFileError> {
+        save(path.as_ref(), &self.agent, &self.metadata, format)
+    }
+
+    /// Load a file in either form and check it (see the [module docs](self)).
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, AgentFileError> {
+        let path = path.as_ref();
+        let bytes =
+            std::fs::read(path).map_err(|e| AgentFileError::new(path, FileProblem::Read(e)))?;
+        Self::from_bytes(&bytes).map_err(|p| AgentFileError::new(path, p))
+    }
+}
+
+impl TdFalcon {
+    /// Save the agent (without metadata) atomically: JSON for a `.json` path, the binary form
+    /// otherwise (see [`file`](crate::agent::file) for the format).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), AgentFileError> {
+        let path = path.as_ref();
+        save(path, self, &Metadata::new(), Format::from_path(path))
+    }
+
+    /// Load an agent saved by [`TdFalcon::save`] or [`AgentFile::save`] (either form,
+    /// recognised by content); the metadata is dropped.
+    pub fn load(path: impl AsRef<Path>) -> Result<TdFalcon, AgentFileError> {
+        AgentFile::load(path).map(|f| f.agent)
+    }
+}
+
+fn save(
+    path: &Path,
+    agent: &TdFalcon,
+    metadata: &Metadata,
+    format: Format,
+) -> Result<(), AgentFileError> {
+    let bytes = encode(agent, metadata, format).map_err(|p| AgentFileError::new(path, p))?;
+    crate::persist::write_atomically(path, &bytes)
+        .map_err(|e| AgentFileError::new(path, FileProblem::Write(e)))
+}
+
+fn encode(agent: &TdFalcon, metadata: &Metadata, format: Format) -> Result<Vec<u8>, FileProblem> {
+    let falcon = env!("CARGO_PKG_VERSION");
+    match format {
+        Format::Json => {
+            let text = serde_json::to_string_pretty(&Out {
+                format: FORMAT_NAME,
+                version: FORMAT_VERSION,
+                falcon,
+                metadata,
+                agent,
+            })
+            .map_err(|e| FileProblem::Encode(e.to_string()))?;
+            Ok(pack_number_arrays(&text, 100).into_bytes())
+        }
+        Format::Binary => {
+            let payload = postcard::to_stdvec(&BinaryOut {
+                falcon,
+                metadata,
+                agent,
+            })
+            .map_err(|e| FileProblem::Encode(e.to_string()))?;
+            let mut bytes = Vec::with_capacity(BINARY_HEADER_LEN + payload.len());
+            bytes.extend_from_slice(&MAGIC);
+            bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+            bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+            bytes.extend_from_slice(&crc32(&payload).to_le_bytes());
+            bytes.extend_from_slice(&payload);
+            Ok(bytes)
+        }
+    }
+}
+
+fn le_u32(bytes: &[u8], at: usize) -> u32 {
+    let mut b = [0u8; 4];
+    b.copy_from_slice(&bytes[at..at + 4]);
+    u32::from_le_bytes(b)
+}
+
+fn le_u64(bytes: &[u8], at: usize) -> u64 {
+    let mut b = [0u8; 8];
+    b.copy_from_slice(&bytes[at..at + 8]);
+    u64::from_le_bytes(b)
+}
+
+fn decode_binary(bytes: &[u8]) -> Result<(String, Metadata, TdFalcon), FileProblem> {
+    if bytes.len() < MAGIC.len() + 4 {
+        return Err(FileProblem::Truncated(format!(
+            "{} bytes, inside the binary header",
+            bytes.len()
+        )));
+    }
+    let version = le_u32(bytes, 8);
+    if version != FORMAT_VERSION {
+        return Err(FileProblem::UnsupportedVersion {
+            found: version.into(),
+        });
+    }
+    if bytes.len() < BINARY_HEADER_LEN {
+        return Err(FileProblem::Truncated(format!(
+            "{} bytes, inside the {BINARY_HEADER_LEN}-byte binary header",
+            bytes.len()
+        )));
+    }
+    let length = le_u64(bytes, 12);
+    let expected = le_u32(bytes, 20);
+    let payload = &bytes[BINARY_HEADER_LEN..];
+    let have = payload.len() as u64;
+    if have < length {
+        return Err(FileProblem::Truncated(format!(
+            "the header announces {length} payload bytes, the file holds {have}"
+        )));
+    }
+    if have > length {
+        return Err(FileProblem::Corrupt(format!(
+            "{} bytes after the {length}-byte payload",
+            have - length
+        )));
+    }
+    let found = crc32(payload);
+    if found != expected {
+        return Err(FileProblem::Checksum { expected, found });
+    }
+    let (data, rest): (BinaryIn, &[u8]) =
+        postcard::take_from_bytes(payload).map_err(|e| FileProblem::Corrupt(e.to_string()))?;
+    if !rest.is_empty() {
+        return Err(FileProblem::Corrupt(format!(
+            "{} undecoded bytes at the end of the payload",
+            rest.len()
+        )));
+    }
+    Ok((data.falcon, data.metadata, data.agent))
+}
+
+fn json_problem(e: serde_json::Error) -> FileProblem {
+    match e.classify() {
+        serde_json::error::Category::Eof => FileProblem::Truncated(e.to_string()),
+        serde_json::error::Category::Io => FileProblem::Read(e.into()),
+        _ => FileProblem::Corrupt(e.to_string()),
+    }
+}
+
+fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalcon), FileProblem> {
+    let header: Header = serde_json::from_slice(bytes).map_err(json_problem)?;
+    match &header.format {
+        Some(serde_json::Value::String(s)) if s == FORMAT_NAME => {}
+        Some(other) => {
+            return Err(FileProblem::WrongFormat {
+                found: other.to_string(),
+            });
+        }
+        None => {
+            return Err(FileProblem::WrongFormat {
+                found: "missing (no `format` field)".into(),
+            });
+        }
+    }
+    match &header.version {
+        Some(v) if v.as_u64() == Some(u64::from(FORMAT_VERSION)) => {}
+        Some(v) => match v.as_u64() {
+            Some(found) => return Err(FileProblem::UnsupportedVersion { found }),
+            None => {
+                return Err(FileProblem::Corrupt(format!(
+                    "`version` must be a whole number, got {v}"
+                )));
+            }
+        },
+        None => return Err(FileProblem::Corrupt("no `version` field".into())),
+    }
+    let data: In = serde_json::from_slice(bytes).map_err(json_problem)?;
+    Ok((data.falcon, data.metadata, data.agent))
+}
+
+/// Check that a decoded agent holds together, so that no later call can panic on it.
+fn validate(agent: &TdFalcon) -> Result<(), String> {
+    let net = agent.network();
+    let channels = net.params().channels();
+    if channels.len() != 3 {
+        return Err(format!(
+            "the network has {} channels, TD-FALCON needs 3 (state, action, reward)",
+            channels.len()
+        ));
+    }
+    if channels[REWARD].width != 2 {
+        return Err(format!(
+            "the reward channel has {} elements, it needs 2",
+            channels[REWARD].width
+        ));
+    }
+    if channels[ACTION].width == 0 || channels[STATE].width == 0 {
+        return Err("the state and action channels need at least one element".into());
+    }
+    agent
+        .params()
+        .check()
+        .map_err(|e| format!("parameters: {e}"))?;
+    let expected = agent
+        .params()
+        .art_params(channels[STATE].width, channels[ACTION].width)
+        .map_err(|e| format!("parameters: {e}"))?;
+    if &expected != net.params() {
+        return Err(
+            "the network's channel parameters differ from the agent's parameters".to_string(),
+        );
+    }
+    let epsilon = agent.epsilon();
+    if !(0.0..=1.0).contains(&epsilon) {
+        return Err(format!("epsilon {epsilon} is not in [0, 1]"));
+    }
+    // Counters that could not be reached by running, and would overflow when counted on.
+    const COUNTER_LIMIT: u64 = 1 << 62;
+    if agent.trials() >= COUNTER_LIMIT {
+        return Err(format!(
+            "trial count {} is out of range (at most 2^62)",
+            agent.trials()
+        ));
+    }
+    let nodes = agent.node_count();
+    if let Some(j) = (0..nodes).find(|&j| agent.selection_count(j) >= COUNTER_LIMIT) {
+        return Err(format!(
+            "node {j}'s selection count {} is out of range (at most 2^62)",
+            agent.selection_count(j)
+        ));
+    }
+    if let Some(e) = agent.rule_base().entries().iter().find(|e| e.node >= nodes) {
+        return Err(format!(
+            "rule {} is recorded at node {} but the network has {nodes} nodes",
+            e.rule.reference(),
+            e.node
+        ));
+    }
+    Ok(())
+}
+
+fn is_number(item: &str) -> bool {
+    !item.is_empty()
+        && item
+            .bytes()
+            .all(|b| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E'))
+}
+
+/// Pretty JSON with arrays of numbers packed several to a line (up to `width` columns)
+/// instead of one per line. Works line by line: a JSON string never holds a raw line break.
+fn pack_number_arrays(text: &str, width: usize) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < lines.len() {
+        let line = lines[i];
+        if line.ends_with('[') {
+            let mut j = i + 1;
+            let mut items = Vec::new();
+            while let Some(next) = lines.get(j) {
+                let item = next.trim();
+                let item = item.strip_suffix(',').unwrap_or(item);
+                if !is_number(item) {
+                    break;
+                }
+                items.push(item);
+                j += 1;
+            }
+            if let Some(close) = lines.get(j)
+                && !items.is_empty()
+                && close.trim_start().starts_with(']')
+            {
+                let indent = &lines[i + 1][..lines[i + 1].len() - lines[i + 1].trim_start().len()];
+                out.push_str(line);
+                let mut current = String::new();
+                for (k, item) in items.iter().enumerate() {
+                    let piece = if k + 1 < items.len() {
+                        format!("{item},")
+                    } else {
+                        (*item).to_string()
+                    };
+                    if !current.is_empty() && indent.len() + current.len() + 1 + piece.len() > width
+                    {
+                        out.push('\n');
+                        out.push_str(indent);
+                        out.push_str(&current);
+                        current.clear();
+                    }
+                    if !current.is_empty() {
+                        current.push(' ');
+                    }
+                    current.push_str(&piece);
+                }
+                out.push('\n');
+                out.push_str(indent);
+                out.push_str(&current);
+                out.push('\n');
+                out.push_str(close);
+                out.push('\n');
+                i = j + 1;
+                continue;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+        i += 1;
+    }
+    out
+}
+
+/// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).
+pub fn crc32(bytes: &[u8]) -> u32 {
+    const TABLE: [u32; 256] = {
+        let mut table = [0u32; 256];
+        let mut i = 0;
+        while i < 256 {
+            let mut c = i as u32;
+            let mut k = 0;
+            while k < 8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+                k += 1;
+            }
+            table[i] = c;
+            i += 1;
+        }
+        table
+    };
+    let mut crc = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        crc = TABLE[((crc ^ u32::from(b)) & 0xFF) as usize] ^ (crc >> 8);
+    }
+    crc ^ 0xFFFF_FFFF
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agent::TdFalconParams;
+
+    fn agent() -> TdFalcon {
+        let mut a = TdFalcon::new(TdFalconParams::paper(), 4, 2, 3).unwrap();
+        a.network_mut()
+            .commit(&[
+                Some(&[0.2, 0.8, 1.0, 0.0]),
+                Some(&[1.0, 0.0]),
+                Some(&[0.7, 0.3]),
+            ])
+            .unwrap();
+        a
+    }
+
+    #[test]
+    fn number_arrays_are_packed() {
+        let text =
+            "{\n  \"a\": [\n    1,\n    2.5,\n    -3e-7\n  ],\n  \"b\": [\n    \"x\"\n  ]\n}";
+        assert_eq!(
+            pack_number_arrays(text, 100),
+            "{\n  \"a\": [\n    1, 2.5, -3e-7\n  ],\n  \"b\": [\n    \"x\"\n  ]\n}\n"
+        );
+        let long = format!("[\n{}\n]", vec!["  0.125"; 30].join(",\n"));
+        let packed = pack_number_arrays(&long, 20);
+        assert!(packed.lines().all(|l| l.len() <= 20), "{packed}");
+        let back: Vec<f32> = serde_json::from_str(&packed).unwrap();
+        assert_eq!(back, vec![0.125; 30]);
+    }
+
+    #[test]
+    fn crc32_of_known_strings() {
+        // The standard check value of CRC-32/ISO-HDLC.
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(crc32(b""), 0);
+    }
+
+    #[test]
+    fn both_forms_round_trip() {
+        let file = AgentFile::new(agent()).with_metadata("k", "v");
+        for format in [Format::Json, Format::Binary] {
+            let bytes = file.to_bytes(format).unwrap();
+            let back = AgentFile::from_bytes(&bytes).unwrap();
+            assert_eq!(back.metadata, file.metadata);
+            assert_eq!(
+                back.agent.network().weights(0, STATE).unwrap(),
+                [0.2, 0.8, 1.0, 0.0]
+            );
+            assert_eq!(back.to_bytes(format).unwrap(), bytes, "{format}");
+        }
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let file = AgentFile::new(agent());
+        for format in [Format::Json, Format::Binary] {
+            let bytes = file.to_bytes(format).unwrap();
+            for len in 0..bytes.len() - 1 {
+                assert!(
+                    AgentFile::from_bytes(&bytes[..len]).is_err(),
+                    "{format} cut at {len}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn other_versions_are_refused() {
+        let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
+        bytes[8] = 2;
+        assert!(matches!(
+            AgentFile::from_bytes(&bytes),
+            Err(FileProblem::UnsupportedVersion { found: 2 })
+        ));
+        let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
+            .unwrap()
+            .replace("\"version\": 1", "\"version\": 7");
+        assert!(matches!(
+            AgentFile::from_bytes(json.as_bytes()),
+            Err(FileProblem::UnsupportedVersion { found: 7 })
+        ));
+    }
+
+    #[test]
+    fn a_flipped_bit_is_caught_by_the_checksum() {
+        let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
+        let last = bytes.len() - 1;
+        bytes[last] ^= 0x10;
+        assert!(matches!(
+            AgentFile::from_bytes(&bytes),
+            Err(FileProblem::Checksum { .. })
+        ));
+    }
+}

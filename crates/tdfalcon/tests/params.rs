@@ -1,0 +1,200 @@
+//! One test per invalid parameter and per kind of invalid input.
+
+use tdfalcon::agent::{AgentError, AgentParamError, TdFalcon, TdFalconParams};
+use tdfalcon::art::{ArtError, ChannelParams, FusionArt, FusionArtParams, ParamError};
+
+fn two(a: ChannelParams) -> FusionArtParams {
+    FusionArtParams::new()
+        .channel(a)
+        .channel(ChannelParams::new(2).gamma(0.5))
+}
+
+fn ok_channel() -> ChannelParams {
+    ChannelParams::new(2).gamma(0.5)
+}
+
+#[test]
+fn valid_parameters_pass() {
+    assert!(two(ok_channel()).check().is_ok());
+}
+
+#[test]
+fn no_channels() {
+    assert_eq!(FusionArtParams::new().check(), Err(ParamError::NoChannels));
+}
+
+#[test]
+fn zero_width() {
+    let e = two(ChannelParams::new(0).gamma(0.5)).check().unwrap_err();
+    assert_eq!(e, ParamError::ZeroWidth { channel: 0 });
+    assert_eq!(e.to_string(), "channel 0: width must be at least 1");
+}
+
+#[test]
+fn alpha_not_positive() {
+    for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+        let e = two(ok_channel().alpha(bad)).check().unwrap_err();
+        assert!(matches!(e, ParamError::Alpha { channel: 0, .. }), "{e}");
+    }
+}
+
+#[test]
+fn beta_out_of_range() {
+    for bad in [-0.1, 1.1, f32::NAN] {
+        let e = two(ok_channel().beta(bad)).check().unwrap_err();
+        assert!(matches!(e, ParamError::Beta { channel: 0, .. }), "{e}");
+    }
+}
+
+#[test]
+fn gamma_out_of_range() {
+    let e = two(ok_channel().gamma(-0.5)).check().unwrap_err();
+    assert!(matches!(e, ParamError::Gamma { channel: 0, .. }), "{e}");
+}
+
+#[test]
+fn gamma_does_not_sum_to_one() {
+    let e = two(ok_channel().gamma(0.6)).check().unwrap_err();
+    assert!(matches!(e, ParamError::GammaSum { .. }));
+    assert!(e.to_string().contains("sum to 1.1"), "{e}");
+    // Within the tolerance is fine.
+    assert!(two(ok_channel().gamma(0.5 + 5e-7)).check().is_ok());
+}
+
+#[test]
+fn vigilance_out_of_range() {
+    let e = two(ok_channel().vigilance(1.5)).check().unwrap_err();
+    assert_eq!(
+        e,
+        ParamError::Vigilance {
+            channel: 0,
+            value: 1.5
+        }
+    );
+}
+
+#[test]
+fn tracked_channel_missing() {
+    let e = two(ok_channel()).tracked_channel(2).check().unwrap_err();
+    assert_eq!(
+        e,
+        ParamError::TrackedChannel {
+            channel: 2,
+            count: 2
+        }
+    );
+}
+
+#[test]
+fn epsilon_out_of_range() {
+    for bad in [0.0, -0.001, 2.0, f32::NAN] {
+        let e = two(ok_channel())
+            .match_tracking_epsilon(bad)
+            .check()
+            .unwrap_err();
+        assert!(matches!(e, ParamError::Epsilon { .. }));
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let net = FusionArt::new(two(ok_channel()).check().unwrap());
+    let e = net.choice_values(&[Some(&[0.5, 0.5])]).unwrap_err();
+    assert_eq!(
+        e,
+        ArtError::ChannelCount {
+            expected: 2,
+            got: 1
+        }
+    );
+    let e = net.choice_values(&[Some(&[0.5]), None]).unwrap_err();
+    assert_eq!(
+        e,
+        ArtError::Width {
+            channel: 0,
+            expected: 2,
+            got: 1
+        }
+    );
+    let e = net
+        .choice_values(&[None, Some(&[0.5, f32::NAN])])
+        .unwrap_err();
+    assert!(matches!(
+        e,
+        ArtError::Value {
+            channel: 1,
+            index: 1,
+            ..
+        }
+    ));
+    assert_eq!(
+        e.to_string(),
+        "channel 1, element 1: value NaN is not in [0, 1]"
+    );
+    let e = net.choice_values(&[Some(&[1.5, 0.0]), None]).unwrap_err();
+    assert!(matches!(
+        e,
+        ArtError::Value {
+            channel: 0,
+            index: 0,
+            ..
+        }
+    ));
+    assert!(matches!(
+        net.weights(0, 0),
+        Err(ArtError::NoSuchNode { node: 0, count: 0 })
+    ));
+}
+
+#[test]
+fn bad_agent_parameters() {
+    type Setter = Box<dyn Fn(&mut TdFalconParams)>;
+    let cases: Vec<(&str, Setter)> = vec![
+        ("learning_rate", Box::new(|p| p.learning_rate = 1.5)),
+        ("discount", Box::new(|p| p.discount = -0.1)),
+        ("initial_q", Box::new(|p| p.initial_q = f32::NAN)),
+        ("epsilon_start", Box::new(|p| p.epsilon_start = 2.0)),
+        ("epsilon_decay", Box::new(|p| p.epsilon_decay = -0.1)),
+        ("epsilon_floor", Box::new(|p| p.epsilon_floor = 1.5)),
+        (
+            "performance_vigilance_state",
+            Box::new(|p| p.performance_vigilance_state = Some(1.2)),
+        ),
+        (
+            "performance_vigilance_action",
+            Box::new(|p| p.performance_vigilance_action = -1.0),
+        ),
+        (
+            "performance_vigilance_reward",
+            Box::new(|p| p.performance_vigilance_reward = 3.0),
+        ),
+    ];
+    for (name, set) in cases {
+        let mut p = TdFalconParams::paper();
+        set(&mut p);
+        match TdFalcon::new(p, 4, 3, 0) {
+            Err(AgentError::AgentParams(AgentParamError::OutOfRange { name: n, .. })) => {
+                assert_eq!(n, name)
+            }
+            other => panic!("{name}: expected an out-of-range error, got {other:?}"),
+        }
+    }
+    let mut p = TdFalconParams::paper();
+    p.epsilon_floor = 0.6;
+    assert!(matches!(
+        TdFalcon::new(p, 4, 3, 0),
+        Err(AgentError::AgentParams(
+            AgentParamError::EpsilonFloor { .. }
+        ))
+    ));
+    let mut p = TdFalconParams::paper();
+    p.reward.gamma = 0.5;
+    assert!(matches!(
+        TdFalcon::new(p, 4, 3, 0),
+        Err(AgentError::Params(ParamError::GammaSum { .. }))
+    ));
+    assert!(matches!(
+        TdFalcon::new(TdFalconParams::paper(), 0, 3, 0),
+        Err(AgentError::Params(ParamError::ZeroWidth { channel: 0 }))
+    ));
+}
