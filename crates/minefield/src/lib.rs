@@ -107,6 +107,7 @@ mod encode;
 mod field;
 mod geometry;
 pub mod layout;
+mod rule_sets;
 
 pub use config::{ConfigError, MinefieldConfig, RewardMode};
 pub use encode::{
@@ -116,4 +117,5 @@ pub use encode::{
 pub use field::{Minefield, Outcome, Transition, TrialInfo};
 pub use geometry::{Bearing, Heading, Move, Position};
 pub use layout::{Layout, LayoutError};
+pub use rule_sets::{RuleSet, rule_set, rule_sets, synthetic_shape};
 pub use tdfalcon::env::EnvError;

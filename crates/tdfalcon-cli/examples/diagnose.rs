@@ -2,7 +2,8 @@
 //! window's outcomes, the network as rules and one greedy episode.
 //! usage: cargo run --release -p tdfalcon-cli --example diagnose -- CONFIG SCHEME RUN TRIAL [TRIAL...]
 use minefield::{Minefield, Outcome};
-use tdfalcon::agent::{Mode, run_episode};
+use tdfalcon::agent::{Mode, TdFalcon, run_episode, train};
+use tdfalcon::rules::Schema;
 use tdfalcon_cli::config::Config;
 use tdfalcon_cli::experiment::{ExperimentSpec, Scheme, field_seed};
 
@@ -27,16 +28,13 @@ fn main() -> anyhow::Result<()> {
     };
     let mut agent = spec.agent(scheme, run)?;
     let mut env = Minefield::new(config.minefield.clone())?;
+    let mut probe_env = Minefield::new(config.minefield.clone())?;
     let mut outcomes = [0usize; 3];
     let schema = minefield::schema();
-    for trial in 0..*stops.iter().max().unwrap_or(&0) {
-        let e = run_episode(
-            &mut agent,
-            &mut env,
-            field_seed(spec.seed, run, trial),
-            Mode::Learn,
-            |_| {},
-        )?;
+    let trials = stops.iter().copied().max().unwrap_or(0);
+    let seed_of = |trial| field_seed(spec.seed, run, trial);
+    let mut failure = None;
+    train(&mut agent, &mut env, trials, seed_of, |trial, e, agent| {
         match e.last_info.outcome {
             Some(Outcome::Success) => outcomes[0] += 1,
             Some(Outcome::Mine) => outcomes[1] += 1,
@@ -51,25 +49,33 @@ fn main() -> anyhow::Result<()> {
                 agent.node_count()
             );
             outcomes = [0; 3];
-            for r in agent.extract_rules(&schema)? {
-                println!(
-                    "  {}  [selections {}]",
-                    r.rule,
-                    agent.selection_count(r.node)
-                );
+            if let Err(e) = print_stop(agent, &schema, &mut probe_env) {
+                failure.get_or_insert(e);
             }
-            let mut probe = agent.clone();
-            let ep = run_episode(&mut probe, &mut env, 999_999, Mode::Evaluate, |s| {
-                println!(
-                    "  step action {} {:?} reward {}",
-                    s.action, s.choice, s.reward
-                );
-            })?;
-            println!(
-                "  greedy probe: {:?} in {} steps",
-                ep.last_info.outcome, ep.steps
-            );
         }
+    })?;
+    failure.map_or(Ok(()), Err)
+}
+
+/// The network as rules, then one greedy episode (which changes nothing in the agent).
+fn print_stop(agent: &TdFalcon, schema: &Schema, env: &mut Minefield) -> anyhow::Result<()> {
+    for r in agent.extract_rules(schema)? {
+        println!(
+            "  {}  [selections {}]",
+            r.rule,
+            agent.selection_count(r.node)
+        );
     }
+    let mut probe = agent.clone();
+    let ep = run_episode(&mut probe, env, 999_999, Mode::Evaluate, |s| {
+        println!(
+            "  step action {} {:?} reward {}",
+            s.action, s.choice, s.reward
+        );
+    })?;
+    println!(
+        "  greedy probe: {:?} in {} steps",
+        ep.last_info.outcome, ep.steps
+    );
     Ok(())
 }

@@ -11,11 +11,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
 use clap::Args;
-use minefield::{Minefield, MinefieldConfig};
+use minefield::{Minefield, MinefieldConfig, Move, synthetic_shape};
 use serde::Serialize;
-use tdfalcon::agent::{Mode, Selection, TdFalcon, TdFalconParams, Transition, run_episode};
+use tdfalcon::agent::{Mode, Selection, TdFalcon, TdFalconParams, run_episode};
 use tdfalcon::env::Environment;
-use tdfalcon::synthetic::{random_agent, raw_weight_bytes};
 
 use crate::common::{load_config, print};
 
@@ -139,7 +138,10 @@ fn states(count: usize) -> Result<Vec<Vec<f32>>> {
         out.push(reset.observation);
         let mut mask = reset.action_mask;
         for k in 0..3 {
-            let Some(a) = (0..5).map(|i| (i + k) % 5).find(|&a| mask[a]) else {
+            let Some(a) = (0..Move::COUNT)
+                .map(|i| (i + k) % Move::COUNT)
+                .find(|&a| mask[a])
+            else {
                 break;
             };
             let step = env.step(a)?;
@@ -161,7 +163,7 @@ fn with_selection(params: &TdFalconParams, selection: Selection) -> TdFalconPara
 }
 
 fn select(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, u64)> {
-    let mask = [true; 5];
+    let mask = [true; Move::COUNT];
     agent.greedy_action(&states[0], &mask)?;
     Ok(bench.measure(|n| {
         let start = Instant::now();
@@ -187,15 +189,7 @@ fn learn(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, u
                 since = 0;
             }
             i = (i + 1) % (states.len() - 1);
-            let t = Transition {
-                state: &states[i],
-                action: i % 5,
-                reward: 0.0,
-                next_state: &states[i + 1],
-                next_mask: &[true; 5],
-                terminated: false,
-                next_action: None,
-            };
+            let t = synthetic_shape().transition(states, i, &[true; Move::COUNT]);
             total += bench.time_one(|| {
                 if let Err(e) = work.learn(&t) {
                     error = Some(e);
@@ -326,7 +320,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         steps_per_trial: None,
     };
     for &nodes in &args.nodes {
-        let direct = random_agent(
+        let direct = synthetic_shape().random_agent(
             with_selection(&params, Selection::DirectCodeAccess),
             nodes,
             1,
@@ -336,7 +330,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             emit(t, args.json)?;
         }
         if want("select_per_action") {
-            let per_action = random_agent(
+            let per_action = synthetic_shape().random_agent(
                 with_selection(&params, Selection::PerActionEvaluation),
                 nodes,
                 1,
@@ -348,7 +342,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             );
             emit(t, args.json)?;
         }
-        let agent = random_agent(params.clone(), nodes, 1)?;
+        let agent = synthetic_shape().random_agent(params.clone(), nodes, 1)?;
         if want("learn") {
             let t = timing("learn", Some(nodes), learn(&bench, &agent, &states)?);
             emit(t, args.json)?;
@@ -361,7 +355,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         }
         if want("memory") {
             let heap = agent.network().weight_heap_bytes();
-            let raw = raw_weight_bytes(nodes);
+            let raw = synthetic_shape().raw_weight_bytes(nodes);
             let m = Memory {
                 name: "memory",
                 nodes,

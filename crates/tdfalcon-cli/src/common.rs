@@ -1,16 +1,16 @@
 //! Pieces shared by the subcommands: configuration, rule files, agent files with the task's
 //! metadata, training runs, and writing to standard output.
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use minefield::{Minefield, MinefieldConfig, Outcome};
-use tdfalcon::agent::{AgentFile, Mode, Preset, TdFalcon, TdFalconParams, run_episode};
+use minefield::{Minefield, MinefieldConfig, Move, Outcome};
+use tdfalcon::agent::{AgentFile, Preset, TdFalcon, TdFalconParams, train as train_agent};
 use tdfalcon::rules::{Contradictions, InsertOptions, Rule, parse_rules};
-use tdfalcon_cli::config::{Config, parse_preset};
+use tdfalcon_cli::config::Config;
 use tdfalcon_cli::experiment::{agent_seed, field_seed};
+use tdfalcon_cli::progress::progress_bar;
 
 /// Metadata key: the environment an agent file was made for.
 pub const META_ENVIRONMENT: &str = "environment";
@@ -39,7 +39,7 @@ pub fn print(text: &str) -> Result<()> {
 /// The configuration from `--preset` and `--config` (the preset on the command line wins over
 /// the file's own).
 pub fn load_config(preset: Option<&str>, config: Option<&Path>) -> Result<Config> {
-    let preset = preset.map(parse_preset).transpose()?;
+    let preset = preset.map(str::parse::<Preset>).transpose()?;
     Ok(match config {
         Some(path) => Config::load(path, preset)?,
         None => Config::from_preset(preset.unwrap_or(Preset::Default)),
@@ -100,13 +100,14 @@ pub struct LoadedAgent {
 pub fn load_agent(path: &Path) -> Result<LoadedAgent> {
     let file = AgentFile::load(path)?;
     let agent = file.agent.clone();
-    if agent.state_width() != minefield::STATE_WIDTH || agent.action_count() != 5 {
+    if agent.state_width() != minefield::STATE_WIDTH || agent.action_count() != Move::COUNT {
         bail!(
-            "agent file {}: the agent has {} state elements and {} actions; the minefield needs {} and 5",
+            "agent file {}: the agent has {} state elements and {} actions; the minefield needs {} and {}",
             path.display(),
             agent.state_width(),
             agent.action_count(),
-            minefield::STATE_WIDTH
+            minefield::STATE_WIDTH,
+            Move::COUNT
         );
     }
     if let Some(env) = file.metadata.get(META_ENVIRONMENT)
@@ -146,7 +147,7 @@ pub fn load_agent(path: &Path) -> Result<LoadedAgent> {
             .metadata
             .get(META_PRESET)
             .and_then(|p| Preset::from_name(p))
-            .map_or_else(InsertOptions::default, InsertOptions::for_preset),
+            .map_or_else(InsertOptions::default, Preset::insert_options),
     };
     Ok(LoadedAgent {
         agent,
@@ -270,37 +271,40 @@ pub fn train(spec: &TrainSpec, from: Option<TdFalcon>) -> Result<Trained> {
         None => TdFalcon::new(
             spec.params.clone(),
             minefield::STATE_WIDTH,
-            5,
+            Move::COUNT,
             agent_seed(spec.seed, 0),
         )?,
     };
     insert(&mut agent, &spec.rules, &spec.insert)?;
     let initial_nodes = agent.node_count();
     let mut env = Minefield::new(spec.minefield.clone())?;
-    let bar = progress_bar(
-        spec.trials as u64,
-        spec.progress && std::io::stderr().is_terminal(),
-    );
+    let bar = progress_bar(spec.trials as u64, spec.progress, "");
     let start = agent.trials() as usize;
     let window_start = spec.trials.saturating_sub(spec.window);
     let (mut last, mut all) = (Tally::default(), Tally::default());
-    for t in 0..spec.trials {
-        let episode = run_episode(
-            &mut agent,
-            &mut env,
-            field_seed(spec.seed, 0, start.wrapping_add(t)),
-            Mode::Learn,
-            |_| {},
+    let seed_of = |t: usize| field_seed(spec.seed, 0, start.wrapping_add(t));
+    train_agent(
+        &mut agent,
+        &mut env,
+        spec.trials,
+        seed_of,
+        |t, episode, _| {
+            all.add(&episode.last_info);
+            if t >= window_start {
+                last.add(&episode.last_info);
+            }
+            if t.is_multiple_of(20) {
+                bar.set_position(t as u64);
+            }
+        },
+    )
+    .map_err(|e| {
+        anyhow!(
+            "trial {}: {}",
+            start.wrapping_add(e.trial).wrapping_add(1),
+            e.source
         )
-        .with_context(|| format!("trial {}", start.wrapping_add(t).wrapping_add(1)))?;
-        all.add(&episode.last_info);
-        if t >= window_start {
-            last.add(&episode.last_info);
-        }
-        if t.is_multiple_of(20) {
-            bar.set_position(t as u64);
-        }
-    }
+    })?;
     bar.finish_and_clear();
     Ok(Trained {
         agent,
@@ -308,19 +312,6 @@ pub fn train(spec: &TrainSpec, from: Option<TdFalcon>) -> Result<Trained> {
         last,
         all,
     })
-}
-
-fn progress_bar(total: u64, visible: bool) -> ProgressBar {
-    if !visible || total == 0 {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    if let Ok(style) = ProgressStyle::with_template(
-        "{bar:40} {percent:>3}% {human_pos}/{human_len} trials  {per_sec}  eta {eta}",
-    ) {
-        bar.set_style(style);
-    }
-    bar
 }
 
 /// A percentage with one decimal.

@@ -19,15 +19,18 @@
 //! trials = 3000
 //! ```
 //!
-//! Overrides are merged onto the preset's values, then the whole is read back with unknown
-//! keys refused, so a misspelt key or a bad value is an error naming it.
+//! Overrides are merged onto the preset's values by [`tdfalcon::overrides`] (the same path as
+//! the Python keyword arguments): an unknown key or a value of the wrong type is an error
+//! naming it.
 
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use minefield::MinefieldConfig;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use tdfalcon::agent::{Preset, TdFalconParams};
+use tdfalcon::overrides::with_overrides;
 use tdfalcon::rules::InsertOptions;
 
 /// Settings of `tdfalcon experiment` that a config file may set.
@@ -82,7 +85,7 @@ impl Config {
         Self {
             preset,
             agent: preset.params(),
-            rules: InsertOptions::for_preset(preset),
+            rules: preset.insert_options(),
             minefield: MinefieldConfig::default(),
             experiment: ExperimentSettings::default(),
         }
@@ -107,7 +110,7 @@ impl Config {
         }
         let file_preset = match table.remove("preset") {
             None => None,
-            Some(toml::Value::String(name)) => Some(parse_preset(&name)?),
+            Some(toml::Value::String(name)) => Some(name.parse::<Preset>()?),
             Some(other) => bail!("`preset` must be a string, got {}", other.type_str()),
         };
         let preset = preset.or(file_preset).unwrap_or(Preset::Default);
@@ -115,17 +118,10 @@ impl Config {
         if let Some(over) = table.remove("agent") {
             config.agent = merged(&config.agent, over, "agent")?;
             config.agent.check().map_err(|e| anyhow!("[agent]: {e}"))?;
-            config
-                .agent
-                .art_params(minefield::STATE_WIDTH, minefield::Move::COUNT)
-                .map_err(|e| anyhow!("[agent]: {e}"))?;
         }
         if let Some(over) = table.remove("rules") {
             config.rules = merged(&config.rules, over, "rules")?;
-            let m = config.rules.translation.not_equal_margin;
-            if !(0.0..=1.0).contains(&m) {
-                bail!("[rules]: translation.not_equal_margin = {m} must be in [0, 1]");
-            }
+            config.rules.check().map_err(|e| anyhow!("[rules]: {e}"))?;
         }
         if let Some(over) = table.remove("minefield") {
             config.minefield = merged(&config.minefield, over, "minefield")?;
@@ -160,47 +156,12 @@ impl Config {
     }
 }
 
-/// A preset by name, with the list of names in the error.
-pub fn parse_preset(name: &str) -> Result<Preset> {
-    Preset::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-        anyhow!(
-            "unknown preset `{name}` (expected one of {})",
-            names.join(", ")
-        )
-    })
-}
-
-/// `base` with the keys of `over` replaced (tables merged recursively), read back strictly.
-fn merged<T: Serialize + for<'de> Deserialize<'de>>(
+/// `base` with the keys of `over` replaced ([`tdfalcon::overrides`]).
+fn merged<T: Serialize + DeserializeOwned>(
     base: &T,
     over: toml::Value,
     section: &str,
 ) -> Result<T> {
-    let mut value = toml::Value::try_from(base)?;
-    merge(&mut value, over, section)?;
-    value
-        .try_into()
-        .map_err(|e: toml::de::Error| anyhow!("[{section}]: {}", e.message()))
-}
-
-fn merge(base: &mut toml::Value, over: toml::Value, path: &str) -> Result<()> {
-    match (base, over) {
-        (toml::Value::Table(base), toml::Value::Table(over)) => {
-            for (key, value) in over {
-                let here = format!("{path}.{key}");
-                match base.get_mut(&key) {
-                    Some(slot) => merge(slot, value, &here)?,
-                    None => {
-                        base.insert(key, value);
-                    }
-                }
-            }
-            Ok(())
-        }
-        (slot, over) => {
-            *slot = over;
-            Ok(())
-        }
-    }
+    let over = serde_json::to_value(over)?;
+    with_overrides(base, over).map_err(|e| anyhow!("[{section}]: {e}"))
 }

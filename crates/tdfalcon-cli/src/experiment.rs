@@ -7,23 +7,16 @@
 //! schemes), and results do not depend on the thread count or on scheduling: runs are
 //! collected in (scheme, run) order whatever order they finish in.
 
-use std::io::IsTerminal;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow, bail};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use minefield::{Minefield, MinefieldConfig, Outcome};
+use minefield::{Minefield, MinefieldConfig, Outcome, RuleSet};
 use rayon::prelude::*;
-use tdfalcon::agent::{Mode, TdFalcon, TdFalconParams, run_episode};
+use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
 use tdfalcon::rules::{InsertOptions, Rule, parse_rules};
 
-/// The paper's rule sets, built into the binary (the same files as `rules/`).
-pub const RULES_N: &str = include_str!("../../../rules/n.rules");
-/// Table IV: the P1 rules.
-pub const RULES_P1: &str = include_str!("../../../rules/p1.rules");
-/// Our reconstruction of the lost Table V: the P2 rules.
-pub const RULES_P2: &str = include_str!("../../../rules/p2.rules");
+use crate::progress::progress_bar;
 
 /// A rule-initialisation scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -74,23 +67,27 @@ impl Scheme {
             })
     }
 
-    /// The rule files it inserts, as (file name, text).
-    pub fn rule_sources(self) -> Vec<(&'static str, &'static str)> {
-        match self {
-            Scheme::Av => vec![],
-            Scheme::P1Av => vec![("p1.rules", RULES_P1)],
-            Scheme::P1P2Av => vec![("p1.rules", RULES_P1), ("p2.rules", RULES_P2)],
-            Scheme::NAv => vec![("n.rules", RULES_N)],
-            Scheme::P1NAv => vec![("p1.rules", RULES_P1), ("n.rules", RULES_N)],
-        }
+    /// The built-in rule sets it inserts ([`minefield::rule_sets`]), in order.
+    pub fn rule_sources(self) -> Vec<&'static RuleSet> {
+        let names: &[&str] = match self {
+            Scheme::Av => &[],
+            Scheme::P1Av => &["p1"],
+            Scheme::P1P2Av => &["p1", "p2"],
+            Scheme::NAv => &["n"],
+            Scheme::P1NAv => &["p1", "n"],
+        };
+        names
+            .iter()
+            .filter_map(|n| minefield::rule_set(n))
+            .collect()
     }
 
     /// The parsed rules of the scheme.
     pub fn rules(self) -> Result<Vec<Rule>> {
         let schema = minefield::schema();
         let mut all = Vec::new();
-        for (file, text) in self.rule_sources() {
-            all.extend(parse_rules(&schema, file, text).map_err(|e| anyhow!("{e}"))?);
+        for set in self.rule_sources() {
+            all.extend(parse_rules(&schema, set.file, set.text).map_err(|e| anyhow!("{e}"))?);
         }
         Ok(all)
     }
@@ -200,8 +197,6 @@ impl ExperimentSpec {
             );
         }
         self.agent.check()?;
-        self.agent
-            .art_params(minefield::STATE_WIDTH, minefield::Move::COUNT)?;
         self.minefield.check()?;
         Ok(())
     }
@@ -230,34 +225,34 @@ impl ExperimentSpec {
         let mut env = Minefield::new(self.minefield.clone())?;
         let mut checkpoints = Vec::with_capacity(self.trials / self.checkpoint);
         let (mut successes, mut step_sum, mut step_count) = (0usize, 0.0f64, 0usize);
-        for trial in 0..self.trials {
-            let episode = run_episode(
-                &mut agent,
-                &mut env,
-                field_seed(self.seed, run, trial),
-                Mode::Learn,
-                |_| {},
-            )
-            .with_context(|| format!("{} run {run} trial {trial}", scheme.name()))?;
-            let info = episode.last_info;
-            if info.outcome == Some(Outcome::Success) {
-                successes += 1;
-                if let Some(n) = info.normalized_step() {
-                    step_sum += n;
-                    step_count += 1;
+        let seed_of = |trial| field_seed(self.seed, run, trial);
+        train(
+            &mut agent,
+            &mut env,
+            self.trials,
+            seed_of,
+            |trial, episode, agent| {
+                let info = &episode.last_info;
+                if info.outcome == Some(Outcome::Success) {
+                    successes += 1;
+                    if let Some(n) = info.normalized_step() {
+                        step_sum += n;
+                        step_count += 1;
+                    }
                 }
-            }
-            progress();
-            if (trial + 1) % self.checkpoint == 0 {
-                checkpoints.push(Checkpoint {
-                    trial: trial + 1,
-                    success_rate: successes as f64 / self.checkpoint as f64,
-                    normalized_step: (step_count > 0).then(|| step_sum / step_count as f64),
-                    nodes: agent.node_count(),
-                });
-                (successes, step_sum, step_count) = (0, 0.0, 0);
-            }
-        }
+                progress();
+                if (trial + 1) % self.checkpoint == 0 {
+                    checkpoints.push(Checkpoint {
+                        trial: trial + 1,
+                        success_rate: successes as f64 / self.checkpoint as f64,
+                        normalized_step: (step_count > 0).then(|| step_sum / step_count as f64),
+                        nodes: agent.node_count(),
+                    });
+                    (successes, step_sum, step_count) = (0, 0.0, 0);
+                }
+            },
+        )
+        .with_context(|| format!("{} run {run}", scheme.name()))?;
         Ok(RunResult {
             scheme,
             run,
@@ -276,7 +271,7 @@ impl ExperimentSpec {
         }
         let start = Instant::now();
         let total = (self.schemes.len() * self.runs * self.trials) as u64;
-        let bar = progress_bar(total, show_progress && std::io::stderr().is_terminal());
+        let bar = progress_bar(total, show_progress, "{msg}  ");
         let done = AtomicU64::new(0);
         let runs_done = AtomicU64::new(0);
         let tick = || {
@@ -312,19 +307,6 @@ impl ExperimentSpec {
             wall_time: start.elapsed(),
         })
     }
-}
-
-fn progress_bar(total: u64, visible: bool) -> ProgressBar {
-    if !visible {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-    if let Ok(style) = ProgressStyle::with_template(
-        "{bar:40} {percent:>3}% {msg}  {human_pos}/{human_len} trials  {per_sec}  eta {eta}",
-    ) {
-        bar.set_style(style);
-    }
-    bar
 }
 
 /// Two-sided 95 % Student t quantile for `df` degrees of freedom.

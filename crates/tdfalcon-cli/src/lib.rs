@@ -2,4 +2,5 @@
 
 pub mod config;
 pub mod experiment;
+pub mod progress;
 pub mod report;

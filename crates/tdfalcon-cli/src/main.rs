@@ -15,7 +15,6 @@ use std::process::ExitCode;
 
 use anyhow::{Result, bail};
 use clap::{Args, Parser, Subcommand};
-use tdfalcon_cli::config::{Config, parse_preset};
 use tdfalcon_cli::experiment::{ExperimentSpec, Scheme};
 use tdfalcon_cli::report::{ReportContext, write_all};
 
@@ -79,11 +78,7 @@ struct ExperimentArgs {
 }
 
 fn experiment(args: ExperimentArgs) -> Result<()> {
-    let preset = args.preset.as_deref().map(parse_preset).transpose()?;
-    let mut config = match &args.config {
-        Some(path) => Config::load(path, preset)?,
-        None => Config::from_preset(preset.unwrap_or(tdfalcon::agent::Preset::Default)),
-    };
+    let mut config = common::load_config(args.preset.as_deref(), args.config.as_deref())?;
     let e = &mut config.experiment;
     if let Some(s) = args.schemes {
         e.schemes = s;

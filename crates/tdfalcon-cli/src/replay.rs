@@ -126,7 +126,7 @@ struct Replay {
     outcome: String,
     steps: u32,
     normalized_step: Option<f64>,
-    moves: [&'static str; 5],
+    moves: [&'static str; Move::COUNT],
     frames: Vec<Frame>,
 }
 
@@ -134,7 +134,7 @@ fn choice_text(choice: Choice) -> String {
     match choice {
         Choice::Explored => "explored (random)".into(),
         Choice::Exploited { node } => format!("node N{}", node + 1),
-        Choice::NoNode => "random: no node answers".into(),
+        Choice::NoNode => "lowest feasible move: no node answers".into(),
     }
 }
 

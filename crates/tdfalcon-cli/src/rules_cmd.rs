@@ -222,7 +222,12 @@ fn check(args: CheckArgs) -> Result<()> {
                 .join(", ")
         );
     }
-    let mut agent = TdFalcon::new(config.agent.clone(), minefield::STATE_WIDTH, 5, 0)?;
+    let mut agent = TdFalcon::new(
+        config.agent.clone(),
+        minefield::STATE_WIDTH,
+        minefield::Move::COUNT,
+        0,
+    )?;
     insert(&mut agent, &rules, &options)?;
     let mut out = String::new();
     for (file, n) in &per_file {

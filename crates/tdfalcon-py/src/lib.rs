@@ -16,23 +16,13 @@ pub mod convert;
 pub mod env;
 pub mod errors;
 
-/// The rule sets shipped with the project, by name.
-const RULES: [(&str, &str); 3] = [
-    ("p1", include_str!("../../../rules/p1.rules")),
-    ("n", include_str!("../../../rules/n.rules")),
-    ("p2", include_str!("../../../rules/p2.rules")),
-];
-
 /// The text of a rule set shipped with the project: `"p1"` (Table IV of the paper, the best
 /// action per bearing), `"n"` (Table III, the moves into an adjacent obstacle) or `"p2"` (our
 /// reconstruction of the lost Table V, the second-best actions).
 #[pyfunction]
 fn rules_text(name: &str) -> PyResult<&'static str> {
-    let key = name.to_ascii_lowercase();
-    RULES
-        .iter()
-        .find(|(n, _)| *n == key)
-        .map(|(_, text)| *text)
+    minefield::rule_set(&name.to_ascii_lowercase())
+        .map(|set| set.text)
         .ok_or_else(|| {
             PyValueError::new_err(format!(
                 "unknown rule set `{name}` (expected one of p1, n, p2)"

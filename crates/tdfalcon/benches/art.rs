@@ -4,15 +4,26 @@
 use divan::Bencher;
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
-use tdfalcon::agent::{Selection, TdFalconParams, Transition};
-use tdfalcon::synthetic::{random_agent, random_state, raw_weight_bytes};
+use tdfalcon::agent::{Selection, TdFalconParams};
+use tdfalcon::synthetic::Shape;
 
 const SIZES: [usize; 5] = [10, 100, 1_000, 10_000, 100_000];
 
+/// The minefield's shape (`minefield::synthetic_shape()`; the core cannot depend on the task):
+/// five complement-coded sonars, an eight-way bearing, five moves.
+const SHAPE: Shape = Shape {
+    readings: 5,
+    categories: 8,
+    actions: 5,
+};
+
 fn main() {
     for nodes in SIZES {
-        let agent = random_agent(TdFalconParams::paper(), nodes, 1).unwrap();
-        let ratio = agent.network().weight_heap_bytes() as f64 / raw_weight_bytes(nodes) as f64;
+        let agent = SHAPE
+            .random_agent(TdFalconParams::paper(), nodes, 1)
+            .unwrap();
+        let ratio =
+            agent.network().weight_heap_bytes() as f64 / SHAPE.raw_weight_bytes(nodes) as f64;
         println!("memory at {nodes:>6} nodes: {ratio:.3}x the raw weight bytes");
     }
     divan::main();
@@ -25,10 +36,12 @@ fn selection_params(selection: Selection) -> TdFalconParams {
 }
 
 fn bench_selection(bencher: Bencher, nodes: usize, selection: Selection) {
-    let agent = random_agent(selection_params(selection), nodes, 1).unwrap();
+    let agent = SHAPE
+        .random_agent(selection_params(selection), nodes, 1)
+        .unwrap();
     let mut rng = Pcg64Mcg::seed_from_u64(2);
-    let states: Vec<Vec<f32>> = (0..64).map(|_| random_state(&mut rng)).collect();
-    let mask = [true; 5];
+    let states: Vec<Vec<f32>> = (0..64).map(|_| SHAPE.random_state(&mut rng)).collect();
+    let mask = [true; SHAPE.actions];
     let mut i = 0;
     bencher.bench_local(|| {
         i = (i + 1) % states.len();
@@ -53,24 +66,17 @@ fn select_per_action(bencher: Bencher, nodes: usize) {
 /// same size.
 #[divan::bench(args = SIZES, sample_count = 20, sample_size = 20)]
 fn learn(bencher: Bencher, nodes: usize) {
-    let agent = random_agent(TdFalconParams::paper(), nodes, 1).unwrap();
+    let agent = SHAPE
+        .random_agent(TdFalconParams::paper(), nodes, 1)
+        .unwrap();
     let mut rng = Pcg64Mcg::seed_from_u64(3);
-    let states: Vec<Vec<f32>> = (0..64).map(|_| random_state(&mut rng)).collect();
+    let states: Vec<Vec<f32>> = (0..64).map(|_| SHAPE.random_state(&mut rng)).collect();
+    let mask = [true; SHAPE.actions];
     let mut i = 0;
     bencher
         .with_inputs(|| agent.clone())
         .bench_local_refs(|agent| {
             i = (i + 1) % (states.len() - 1);
-            agent
-                .learn(&Transition {
-                    state: &states[i],
-                    action: i % 5,
-                    reward: 0.0,
-                    next_state: &states[i + 1],
-                    next_mask: &[true; 5],
-                    terminated: false,
-                    next_action: None,
-                })
-                .unwrap()
+            agent.learn(&SHAPE.transition(&states, i, &mask)).unwrap()
         });
 }

@@ -56,18 +56,24 @@
 //!     next_mask: &[true, true],
 //!     terminated: true,
 //!     next_action: None,
+//!     decided_by: decision.deciding_node(),
 //! })?;
 //! assert!(report.q_new > report.q_old);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! Modules: [`art`] (the network and its hot loop), [`agent`] (TD-FALCON, its variation
-//! points and presets, saved agents), [`rules`] (schema, language, translation, insertion,
-//! extraction, refinement report), [`env`] (the Gymnasium-shaped environment trait).
+//! Layers, each importing only those before it: [`art`] (the network and its hot loop),
+//! [`channels`] (FALCON's state/action/reward layout and Q read-out), [`rules`] (schema,
+//! language, translation, insertion, extraction, refinement rows), [`agent`] (TD-FALCON, its
+//! variation points and presets, its rule record, episodes and training, saved agents).
+//! Beside them: [`env`] (the Gymnasium-shaped environment trait), [`overrides`] (parameter
+//! overrides), [`persist`] (atomic saves), [`synthetic`] (random networks for benchmarks).
 
 pub mod agent;
 pub mod art;
+pub mod channels;
 pub mod env;
+pub mod overrides;
 pub mod persist;
 pub mod rules;
 pub mod synthetic;

@@ -1,6 +1,10 @@
-//! Running an agent on an environment for one episode (sense, act, learn).
+//! Running an agent on an environment: one episode (sense, act, learn), and a run of
+//! training episodes. This is the one agent loop of the project: the `tdfalcon` command, its
+//! examples and the Python binding all call it.
 
-use super::td_falcon::{AgentError, Choice, TdFalcon, Transition};
+use thiserror::Error;
+
+use super::td_falcon::{AgentError, Choice, Decision, TdFalcon, Transition};
 use crate::env::Environment;
 
 /// Whether an episode learns or only follows the greedy policy.
@@ -8,7 +12,8 @@ use crate::env::Environment;
 pub enum Mode {
     /// ε-greedy, learning every transition, ε decayed at the end.
     Learn,
-    /// Greedy (random only where no node answers), no learning, ε untouched.
+    /// Greedy ([`TdFalcon::act_greedy`]: no random draw, no selection counted, the lowest
+    /// feasible action where no node answers), no learning: the agent is left unchanged.
     Evaluate,
 }
 
@@ -59,7 +64,7 @@ pub fn run_episode<E: Environment>(
     let mut steps = 0;
     let mut total_reward = 0.0;
     loop {
-        let step = env.step(decision.0)?;
+        let step = env.step(decision.action)?;
         steps += 1;
         total_reward += step.reward;
         let done = step.terminated || step.truncated;
@@ -71,19 +76,20 @@ pub fn run_episode<E: Environment>(
         if mode == Mode::Learn {
             agent.learn(&Transition {
                 state: &state,
-                action: decision.0,
+                action: decision.action,
                 reward: step.reward,
                 next_state: &step.observation,
                 next_mask: &step.action_mask,
                 terminated: step.terminated,
-                next_action: next.map(|(a, _)| a),
+                next_action: next.map(|d| d.action),
+                decided_by: decision.deciding_node(),
             })?;
             agent.end_step();
         }
         on_step(StepRecord {
             state: std::mem::take(&mut state),
-            action: decision.0,
-            choice: decision.1,
+            action: decision.action,
+            choice: decision.choice,
             reward: step.reward,
             info: step.info.clone(),
         });
@@ -114,15 +120,37 @@ fn choose(
     state: &[f32],
     mask: &[bool],
     mode: Mode,
-) -> Result<(usize, Choice), AgentError> {
+) -> Result<Decision, AgentError> {
     match mode {
-        Mode::Learn => agent.act(state, mask).map(|d| (d.action, d.choice)),
-        Mode::Evaluate => {
-            let saved = agent.epsilon();
-            agent.set_epsilon(0.0);
-            let d = agent.act(state, mask);
-            agent.set_epsilon(saved);
-            d.map(|d| (d.action, d.choice))
-        }
+        Mode::Learn => agent.act(state, mask),
+        Mode::Evaluate => agent.act_greedy(state, mask),
     }
+}
+
+/// A trial of a [`train`] run failed.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("trial {}: {source}", .trial + 1)]
+pub struct TrialError {
+    /// The trial's index in the run (0 for the first; the message counts from 1).
+    pub trial: usize,
+    /// What went wrong.
+    #[source]
+    pub source: AgentError,
+}
+
+/// Train for `trials` learning episodes: trial `t` (0-based) starts from `seed_of(t)`, and
+/// `after(t, &episode, &agent)` sees each one as it ends (for tallies, checkpoints, progress).
+pub fn train<E: Environment>(
+    agent: &mut TdFalcon,
+    env: &mut E,
+    trials: usize,
+    mut seed_of: impl FnMut(usize) -> u64,
+    mut after: impl FnMut(usize, &Episode<E::Info>, &TdFalcon),
+) -> Result<(), TrialError> {
+    for trial in 0..trials {
+        let episode = run_episode(agent, env, seed_of(trial), Mode::Learn, |_| {})
+            .map_err(|source| TrialError { trial, source })?;
+        after(trial, &episode, agent);
+    }
+    Ok(())
 }

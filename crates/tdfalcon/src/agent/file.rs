@@ -76,7 +76,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon};
+use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon, TdFalconData};
 
 /// The format name written in JSON files.
 pub const FORMAT_NAME: &str = "falcon-agent";
@@ -224,7 +224,7 @@ struct In {
     falcon: String,
     #[serde(default)]
     metadata: Metadata,
-    agent: TdFalcon,
+    agent: TdFalconData,
 }
 
 /// The header fields alone (everything else skipped), to check them before the agent.
@@ -245,7 +245,7 @@ struct BinaryOut<'a> {
 struct BinaryIn {
     falcon: String,
     metadata: Metadata,
-    agent: TdFalcon,
+    agent: TdFalconData,
 }
 
 impl AgentFile {
@@ -285,7 +285,7 @@ impl AgentFile {
         } else {
             return Err(FileProblem::NotAnAgentFile);
         };
-        validate(&agent).map_err(FileProblem::Inconsistent)?;
+        let agent = TdFalcon::try_from(agent).map_err(FileProblem::Inconsistent)?;
         Ok(Self {
             metadata,
             written_by,
@@ -383,7 +383,7 @@ fn le_u64(bytes: &[u8], at: usize) -> u64 {
     u64::from_le_bytes(b)
 }
 
-fn decode_binary(bytes: &[u8]) -> Result<(String, Metadata, TdFalcon), FileProblem> {
+fn decode_binary(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
     if bytes.len() < MAGIC.len() + 4 {
         return Err(FileProblem::Truncated(format!(
             "{} bytes, inside the binary header",
@@ -440,7 +440,7 @@ fn json_problem(e: serde_json::Error) -> FileProblem {
     }
 }
 
-fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalcon), FileProblem> {
+fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
     let header: Header = serde_json::from_slice(bytes).map_err(json_problem)?;
     match &header.format {
         Some(serde_json::Value::String(s)) if s == FORMAT_NAME => {}
@@ -469,6 +469,16 @@ fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalcon), FileProblem
     }
     let data: In = serde_json::from_slice(bytes).map_err(json_problem)?;
     Ok((data.falcon, data.metadata, data.agent))
+}
+
+/// A decoded agent, checked: how every deserialized [`TdFalcon`] is made.
+impl TryFrom<TdFalconData> for TdFalcon {
+    type Error = String;
+    fn try_from(data: TdFalconData) -> Result<Self, String> {
+        let agent = TdFalcon::from_data(data);
+        validate(&agent)?;
+        Ok(agent)
+    }
 }
 
 /// Check that a decoded agent holds together, so that no later call can panic on it.

@@ -2,15 +2,18 @@
 
 pub mod episode;
 pub mod file;
+mod knowledge;
 pub mod params;
 pub mod td_falcon;
 
-pub use episode::{Episode, Mode, StepRecord, run_episode};
+pub use episode::{Episode, Mode, StepRecord, TrialError, run_episode, train};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
     AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, MismatchLearning, Preset,
     QReadout, QUpdate, RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
+    UnknownPreset, ValidTdFalconParams,
 };
 pub use td_falcon::{
-    ACTION, AgentError, Choice, Decision, LearnReport, REWARD, STATE, TdFalcon, Transition,
+    ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,
+    TdFalcon, TdFalconData, TdTarget, Transition,
 };

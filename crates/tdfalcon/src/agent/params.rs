@@ -7,6 +7,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::art::{ChannelParams, FusionArtParams, ParamError, ValidFusionArtParams};
+pub use crate::channels::QReadout;
+use crate::overrides::{OverrideError, with_overrides};
+use crate::rules::InsertOptions;
 
 /// The parameters of one FALCON channel (its width comes from the environment).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -32,6 +35,15 @@ pub enum Selection {
     /// Present `S` with each feasible one-hot action, read each winner's Q (no vigilance test),
     /// take the best (Tan, Lu & Xiao 2008).
     PerActionEvaluation,
+    /// Direct code access as SPEC 1.6 reads it: the same presentation as
+    /// [`Selection::DirectCodeAccess`], found by the full resonance search (nodes in
+    /// decreasing choice; a node failing a performance vigilance or the coverage is reset and
+    /// match tracking raises the state vigilance to `m + ε`; a perfect mismatch, or a
+    /// vigilance above 1, means no node answers). [`Selection::DirectCodeAccess`] instead takes
+    /// the best node meeting the fixed vigilances, with no match tracking: the two differ only
+    /// when a reset node's state match exceeds that of a later qualifying node, which is rare
+    /// (the project keeps the fixed form by default, for continuity of results).
+    DirectCodeAccessMatchTracking,
 }
 
 /// The temporal-difference target.
@@ -64,16 +76,6 @@ pub enum TerminalUpdate {
     Td,
     /// `Q_new = r` (α = 1 at terminal states).
     Direct,
-}
-
-/// How a node's Q value is read from its reward weights `(w₁, w₂)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum QReadout {
-    /// `w₁` (literal).
-    First,
-    /// The centre of the reward box, `(w₁ + 1 − w₂) / 2`.
-    BoxCentre,
 }
 
 /// What a learning presentation does after a perfect mismatch (SPEC 1.7).
@@ -227,9 +229,21 @@ impl Preset {
         }
     }
 
-    /// A preset by name.
+    /// A preset by name (`None` for an unknown name; [`str::parse`] says which names exist).
     pub fn from_name(name: &str) -> Option<Preset> {
         Preset::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// How rules are translated and inserted under this preset: the paper's translation
+    /// (`!= 1 → (0, 1)`) for `paper` and `java-lineage`; for the project's `default`, a `!=`
+    /// margin of 0.5 (docs/ablation.md: it covers every reading below 1 of a sensor whose
+    /// readings are 1 or at most 0.5, like the minefield's sonar).
+    pub fn insert_options(self) -> InsertOptions {
+        let mut options = InsertOptions::default();
+        if self == Preset::Default {
+            options.translation.not_equal_margin = 0.5;
+        }
+        options
     }
 
     /// The parameters of the preset.
@@ -239,6 +253,27 @@ impl Preset {
             Preset::JavaLineage => TdFalconParams::java_lineage(),
             Preset::Default => TdFalconParams::project_default(),
         }
+    }
+}
+
+/// An unknown preset name.
+#[derive(Debug, Error, Clone, PartialEq, Eq)]
+#[error("unknown preset `{name}` (expected one of paper, java-lineage, default)")]
+pub struct UnknownPreset {
+    /// The name given.
+    pub name: String,
+}
+
+impl std::str::FromStr for Preset {
+    type Err = UnknownPreset;
+    fn from_str(name: &str) -> Result<Self, UnknownPreset> {
+        Preset::from_name(name).ok_or_else(|| UnknownPreset { name: name.into() })
+    }
+}
+
+impl std::fmt::Display for Preset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -316,7 +351,7 @@ impl TdFalconParams {
     /// vigilance 0.7, state vigilance 0.2 with slow learning (β = 0.5), ε decaying per step, a
     /// reward performance vigilance of 0.5, a state coverage of 0.9 for answering nodes, and
     /// the deciding node credited with terminal outcomes.
-    /// Rules go with a `!=` margin of 0.5 ([`crate::rules::InsertOptions::for_preset`]).
+    /// Rules go with a `!=` margin of 0.5 ([`Preset::insert_options`]).
     pub fn project_default() -> Self {
         let mut p = Self::paper();
         p.terminal_update = TerminalUpdate::Direct;
@@ -353,9 +388,23 @@ impl TdFalconParams {
             .check()
     }
 
-    /// Check every parameter that is not a channel's (those are checked by
-    /// [`TdFalconParams::art_params`]).
-    pub fn check(&self) -> Result<(), AgentParamError> {
+    /// These parameters with `overrides` merged in: objects key by key (the channels are
+    /// nested objects), anything else replaced. A key these parameters do not have, or a
+    /// value of the wrong type, is an error naming it; the result is not yet checked
+    /// ([`TdFalconParams::check`]).
+    pub fn with_overrides(&self, overrides: serde_json::Value) -> Result<Self, OverrideError> {
+        with_overrides(self, overrides)
+    }
+
+    /// Check every parameter: each channel's (for any width) and the TD and exploration
+    /// parameters.
+    pub fn check(&self) -> Result<ValidTdFalconParams, AgentParamError> {
+        self.art_params(1, 1)?;
+        self.check_scalars()?;
+        Ok(ValidTdFalconParams(self.clone()))
+    }
+
+    fn check_scalars(&self) -> Result<(), AgentParamError> {
         let unit = [
             ("learning_rate", self.learning_rate),
             ("discount", self.discount),
@@ -405,9 +454,38 @@ impl TdFalconParams {
     }
 }
 
-/// A TD or exploration parameter out of range.
+/// Parameters that passed [`TdFalconParams::check`]; deserializing checks them again. They
+/// read as the [`TdFalconParams`] they hold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TdFalconParams", into = "TdFalconParams")]
+pub struct ValidTdFalconParams(TdFalconParams);
+
+impl std::ops::Deref for ValidTdFalconParams {
+    type Target = TdFalconParams;
+    fn deref(&self) -> &TdFalconParams {
+        &self.0
+    }
+}
+
+impl TryFrom<TdFalconParams> for ValidTdFalconParams {
+    type Error = AgentParamError;
+    fn try_from(p: TdFalconParams) -> Result<Self, AgentParamError> {
+        p.check()
+    }
+}
+
+impl From<ValidTdFalconParams> for TdFalconParams {
+    fn from(p: ValidTdFalconParams) -> Self {
+        p.0
+    }
+}
+
+/// A TD, exploration or channel parameter out of range.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum AgentParamError {
+    /// A channel parameter (α, β, γ, vigilance) out of range.
+    #[error(transparent)]
+    Channel(#[from] ParamError),
     /// A value that must be in [0, 1].
     #[error("{name} = {value} must be in [0, 1]")]
     OutOfRange {

@@ -7,18 +7,13 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::params::{
-    AgentParamError, Credit, DecayUnit, Exploration, MismatchLearning, QReadout, QUpdate,
-    RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
+    AgentParamError, Credit, DecayUnit, Exploration, MismatchLearning, QUpdate, RewardLearning,
+    Selection, TdAlgorithm, TdFalconParams, TerminalUpdate, ValidTdFalconParams,
 };
-use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions};
+use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max};
+use crate::channels::one_hot;
+pub use crate::channels::{ACTION, REWARD, STATE};
 use crate::rules::RuleBase;
-
-/// Channel indices of a TD-FALCON network.
-pub const STATE: usize = 0;
-/// The action channel.
-pub const ACTION: usize = 1;
-/// The reward channel.
-pub const REWARD: usize = 2;
 
 /// Errors of the agent.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -69,7 +64,8 @@ pub enum Choice {
         /// The deciding node.
         node: usize,
     },
-    /// Exploitation found no node answering for the state, so the action is random.
+    /// Exploitation found no node answering for the state: [`TdFalcon::act`] then takes a
+    /// random feasible action, [`TdFalcon::act_greedy`] the lowest feasible one.
     NoNode,
 }
 
@@ -80,6 +76,25 @@ pub struct Decision {
     pub action: usize,
     /// How it was chosen.
     pub choice: Choice,
+}
+
+impl Decision {
+    /// The node whose exploited decision chose the action (for [`Transition::decided_by`]).
+    pub fn deciding_node(&self) -> Option<usize> {
+        match self.choice {
+            Choice::Exploited { node } => Some(node),
+            Choice::Explored | Choice::NoNode => None,
+        }
+    }
+}
+
+/// The greedy action and the node that gave it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GreedyAction {
+    /// The action index.
+    pub action: usize,
+    /// The deciding node.
+    pub node: usize,
 }
 
 /// One transition to learn from.
@@ -100,6 +115,32 @@ pub struct Transition<'a> {
     /// The action taken next (SARSA); `None` for Q-learning, or after a time limit (SARSA then
     /// bootstraps from the greedy value).
     pub next_action: Option<usize>,
+    /// The node whose exploited decision chose `action` ([`Decision::deciding_node`]): the
+    /// node `credit_deciding_node` credits. `None` when the action was explored, taken with no
+    /// node answering, or not chosen by this agent.
+    pub decided_by: Option<usize>,
+}
+
+/// The TD target of a transition (SPEC 2.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TdTarget {
+    /// `Q(s, a)` before the update.
+    pub q_old: f32,
+    /// The target learned, `Q_new`, in [0, 1].
+    pub q_new: f32,
+    /// The TD error `r + γ·Q(s') − Q(s, a)` (`r − Q(s, a)` at a direct terminal update).
+    pub td_error: f32,
+}
+
+/// What a learning presentation of `(S, a, (q, 1 − q))` did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Learned {
+    /// The node that learned.
+    pub node: usize,
+    /// Whether a new node was committed.
+    pub committed: bool,
+    /// A perfect mismatch met on the way.
+    pub perfect_mismatch: Option<PerfectMismatch>,
 }
 
 /// What a learning step did.
@@ -109,6 +150,8 @@ pub struct LearnReport {
     pub q_old: f32,
     /// The TD target learned, `Q_new`.
     pub q_new: f32,
+    /// The TD error behind it.
+    pub td_error: f32,
     /// The node that learned.
     pub node: usize,
     /// Whether a new node was committed.
@@ -118,10 +161,12 @@ pub struct LearnReport {
 }
 
 /// A TD-FALCON agent. It owns its random generator (PCG-64 MCG, seeded), so the same seed
-/// and the same transitions give the same network.
+/// and the same transitions give the same network. Deserializing one checks that it holds
+/// together (as loading an agent file does).
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "TdFalconData")]
 pub struct TdFalcon {
-    params: TdFalconParams,
+    params: ValidTdFalconParams,
     network: FusionArt,
     rng: Pcg64Mcg,
     epsilon: f32,
@@ -131,44 +176,68 @@ pub struct TdFalcon {
     /// The rules inserted so far and their nodes (for the refinement report).
     #[serde(default)]
     rule_base: RuleBase,
-    /// All-ones action vector and `(1, 0)` reward vector, kept to avoid rebuilding them.
+    /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
     #[serde(skip)]
-    scratch: Scratch,
+    one_hot: Vec<f32>,
 }
 
-#[derive(Debug, Clone, Default)]
-struct Scratch {
-    one_hot: Vec<f32>,
-    /// The last two decisions, `(state, action, deciding node if exploited)`, until the
-    /// transitions they started are learned: the nodes `credit_deciding_node` credits. Two,
-    /// because an episode loop chooses the next action before it learns the last transition.
-    decided: Vec<(Vec<f32>, usize, Option<usize>)>,
+/// The serialized form of a [`TdFalcon`], read before it is checked (the agent file loader
+/// checks it, `TryFrom<TdFalconData> for TdFalcon`).
+#[derive(Debug, Clone, Deserialize)]
+pub struct TdFalconData {
+    params: ValidTdFalconParams,
+    network: FusionArt,
+    rng: Pcg64Mcg,
+    epsilon: f32,
+    trials: u64,
+    selections: Vec<u64>,
+    #[serde(default)]
+    rule_base: RuleBase,
 }
 
 impl TdFalcon {
     /// A new agent with an empty network for states of `state_width` and `action_count`
-    /// actions.
+    /// actions; the parameters are checked first.
     pub fn new(
         params: TdFalconParams,
         state_width: usize,
         action_count: usize,
         seed: u64,
     ) -> Result<Self, AgentError> {
-        params.check()?;
-        let art = params.art_params(state_width, action_count)?;
-        Ok(Self::with_network(params, FusionArt::new(art), seed))
+        Self::with_params(params.check()?, state_width, action_count, seed)
     }
 
-    fn with_network(params: TdFalconParams, network: FusionArt, seed: u64) -> Self {
-        Self {
+    /// [`TdFalcon::new`] with parameters already checked.
+    pub fn with_params(
+        params: ValidTdFalconParams,
+        state_width: usize,
+        action_count: usize,
+        seed: u64,
+    ) -> Result<Self, AgentError> {
+        let art = params.art_params(state_width, action_count)?;
+        Ok(Self {
             epsilon: params.epsilon_start,
             params,
-            network,
+            network: FusionArt::new(art),
             rng: Pcg64Mcg::seed_from_u64(seed),
             trials: 0,
             selections: Vec::new(),
             rule_base: RuleBase::default(),
-            scratch: Scratch::default(),
+            one_hot: Vec::new(),
+        })
+    }
+
+    /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
+    pub(super) fn from_data(data: TdFalconData) -> Self {
+        Self {
+            params: data.params,
+            network: data.network,
+            rng: data.rng,
+            epsilon: data.epsilon,
+            trials: data.trials,
+            selections: data.selections,
+            rule_base: data.rule_base,
+            one_hot: Vec::new(),
         }
     }
 
@@ -217,7 +286,7 @@ impl TdFalcon {
         self.epsilon
     }
 
-    /// Set the exploration rate (e.g. 0 for evaluation).
+    /// Set the exploration rate (clamped to [0, 1]).
     pub fn set_epsilon(&mut self, epsilon: f32) {
         self.epsilon = epsilon.clamp(0.0, 1.0);
     }
@@ -252,14 +321,11 @@ impl TdFalcon {
         self.epsilon = (self.epsilon - self.params.epsilon_decay).max(self.params.epsilon_floor);
     }
 
-    /// The Q value stored in a node's reward weights.
+    /// The Q value stored in a node's reward weights (the agent's [`QReadout`](crate::channels::QReadout)).
     pub fn node_q(&self, node: usize) -> Result<f32, AgentError> {
         let w1 = self.network.weight(node, REWARD, 0)?;
         let w2 = self.network.weight(node, REWARD, 1)?;
-        Ok(match self.params.q_readout {
-            QReadout::First => w1,
-            QReadout::BoxCentre => (w1 + 1.0 - w2) / 2.0,
-        })
+        Ok(self.params.q_readout.q(w1, w2))
     }
 
     fn check_mask(&self, mask: &[bool]) -> Result<(), AgentError> {
@@ -286,20 +352,11 @@ impl TdFalcon {
         }
     }
 
-    fn one_hot(&mut self, action: usize) -> Vec<f32> {
-        let mut v = std::mem::take(&mut self.scratch.one_hot);
-        v.clear();
-        v.resize(self.action_count(), 0.0);
-        v[action] = 1.0;
-        v
-    }
-
     /// `Q(s, a)`: the Q of the winner for `S` and one-hot `a`, reward left out, no vigilance
     /// test; the initial Q when the network is empty.
     pub fn q_value(&self, state: &[f32], action: usize) -> Result<f32, AgentError> {
         self.check_action(action)?;
-        let mut a = vec![0.0; self.action_count()];
-        a[action] = 1.0;
+        let a = one_hot(self.action_count(), action);
         let zero = [0.0; 3];
         let options = SearchOptions {
             vigilance: Some(&zero),
@@ -338,7 +395,10 @@ impl TdFalcon {
     }
 
     /// Direct code access: the winner for `S`, `A = (1,…,1)`, `R = (1, 0)` under the
-    /// performance vigilances, or `None` when no node resonates.
+    /// performance vigilances, or `None` when no node resonates. With
+    /// [`Selection::DirectCodeAccess`] it is the best node meeting the fixed vigilances; with
+    /// [`Selection::DirectCodeAccessMatchTracking`] the full resonance search of SPEC 1.6
+    /// (match tracking on the state channel, ending at a perfect mismatch).
     pub fn direct_access(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
         let ones = vec![1.0; self.action_count()];
         let reward = [1.0, 0.0];
@@ -349,47 +409,41 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        let winner = self
-            .network
-            .best_match(&[Some(state), Some(&ones), Some(&reward)], &options)?;
-        Ok(winner.map(|w| w.node))
+        let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
+        Ok(match self.params.selection {
+            Selection::DirectCodeAccessMatchTracking => self
+                .network
+                .search(&input, &options)?
+                .resonance
+                .map(|w| w.node),
+            _ => self.network.best_match(&input, &options)?.map(|w| w.node),
+        })
     }
 
     /// The greedy action among the feasible ones, with its deciding node; `None` when no node
-    /// answers (the caller then acts at random). Never learns, never draws random numbers.
+    /// answers. Never learns, never draws random numbers.
     pub fn greedy_action(
         &self,
         state: &[f32],
         mask: &[bool],
-    ) -> Result<Option<(usize, usize)>, AgentError> {
+    ) -> Result<Option<GreedyAction>, AgentError> {
         self.check_mask(mask)?;
+        let feasible = || mask.iter().enumerate().filter(|(_, m)| **m).map(|(a, _)| a);
         match self.params.selection {
-            Selection::DirectCodeAccess => {
+            Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
                 let Some(node) = self.direct_access(state)? else {
                     return Ok(None);
                 };
                 // Read-out x ∧ w with x = (1,…,1) is w itself: the arg-max of the node's
                 // action weights among feasible actions, ties to the lowest index.
-                let mut best: Option<(usize, f32)> = None;
-                for (a, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-                    let w = self.network.weight(node, ACTION, a)?;
-                    if best.is_none_or(|(_, bw)| w > bw) {
-                        best = Some((a, w));
-                    }
-                }
-                Ok(best.map(|(a, _)| (a, node)))
+                let weights = self.network.weights(node, ACTION)?;
+                Ok(arg_max(feasible().map(|a| (a, weights[a])))
+                    .map(|(action, _)| GreedyAction { action, node }))
             }
             Selection::PerActionEvaluation => {
                 let values = self.q_values(state)?;
-                let mut best: Option<(usize, usize, f32)> = None;
-                for (a, v) in values.iter().enumerate() {
-                    if let (true, Some((node, q))) = (mask[a], v)
-                        && best.is_none_or(|(_, _, bq)| *q > bq)
-                    {
-                        best = Some((a, *node, *q));
-                    }
-                }
-                Ok(best.map(|(a, node, _)| (a, node)))
+                let answered = feasible().filter_map(|a| values[a].map(|(node, q)| ((a, node), q)));
+                Ok(arg_max(answered).map(|((action, node), _)| GreedyAction { action, node }))
             }
         }
     }
@@ -399,10 +453,12 @@ impl TdFalcon {
     pub fn max_q(&self, state: &[f32], mask: &[bool]) -> Result<f32, AgentError> {
         self.check_mask(mask)?;
         match self.params.selection {
-            Selection::DirectCodeAccess => match self.direct_access(state)? {
-                Some(node) => self.node_q(node),
-                None => Ok(self.params.initial_q),
-            },
+            Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
+                match self.direct_access(state)? {
+                    Some(node) => self.node_q(node),
+                    None => Ok(self.params.initial_q),
+                }
+            }
             Selection::PerActionEvaluation => {
                 let values = self.q_values(state)?;
                 Ok(values
@@ -425,7 +481,8 @@ impl TdFalcon {
             .map_or(0, |(a, _)| a)
     }
 
-    /// ε-greedy action selection among the feasible actions.
+    /// ε-greedy action selection among the feasible actions. Draws from the agent's random
+    /// generator and counts the deciding node's selection (for the refinement report).
     pub fn act(&mut self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
         self.network.check_channel(STATE, state)?;
@@ -435,45 +492,54 @@ impl TdFalcon {
                 self.epsilon * (1.0 - 1.0 / self.action_count() as f32)
             }
         };
-        if self.scratch.decided.len() >= 2 {
-            self.scratch.decided.remove(0);
-        }
         let u: f32 = self.rng.random();
         if u < explore_probability {
             let action = self.random_feasible(mask);
-            self.scratch.decided.push((state.to_vec(), action, None));
             return Ok(Decision {
                 action,
                 choice: Choice::Explored,
             });
         }
         match self.greedy_action(state, mask)? {
-            Some((action, node)) => {
+            Some(GreedyAction { action, node }) => {
                 if self.selections.len() <= node {
                     self.selections.resize(node + 1, 0);
                 }
                 self.selections[node] += 1;
-                self.scratch
-                    .decided
-                    .push((state.to_vec(), action, Some(node)));
                 Ok(Decision {
                     action,
                     choice: Choice::Exploited { node },
                 })
             }
-            None => {
-                let action = self.random_feasible(mask);
-                self.scratch.decided.push((state.to_vec(), action, None));
-                Ok(Decision {
-                    action,
-                    choice: Choice::NoNode,
-                })
-            }
+            None => Ok(Decision {
+                action: self.random_feasible(mask),
+                choice: Choice::NoNode,
+            }),
         }
     }
 
+    /// The greedy decision for evaluation: draws no random number, counts no selection and
+    /// learns nothing, so evaluating an agent never changes what it does afterwards. When no
+    /// node answers for the state, the action is the **lowest-indexed feasible action**
+    /// (with [`Choice::NoNode`]), a fixed rule so that an evaluation is a function of the
+    /// network alone.
+    pub fn act_greedy(&self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
+        self.check_mask(mask)?;
+        self.network.check_channel(STATE, state)?;
+        Ok(match self.greedy_action(state, mask)? {
+            Some(GreedyAction { action, node }) => Decision {
+                action,
+                choice: Choice::Exploited { node },
+            },
+            None => Decision {
+                action: mask.iter().position(|&m| m).unwrap_or(0),
+                choice: Choice::NoNode,
+            },
+        })
+    }
+
     /// The TD target `Q_new` for a transition (SPEC 2.3 and the options of 2.4).
-    pub fn td_target(&self, t: &Transition<'_>) -> Result<(f32, f32), AgentError> {
+    pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
         self.check_action(t.action)?;
         if !(0.0..=1.0).contains(&t.reward) {
             return Err(AgentError::Reward(t.reward));
@@ -482,7 +548,11 @@ impl TdFalcon {
         self.network.check_channel(STATE, t.next_state)?;
         let q = self.q_value(t.state, t.action)?;
         if t.terminated && self.params.terminal_update == TerminalUpdate::Direct {
-            return Ok((q, t.reward));
+            return Ok(TdTarget {
+                q_old: q,
+                q_new: t.reward,
+                td_error: t.reward - q,
+            });
         }
         let next = if t.terminated {
             0.0
@@ -504,59 +574,55 @@ impl TdFalcon {
             QUpdate::BoundedBothWays => q + alpha * td * q,
             QUpdate::UnboundedClamped => q + alpha * td,
         };
-        Ok((q, q_new.clamp(0.0, 1.0)))
+        Ok(TdTarget {
+            q_old: q,
+            q_new: q_new.clamp(0.0, 1.0),
+            td_error: td,
+        })
     }
 
     /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
-    /// then, with `credit_deciding_node`, credit the node whose exploited decision took `a`.
+    /// then, with `credit_deciding_node`, credit [`Transition::decided_by`].
     pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
-        let (q_old, q_new) = self.td_target(t)?;
-        let (node, committed, perfect_mismatch) = self.learn_value(t.state, t.action, q_new)?;
-        let report = LearnReport {
-            q_old,
-            q_new,
-            node,
-            committed,
-            perfect_mismatch,
-        };
-        self.credit_decision(t, &report)?;
-        Ok(report)
+        let target = self.td_target(t)?;
+        let learned = self.learn_value(t.state, t.action, target.q_new)?;
+        self.credit_decision(t, target.q_new, learned.node)?;
+        Ok(LearnReport {
+            q_old: target.q_old,
+            q_new: target.q_new,
+            td_error: target.td_error,
+            node: learned.node,
+            committed: learned.committed,
+            perfect_mismatch: learned.perfect_mismatch,
+        })
     }
 
-    /// With `credit_deciding_node`, the node that chose the transition's action (the last
-    /// exploited [`TdFalcon::act`] for this state and action) also learns the new target
-    /// when another node learned it: the node that claimed a value for the action is the one
-    /// corrected by the outcome. Its reward weights become the point `(q, 1 − q)`, `q` the new
-    /// target (under fuzzy-AND reward learning, the smaller of it and the node's value).
+    /// With `credit_deciding_node`, the node that chose the transition's action
+    /// ([`Transition::decided_by`]) also learns the new target when another node learned it:
+    /// the node that claimed a value for the action is the one corrected by the outcome. Its
+    /// reward weights become the point `(q, 1 − q)`, `q` the new target (under fuzzy-AND
+    /// reward learning, the smaller of it and the node's value).
     fn credit_decision(
         &mut self,
         t: &Transition<'_>,
-        report: &LearnReport,
+        q_new: f32,
+        learner: usize,
     ) -> Result<(), AgentError> {
-        let decided = &mut self.scratch.decided;
-        let Some(i) = decided
-            .iter()
-            .position(|(s, a, _)| *a == t.action && s == t.state)
-        else {
-            return Ok(());
-        };
-        let node = decided[i].2;
-        decided.drain(..=i);
         let credit = match self.params.credit_deciding_node {
             Credit::Never => false,
             Credit::Terminal => t.terminated,
             Credit::Always => true,
         };
-        if let (true, Some(node)) = (credit, node)
-            && node != report.node
+        if let (true, Some(node)) = (credit, t.decided_by)
+            && node != learner
             && node < self.network.node_count()
         {
             // Keep the template a point (w₁ + w₂ = 1): a fuzzy AND with R would widen the
             // reward box and the node would stop matching any reward. Under fuzzy-AND reward
             // learning a node's value only falls, so the credit only lowers it.
             let q = match self.params.reward_learning {
-                RewardLearning::FuzzyAnd => self.node_q(node)?.min(report.q_new),
-                RewardLearning::Overwrite => report.q_new,
+                RewardLearning::FuzzyAnd => self.node_q(node)?.min(q_new),
+                RewardLearning::Overwrite => q_new,
             };
             self.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
         }
@@ -570,21 +636,19 @@ impl TdFalcon {
         state: &[f32],
         action: usize,
         q: f32,
-    ) -> Result<(usize, bool, Option<PerfectMismatch>), AgentError> {
+    ) -> Result<Learned, AgentError> {
         self.check_action(action)?;
-        let a = self.one_hot(action);
+        let mut a = std::mem::take(&mut self.one_hot);
+        a.clear();
+        a.resize(self.action_count(), 0.0);
+        a[action] = 1.0;
         let r = [q, 1.0 - q];
         let result = self.present(state, &a, &r);
-        self.scratch.one_hot = a;
+        self.one_hot = a;
         result
     }
 
-    fn present(
-        &mut self,
-        state: &[f32],
-        a: &[f32],
-        r: &[f32; 2],
-    ) -> Result<(usize, bool, Option<PerfectMismatch>), AgentError> {
+    fn present(&mut self, state: &[f32], a: &[f32], r: &[f32; 2]) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
         let in_choice = [true, true, self.params.reward_in_learning_choice];
         let options = SearchOptions {
@@ -592,7 +656,12 @@ impl TdFalcon {
             ..SearchOptions::default()
         };
         let search = self.network.search(&input, &options)?;
-        let mismatch = search.perfect_mismatch;
+        let perfect_mismatch = search.perfect_mismatch;
+        let learned = |node, committed, perfect_mismatch| Learned {
+            node,
+            committed,
+            perfect_mismatch,
+        };
         if let Some(w) = search.resonance {
             match self.params.reward_learning {
                 RewardLearning::FuzzyAnd => self.network.learn(w.node, &input)?,
@@ -601,20 +670,25 @@ impl TdFalcon {
                     self.network.overwrite(w.node, REWARD, r)?;
                 }
             }
-            return Ok((w.node, false, mismatch));
+            return Ok(learned(w.node, false, perfect_mismatch));
         }
-        match (self.params.perfect_mismatch, mismatch) {
-            (MismatchLearning::OverwriteReward, Some(pm)) if pm.channel == REWARD => {
+        match (self.params.perfect_mismatch, perfect_mismatch) {
+            // The reward channel alone failed (the state matches perfectly, the action too).
+            (MismatchLearning::OverwriteReward, Some(pm)) if pm.failed.only() == Some(REWARD) => {
                 self.network.overwrite(pm.node, REWARD, r)?;
-                Ok((pm.node, false, mismatch))
+                Ok(learned(pm.node, false, perfect_mismatch))
             }
             (MismatchLearning::OverwriteNode, Some(pm)) => {
                 self.network.overwrite(pm.node, STATE, state)?;
                 self.network.overwrite(pm.node, ACTION, a)?;
                 self.network.overwrite(pm.node, REWARD, r)?;
-                Ok((pm.node, false, mismatch))
+                Ok(learned(pm.node, false, perfect_mismatch))
             }
-            _ => Ok((self.network.commit(&input)?, true, mismatch)),
+            _ => Ok(learned(
+                self.network.commit(&input)?,
+                true,
+                perfect_mismatch,
+            )),
         }
     }
 }

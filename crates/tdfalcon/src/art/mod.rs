@@ -1,15 +1,15 @@
 //! Fusion ART: a self-organizing network over several input channels (SPEC section 1).
 //!
 //! - [`params`]: channel parameters and their validation.
-//! - [`store`]: the blocked weight layout and the vectorized scan (the hot loop).
+//! - `store` (private): the blocked weight layout and the vectorized scan (the hot loop).
 //! - [`network`]: choice, match, resonance search, learning, queries.
 
 pub mod network;
 pub mod params;
-pub mod store;
+pub(crate) mod store;
 
 pub use network::{
-    ArtError, FusionArt, Input, PerfectMismatch, Presentation, ResetEvent, SearchOptions,
-    SearchResult, Winner,
+    ArtError, ChannelSet, FusionArt, Input, MatchTracking, PerfectMismatch, Presentation,
+    ResetEvent, SearchOptions, SearchResult, Winner, arg_max, complement_code,
 };
-pub use params::{ChannelParams, FusionArtParams, ParamError, ValidFusionArtParams};
+pub use params::{ChannelParams, FusionArtParams, MAX_CHANNELS, ParamError, ValidFusionArtParams};

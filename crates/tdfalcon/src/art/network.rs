@@ -14,8 +14,8 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    ALL_LANES, LANES, WeightStore, add_choice_term, any_lane, best_lane, meets, require_coverage,
-    require_match, scan,
+    ALL_LANES, LANES, WeightStore, add_choice_term, any_lane, best_lane, meets, min,
+    require_coverage, require_match, scan,
 };
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
@@ -81,6 +81,10 @@ pub enum ArtError {
         /// The value.
         value: f32,
     },
+    /// A learning call whose input leaves out every channel (it would learn nothing, or
+    /// commit an all-ones node).
+    #[error("the input leaves out every channel: there is nothing to learn")]
+    NoChannelPresent,
     /// A malformed saved network.
     #[error("invalid network data: {0}")]
     Data(String),
@@ -98,8 +102,67 @@ pub struct Winner {
     pub choice: f32,
 }
 
+/// Whether a resonance search raises the tracked channel's vigilance after a reset.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum MatchTracking {
+    /// After a reset, the tracked channel's vigilance becomes `m + ε` (SPEC 1.6; FALCON).
+    #[default]
+    On,
+    /// A reset node is only excluded; the vigilances stay as given, and there is no perfect
+    /// mismatch. With one channel this is textbook fuzzy ART (Carpenter, Grossberg & Rosen
+    /// 1991), which has no match tracking.
+    Off,
+}
+
+/// A set of channel indices (at most [`MAX_CHANNELS`](super::params::MAX_CHANNELS)), e.g. every
+/// channel a node failed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ChannelSet(u64);
+
+impl ChannelSet {
+    /// Add channel `k`.
+    pub fn insert(&mut self, k: usize) {
+        self.0 |= 1 << k;
+    }
+
+    /// Whether channel `k` is in the set.
+    pub fn contains(self, k: usize) -> bool {
+        k < 64 && self.0 & (1 << k) != 0
+    }
+
+    /// The channels, in increasing order.
+    pub fn iter(self) -> impl Iterator<Item = usize> {
+        (0..64).filter(move |&k| self.contains(k))
+    }
+
+    /// The lowest channel, if any.
+    pub fn first(self) -> Option<usize> {
+        (self.0 != 0).then(|| self.0.trailing_zeros() as usize)
+    }
+
+    /// The channel when the set holds exactly one.
+    pub fn only(self) -> Option<usize> {
+        (self.0.count_ones() == 1).then(|| self.0.trailing_zeros() as usize)
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+}
+
+impl FromIterator<usize> for ChannelSet {
+    fn from_iter<I: IntoIterator<Item = usize>>(iter: I) -> Self {
+        let mut set = ChannelSet::default();
+        for k in iter {
+            set.insert(k);
+        }
+        set
+    }
+}
+
 /// How a search presents the input. The default is the network's baseline vigilances with
-/// every present channel in the choice function.
+/// every present channel in the choice function, and match tracking on.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SearchOptions<'a> {
     /// Vigilance per channel, replacing the baselines (e.g. all 1 for rule insertion).
@@ -107,22 +170,25 @@ pub struct SearchOptions<'a> {
     /// Which channels count in the choice function; a present channel left out here is still
     /// matched against its vigilance. `None`: every present channel.
     pub in_choice: Option<&'a [bool]>,
-    /// Queries only ([`FusionArt::best_match`], [`FusionArt::evaluate_one_hot`]): per channel,
-    /// the least coverage `|x ∧ w| / |w|` a node needs, i.e. how much of the node's template
+    /// Per channel, the least coverage `|x ∧ w| / |w|` a node needs, i.e. how much of the node's template
     /// (for a rule: of its conditions) the input must satisfy; 1 means the input lies inside
-    /// the node's box. `None` or 0: no requirement (the paper).
+    /// the node's box. `None` or 0: no requirement (the paper). In a resonance search a node
+    /// short of it is reset like one failing a vigilance.
     pub coverage: Option<&'a [f32]>,
+    /// Match tracking in a resonance search ([`FusionArt::search`], [`FusionArt::present`]).
+    pub match_tracking: MatchTracking,
 }
 
-/// A reset during a search: `node` failed the vigilance of `channel`; match tracking then set
-/// the tracked channel's vigilance to `vigilance`.
+/// A reset during a search: `node` failed the vigilance (or coverage) of the channels in
+/// `failed`; match tracking then set the tracked channel's vigilance to `vigilance`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResetEvent {
     /// The node that failed.
     pub node: usize,
-    /// The first channel (in channel order) whose vigilance it failed.
-    pub channel: usize,
-    /// The tracked channel's vigilance after the reset.
+    /// Every channel whose vigilance it failed.
+    pub failed: ChannelSet,
+    /// The tracked channel's vigilance after the reset (unchanged without match tracking, or
+    /// when the tracked channel is left out of the input).
     pub vigilance: f32,
 }
 
@@ -133,8 +199,8 @@ pub struct ResetEvent {
 pub struct PerfectMismatch {
     /// The node that failed.
     pub node: usize,
-    /// The channel whose vigilance it failed.
-    pub channel: usize,
+    /// Every channel whose vigilance it failed.
+    pub failed: ChannelSet,
 }
 
 /// What a resonance search found.
@@ -164,6 +230,30 @@ pub struct Presentation {
 pub struct FusionArt {
     params: ValidFusionArtParams,
     store: WeightStore,
+}
+
+/// The first item with the largest key (a strictly larger key replaces, so ties go to the
+/// earliest, i.e. the lowest index); `None` when there are no items. Every arg-max of the
+/// crate (the search's first candidate, the greedy read-outs) is this one.
+pub fn arg_max<T>(items: impl IntoIterator<Item = (T, f32)>) -> Option<(T, f32)> {
+    let mut best: Option<(T, f32)> = None;
+    for (item, key) in items {
+        if best.as_ref().is_none_or(|(_, b)| key > *b) {
+            best = Some((item, key));
+        }
+    }
+    best
+}
+
+/// Complement coding (SPEC 1.1): `x` followed by `1 − x`, so every input of the result has the
+/// same norm (its length) and a template learns a box `[u, v]` rather than only a lower
+/// bound. Fuzzy ART on raw inputs in [0, 1] needs it to keep categories from shrinking
+/// toward 0; FALCON's state channel uses it for each numeric reading.
+pub fn complement_code(x: &[f32]) -> Vec<f32> {
+    x.iter()
+        .copied()
+        .chain(x.iter().map(|&v| 1.0 - v))
+        .collect()
 }
 
 #[inline]
@@ -429,7 +519,7 @@ impl FusionArt {
         self.check_channel(channel, x)?;
         Ok(x.iter()
             .enumerate()
-            .map(|(d, &xd)| super::store::min(xd, self.store.get(channel, node, d)))
+            .map(|(d, &xd)| min(xd, self.store.get(channel, node, d)))
             .collect())
     }
 
@@ -600,10 +690,12 @@ impl FusionArt {
     }
 
     /// The resonance search of a learning presentation, without learning: nodes are tried in
-    /// decreasing order of `T_j` (ties to the lowest index); a node failing a vigilance is reset
-    /// and the tracked channel's vigilance raised to `m + ε`. Ends at the first node that
-    /// resonates, or with no resonance (a new node would be committed), reporting a perfect
-    /// mismatch when one ended it.
+    /// decreasing order of `T_j` (ties to the lowest index); a node failing a vigilance (or a
+    /// coverage) is reset and, with match tracking, the tracked channel's vigilance raised to
+    /// `m + ε`. Ends at the first node that resonates, or with no resonance (a new node would
+    /// be committed), reporting a perfect mismatch when one ended it. When the tracked channel
+    /// is left out of the input there is nothing to track: a failing node is reset and the
+    /// search goes on.
     pub fn search(
         &self,
         input: &Input<'_>,
@@ -613,7 +705,12 @@ impl FusionArt {
         self.check_options(options)?;
         let gammas = self.choice_weights(input, options.in_choice);
         let mut vigilance = self.vigilances(options);
+        let coverage = self.coverages(options);
         let tracked = self.params.tracked_channel();
+        let tracked_input = match options.match_tracking {
+            MatchTracking::On => input[tracked],
+            MatchTracking::Off => None,
+        };
         let epsilon = self.params.match_tracking_epsilon();
         let choices = self.all_choices(input, &gammas);
         let input_norms: Vec<f32> = input
@@ -626,52 +723,44 @@ impl FusionArt {
             resets: Vec::new(),
         };
         // The first candidate usually resonates, so build the heap only after a reset.
-        let first =
-            choices
-                .iter()
-                .enumerate()
-                .fold(None::<(usize, f32)>, |best, (j, &t)| match best {
-                    Some((_, bt)) if bt >= t => best,
-                    _ => Some((j, t)),
-                });
-        let Some((first, first_t)) = first else {
+        let Some((first, first_t)) = arg_max(choices.iter().copied().enumerate()) else {
             return Ok(result);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
         let mut next = Some(Candidate(first_t, first));
         while let Some(Candidate(choice, node)) = next {
-            let matches = self.matches_of(node, input);
-            let failed = input
+            let failed: ChannelSet = input
                 .iter()
                 .enumerate()
-                .find(|(k, x)| {
+                .filter(|(k, x)| {
                     x.is_some_and(|x| {
-                        !meets(
-                            self.store.overlap(*k, node, x),
-                            input_norms[*k],
-                            vigilance[*k],
-                        )
+                        let o = self.store.overlap(*k, node, x);
+                        !meets(o, input_norms[*k], vigilance[*k])
+                            || !meets(o, self.store.norm(*k, node), coverage[*k])
                     })
                 })
-                .map(|(k, _)| k);
-            let Some(channel) = failed else {
+                .map(|(k, _)| k)
+                .collect();
+            if failed.is_empty() {
                 result.resonance = Some(Winner { node, choice });
                 return Ok(result);
-            };
-            let m_tracked = matches[tracked].unwrap_or(1.0);
-            if m_tracked >= 1.0 {
-                result.perfect_mismatch = Some(PerfectMismatch { node, channel });
-                result.resets.push(ResetEvent {
-                    node,
-                    channel,
-                    vigilance: vigilance[tracked],
-                });
-                return Ok(result);
             }
-            vigilance[tracked] = vigilance[tracked].max(m_tracked + epsilon);
+            if let Some(x) = tracked_input {
+                let m = match_value(self.store.overlap(tracked, node, x), input_norms[tracked]);
+                if m >= 1.0 {
+                    result.perfect_mismatch = Some(PerfectMismatch { node, failed });
+                    result.resets.push(ResetEvent {
+                        node,
+                        failed,
+                        vigilance: vigilance[tracked],
+                    });
+                    return Ok(result);
+                }
+                vigilance[tracked] = vigilance[tracked].max(m + epsilon);
+            }
             result.resets.push(ResetEvent {
                 node,
-                channel,
+                failed,
                 vigilance: vigilance[tracked],
             });
             if vigilance[tracked] > 1.0 {
@@ -690,10 +779,18 @@ impl FusionArt {
         Ok(result)
     }
 
+    fn check_learning_input(&self, input: &Input<'_>) -> Result<(), ArtError> {
+        self.check_input(input)?;
+        if input.iter().all(Option::is_none) {
+            return Err(ArtError::NoChannelPresent);
+        }
+        Ok(())
+    }
+
     /// Template learning (equation 6 of SPEC 1): `w ← (1 − β) w + β (x ∧ w)` on every present
     /// channel.
     pub fn learn(&mut self, node: usize, input: &Input<'_>) -> Result<(), ArtError> {
-        self.check_input(input)?;
+        self.check_learning_input(input)?;
         self.check_node(node)?;
         for (k, x) in input.iter().enumerate() {
             if let Some(x) = x {
@@ -703,7 +800,7 @@ impl FusionArt {
                     .enumerate()
                     .map(|(d, &xd)| {
                         let old = self.store.get(k, node, d);
-                        (1.0 - beta) * old + beta * super::store::min(xd, old)
+                        (1.0 - beta) * old + beta * min(xd, old)
                     })
                     .collect();
                 self.store.set(k, node, &w);
@@ -713,9 +810,10 @@ impl FusionArt {
     }
 
     /// Commit a new node with `w = x` (one fast-learning step from an all-ones uncommitted
-    /// node); channels left out of the input stay all ones. Returns its index.
+    /// node); channels left out of the input stay all ones (at least one must be present).
+    /// Returns its index.
     pub fn commit(&mut self, input: &Input<'_>) -> Result<usize, ArtError> {
-        self.check_input(input)?;
+        self.check_learning_input(input)?;
         let ones: Vec<Vec<f32>> = self
             .params
             .channels()
@@ -752,6 +850,7 @@ impl FusionArt {
         input: &Input<'_>,
         options: &SearchOptions<'_>,
     ) -> Result<Presentation, ArtError> {
+        self.check_learning_input(input)?;
         let search = self.search(input, options)?;
         let (node, committed) = match search.resonance {
             Some(w) => {

@@ -5,6 +5,9 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// The most channels a network may have (a [`ChannelSet`](super::ChannelSet) holds 64).
+pub const MAX_CHANNELS: usize = 64;
+
 /// Tolerance on `Σ γ_k = 1`.
 pub const GAMMA_SUM_TOLERANCE: f32 = 1e-6;
 
@@ -113,6 +116,11 @@ impl FusionArtParams {
         if self.channels.is_empty() {
             return Err(ParamError::NoChannels);
         }
+        if self.channels.len() > MAX_CHANNELS {
+            return Err(ParamError::TooManyChannels {
+                count: self.channels.len(),
+            });
+        }
         let unit = |v: f32| (0.0..=1.0).contains(&v);
         for (channel, c) in self.channels.iter().enumerate() {
             if c.width == 0 {
@@ -207,6 +215,12 @@ pub enum ParamError {
     /// A network needs at least one channel.
     #[error("a fusion ART network needs at least one channel")]
     NoChannels,
+    /// More than [`MAX_CHANNELS`] channels.
+    #[error("a fusion ART network has at most 64 channels, not {count}")]
+    TooManyChannels {
+        /// Channels given.
+        count: usize,
+    },
     /// A channel of width 0.
     #[error("channel {channel}: width must be at least 1")]
     ZeroWidth {

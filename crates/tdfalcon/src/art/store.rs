@@ -56,11 +56,6 @@ impl WeightStore {
         self.nodes.div_ceil(LANES)
     }
 
-    /// Channel widths.
-    pub fn widths(&self) -> &[usize] {
-        &self.widths
-    }
-
     #[inline]
     fn index(&self, channel: usize, node: usize, dim: usize) -> usize {
         (node / LANES) * self.widths[channel] * LANES + dim * LANES + node % LANES
@@ -157,7 +152,7 @@ fn nonzero(x: &[f32]) -> Vec<(usize, f32)> {
         .collect()
 }
 
-/// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (32 nodes) of one channel, starting
+/// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (`GROUP * LANES` = 64 nodes) of one channel, starting
 /// at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are real; `x` holds
 /// the input's non-zero elements. Portable version: the reference for the AVX2 one below.
 #[inline(always)]

@@ -25,8 +25,8 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::agent::{ACTION, QReadout, REWARD, STATE, TdFalcon};
 use crate::art::{ArtError, FusionArt};
+use crate::channels::{ACTION, QReadout, REWARD, STATE};
 
 use super::rule::{Condition, Consequent, Rule, Test, Value, write_number};
 use super::schema::{Attribute, Kind, Role, Schema};
@@ -308,11 +308,7 @@ pub fn extract_node(
         }
         p
     } else {
-        let q = match options.q_readout {
-            QReadout::First => r0,
-            QReadout::BoxCentre => (r0 + 1.0 - r1) / 2.0,
-        }
-        .clamp(0.0, 1.0);
+        let q = options.q_readout.q(r0, r1).clamp(0.0, 1.0);
         notes.push(format!(
             "reward weights {} are not complement coded; REWARD is the node's Q",
             fmt_weights(&reward)
@@ -372,18 +368,6 @@ pub fn render_rules(rules: &[ExtractedRule]) -> String {
         s.push('\n');
     }
     s
-}
-
-impl TdFalcon {
-    /// Read every node of the agent's network back as a rule, `REWARD` read with the agent's
-    /// Q read-out.
-    pub fn extract_rules(&self, schema: &Schema) -> Result<Vec<ExtractedRule>, ExtractError> {
-        let options = ExtractOptions {
-            q_readout: self.params().q_readout,
-            ..ExtractOptions::default()
-        };
-        extract_network(self.network(), schema, &options)
-    }
 }
 
 #[cfg(test)]

@@ -29,8 +29,8 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::agent::{ACTION, REWARD, STATE, TdFalcon};
 use crate::art::{ArtError, FusionArt, SearchOptions};
+use crate::channels::{ACTION, REWARD, STATE};
 
 use super::rule::{Rule, RuleRef};
 use super::schema::Schema;
@@ -64,15 +64,9 @@ pub struct InsertOptions {
 }
 
 impl InsertOptions {
-    /// The rule translation that goes with a parameter preset: the paper's (`!= 1 → (0, 1)`)
-    /// for `paper` and `java-lineage`; a `!=` margin of 0.5 for the project's `default`, which
-    /// covers every minefield sonar reading below 1 (docs/ablation.md).
-    pub fn for_preset(preset: crate::agent::Preset) -> Self {
-        let mut options = Self::default();
-        if preset == crate::agent::Preset::Default {
-            options.translation.not_equal_margin = 0.5;
-        }
-        options
+    /// Check the options (the `!=` margin in [0, 1]).
+    pub fn check(&self) -> Result<(), TranslateError> {
+        self.translation.check()
     }
 }
 
@@ -178,7 +172,7 @@ pub struct InsertReport {
 }
 
 /// The record of the rules inserted into one network (the node → rules map). Kept by
-/// [`TdFalcon`] for the refinement report, and used to name the earlier rule of a
+/// [`TdFalcon`](crate::agent::TdFalcon) for the refinement report, and used to name the earlier rule of a
 /// contradiction.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RuleBase {
@@ -352,7 +346,8 @@ impl RuleBase {
 
 /// Insert `rules` into a network at vigilance 1 (see the [module docs](self)), without a
 /// record of earlier insertions: contradictions are found within `rules` and against the
-/// network's nodes. Use [`RuleBase::insert`] or [`TdFalcon::insert_rules`] to keep the record.
+/// network's nodes. Use [`RuleBase::insert`] or
+/// [`TdFalcon::insert_rules`](crate::agent::TdFalcon::insert_rules) to keep the record.
 pub fn insert_rules(
     network: &mut FusionArt,
     schema: &Schema,
@@ -360,21 +355,4 @@ pub fn insert_rules(
     options: &InsertOptions,
 ) -> Result<InsertReport, InsertError> {
     RuleBase::new().insert(network, schema, rules, options)
-}
-
-impl TdFalcon {
-    /// Insert rules into the agent's network and record them in its [`RuleBase`] (for
-    /// contradictions with later insertions and for the refinement report). Works before
-    /// learning or at any point during it; a refused insertion changes nothing.
-    pub fn insert_rules(
-        &mut self,
-        schema: &Schema,
-        rules: &[Rule],
-        options: &InsertOptions,
-    ) -> Result<InsertReport, InsertError> {
-        let mut base = std::mem::take(self.rule_base_mut());
-        let result = base.insert(self.network_mut(), schema, rules, options);
-        *self.rule_base_mut() = base;
-        result
-    }
 }

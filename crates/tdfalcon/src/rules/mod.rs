@@ -38,7 +38,7 @@ pub use insert::{
     RuleBase, insert_rules,
 };
 pub use parse::{ReadRulesError, RuleError, RuleErrorKind, RuleErrors, parse_rules, read_rules};
-pub use refine::{RefinementRow, Verdict, VerdictThresholds, render_refinement};
+pub use refine::{RefinementRow, Verdict, VerdictThresholds, refinement_row, render_refinement};
 pub use rule::{Condition, Consequent, Rule, RuleRef, Test, Value, is_valid_label};
 pub use schema::{AttrValue, Attribute, Kind, Role, Schema, SchemaBuilder, SchemaError};
 pub use translate::{SchemaMismatch, TranslateError, TranslateOptions, TranslatedRule};

@@ -2,8 +2,10 @@
 //!
 //! For every rule recorded in the agent's [`RuleBase`](super::RuleBase): the reward factor
 //! as written, the current value of its node (the agent's Q read-out,
-//! [`TdFalcon::node_q`]), how many exploiting selections its node decided
-//! ([`TdFalcon::selection_count`]), and a verdict:
+//! [`TdFalcon::node_q`](crate::agent::TdFalcon::node_q)), how many exploiting selections its
+//! node decided ([`TdFalcon::selection_count`](crate::agent::TdFalcon::selection_count)), and
+//! a verdict ([`refinement_row`]; the agent's
+//! [`refinement_report`](crate::agent::TdFalcon::refinement_report) gives every row):
 //!
 //! | verdict | when (`d = Q − REWARD`, thresholds of [`VerdictThresholds`]) |
 //! |---|---|
@@ -17,8 +19,9 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{ACTION, AgentError, TdFalcon};
+use crate::art::arg_max;
 
+use super::insert::InsertedRule;
 use super::rule::RuleRef;
 
 /// What learning did to a rule.
@@ -104,50 +107,34 @@ pub struct RefinementRow {
     pub verdict: Verdict,
 }
 
-fn argmax(w: &[f32]) -> Option<usize> {
-    let mut best: Option<(usize, f32)> = None;
-    for (i, &v) in w.iter().enumerate() {
-        if best.is_none_or(|(_, b)| v > b) {
-            best = Some((i, v));
-        }
-    }
-    best.map(|(i, _)| i)
-}
-
-impl TdFalcon {
-    /// The refinement report of every inserted rule (see the [module docs](self)), in order of
-    /// insertion.
-    pub fn refinement_report(
-        &self,
-        thresholds: &VerdictThresholds,
-    ) -> Result<Vec<RefinementRow>, AgentError> {
-        self.rule_base()
-            .entries()
-            .iter()
-            .map(|e| {
-                let q = self.node_q(e.node)?;
-                let action = self.network().weights(e.node, ACTION)?;
-                let action_changed = action != e.translated.action
-                    && argmax(&action)
-                        .is_none_or(|a| e.translated.action.get(a).is_none_or(|&v| v < 1.0));
-                let verdict = if e.superseded_by.is_some() {
-                    Verdict::Superseded
-                } else if action_changed {
-                    Verdict::Overruled
-                } else {
-                    thresholds.verdict(e.rule.reward, q)
-                };
-                Ok(RefinementRow {
-                    rule: e.rule.reference(),
-                    node: e.node,
-                    reward: e.rule.reward,
-                    q,
-                    selections: self.selection_count(e.node),
-                    action_changed,
-                    verdict,
-                })
-            })
-            .collect()
+/// The row of one inserted rule, given its node's current value `q`, action weights and
+/// selection count.
+pub fn refinement_row(
+    entry: &InsertedRule,
+    q: f32,
+    node_action: &[f32],
+    selections: u64,
+    thresholds: &VerdictThresholds,
+) -> RefinementRow {
+    let rule_action = &entry.translated.action;
+    let best = arg_max(node_action.iter().copied().enumerate()).map(|(a, _)| a);
+    let action_changed = node_action != &rule_action[..]
+        && best.is_none_or(|a| rule_action.get(a).is_none_or(|&v| v < 1.0));
+    let verdict = if entry.superseded_by.is_some() {
+        Verdict::Superseded
+    } else if action_changed {
+        Verdict::Overruled
+    } else {
+        thresholds.verdict(entry.rule.reward, q)
+    };
+    RefinementRow {
+        rule: entry.rule.reference(),
+        node: entry.node,
+        reward: entry.rule.reward,
+        q,
+        selections,
+        action_changed,
+        verdict,
     }
 }
 

@@ -59,6 +59,18 @@ pub struct TranslateOptions {
     pub not_equal_margin: f32,
 }
 
+impl TranslateOptions {
+    /// Check the options: [`TranslateOptions::not_equal_margin`] in [0, 1].
+    pub fn check(&self) -> Result<(), TranslateError> {
+        let margin = positive_zero(self.not_equal_margin);
+        if (0.0..=1.0).contains(&margin) {
+            Ok(())
+        } else {
+            Err(TranslateError::Margin(margin))
+        }
+    }
+}
+
 impl Default for TranslateOptions {
     fn default() -> Self {
         Self {
@@ -538,10 +550,8 @@ impl Rule {
         schema: &Schema,
         options: &TranslateOptions,
     ) -> Result<TranslatedRule, TranslateError> {
+        options.check()?;
         let margin = positive_zero(options.not_equal_margin);
-        if !(0.0..=1.0).contains(&margin) {
-            return Err(TranslateError::Margin(margin));
-        }
         let mut state = vec![0.0; schema.state_width()];
         let mut seen: Vec<&str> = Vec::new();
         for c in &self.conditions {
