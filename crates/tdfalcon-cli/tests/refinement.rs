@@ -4,8 +4,12 @@
 use minefield::{Minefield, MinefieldConfig};
 use tdfalcon::agent::{Credit, Mode, Preset, TdFalcon, TdFalconParams, Transition, run_episode};
 use tdfalcon::env::Environment;
-use tdfalcon::rules::{InsertOptions, Verdict, VerdictThresholds, parse_rules};
-use tdfalcon_cli::experiment::{RULES_P1, field_seed};
+use tdfalcon::rules::{Verdict, VerdictThresholds, parse_rules};
+use tdfalcon_cli::experiment::field_seed;
+
+fn p1() -> &'static str {
+    minefield::rule_set("p1").unwrap().text
+}
 
 /// Moving into an adjacent obstacle in front: wrong whenever that obstacle is a mine.
 const WRONG: &str =
@@ -15,11 +19,11 @@ const WRONG: &str =
 /// verdict).
 fn train(params: TdFalconParams, trials: usize) -> (f32, u64, Verdict) {
     let schema = minefield::schema();
-    let mut rules = parse_rules(&schema, "p1.rules", RULES_P1).unwrap();
+    let mut rules = parse_rules(&schema, "p1.rules", p1()).unwrap();
     rules.extend(parse_rules(&schema, "wrong.rules", WRONG).unwrap());
     let mut agent = TdFalcon::new(params, 18, 5, 11).unwrap();
     agent
-        .insert_rules(&schema, &rules, &InsertOptions::for_preset(Preset::Default))
+        .insert_rules(&schema, &rules, &Preset::Default.insert_options())
         .unwrap();
     let mut env = Minefield::new(MinefieldConfig::default()).unwrap();
     for trial in 0..trials {
@@ -67,20 +71,21 @@ fn without_the_credit_the_wrong_rule_keeps_its_value() {
 #[test]
 fn the_credit_works_in_a_hand_written_loop_too() {
     // The Gymnasium order (act, step, learn, act, ...), as the Python bindings drive the agent:
-    // the credit goes through `learn` itself, not through `run_episode`.
+    // the caller passes the decision with the transition (`decided_by`), as `run_episode` does.
     let schema = minefield::schema();
-    let mut rules = parse_rules(&schema, "p1.rules", RULES_P1).unwrap();
+    let mut rules = parse_rules(&schema, "p1.rules", p1()).unwrap();
     rules.extend(parse_rules(&schema, "wrong.rules", WRONG).unwrap());
     let mut agent = TdFalcon::new(TdFalconParams::project_default(), 18, 5, 11).unwrap();
     agent
-        .insert_rules(&schema, &rules, &InsertOptions::for_preset(Preset::Default))
+        .insert_rules(&schema, &rules, &Preset::Default.insert_options())
         .unwrap();
     let mut env = Minefield::new(MinefieldConfig::default()).unwrap();
     for trial in 0..600 {
         let reset = env.reset(field_seed(5, 0, trial));
         let (mut state, mut mask) = (reset.observation, reset.action_mask);
         loop {
-            let action = agent.act(&state, &mask).unwrap().action;
+            let decision = agent.act(&state, &mask).unwrap();
+            let action = decision.action;
             let step = env.step(action).unwrap();
             agent
                 .learn(&Transition {
@@ -91,6 +96,7 @@ fn the_credit_works_in_a_hand_written_loop_too() {
                     next_mask: &step.action_mask,
                     terminated: step.terminated,
                     next_action: None,
+                    decided_by: decision.deciding_node(),
                 })
                 .unwrap();
             agent.end_step();

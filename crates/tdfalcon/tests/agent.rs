@@ -1,8 +1,8 @@
 //! TD-FALCON: hand-computed action read-out and Q update, determinism, a toy task.
 
 use tdfalcon::agent::{
-    Mode, QUpdate, Selection, TdAlgorithm, TdFalcon, TdFalconParams, TerminalUpdate, Transition,
-    run_episode,
+    Choice, Credit, GreedyAction, Mode, Preset, QUpdate, Selection, TdAlgorithm, TdFalcon,
+    TdFalconParams, TerminalUpdate, Transition, run_episode, train as train_agent,
 };
 use tdfalcon::env::{EnvError, Environment, Reset, Step};
 
@@ -82,17 +82,17 @@ fn direct_code_access_reads_the_action_out() {
     // Read-out (1,1,1) ∧ w⁰ = (0, 1, 0): action 1.
     assert_eq!(
         agent.greedy_action(&s, &[true, true, true]).unwrap(),
-        Some((1, 0))
+        Some(GreedyAction { action: 1, node: 0 })
     );
     // With action 1 masked, the feasible weights are 0 and 0: lowest index, action 0.
     assert_eq!(
         agent.greedy_action(&s, &[true, false, true]).unwrap(),
-        Some((0, 0))
+        Some(GreedyAction { action: 0, node: 0 })
     );
     // For S = (0, 1): node 0 has state match 0 < 0.25, node 1 answers with action 0.
     assert_eq!(
         agent.greedy_action(&[0.0, 1.0], &[true; 3]).unwrap(),
-        Some((0, 1))
+        Some(GreedyAction { action: 0, node: 1 })
     );
     close(agent.max_q(&[0.0, 1.0], &[true; 3]).unwrap(), 0.2);
 }
@@ -111,6 +111,7 @@ fn bounded_q_update_by_hand() {
         next_mask: &[true, true],
         terminated: false,
         next_action: None,
+        decided_by: None,
     };
     let r = agent.learn(&t).unwrap();
     close(r.q_old, 0.5);
@@ -149,7 +150,7 @@ fn bounded_q_update_by_hand() {
                     ..t
                 })
                 .unwrap()
-                .1,
+                .q_new,
             expected,
         );
     }
@@ -157,7 +158,10 @@ fn bounded_q_update_by_hand() {
     let mut p = TdFalconParams::paper();
     p.terminal_update = TerminalUpdate::Direct;
     let agent = TdFalcon::new(p, 2, 2, 1).unwrap();
-    close(agent.td_target(&t).unwrap().1, 1.0);
+    let target = agent.td_target(&t).unwrap();
+    close(target.q_new, 1.0);
+    // The TD error behind it: r − Q(s, a) = 1 − 0.5 (the initial Q of an empty network).
+    close(target.td_error, 0.5);
 }
 
 #[test]
@@ -172,6 +176,7 @@ fn bad_transitions_are_errors() {
         next_mask: &[true, true],
         terminated: false,
         next_action: None,
+        decided_by: None,
     };
     assert!(agent.learn(&t).unwrap_err().to_string().contains("NaN"));
     assert!(
@@ -281,4 +286,185 @@ fn epsilon_decays_linearly_to_its_floor() {
         agent.end_trial();
     }
     close(agent.epsilon(), 0.005);
+}
+
+fn corridor() -> Corridor {
+    Corridor {
+        len: 6,
+        pos: 0,
+        steps: 0,
+    }
+}
+
+#[test]
+fn greedy_evaluation_draws_nothing_and_records_nothing() {
+    let (trained, _) = train(TdFalconParams::paper(), 3, 60);
+    let mut evaluated = trained.clone();
+    let mut env = corridor();
+    for seed in 0..20 {
+        run_episode(&mut evaluated, &mut env, seed, Mode::Evaluate, |_| {}).unwrap();
+    }
+    // The evaluations left the generator, ε, the trial count and the selection counts alone:
+    // the agent is the very same, and goes on learning exactly as the untouched one.
+    assert_eq!(
+        serde_json::to_string(&evaluated).unwrap(),
+        serde_json::to_string(&trained).unwrap()
+    );
+    let mut untouched = trained;
+    for seed in 100..110 {
+        let a = run_episode(&mut evaluated, &mut env, seed, Mode::Learn, |_| {}).unwrap();
+        let b = run_episode(&mut untouched, &mut env, seed, Mode::Learn, |_| {}).unwrap();
+        assert_eq!((a.steps, a.terminated), (b.steps, b.terminated));
+    }
+    assert_eq!(
+        serde_json::to_string(&evaluated).unwrap(),
+        serde_json::to_string(&untouched).unwrap()
+    );
+}
+
+#[test]
+fn with_no_node_answering_the_greedy_act_takes_the_lowest_feasible_action() {
+    let agent = TdFalcon::new(TdFalconParams::paper(), 2, 3, 1).unwrap();
+    let d = agent.act_greedy(&[1.0, 0.0], &[false, true, true]).unwrap();
+    assert_eq!((d.action, d.choice), (1, Choice::NoNode));
+    assert!(agent.act_greedy(&[1.0, 0.0], &[false; 3]).is_err());
+}
+
+#[test]
+fn the_credit_goes_to_the_node_named_by_the_transition() {
+    // Node 0 claims action 1 is worth 0.9 in S = (1, 0); a terminal failure learned with
+    // `decided_by: Some(0)` overwrites its reward weights with the target 0 (direct terminal
+    // update), even though another node learns the transition.
+    let mut p = TdFalconParams::paper();
+    p.terminal_update = TerminalUpdate::Direct;
+    p.credit_deciding_node = Credit::Terminal;
+    let mut agent = TdFalcon::new(p, 2, 3, 1).unwrap();
+    agent
+        .network_mut()
+        .commit(&[Some(&[1.0, 0.0]), Some(&[0.0, 1.0, 0.0]), Some(&[0.9, 0.1])])
+        .unwrap();
+    let s = [1.0, 0.0];
+    let t = Transition {
+        state: &s,
+        action: 2,
+        reward: 0.0,
+        next_state: &s,
+        next_mask: &[true; 3],
+        terminated: true,
+        next_action: None,
+        decided_by: None,
+    };
+    // Without a deciding node nothing is credited.
+    let mut plain = agent.clone();
+    plain.learn(&t).unwrap();
+    close(plain.node_q(0).unwrap(), 0.9);
+    let r = agent
+        .learn(&Transition {
+            decided_by: Some(0),
+            ..t
+        })
+        .unwrap();
+    assert_ne!(r.node, 0);
+    close(agent.node_q(0).unwrap(), 0.0);
+}
+
+#[test]
+fn the_library_training_loop_is_run_episode_in_sequence() {
+    let mut looped = TdFalcon::new(TdFalconParams::paper(), 6, 2, 5).unwrap();
+    let mut trained = looped.clone();
+    let (mut env, mut env2) = (corridor(), corridor());
+    let mut steps = Vec::new();
+    for t in 0..30 {
+        steps.push(
+            run_episode(&mut looped, &mut env, 7 + t, Mode::Learn, |_| {})
+                .unwrap()
+                .steps,
+        );
+    }
+    let mut seen = Vec::new();
+    train_agent(
+        &mut trained,
+        &mut env2,
+        30,
+        |t| 7 + t as u64,
+        |t, e, _| seen.push((t, e.steps)),
+    )
+    .unwrap();
+    assert_eq!(seen, steps.into_iter().enumerate().collect::<Vec<_>>());
+    assert_eq!(
+        serde_json::to_string(&looped).unwrap(),
+        serde_json::to_string(&trained).unwrap()
+    );
+}
+
+#[test]
+fn presets_parse_by_name() {
+    assert_eq!(
+        "java-lineage".parse::<Preset>().unwrap(),
+        Preset::JavaLineage
+    );
+    let e = "papr".parse::<Preset>().unwrap_err().to_string();
+    assert!(
+        e.contains("unknown preset `papr`") && e.contains("java-lineage"),
+        "{e}"
+    );
+    assert_eq!(
+        Preset::Default
+            .insert_options()
+            .translation
+            .not_equal_margin,
+        0.5
+    );
+    assert_eq!(
+        Preset::Paper.insert_options().translation.not_equal_margin,
+        1.0
+    );
+}
+
+#[test]
+fn deserializing_an_agent_checks_it() {
+    let agent = TdFalcon::new(TdFalconParams::paper(), 2, 2, 1).unwrap();
+    let json = serde_json::to_string(&agent).unwrap();
+    assert!(serde_json::from_str::<TdFalcon>(&json).is_ok());
+    let bad = json.replace("\"learning_rate\":0.5", "\"learning_rate\":1.5");
+    assert_ne!(bad, json);
+    let e = serde_json::from_str::<TdFalcon>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("learning_rate = 1.5"), "{e}");
+    let bad = json.replace("\"epsilon\":0.5", "\"epsilon\":2.0");
+    assert_ne!(bad, json);
+    let e = serde_json::from_str::<TdFalcon>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("epsilon 2 is not in [0, 1]"), "{e}");
+}
+
+#[test]
+fn direct_access_with_match_tracking_is_the_literal_search() {
+    // Two nodes for S = (0.6, 0.4) (|S| = 1), A = (1, 1), R = (1, 0), performance vigilances
+    // (ρˢ = 0.5, 0, ρʳ = 0.9); α = (0.1, 0.001, 0.001), γ = 1/3:
+    //   node 0: wˢ = (0.6, 0.4) (mˢ = 1), wʳ = (0.85, 0.15) (mʳ = 0.85 < 0.9: fails);
+    //           T = (1/1.1 + 1/1.001 + 0.85/1.001)/3 = 0.919
+    //   node 1: wˢ = (0.5, 0) (mˢ = 0.5), wʳ = (0.9, 0.1) (mʳ = 0.9: qualifies);
+    //           T = (0.5/0.6 + 1/1.001 + 0.9/1.001)/3 = 0.910
+    // Fixed vigilances: node 1 answers. The literal search tries node 0 first and resets it
+    // with mˢ = 1: a perfect mismatch, so no node answers.
+    let mut p = TdFalconParams::paper();
+    p.performance_vigilance_state = Some(0.5);
+    p.performance_vigilance_reward = 0.9;
+    let mut agent = TdFalcon::new(p.clone(), 2, 2, 1).unwrap();
+    let net = agent.network_mut();
+    net.commit(&[Some(&[0.6, 0.4]), Some(&[1.0, 0.0]), Some(&[0.85, 0.15])])
+        .unwrap();
+    net.commit(&[Some(&[0.5, 0.0]), Some(&[0.0, 1.0]), Some(&[0.9, 0.1])])
+        .unwrap();
+    let s = [0.6, 0.4];
+    assert_eq!(agent.direct_access(&s).unwrap(), Some(1));
+    p.selection = Selection::DirectCodeAccessMatchTracking;
+    let mut literal = TdFalcon::new(p, 2, 2, 1).unwrap();
+    *literal.network_mut() = agent.network().clone();
+    assert_eq!(literal.direct_access(&s).unwrap(), None);
+    let d = literal.act_greedy(&s, &[true, true]).unwrap();
+    assert_eq!(d.choice, Choice::NoNode);
 }

@@ -1,6 +1,9 @@
 //! Hand-computed fusion ART cases; the arithmetic is in the comments.
 
-use tdfalcon::art::{ChannelParams, FusionArt, FusionArtParams, SearchOptions};
+use tdfalcon::art::{
+    ArtError, ChannelParams, FusionArt, FusionArtParams, MatchTracking, SearchOptions,
+    complement_code,
+};
 
 fn close(a: f32, b: f32) {
     assert!((a - b).abs() < 1e-5, "{a} != {b}");
@@ -57,7 +60,7 @@ fn reset_match_tracking_resonance_and_learning_by_hand() {
     assert!(!p.committed);
     assert_eq!(p.search.resets.len(), 1);
     assert_eq!(p.search.resets[0].node, 1);
-    assert_eq!(p.search.resets[0].channel, 0);
+    assert_eq!(p.search.resets[0].failed.iter().collect::<Vec<_>>(), [0]);
     close(p.search.resets[0].vigilance, 0.75);
     assert!(p.search.perfect_mismatch.is_none());
     // Learning with β = 1: w⁰ = (0.6,0.4)∧(0.6,0.4) = (0.6, 0.4); w¹ = (1,0)∧(0.95,0.05) = (0.95, 0).
@@ -76,7 +79,10 @@ fn perfect_mismatch_by_hand() {
     let s = net.search(&input, &SearchOptions::default()).unwrap();
     assert_eq!(s.resonance, None);
     let pm = s.perfect_mismatch.unwrap();
-    assert_eq!((pm.node, pm.channel), (2, 1));
+    assert_eq!(
+        (pm.node, pm.failed.iter().collect::<Vec<_>>()),
+        (2, vec![1])
+    );
     // The literal presentation then commits a new node equal to the input.
     let p = net.present(&input, &SearchOptions::default()).unwrap();
     assert!(p.committed);
@@ -167,10 +173,83 @@ fn match_tracking_raises_vigilance_by_hand() {
         .search
         .resets
         .iter()
-        .map(|r| (r.node, r.channel))
+        .map(|r| (r.node, r.failed.first().unwrap()))
         .collect();
     assert_eq!(trace, vec![(1, 1), (0, 1)]);
     close(p.search.resets[0].vigilance, 0.8 / 1.2 + 0.001);
     close(p.search.resets[1].vigilance, 1.0 / 1.2 + 0.001);
     assert!(p.committed && p.node == 2);
+}
+
+#[test]
+fn every_failed_channel_is_reported() {
+    let mut net = network([0.5, 0.5]);
+    // x = ((0, 1), (1, 0)): node 0 (w⁰ = (0.5, 0.4), w¹ = (0, 1)) has m⁰ = 0.4 < 0.75 and
+    // m¹ = 0 < 0.9: both channels fail.
+    let x0 = [0.0, 1.0];
+    let input = [Some(&x0[..]), Some(&X1[..])];
+    let s = net.search(&input, &SearchOptions::default()).unwrap();
+    let reset = s.resets.iter().find(|r| r.node == 0).unwrap();
+    assert_eq!(reset.failed.iter().collect::<Vec<_>>(), [0, 1]);
+    net.present(&input, &SearchOptions::default()).unwrap();
+}
+
+#[test]
+fn an_absent_tracked_channel_is_not_a_perfect_mismatch() {
+    let net = network([0.5, 0.5]);
+    // Channel 0 (tracked) left out; x¹ = (1, 1), |x¹| = 2. Every node has |w¹| = 1 and
+    // |x¹∧w¹| = 1, so T_j = 0.5·1/1.1 for all three (ties to the lowest index) and m¹ = 0.5 < 0.9.
+    // Node 0 resets; there is nothing to track (no perfect mismatch, ρ⁰ stays 0.75), so the
+    // search goes on to node 1 and node 2, which reset too: no resonance.
+    let x1 = [1.0, 1.0];
+    let s = net
+        .search(&[None, Some(&x1[..])], &SearchOptions::default())
+        .unwrap();
+    assert_eq!(s.perfect_mismatch, None);
+    assert_eq!(s.resonance, None);
+    let order: Vec<usize> = s.resets.iter().map(|r| r.node).collect();
+    assert_eq!(order, [0, 1, 2]);
+    // Every reset leaves the (untracked) vigilance at its baseline.
+    assert!(s.resets.iter().all(|r| r.vigilance == 0.75));
+}
+
+#[test]
+fn without_match_tracking_a_reset_only_excludes_the_node() {
+    // Same network as match_tracking_raises_vigilance_by_hand: with tracking, B's reset
+    // raises ρ⁰ to 0.667667 and A (m⁰ = 0.833) is still tried; without it ρ⁰ stays 0.2.
+    let mut net = network([0.5, 0.5]);
+    let input = [Some(&X0[..]), Some(&X1[..])];
+    // With tracking this is the perfect mismatch of perfect_mismatch_by_hand (node 2).
+    // Without: node 1 resets (m⁰ = 0.7 < 0.75), node 2 resets (m¹ = 0.5 < 0.9), node 0:
+    // m⁰ = (0.5+0.4)/1 = 0.9 ≥ 0.75, m¹ = 0/1 < 0.9: reset. No resonance, no perfect mismatch.
+    let options = SearchOptions {
+        match_tracking: MatchTracking::Off,
+        ..SearchOptions::default()
+    };
+    let s = net.search(&input, &options).unwrap();
+    assert_eq!(s.perfect_mismatch, None);
+    let order: Vec<usize> = s.resets.iter().map(|r| r.node).collect();
+    assert_eq!(order, [1, 2, 0]);
+    assert!(s.resets.iter().all(|r| r.vigilance == 0.75));
+    let p = net.present(&input, &options).unwrap();
+    assert!(p.committed);
+}
+
+#[test]
+fn learning_nothing_is_an_error() {
+    let mut net = network([0.5, 0.5]);
+    let none = [None, None];
+    assert_eq!(
+        net.present(&none, &SearchOptions::default()).unwrap_err(),
+        ArtError::NoChannelPresent
+    );
+    assert_eq!(net.commit(&none).unwrap_err(), ArtError::NoChannelPresent);
+    assert_eq!(net.learn(0, &none).unwrap_err(), ArtError::NoChannelPresent);
+    assert_eq!(net.node_count(), 3);
+}
+
+#[test]
+fn complement_coding_by_hand() {
+    assert_eq!(complement_code(&[0.25, 1.0]), [0.25, 1.0, 0.75, 0.0]);
+    assert!(complement_code(&[]).is_empty());
 }

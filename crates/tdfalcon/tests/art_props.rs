@@ -4,7 +4,7 @@ mod common;
 
 use common::Reference;
 use proptest::prelude::*;
-use tdfalcon::art::{ChannelParams, FusionArt, FusionArtParams, SearchOptions};
+use tdfalcon::art::{ChannelParams, FusionArt, FusionArtParams, MatchTracking, SearchOptions};
 
 /// A random network description: widths, per-channel (alpha, beta, vigilance), nodes.
 #[derive(Debug, Clone)]
@@ -28,6 +28,11 @@ fn vector(width: usize) -> BoxedStrategy<Vec<f32>> {
 }
 
 fn case(max_nodes: usize) -> impl Strategy<Value = Case> {
+    sized_case(0..max_nodes)
+}
+
+/// Networks of a number of nodes in `nodes`.
+fn sized_case(nodes: std::ops::Range<usize>) -> impl Strategy<Value = Case> {
     proptest::collection::vec(1usize..6, 1..4).prop_flat_map(move |widths| {
         let k = widths.len();
         let node = widths.iter().map(|&w| vector(w)).collect::<Vec<_>>();
@@ -37,7 +42,7 @@ fn case(max_nodes: usize) -> impl Strategy<Value = Case> {
             proptest::collection::vec(prop_oneof![Just(1.0f32), 0.0f32..=1.0], k),
             proptest::collection::vec(unit(), k),
             proptest::collection::vec(prop_oneof![Just(0.0f32), unit()], k),
-            proptest::collection::vec(node.clone(), 0..max_nodes),
+            proptest::collection::vec(node.clone(), nodes.clone()),
             proptest::collection::vec(node, 1..8),
         )
             .prop_map(
@@ -109,50 +114,91 @@ fn all_weights(net: &FusionArt) -> Vec<Vec<Vec<f32>>> {
         .collect()
 }
 
+/// Every query of the network against the scalar reference, bit for bit.
+fn check_against_reference(case: &Case) -> Result<(), TestCaseError> {
+    let net = case.network();
+    let reference = case.reference();
+    let gammas = case.gamma();
+    for x in &case.inputs {
+        let input = as_input(x);
+        let rinput = as_ref_input(x);
+        // Choice values: bit-identical.
+        let t = net.choice_values(&input).unwrap();
+        for (j, tj) in t.iter().enumerate() {
+            prop_assert_eq!(
+                tj.to_bits(),
+                reference.choice(j, &rinput, &gammas).to_bits()
+            );
+        }
+        // Best match under fixed vigilances: same winner, same value.
+        let opts = SearchOptions {
+            vigilance: Some(&case.vigilance),
+            coverage: Some(&case.coverage),
+            ..SearchOptions::default()
+        };
+        let fast = net
+            .best_match(&input, &opts)
+            .unwrap()
+            .map(|w| (w.node, w.choice.to_bits()));
+        let slow = reference
+            .best_match(&rinput, &gammas, &case.vigilance, &case.coverage)
+            .map(|(j, t)| (j, t.to_bits()));
+        prop_assert_eq!(fast, slow);
+        // Resonance search, with and without match tracking: same node, same perfect
+        // mismatch (every failed channel), same trace.
+        for tracking in [MatchTracking::On, MatchTracking::Off] {
+            let options = SearchOptions {
+                match_tracking: tracking,
+                ..SearchOptions::default()
+            };
+            let s = net.search(&input, &options).unwrap();
+            let on = tracking == MatchTracking::On;
+            let (node, pm, trace) =
+                reference.search(&rinput, &gammas, &case.vigilance, 0, 0.001, on);
+            prop_assert_eq!(s.resonance.map(|w| w.node), node);
+            let fast_pm = s
+                .perfect_mismatch
+                .map(|p| (p.node, p.failed.iter().collect::<Vec<_>>()));
+            prop_assert_eq!(fast_pm, pm);
+            let fast_trace: Vec<f32> = s.resets.iter().map(|r| r.vigilance).collect();
+            prop_assert_eq!(fast_trace, trace);
+        }
+        // One-hot evaluation of the last channel: each unit vector presented in turn.
+        let last = case.widths.len() - 1;
+        let one_hot = net.evaluate_one_hot(&input, last, &opts).unwrap();
+        for (a, w) in one_hot.iter().enumerate() {
+            let mut e = vec![0.0; case.widths[last]];
+            e[a] = 1.0;
+            let mut r = rinput.clone();
+            r[last] = Some(e);
+            let slow = reference
+                .best_match(&r, &gammas, &case.vigilance, &case.coverage)
+                .map(|(j, t)| (j, t.to_bits()));
+            prop_assert_eq!(w.map(|w| (w.node, w.choice.to_bits())), slow);
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #[test]
     fn fast_path_agrees_with_reference(case in case(40)) {
-        let net = case.network();
-        let reference = case.reference();
-        let gammas = case.gamma();
-        for x in &case.inputs {
-            let input = as_input(x);
-            let rinput = as_ref_input(x);
-            // Choice values: bit-identical.
-            let t = net.choice_values(&input).unwrap();
-            for (j, tj) in t.iter().enumerate() {
-                prop_assert_eq!(tj.to_bits(), reference.choice(j, &rinput, &gammas).to_bits());
-            }
-            // Best match under fixed vigilances: same winner, same value.
-            let opts = SearchOptions {
-                vigilance: Some(&case.vigilance),
-                coverage: Some(&case.coverage),
-                ..SearchOptions::default()
-            };
-            let fast = net.best_match(&input, &opts).unwrap().map(|w| (w.node, w.choice.to_bits()));
-            let slow = reference.best_match(&rinput, &gammas, &case.vigilance, &case.coverage).map(|(j, t)| (j, t.to_bits()));
-            prop_assert_eq!(fast, slow);
-            // Resonance search with match tracking: same node, same perfect mismatch, same trace.
-            let s = net.search(&input, &SearchOptions::default()).unwrap();
-            let (node, pm, trace) = reference.search(&rinput, &gammas, &case.vigilance, 0, 0.001);
-            prop_assert_eq!(s.resonance.map(|w| w.node), node);
-            prop_assert_eq!(s.perfect_mismatch.map(|p| (p.node, p.channel)), pm);
-            let fast_trace: Vec<f32> = s.resets.iter().map(|r| r.vigilance).collect();
-            prop_assert_eq!(fast_trace, trace);
-            // One-hot evaluation of the last channel: each unit vector presented in turn.
-            let last = case.widths.len() - 1;
-            let one_hot = net.evaluate_one_hot(&input, last, &opts).unwrap();
-            for (a, w) in one_hot.iter().enumerate() {
-                let mut e = vec![0.0; case.widths[last]];
-                e[a] = 1.0;
-                let mut r = rinput.clone();
-                r[last] = Some(e);
-                let slow = reference.best_match(&r, &gammas, &case.vigilance, &case.coverage).map(|(j, t)| (j, t.to_bits()));
-                prop_assert_eq!(w.map(|w| (w.node, w.choice.to_bits())), slow);
-            }
-        }
+        check_against_reference(&case)?;
     }
+}
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// From 64 nodes (`GROUP * LANES`, where the AVX2 kernel takes over from the portable
+    /// one) to a few hundred, with partial groups at the end.
+    #[test]
+    fn vectorized_path_agrees_with_reference_on_large_networks(case in sized_case(64..400)) {
+        check_against_reference(&case)?;
+    }
+}
+
+proptest! {
     #[test]
     fn weights_stay_in_unit_interval_and_fast_learning_never_raises_them(case in case(12)) {
         let mut net = case.network();

@@ -414,3 +414,107 @@ pub fn scan<F: FnMut(&BlockView<'_>)>(
     }
     scan_body(store, inputs, &mut visit, group_overlaps)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_pcg::Pcg64Mcg;
+
+    /// A store of `nodes` random nodes of widths (18, 5, 2), values on a grid with zeros.
+    fn store(nodes: usize, rng: &mut Pcg64Mcg) -> WeightStore {
+        let widths = [18, 5, 2];
+        let mut s = WeightStore::new(&widths);
+        for _ in 0..nodes {
+            let w: Vec<Vec<f32>> = widths.iter().map(|&n| vector(n, rng)).collect();
+            let refs: Vec<&[f32]> = w.iter().map(Vec::as_slice).collect();
+            s.push(&refs);
+        }
+        s
+    }
+
+    fn vector(width: usize, rng: &mut Pcg64Mcg) -> Vec<f32> {
+        (0..width)
+            .map(|_| match rng.random_range(0..3) {
+                0 => 0.0,
+                1 => rng.random_range(0..=4) as f32 / 4.0,
+                _ => rng.random(),
+            })
+            .collect()
+    }
+
+    /// Every block's overlaps, as bits, from a scan with the given kernel.
+    fn overlaps_with(
+        store: &WeightStore,
+        inputs: &[Option<&[f32]>],
+        kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)]) -> [[f32; LANES]; GROUP],
+    ) -> Vec<Vec<[u32; LANES]>> {
+        let mut out = Vec::new();
+        scan_body(
+            store,
+            inputs,
+            &mut |view: &BlockView<'_>| {
+                out.push(view.overlaps.iter().map(|o| o.map(f32::to_bits)).collect());
+            },
+            kernel,
+        );
+        out
+    }
+
+    /// The kernel in use ([`scan`], AVX2 where the CPU has it) gives the bits of the portable
+    /// kernel and of [`WeightStore::overlap`], from 64 nodes (one full group) to a few hundred.
+    #[test]
+    fn the_dispatched_scan_matches_the_portable_kernel_and_the_scalar_overlap() {
+        let mut rng = Pcg64Mcg::seed_from_u64(11);
+        for nodes in [64, 65, 71, 128, 129, 200, 256, 333, 512] {
+            let s = store(nodes, &mut rng);
+            for _ in 0..4 {
+                let x: Vec<Vec<f32>> = [18, 5, 2].iter().map(|&n| vector(n, &mut rng)).collect();
+                let inputs = [Some(&x[0][..]), Some(&x[1][..]), None];
+                let portable = overlaps_with(&s, &inputs, group_overlaps);
+                let mut dispatched = Vec::new();
+                scan(&s, &inputs, |view| {
+                    dispatched.push(
+                        view.overlaps
+                            .iter()
+                            .map(|o| o.map(f32::to_bits))
+                            .collect::<Vec<_>>(),
+                    );
+                });
+                assert_eq!(dispatched, portable, "{nodes} nodes");
+                for j in 0..nodes {
+                    for k in 0..2 {
+                        let scalar = s.overlap(k, j, &x[k]).to_bits();
+                        assert_eq!(
+                            portable[j / LANES][k][j % LANES],
+                            scalar,
+                            "node {j} channel {k}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The AVX2 kernel against the portable one on every full group directly.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_kernel_matches_the_portable_kernel() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut rng = Pcg64Mcg::seed_from_u64(12);
+        let s = store(300, &mut rng);
+        let width = 18;
+        let x = nonzero(&vector(width, &mut rng));
+        for first in (0..s.blocks()).step_by(GROUP) {
+            let count = GROUP.min(s.blocks() - first);
+            let data = &s.data[0][first * width * LANES..];
+            let portable = group_overlaps(data, width, count, &x);
+            // SAFETY: the CPU supports AVX2 (checked above).
+            let fast = unsafe { group_overlaps_avx2(data, width, count, &x) };
+            let bits = |a: [[f32; LANES]; GROUP]| a.map(|g| g.map(f32::to_bits));
+            assert_eq!(bits(fast), bits(portable), "group at block {first}");
+        }
+    }
+}

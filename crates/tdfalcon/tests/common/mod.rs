@@ -106,6 +106,12 @@ impl Reference {
 
     /// Resonance search with match tracking on `tracked`: (resonating node, perfect mismatch
     /// (node, channel), vigilances after each reset).
+    /// The resonance search read literally: nodes by decreasing choice; a node failing any
+    /// present channel is reset; with `tracking` and the tracked channel present, its
+    /// vigilance rises to `m + ε` and `m = 1` ends the search as a perfect mismatch. Returns
+    /// the resonating node, the perfect mismatch `(node, every failed channel)`, and the
+    /// tracked vigilance after each reset.
+    #[allow(clippy::too_many_arguments)]
     pub fn search(
         &self,
         input: &[Option<Vec<f32>>],
@@ -113,7 +119,8 @@ impl Reference {
         baseline: &[f32],
         tracked: usize,
         epsilon: f32,
-    ) -> (Option<usize>, Option<(usize, usize)>, Vec<f32>) {
+        tracking: bool,
+    ) -> (Option<usize>, Option<(usize, Vec<usize>)>, Vec<f32>) {
         let mut order: Vec<(usize, f32)> = (0..self.nodes.len())
             .map(|j| (j, self.choice(j, input, gammas)))
             .collect();
@@ -122,20 +129,23 @@ impl Reference {
         let mut trace = Vec::new();
         for (j, _) in order {
             let m = self.matches(j, input);
-            let failed = (0..m.len()).find(|&k| {
-                input[k]
-                    .as_ref()
-                    .is_some_and(|x| !self.meets(j, k, x, rho[k]))
-            });
-            let Some(channel) = failed else {
+            let failed: Vec<usize> = (0..m.len())
+                .filter(|&k| {
+                    input[k]
+                        .as_ref()
+                        .is_some_and(|x| !self.meets(j, k, x, rho[k]))
+                })
+                .collect();
+            if failed.is_empty() {
                 return (Some(j), None, trace);
-            };
-            let mt = m[tracked].unwrap_or(1.0);
-            if mt >= 1.0 {
-                trace.push(rho[tracked]);
-                return (None, Some((j, channel)), trace);
             }
-            rho[tracked] = rho[tracked].max(mt + epsilon);
+            if let (true, Some(mt)) = (tracking, m[tracked]) {
+                if mt >= 1.0 {
+                    trace.push(rho[tracked]);
+                    return (None, Some((j, failed)), trace);
+                }
+                rho[tracked] = rho[tracked].max(mt + epsilon);
+            }
             trace.push(rho[tracked]);
             if rho[tracked] > 1.0 {
                 return (None, None, trace);
