@@ -2,6 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 use tdfalcon::agent::{
     ACTION, AgentError, AgentFile, Choice, Format, Metadata, Mode, Preset, REWARD, STATE, TdFalcon,
     TdFalconParams, Transition, run_episode,
@@ -9,15 +13,12 @@ use tdfalcon::agent::{
 use tdfalcon::rules::{
     Contradictions, InsertOptions, VerdictThresholds, parse_rules, render_refinement, render_rules,
 };
-use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyTypeError, PyValueError};
-use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
-use crate::convert::{json_to_py, mask, merge, py_to_json, shortest_f32, unit_vector};
+use crate::convert::{json_to_py, mask, py_to_json, shortest_f32, unit_vector};
 use crate::env::{PyMinefield, outcome_name};
 use crate::errors::{agent_file_error, io_error, rules_error, value_error};
+use crate::gym::PyEnv;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
@@ -32,25 +33,18 @@ fn agent_error(e: AgentError) -> PyErr {
 
 /// A preset by name, with the names in the error.
 fn preset_by_name(name: &str) -> PyResult<Preset> {
-    Preset::from_name(name).ok_or_else(|| {
-        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-        PyValueError::new_err(format!(
-            "unknown preset `{name}` (expected one of {})",
-            names.join(", ")
-        ))
-    })
+    name.parse().map_err(value_error)
 }
 
-/// The preset's parameters with `overrides` merged in (nested dicts for the channels), read
-/// back strictly: an unknown key is an error naming it.
+/// The preset's parameters with `overrides` merged in (nested dicts for the channels), by
+/// the library's one override path ([`TdFalconParams::with_overrides`]): an unknown key or a
+/// value of the wrong type is an error naming it.
 fn params_with(preset: Preset, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<TdFalconParams> {
-    let mut value = serde_json::to_value(preset.params()).map_err(value_error)?;
+    let mut params = preset.params();
     if let Some(overrides) = overrides {
         let over = py_to_json(overrides.as_any(), "")?;
-        merge(&mut value, over, "").map_err(PyValueError::new_err)?;
+        params = params.with_overrides(over).map_err(value_error)?;
     }
-    let params: TdFalconParams = serde_json::from_value(value)
-        .map_err(|e| PyValueError::new_err(format!("invalid agent parameters: {e}")))?;
     params.check().map_err(value_error)?;
     Ok(params)
 }
@@ -85,10 +79,63 @@ fn choice_dict<'py>(py: Python<'py>, choice: Choice) -> PyResult<Bound<'py, PyDi
     Ok(d)
 }
 
-/// A seed: an integer in `0..2**64` (a `ValueError` otherwise).
-pub fn seed_of(seed: i128) -> PyResult<u64> {
-    u64::try_from(seed)
-        .map_err(|_| PyValueError::new_err(format!("seed {seed} must be an integer in [0, 2**64)")))
+/// Steps, total reward and success of an episode.
+struct EpisodeSummary {
+    steps: usize,
+    total_reward: f32,
+    success: bool,
+}
+
+fn episode_summary(steps: usize, total_reward: f32, success: bool) -> EpisodeSummary {
+    EpisodeSummary {
+        steps,
+        total_reward,
+        success,
+    }
+}
+
+/// The dict `run_episode` returns; `normalized_step` is steps / start distance on a success.
+fn episode_dict<'py>(
+    py: Python<'py>,
+    e: &EpisodeSummary,
+    terminated: bool,
+    truncated: bool,
+    (outcome, start): (Option<&str>, Option<u32>),
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("outcome", outcome)?;
+    d.set_item("success", e.success)?;
+    d.set_item("steps", e.steps)?;
+    d.set_item("total_reward", f64::from(e.total_reward))?;
+    d.set_item("terminated", terminated)?;
+    d.set_item("truncated", truncated)?;
+    d.set_item("start_distance", start)?;
+    let normalized = start
+        .filter(|&s| e.success && s > 0)
+        .map(|s| e.steps as f64 / f64::from(s));
+    d.set_item("normalized_step", normalized)?;
+    Ok(d)
+}
+
+/// An integer argument as `T`, the error naming the parameter: a `TypeError` for a non-integer
+/// (a bool included), a `ValueError` for one out of `T`'s range (`range` says which).
+pub fn int_arg<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, range: &str) -> PyResult<T> {
+    let type_error = || {
+        let type_name = obj
+            .get_type()
+            .name()
+            .map_or_else(|_| "?".to_string(), |n| n.to_string());
+        PyTypeError::new_err(format!("{name} must be an integer, got {type_name}"))
+    };
+    if obj.is_instance_of::<pyo3::types::PyBool>() || !obj.is_instance_of::<pyo3::types::PyInt>() {
+        return Err(type_error());
+    }
+    obj.extract::<i128>()
+        .ok()
+        .and_then(|v| T::try_from(v).ok())
+        .ok_or_else(|| {
+            PyValueError::new_err(format!("{name} = {obj} must be an integer in {range}"))
+        })
 }
 
 fn action_index(action: i64, count: usize) -> PyResult<usize> {
@@ -184,15 +231,22 @@ impl PyTdFalcon {
 #[pymethods]
 impl PyTdFalcon {
     #[new]
-    #[pyo3(signature = (preset="default", *, state_width=18, actions=5, seed=0, **overrides))]
+    #[pyo3(signature = (preset="default", *, state_width=None, actions=None, seed=None, **overrides))]
     fn new(
         preset: &str,
-        state_width: usize,
-        actions: usize,
-        seed: i128,
+        state_width: Option<&Bound<'_, PyAny>>,
+        actions: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let seed = seed_of(seed)?;
+        let size = "[1, 2**64)";
+        let state_width = state_width.map_or(Ok(minefield::STATE_WIDTH), |w| {
+            int_arg::<usize>(w, "state_width", size)
+        })?;
+        let actions = actions.map_or(Ok(minefield::Move::COUNT), |a| {
+            int_arg::<usize>(a, "actions", size)
+        })?;
+        let seed = seed.map_or(Ok(0), |s| int_arg::<u64>(s, "seed", "[0, 2**64)"))?;
         let p = preset_by_name(preset)?;
         let params = params_with(p, overrides)?;
         let agent = TdFalcon::new(params, state_width, actions, seed).map_err(agent_error)?;
@@ -306,7 +360,7 @@ impl PyTdFalcon {
             .agent
             .greedy_action(&state, &mask)
             .map_err(agent_error)?;
-        Ok(g.map(|(a, _)| a))
+        Ok(g.map(|g| g.action))
     }
 
     /// `Q(s, a)` of every action by per-action evaluation (float32, one per action; the
@@ -330,10 +384,12 @@ impl PyTdFalcon {
     /// Learn one transition (SPEC 2.3): the TD target from `reward` and `next_obs` (not
     /// bootstrapped when `terminated`), then a learning presentation of `(obs, action,
     /// Q_new)`. `next_action_mask` is the feasibility in `next_obs` (`None`: all feasible);
-    /// `next_action` is the action taken next, for SARSA. Also ends the step (ε decays here
-    /// when `epsilon_decay_unit` is `"step"`). Returns `{"q_old", "q_new", "node",
-    /// "committed"}`.
-    #[pyo3(signature = (obs, action, reward, next_obs, terminated, next_action_mask=None, next_action=None))]
+    /// `next_action` is the action taken next, for SARSA. `decided_by` is the node whose
+    /// exploited decision chose `action` (the `"node"` of `act(..., return_info=True)`), which
+    /// `credit_deciding_node` credits; `None` credits nothing. Also ends the step (ε decays
+    /// here when `epsilon_decay_unit` is `"step"`). Returns `{"q_old", "q_new", "td_error",
+    /// "node", "committed"}`.
+    #[pyo3(signature = (obs, action, reward, next_obs, terminated, next_action_mask=None, next_action=None, decided_by=None))]
     #[allow(clippy::too_many_arguments)]
     fn learn<'py>(
         &mut self,
@@ -345,6 +401,7 @@ impl PyTdFalcon {
         terminated: bool,
         next_action_mask: Option<&Bound<'py, PyAny>>,
         next_action: Option<i64>,
+        decided_by: Option<isize>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let count = self.agent.action_count();
         let state = unit_vector(obs, "obs")?;
@@ -362,6 +419,9 @@ impl PyTdFalcon {
             mask(next_action_mask, count, "next_action_mask")?
         };
         let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
+        let decided_by = decided_by
+            .map(|n| py_index(n, self.agent.node_count(), "decided_by"))
+            .transpose()?;
         let report = self
             .agent
             .learn(&Transition {
@@ -372,12 +432,14 @@ impl PyTdFalcon {
                 next_mask: &next_mask,
                 terminated,
                 next_action,
+                decided_by,
             })
             .map_err(agent_error)?;
         self.agent.end_step();
         let d = PyDict::new(py);
         d.set_item("q_old", report.q_old)?;
         d.set_item("q_new", report.q_new)?;
+        d.set_item("td_error", report.td_error)?;
         d.set_item("node", report.node)?;
         d.set_item("committed", report.committed)?;
         Ok(d)
@@ -393,49 +455,84 @@ impl PyTdFalcon {
         self.agent.end_trial();
     }
 
-    /// Run one episode of a minefield (`tdfalcon.MinefieldEnv` or the native `Minefield`) from
-    /// the field of `seed`, entirely in Rust: ε-greedy with learning and `end_trial` when
-    /// `learn`, greedy without learning otherwise. Returns `{"outcome", "success", "steps",
-    /// "total_reward", "terminated", "truncated", "start_distance", "normalized_step"}`.
-    /// `tdfalcon.run_episode` takes any Gymnasium environment.
-    #[pyo3(signature = (env, seed, learn=true))]
+    /// Run one episode by the Rust library's agent loop (`tdfalcon::agent::run_episode`):
+    /// ε-greedy with learning and `end_trial` when `learn`, greedy otherwise (no random draw,
+    /// nothing recorded: the agent is left unchanged; the lowest feasible action where no node
+    /// answers). A minefield (`tdfalcon.MinefieldEnv` or the native `Minefield`) runs
+    /// entirely in Rust from the field of `seed`; any other Gymnasium environment is driven
+    /// through its `reset(seed=seed)` / `step` (observations in [0, 1], rewards in [0, 1],
+    /// `info["action_mask"]` optional). Returns `{"outcome", "success", "steps",
+    /// "total_reward", "terminated", "truncated", "start_distance", "normalized_step"}`
+    /// (`outcome` and `start_distance` from the info when the environment gives them).
+    #[pyo3(signature = (env, seed=None, learn=true))]
     fn run_episode<'py>(
         &mut self,
         py: Python<'py>,
         env: &Bound<'py, PyAny>,
-        seed: i128,
+        seed: Option<&Bound<'py, PyAny>>,
         learn: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let seed = seed_of(seed)?;
+        let seed = seed
+            .filter(|s| !s.is_none())
+            .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
+            .transpose()?;
+        let mode = if learn { Mode::Learn } else { Mode::Evaluate };
         let native = match env.cast::<PyMinefield>() {
-            Ok(n) => n.clone(),
+            Ok(n) => Some(n.clone()),
             Err(_) => env
                 .getattr("unwrapped")
                 .and_then(|u| u.getattr("_native"))
                 .ok()
-                .and_then(|n| n.cast_into::<PyMinefield>().ok())
-                .ok_or_else(|| {
-                    PyTypeError::new_err(
-                        "TDFalcon.run_episode needs a tdfalcon.MinefieldEnv (or the native \
-                         Minefield); use tdfalcon.run_episode for other environments",
-                    )
-                })?,
+                .and_then(|n| n.cast_into::<PyMinefield>().ok()),
         };
-        let mut native = native.borrow_mut();
-        let mode = if learn { Mode::Learn } else { Mode::Evaluate };
-        let episode = run_episode(&mut self.agent, &mut native.env, seed, mode, |_| {})
-            .map_err(agent_error)?;
-        let info = episode.last_info;
-        let d = PyDict::new(py);
-        d.set_item("outcome", outcome_name(info.outcome))?;
-        d.set_item("success", info.outcome == Some(minefield::Outcome::Success))?;
-        d.set_item("steps", episode.steps)?;
-        d.set_item("total_reward", f64::from(episode.total_reward))?;
-        d.set_item("terminated", episode.terminated)?;
-        d.set_item("truncated", episode.truncated)?;
-        d.set_item("start_distance", info.start_distance)?;
-        d.set_item("normalized_step", info.normalized_step())?;
-        Ok(d)
+        if let Some(native) = native {
+            let Some(seed) = seed else {
+                return Err(PyValueError::new_err(
+                    "TDFalcon.run_episode on a minefield needs the field's seed",
+                ));
+            };
+            let mut native = native.borrow_mut();
+            let episode = run_episode(&mut self.agent, &mut native.env, seed, mode, |_| {})
+                .map_err(agent_error)?;
+            let info = episode.last_info;
+            let success = info.outcome == Some(minefield::Outcome::Success);
+            return episode_dict(
+                py,
+                &episode_summary(episode.steps, episode.total_reward, success),
+                episode.terminated,
+                episode.truncated,
+                (outcome_name(info.outcome), Some(info.start_distance)),
+            );
+        }
+        let (width, actions) = (self.agent.state_width(), self.agent.action_count());
+        let mut gym = PyEnv::new(env.clone(), seed, width, actions);
+        let result = run_episode(&mut self.agent, &mut gym, seed.unwrap_or(0), mode, |_| {});
+        if let Some(e) = gym.take_error() {
+            return Err(e);
+        }
+        let episode = result.map_err(agent_error)?;
+        let last = episode.last_info.0.bind(py).clone();
+        let first = episode.first_info.0.bind(py).clone();
+        let get = |d: &Bound<'py, PyAny>, key: &str| -> Option<Bound<'py, PyAny>> {
+            d.cast::<PyDict>()
+                .ok()?
+                .get_item(key)
+                .ok()
+                .flatten()
+                .filter(|v| !v.is_none())
+        };
+        let outcome: Option<String> = get(&last, "outcome").and_then(|o| o.extract().ok());
+        let start: Option<u32> = get(&last, "start_distance")
+            .or_else(|| get(&first, "start_distance"))
+            .and_then(|s| s.extract().ok());
+        let success = outcome.as_deref() == Some("success");
+        episode_dict(
+            py,
+            &episode_summary(episode.steps, episode.total_reward, success),
+            episode.terminated,
+            episode.truncated,
+            (outcome.as_deref(), start),
+        )
     }
 
     /// Insert IF-THEN rules (SPEC 3.4) parsed against the minefield's schema: `rules` is a
@@ -457,15 +554,10 @@ impl PyTdFalcon {
         later_wins: bool,
         name: Option<String>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let base = preset_of(&self.metadata)
-            .map_or_else(InsertOptions::default, InsertOptions::for_preset);
+        let base =
+            preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);
         let mut translation = base.translation;
         if let Some(m) = not_equal_margin {
-            if !(0.0..=1.0).contains(&m) {
-                return Err(PyValueError::new_err(format!(
-                    "not_equal_margin = {m} must be in [0, 1]"
-                )));
-            }
             translation.not_equal_margin = m;
         }
         let options = InsertOptions {
@@ -476,6 +568,9 @@ impl PyTdFalcon {
             },
             translation,
         };
+        options
+            .check()
+            .map_err(|e| PyValueError::new_err(format!("not_equal_margin: {e}")))?;
         let (file, text) = rule_source(rules, name)?;
         let schema = self.schema();
         let parsed = parse_rules(&schema, &file, &text).map_err(rules_error)?;

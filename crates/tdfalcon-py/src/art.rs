@@ -1,12 +1,15 @@
 //! `tdfalcon.FusionART`: a fusion ART network with any number of channels.
 
-use tdfalcon::art::{ArtError, ChannelParams, FusionArt, FusionArtParams, SearchOptions};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use serde_json::{Map, Value};
+use tdfalcon::art::{
+    ArtError, ChannelParams, FusionArt, FusionArtParams, MatchTracking, SearchOptions,
+};
+use tdfalcon::overrides::with_overrides;
 
 use crate::convert::{Matrix, json_to_py, py_to_json, shortest_f32, unit_array, unit_vector};
 use crate::errors::value_error;
@@ -112,9 +115,6 @@ impl Inputs {
     }
 }
 
-/// The per-channel parameter names, with their defaults (γ is handled apart).
-const CHANNEL_DEFAULTS: [(&str, f64); 3] = [("alpha", 0.1), ("beta", 1.0), ("vigilance", 0.0)];
-
 /// Build the channel parameters from the constructor's arguments (see [`PyFusionArt::new`]).
 fn channel_params(
     channels: Option<&Bound<'_, PyAny>>,
@@ -195,20 +195,20 @@ fn channel_params(
         }
     }
     let any_gamma = objects.iter().any(|o| o.contains_key("gamma"));
-    let share = if count == 0 { 0.0 } else { 1.0 / count as f64 };
+    let share = if count == 0 { 0.0 } else { 1.0 / count as f32 };
     objects
         .into_iter()
         .enumerate()
         .map(|(k, mut object)| {
-            for (name, default) in CHANNEL_DEFAULTS {
-                object
-                    .entry(name.to_string())
-                    .or_insert_with(|| Value::from(default));
-            }
-            object
-                .entry("gamma".to_string())
-                .or_insert_with(|| Value::from(if any_gamma { 0.0 } else { share }));
-            serde_json::from_value::<ChannelParams>(Value::Object(object))
+            let width = object
+                .remove("width")
+                .ok_or_else(|| PyValueError::new_err(format!("channel {k}: `width` is missing")))?;
+            let width: usize = serde_json::from_value(width).map_err(|e| {
+                PyValueError::new_err(format!("channel {k}: parameter `width`: {e}"))
+            })?;
+            // The defaults are the Rust library's (ChannelParams::new), γ an equal share.
+            let base = ChannelParams::new(width).gamma(if any_gamma { 0.0 } else { share });
+            with_overrides(&base, Value::Object(object))
                 .map_err(|e| PyValueError::new_err(format!("channel {k}: {e}")))
         })
         .collect()
@@ -221,7 +221,7 @@ fn options_of<'a>(
     SearchOptions {
         vigilance: vigilance.as_deref(),
         in_choice: in_choice.as_deref(),
-        coverage: None,
+        ..SearchOptions::default()
     }
 }
 
@@ -340,17 +340,27 @@ impl PyFusionArt {
     /// match tracking, then template learning in the resonating node or a new node. Returns
     /// the node index (an int64 array for a batch). `vigilance` (one value per channel)
     /// replaces the baselines; `in_choice` (one bool per channel) leaves channels out of the
-    /// choice function while still matching them.
-    #[pyo3(signature = (inputs, vigilance=None, in_choice=None))]
+    /// choice function while still matching them. `match_tracking=False` only resets a
+    /// failing node (with one channel and complement-coded inputs, `tdfalcon.complement_code`,
+    /// this is textbook fuzzy ART). An input leaving out every channel is a `ValueError`.
+    #[pyo3(signature = (inputs, vigilance=None, in_choice=None, match_tracking=true))]
     fn learn<'py>(
         &mut self,
         py: Python<'py>,
         inputs: &Bound<'py, PyAny>,
         vigilance: Option<Vec<f32>>,
         in_choice: Option<Vec<bool>>,
+        match_tracking: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
         let inputs = Inputs::parse(inputs, self.net.channel_count())?;
-        let options = options_of(&vigilance, &in_choice);
+        let options = SearchOptions {
+            match_tracking: if match_tracking {
+                MatchTracking::On
+            } else {
+                MatchTracking::Off
+            },
+            ..options_of(&vigilance, &in_choice)
+        };
         let mut nodes = Vec::with_capacity(inputs.samples());
         for i in 0..inputs.samples() {
             let p = self

@@ -9,13 +9,13 @@
 
 use std::fmt::Display;
 
-use tdfalcon::agent::{AgentFileError as RustAgentFileError, FileProblem};
 use pyo3::create_exception;
 use pyo3::exceptions::{
     PyFileExistsError, PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError,
     PyValueError,
 };
 use pyo3::prelude::*;
+use tdfalcon::agent::{AgentFileError as RustAgentFileError, FileProblem};
 
 create_exception!(
     tdfalcon,

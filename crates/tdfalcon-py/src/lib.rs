@@ -6,6 +6,7 @@
 //!   Python).
 //! - [`convert`]: numpy arrays and parameter dicts to Rust values, with their checks.
 //! - [`errors`]: Rust errors as Python exceptions.
+//! - [`gym`]: any Gymnasium environment as a Rust environment, for the library's agent loop.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -15,6 +16,7 @@ pub mod art;
 pub mod convert;
 pub mod env;
 pub mod errors;
+pub mod gym;
 
 /// The text of a rule set shipped with the project: `"p1"` (Table IV of the paper, the best
 /// action per bearing), `"n"` (Table III, the moves into an adjacent obstacle) or `"p2"` (our
@@ -28,6 +30,20 @@ fn rules_text(name: &str) -> PyResult<&'static str> {
                 "unknown rule set `{name}` (expected one of p1, n, p2)"
             ))
         })
+}
+
+/// Complement coding (SPEC 1.1): `x` followed by `1 - x` (float32), the input form fuzzy ART
+/// needs so that categories are boxes; `x` is a 1-D array of values in [0, 1].
+#[pyfunction]
+fn complement_code<'py>(
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, numpy::PyArray1<f32>>> {
+    let x = convert::unit_vector(x, "x")?;
+    Ok(numpy::PyArray1::from_vec(
+        py,
+        tdfalcon::art::complement_code(&x),
+    ))
 }
 
 /// The minefield's rule schema: `{"state": [(name, kind, values), ...], "action": [...]}`,
@@ -58,6 +74,7 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agent::PyTdFalcon>()?;
     m.add_class::<env::PyMinefield>()?;
     m.add_function(wrap_pyfunction!(rules_text, m)?)?;
+    m.add_function(wrap_pyfunction!(complement_code, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;
     m.add("RulesError", py.get_type::<errors::RulesError>())?;
     m.add("AgentFileError", py.get_type::<errors::AgentFileError>())?;

@@ -73,7 +73,10 @@ def test_manual_loop_with_learn():
     assert how["choice"] in {"explored", "no-node"}
     next_obs, reward, terminated, truncated, info = env.step(action)
     report = agent.learn(obs, action, reward, next_obs, terminated, next_action_mask=info["action_mask"])
-    assert report == {"q_old": 0.5, "q_new": report["q_new"], "node": 0, "committed": True}
+    assert report == {
+        "q_old": 0.5, "q_new": report["q_new"], "td_error": report["td_error"], "node": 0,
+        "committed": True,
+    }
     assert agent.node_count == 1
     assert agent.greedy(next_obs, info["action_mask"]) in (None, 0, 1, 2, 3, 4)
     assert agent.q_values(obs).shape == (5,)
@@ -254,3 +257,38 @@ def test_other_widths():
     assert agent.act(np.array([0.2, 0.8, 1.0, 0.0])) in range(3)
     with pytest.raises(ValueError, match="schema"):
         agent.insert_rules(tdfalcon.rules_text("p1"))
+
+
+def test_greedy_evaluation_leaves_the_agent_unchanged():
+    agent = tdfalcon.TDFalcon(preset="default", seed=2)
+    env = tdfalcon.MinefieldEnv()
+    for t in range(30):
+        agent.run_episode(env, seed=t)
+    before = agent.to_bytes()
+    for t in range(30, 40):
+        tdfalcon.run_episode(agent, env, seed=t, learn=False)
+        tdfalcon.run_episode(agent, gym.wrappers.RecordEpisodeStatistics(tdfalcon.MinefieldEnv()), seed=t, learn=False)
+    assert agent.to_bytes() == before
+
+
+def test_any_gymnasium_environment_runs_in_the_rust_loop():
+    class Corridor(gym.Env):
+        """Three cells, one-hot; action 1 moves right, the right end pays 1."""
+
+        observation_space = gym.spaces.Box(0, 1, (3,))
+        action_space = gym.spaces.Discrete(2)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            self.pos = 0
+            return np.eye(3)[self.pos], {}
+
+        def step(self, action):
+            self.pos = min(self.pos + 1, 2) if action == 1 else max(self.pos - 1, 0)
+            done = self.pos == 2
+            return np.eye(3)[self.pos], float(done), done, False, {"outcome": "success" if done else None}
+
+    agent = tdfalcon.TDFalcon(preset="paper", state_width=3, actions=2, seed=0)
+    results = [tdfalcon.run_episode(agent, Corridor(), seed=s) for s in range(5)]
+    assert all(r["terminated"] for r in results)
+    assert results[0]["outcome"] == "success" and results[0]["start_distance"] is None

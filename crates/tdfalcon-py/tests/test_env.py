@@ -166,12 +166,66 @@ def test_infeasible_action_can_raise():
     env.step(int(np.flatnonzero(info["action_mask"])[0]))
 
 
-@pytest.mark.parametrize("action", [-1, 5, 2.5])
+@pytest.mark.parametrize("action", [-1, 5, np.int64(7)])
 def test_out_of_range_actions(action):
     env = tdfalcon.MinefieldEnv()
     env.reset(seed=0)
     with pytest.raises(ValueError, match="out of range"):
         env.step(action)
+
+
+@pytest.mark.parametrize("action", [True, 2.0, 2.5, "2", None, [2]])
+def test_actions_that_are_not_integers_are_a_type_error(action):
+    env = tdfalcon.MinefieldEnv()
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match=f"an action is an integer in 0..4, got .* of type {type(action).__name__}"):
+        env.step(action)
+    # Integers of numpy and 0-d integer arrays (as spaces sample them) are actions.
+    env.step(np.int64(2))
+    env.reset(seed=0)
+    env.step(np.array(2))
+
+
+def test_the_environment_pickles_mid_trial():
+    import pickle
+
+    env = tdfalcon.MinefieldEnv(mines=6)
+    obs, info = env.reset(seed=4)
+    for a in np.flatnonzero(info["action_mask"])[:1].tolist() * 2:
+        obs, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            break
+    copy = pickle.loads(pickle.dumps(env))
+    assert copy.render_mode == env.render_mode and copy._kwargs == env._kwargs
+    assert copy.native.render() == env.native.render()
+    np.testing.assert_array_equal(copy.action_masks(), env.action_masks())
+    if env._running:
+        a = int(np.flatnonzero(info["action_mask"])[0])
+        assert str(copy.step(a)) == str(env.step(a))
+    # The random generator goes on identically.
+    assert copy.reset()[1]["start_distance"] == env.reset()[1]["start_distance"]
+
+
+def test_a_time_limit_cut_is_a_timeout_in_the_info():
+    env = gym.make("tdfalcon/Minefield-v0", max_episode_steps=2, infeasible="noop")
+    _, info = env.reset(seed=3)
+    for _ in range(2):
+        a = int(np.flatnonzero(info["action_mask"])[0])
+        _, _, terminated, truncated, info = env.step(a)
+        if terminated:
+            return
+    assert truncated and info["outcome"] == "timeout"
+
+
+def test_gymnasium_finds_the_environment_without_importing_tdfalcon():
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium, sys; env = gymnasium.make('tdfalcon/Minefield-v0'); env.reset(seed=1); "
+        "assert 'tdfalcon' in sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_ansi_render_is_the_rust_rendering():

@@ -94,16 +94,27 @@ def test_bad_transitions(agent, kwargs, error, message):
         (dict(discount=1.5), r"discount = 1.5 must be in \[0, 1\]"),
         (dict(terminal_update="sideways"), "unknown variant `sideways`"),
         (dict(learning_rate="fast"), "invalid type"),
-        (dict(state=0.2), "invalid type"),
+        (dict(learning_rate="0.5"), r"parameter `learning_rate`: invalid type: string \"0.5\", expected f32"),
+        (dict(state=0.2), r"parameter `state`: expected a table of alpha, beta, gamma, vigilance"),
         (dict(learning_rate=float("nan")), "not a finite number"),
         (dict(epsilon_floor=0.9), "epsilon_floor = 0.9 is above epsilon_start"),
-        (dict(seed=-1), r"seed -1 must be an integer in \[0, 2\*\*64\)"),
+        (dict(seed=-1), r"seed = -1 must be an integer in \[0, 2\*\*64\)"),
+        (dict(seed=2**64), r"seed = 18446744073709551616 must be an integer in \[0, 2\*\*64\)"),
+        (dict(seed=2**200), r"seed = \d+ must be an integer in \[0, 2\*\*64\)"),
+        (dict(state_width=-3), r"state_width = -3 must be an integer in \[1, 2\*\*64\)"),
         (dict(state_width=0), "width must be at least 1"),
     ],
 )
 def test_bad_agent_parameters(kwargs, message):
     with pytest.raises(ValueError, match=message):
         tdfalcon.TDFalcon(**kwargs)
+
+
+def test_integer_arguments_name_themselves():
+    with pytest.raises(TypeError, match="seed must be an integer, got float"):
+        tdfalcon.TDFalcon(seed=1.5)
+    with pytest.raises(TypeError, match="actions must be an integer, got bool"):
+        tdfalcon.TDFalcon(actions=True)
 
 
 def test_bad_epsilon(agent):
@@ -264,8 +275,8 @@ def test_unreadable_and_unwritable_agent_files(agent, tmp_path):
 # ---------------------------------------------------------------- episodes
 
 
-def test_run_episode_needs_a_minefield(agent):
-    with pytest.raises(TypeError, match="needs a tdfalcon.MinefieldEnv"):
+def test_run_episode_raises_the_environments_own_error(agent):
+    with pytest.raises(AttributeError, match="reset"):
         agent.run_episode(object(), seed=0)
 
 

@@ -93,6 +93,14 @@ fn merge(
             }
             Ok(())
         }
+        (Value::Object(base), over) if !over.is_null() => Err(OverrideError::Invalid {
+            path: path.to_string(),
+            message: format!(
+                "expected a table of {} (e.g. {{\"{}\": ...}}), got {over}",
+                base.keys().cloned().collect::<Vec<_>>().join(", "),
+                base.keys().next().map_or("", String::as_str)
+            ),
+        }),
         (slot, over) => {
             leaves.push((path.to_string(), over.clone()));
             *slot = over;
@@ -153,6 +161,19 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("vigilance"), "{text}");
+    }
+
+    #[test]
+    fn a_scalar_for_a_table_names_the_keys_it_takes() {
+        let e = TdFalconParams::paper()
+            .with_overrides(json!({"state": 0.2}))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("parameter `state`: expected a table of alpha, beta, gamma, vigilance"),
+            "{e}"
+        );
+        assert!(!e.contains("ChannelSettings"), "{e}");
     }
 
     #[test]

@@ -26,6 +26,7 @@ from ._tdfalcon import (
     Minefield,
     RulesError,
     TDFalcon,
+    complement_code,
     minefield_schema,
     rules_text,
 )
@@ -40,6 +41,7 @@ __all__ = [
     "MinefieldEnv",
     "RulesError",
     "TDFalcon",
+    "complement_code",
     "minefield_schema",
     "rules_text",
     "run_episode",
@@ -47,15 +49,6 @@ __all__ = [
 ]
 
 
-def _register() -> None:
-    import gymnasium
+from ._registration import register_envs
 
-    if "tdfalcon/Minefield-v0" not in gymnasium.registry:
-        gymnasium.register(
-            id="tdfalcon/Minefield-v0",
-            entry_point="tdfalcon.env:MinefieldEnv",
-            nondeterministic=False,
-        )
-
-
-_register()
+register_envs()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any, Optional, SupportsFloat, Tuple, Union
 
 import gymnasium as gym
+from gymnasium.utils import seeding
 import numpy as np
 from gymnasium import spaces
 
@@ -88,9 +89,15 @@ class MinefieldEnv(gym.Env):
             )
         if infeasible not in ("noop", "raise"):
             raise ValueError(f"infeasible must be 'noop' or 'raise', got {infeasible!r}")
+        self._kwargs = dict(
+            size=size, mines=mines, max_steps=max_steps, reward=reward,
+            render_mode=render_mode, infeasible=infeasible,
+        )
         self._native = _tdfalcon.Minefield(
             width=width, height=height, mines=mines, max_steps=max_steps, reward=reward
         )
+        # How the running trial started and the actions taken since (for pickling).
+        self._episode: Optional[dict] = None
         self.render_mode = render_mode
         self.infeasible = infeasible
         self.max_steps = int(max_steps)
@@ -116,10 +123,9 @@ class MinefieldEnv(gym.Env):
             raise ValueError(
                 f"unknown reset options {sorted(options)} (the only option is 'layout')"
             )
-        if layout is not None:
-            obs, mask, info = self._native.reset_layout(str(layout))
-        else:
-            obs, mask, info = self._native.reset(self._field_seed(seed))
+        start = {"layout": str(layout)} if layout is not None else {"seed": self._field_seed(seed)}
+        obs, mask, info = self._start(start)
+        self._episode = {**start, "actions": []}
         self._steps = 0
         self._running = True
         self._start_distance = info["start_distance"]
@@ -131,6 +137,15 @@ class MinefieldEnv(gym.Env):
         a = self._action(action)
         if not self._running:
             raise ValueError("the episode is over (or was never started): call reset first")
+        obs, reward, terminated, truncated, info = self._step(a)
+        if not (terminated or truncated) and self._time_limit_reached():
+            # gym.make's TimeLimit wrapper (max_episode_steps) is about to cut the trial:
+            # it is a time-out, and the info says so.
+            info["outcome"] = "timeout"
+            self._running = False
+        return obs, reward, terminated, truncated, info
+
+    def _step(self, a: int) -> Tuple[np.ndarray, float, bool, bool, dict]:
         if not self._mask[a]:
             if self.infeasible == "raise":
                 raise ValueError(
@@ -138,6 +153,7 @@ class MinefieldEnv(gym.Env):
                     f"(see info['action_mask'])"
                 )
             self._steps += 1
+            self._episode["actions"].append(a)
             truncated = self._steps >= self.max_steps
             info = self._native.info()
             if truncated:
@@ -148,6 +164,7 @@ class MinefieldEnv(gym.Env):
             self._mask = mask
             return obs, 0.0, False, truncated, self._info(info, mask.copy(), infeasible=True)
         obs, reward, terminated, truncated, mask, info = self._native.step(a)
+        self._episode["actions"].append(a)
         self._steps += 1
         if not (terminated or truncated) and self._steps >= self.max_steps:
             # Earlier no-ops used up the step limit before the Rust trial's own count.
@@ -185,7 +202,42 @@ class MinefieldEnv(gym.Env):
         """The Rust environment underneath (``tdfalcon.Minefield``)."""
         return self._native
 
+    # ------------------------------------------------------------------ pickling
+
+    def __getstate__(self) -> dict:
+        """The constructor's arguments, the random generator and the running trial (its start
+        and the actions taken): the environment is deterministic, so replaying them restores
+        it exactly."""
+        rng = self._np_random.bit_generator.state if self._np_random is not None else None
+        episode = self._episode if self._running else None
+        return {"kwargs": self._kwargs, "np_random": rng, "episode": episode}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state["kwargs"])
+        if state["np_random"] is not None:
+            self._np_random, _ = seeding.np_random(0)
+            self._np_random.bit_generator.state = state["np_random"]
+        episode = state["episode"]
+        if episode is not None:
+            start = {k: v for k, v in episode.items() if k != "actions"}
+            _, self._mask, info = self._start(start)
+            self._episode = {**start, "actions": []}
+            self._running = True
+            self._steps = 0
+            self._start_distance = info["start_distance"]
+            for a in episode["actions"]:
+                self._step(a)
+
     # ------------------------------------------------------------------ helpers
+
+    def _start(self, start: dict) -> Tuple[np.ndarray, np.ndarray, dict]:
+        if "layout" in start:
+            return self._native.reset_layout(start["layout"])
+        return self._native.reset(start["seed"])
+
+    def _time_limit_reached(self) -> bool:
+        limit = self.spec.max_episode_steps if self.spec is not None else None
+        return limit is not None and self._steps >= limit
 
     def _field_seed(self, seed: Optional[int]) -> int:
         if seed is not None:
@@ -193,12 +245,16 @@ class MinefieldEnv(gym.Env):
         return int(self.np_random.integers(0, 2**63 - 1, dtype=np.int64))
 
     def _action(self, action: Any) -> int:
-        try:
-            a = int(action)
-        except (TypeError, ValueError):
-            raise TypeError(f"an action is an integer in 0..4, got {action!r}") from None
-        if a != action or not 0 <= a < len(ACTIONS):
-            raise ValueError(f"action {action!r} is out of range: the environment has 5 actions")
+        if isinstance(action, np.ndarray) and action.shape == ():
+            action = action[()]
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+            raise TypeError(
+                f"an action is an integer in 0..4, got {action!r} "
+                f"of type {type(action).__name__}"
+            )
+        a = int(action)
+        if not 0 <= a < len(ACTIONS):
+            raise ValueError(f"action {a} is out of range: the environment has 5 actions")
         return a
 
     def _info(self, info: dict, mask: np.ndarray, infeasible: bool) -> dict:
@@ -211,6 +267,7 @@ class MinefieldEnv(gym.Env):
         """After :meth:`TDFalcon.run_episode` played a whole trial on the native environment."""
         self._steps = steps
         self._running = False
+        self._episode = None
         self._mask = np.zeros(len(ACTIONS), dtype=np.int8)
 
 
@@ -229,14 +286,16 @@ def _fast_minefield(env: Any) -> Optional[MinefieldEnv]:
 def run_episode(agent: "_tdfalcon.TDFalcon", env: Any, seed: Optional[int] = None, learn: bool = True) -> dict:
     """Run one episode of ``agent`` on ``env`` and return what happened.
 
-    With ``learn=True`` the agent acts epsilon-greedily, learns every transition and ends
-    the trial (epsilon decays); with ``learn=False`` it acts greedily (at random only where no
-    node answers) and learns nothing. ``seed`` is passed to ``env.reset`` (``None``: the
-    environment's own random stream).
+    The episode runs in the Rust library's one agent loop (``TDFalcon.run_episode``). With
+    ``learn=True`` the agent acts epsilon-greedily, learns every transition and ends the trial
+    (epsilon decays); with ``learn=False`` it acts greedily and learns nothing: no random
+    number is drawn and nothing is recorded, so evaluating never changes what the agent does
+    next (where no node answers, the lowest feasible action is taken). ``seed`` is passed to
+    ``env.reset`` (``None``: the environment's own random stream).
 
     A :class:`MinefieldEnv` (bare or as made by ``gym.make``) runs the whole episode in Rust;
     any other Gymnasium environment with observations in [0, 1], rewards in [0, 1] and an
-    optional ``info["action_mask"]`` runs through its ``reset``/``step``.
+    optional ``info["action_mask"]`` is driven through its ``reset``/``step``.
 
     Returns ``{"outcome", "success", "steps", "total_reward", "terminated", "truncated",
     "start_distance", "normalized_step"}`` (``outcome`` and ``start_distance`` are ``None``
@@ -248,54 +307,4 @@ def run_episode(agent: "_tdfalcon.TDFalcon", env: Any, seed: Optional[int] = Non
         result = agent.run_episode(fast, fast._field_seed(seed), learn)
         fast._finished_by_rust(result["steps"])
         return result
-
-    def choose(obs: np.ndarray, mask: Optional[np.ndarray]) -> int:
-        if learn:
-            return agent.act(obs, mask)
-        saved = agent.epsilon
-        agent.epsilon = 0.0
-        try:
-            return agent.act(obs, mask)
-        finally:
-            agent.epsilon = saved
-
-    obs, info = env.reset(seed=seed)
-    first_info = info
-    mask = info.get("action_mask")
-    action = choose(obs, mask)
-    steps, total = 0, 0.0
-    while True:
-        next_obs, reward, terminated, truncated, info = env.step(action)
-        steps += 1
-        total += float(reward)
-        next_mask = info.get("action_mask")
-        done = bool(terminated or truncated)
-        next_action = None if done else choose(next_obs, next_mask)
-        if learn:
-            agent.learn(
-                obs,
-                action,
-                float(reward),
-                next_obs,
-                bool(terminated),
-                next_action_mask=None if terminated else next_mask,
-                next_action=next_action,
-            )
-        if done:
-            break
-        obs, mask, action = next_obs, next_mask, next_action
-    if learn:
-        agent.end_trial()
-    outcome = info.get("outcome")
-    start = info.get("start_distance", first_info.get("start_distance"))
-    success = outcome == "success"
-    return {
-        "outcome": outcome,
-        "success": success,
-        "steps": steps,
-        "total_reward": total,
-        "terminated": bool(terminated),
-        "truncated": bool(truncated),
-        "start_distance": start,
-        "normalized_step": steps / start if success and start else None,
-    }
+    return agent.run_episode(env, seed, learn)
