@@ -301,112 +301,152 @@ pub fn run(args: BenchArgs) -> Result<()> {
         clock: clock_cost(),
     };
     let states = states(64)?;
-    let mut timings: Vec<Timing> = Vec::new();
-    let mut memory: Vec<Memory> = Vec::new();
-    let mut emit = |t: Timing, json: bool| -> Result<()> {
-        if json {
-            print(&(serde_json::to_string(&t)? + "\n"))?;
-        }
-        timings.push(t);
-        Ok(())
-    };
-    let timing = |name, nodes: Option<usize>, (ns, iterations): (f64, u64)| Timing {
-        name,
-        nodes,
-        ns_per_op: ns,
-        ns_per_node: nodes.map(|n| ns / n.max(1) as f64),
-        iterations,
+    let mut results = Results {
+        json: args.json,
         repeats: args.repeats,
-        steps_per_trial: None,
+        timings: Vec::new(),
+        memory: Vec::new(),
     };
     for &nodes in &args.nodes {
-        let direct = synthetic_shape().random_agent(
-            with_selection(&params, Selection::DirectCodeAccess),
-            nodes,
-            1,
-        )?;
-        if want("select") {
-            let t = timing("select", Some(nodes), select(&bench, &direct, &states)?);
-            emit(t, args.json)?;
-        }
-        if want("select_per_action") {
-            let per_action = synthetic_shape().random_agent(
-                with_selection(&params, Selection::PerActionEvaluation),
-                nodes,
-                1,
-            )?;
-            let t = timing(
-                "select_per_action",
-                Some(nodes),
-                select(&bench, &per_action, &states)?,
-            );
-            emit(t, args.json)?;
-        }
-        let agent = synthetic_shape().random_agent(params.clone(), nodes, 1)?;
-        if want("learn") {
-            let t = timing("learn", Some(nodes), learn(&bench, &agent, &states)?);
-            emit(t, args.json)?;
-        }
-        if want("trial") {
-            let (ns, iterations, steps) = trial(&bench, &agent)?;
-            let mut t = timing("trial", Some(nodes), (ns, iterations));
-            t.steps_per_trial = Some(steps);
-            emit(t, args.json)?;
-        }
-        if want("memory") {
-            let heap = agent.network().weight_heap_bytes();
-            let raw = synthetic_shape().raw_weight_bytes(nodes);
-            let m = Memory {
-                name: "memory",
-                nodes,
-                weight_heap_bytes: heap,
-                raw_weight_bytes: raw,
-                ratio: if raw == 0 {
-                    0.0
-                } else {
-                    heap as f64 / raw as f64
-                },
-            };
-            if args.json {
-                print(&(serde_json::to_string(&m)? + "\n"))?;
-            }
-            memory.push(m);
-        }
+        bench_size(&bench, &params, &states, nodes, &want, &mut results)?;
     }
     if want("env_step") {
-        let t = timing("env_step", None, env_step(&bench)?);
-        emit(t, args.json)?;
+        results.timing("env_step", None, env_step(&bench)?, None)?;
     }
     if args.json {
         return Ok(());
     }
-    let mut out = format!(
-        "{:<18} {:>8} {:>14} {:>10} {:>12}\n",
-        "benchmark", "nodes", "ns/op", "ns/node", "iterations"
-    );
-    for t in &timings {
-        out += &format!(
-            "{:<18} {:>8} {:>14.1} {:>10} {:>12}{}\n",
-            t.name,
-            t.nodes.map_or("-".to_string(), |n| n.to_string()),
-            t.ns_per_op,
-            t.ns_per_node.map_or("-".to_string(), |n| format!("{n:.3}")),
-            t.iterations,
-            t.steps_per_trial
-                .map_or(String::new(), |s| format!("  ({s:.1} steps per trial)")),
-        );
+    print(&results.table())
+}
+
+/// Every wanted benchmark at one network size.
+fn bench_size(
+    bench: &Bench,
+    params: &TdFalconParams,
+    states: &[Vec<f32>],
+    nodes: usize,
+    want: &dyn Fn(&str) -> bool,
+    results: &mut Results,
+) -> Result<()> {
+    let shape = synthetic_shape();
+    let n = Some(nodes);
+    if want("select") {
+        let direct = shape.random_agent(
+            with_selection(params, Selection::DirectCodeAccess),
+            nodes,
+            1,
+        )?;
+        results.timing("select", n, select(bench, &direct, states)?, None)?;
     }
-    if !memory.is_empty() {
-        out += &format!(
-            "\n{:>8} {:>18} {:>16} {:>7}\n",
-            "nodes", "weight heap bytes", "raw weight bytes", "ratio"
+    if want("select_per_action") {
+        let per_action = shape.random_agent(
+            with_selection(params, Selection::PerActionEvaluation),
+            nodes,
+            1,
+        )?;
+        results.timing(
+            "select_per_action",
+            n,
+            select(bench, &per_action, states)?,
+            None,
+        )?;
+    }
+    let agent = shape.random_agent(params.clone(), nodes, 1)?;
+    if want("learn") {
+        results.timing("learn", n, learn(bench, &agent, states)?, None)?;
+    }
+    if want("trial") {
+        let (ns, iterations, steps) = trial(bench, &agent)?;
+        results.timing("trial", n, (ns, iterations), Some(steps))?;
+    }
+    if want("memory") {
+        let heap = agent.network().weight_heap_bytes();
+        let raw = shape.raw_weight_bytes(nodes);
+        results.memory(Memory {
+            name: "memory",
+            nodes,
+            weight_heap_bytes: heap,
+            raw_weight_bytes: raw,
+            ratio: if raw == 0 {
+                0.0
+            } else {
+                heap as f64 / raw as f64
+            },
+        })?;
+    }
+    Ok(())
+}
+
+/// The measurements so far; in JSON mode each is also printed as it comes.
+struct Results {
+    json: bool,
+    repeats: usize,
+    timings: Vec<Timing>,
+    memory: Vec<Memory>,
+}
+
+impl Results {
+    fn timing(
+        &mut self,
+        name: &'static str,
+        nodes: Option<usize>,
+        (ns, iterations): (f64, u64),
+        steps_per_trial: Option<f64>,
+    ) -> Result<()> {
+        let t = Timing {
+            name,
+            nodes,
+            ns_per_op: ns,
+            ns_per_node: nodes.map(|n| ns / n.max(1) as f64),
+            iterations,
+            repeats: self.repeats,
+            steps_per_trial,
+        };
+        if self.json {
+            print(&(serde_json::to_string(&t)? + "\n"))?;
+        }
+        self.timings.push(t);
+        Ok(())
+    }
+
+    fn memory(&mut self, m: Memory) -> Result<()> {
+        if self.json {
+            print(&(serde_json::to_string(&m)? + "\n"))?;
+        }
+        self.memory.push(m);
+        Ok(())
+    }
+
+    /// The text tables.
+    fn table(&self) -> String {
+        let mut out = format!(
+            "{:<18} {:>8} {:>14} {:>10} {:>12}\n",
+            "benchmark", "nodes", "ns/op", "ns/node", "iterations"
         );
-        for m in &memory {
+        for t in &self.timings {
             out += &format!(
-                "{:>8} {:>18} {:>16} {:>7.3}\n",
-                m.nodes, m.weight_heap_bytes, m.raw_weight_bytes, m.ratio
+                "{:<18} {:>8} {:>14.1} {:>10} {:>12}{}\n",
+                t.name,
+                t.nodes.map_or("-".to_string(), |n| n.to_string()),
+                t.ns_per_op,
+                t.ns_per_node.map_or("-".to_string(), |n| format!("{n:.3}")),
+                t.iterations,
+                t.steps_per_trial
+                    .map_or(String::new(), |s| format!("  ({s:.1} steps per trial)")),
             );
         }
+        if !self.memory.is_empty() {
+            out += &format!(
+                "\n{:>8} {:>18} {:>16} {:>7}\n",
+                "nodes", "weight heap bytes", "raw weight bytes", "ratio"
+            );
+            for m in &self.memory {
+                out += &format!(
+                    "{:>8} {:>18} {:>16} {:>7.3}\n",
+                    m.nodes, m.weight_heap_bytes, m.raw_weight_bytes, m.ratio
+                );
+            }
+        }
+        out
     }
-    print(&out)
 }

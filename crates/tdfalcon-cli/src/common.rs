@@ -9,7 +9,7 @@ use minefield::{Minefield, MinefieldConfig, Move, Outcome};
 use tdfalcon::agent::{AgentFile, Preset, TdFalcon, TdFalconParams, train as train_agent};
 use tdfalcon::rules::{Contradictions, InsertOptions, Rule, parse_rules};
 use tdfalcon_cli::config::Config;
-use tdfalcon_cli::experiment::{agent_seed, field_seed};
+use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
 use tdfalcon_cli::progress::progress_bar;
 
 /// Metadata key: the environment an agent file was made for.
@@ -268,12 +268,7 @@ pub struct Trained {
 pub fn train(spec: &TrainSpec, from: Option<TdFalcon>) -> Result<Trained> {
     let mut agent = match from {
         Some(agent) => agent,
-        None => TdFalcon::new(
-            spec.params.clone(),
-            minefield::STATE_WIDTH,
-            Move::COUNT,
-            agent_seed(spec.seed, 0),
-        )?,
+        None => minefield_agent(spec.params.clone(), agent_seed(spec.seed, 0))?,
     };
     insert(&mut agent, &spec.rules, &spec.insert)?;
     let initial_nodes = agent.node_count();

@@ -150,6 +150,16 @@ pub struct ExperimentResult {
     pub wall_time: Duration,
 }
 
+/// A new agent of the minefield's widths (18 state elements, [`minefield::Move::COUNT`] actions).
+pub fn minefield_agent(params: TdFalconParams, seed: u64) -> Result<TdFalcon> {
+    Ok(TdFalcon::new(
+        params,
+        minefield::STATE_WIDTH,
+        minefield::Move::COUNT,
+        seed,
+    )?)
+}
+
 /// SplitMix64: derives independent seeds from (seed, stream, index).
 pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
     let mut z = seed
@@ -203,12 +213,7 @@ impl ExperimentSpec {
 
     /// A new agent for `scheme`, run `run`, with its rules inserted.
     pub fn agent(&self, scheme: Scheme, run: usize) -> Result<TdFalcon> {
-        let mut agent = TdFalcon::new(
-            self.agent.clone(),
-            minefield::STATE_WIDTH,
-            minefield::Move::COUNT,
-            agent_seed(self.seed, run),
-        )?;
+        let mut agent = minefield_agent(self.agent.clone(), agent_seed(self.seed, run))?;
         let rules = scheme.rules()?;
         if !rules.is_empty() {
             agent

@@ -250,6 +250,17 @@ pub fn report_markdown(result: &ExperimentResult, ctx: &ReportContext<'_>) -> St
             );
         }
     }
+    finals_table(result, &mut out);
+    let _ = writeln!(
+        out,
+        "\n## Figures\n\n![success](success.svg)\n![normalized step](steps.svg)\n![nodes](nodes.svg)\n"
+    );
+    let _ = writeln!(out, "## Parameters\n\n```toml\n{}```", ctx.config_toml);
+    out
+}
+
+/// The per-run final success rates of every scheme (a section of `report.md`).
+fn finals_table(result: &ExperimentResult, out: &mut String) {
     let _ = writeln!(
         out,
         "\n## Per-run final success rates (%)\n\nA mean hides a bimodal outcome, so every run's \
@@ -279,12 +290,6 @@ pub fn report_markdown(result: &ExperimentResult, ctx: &ReportContext<'_>) -> St
             list.join(" ")
         );
     }
-    let _ = writeln!(
-        out,
-        "\n## Figures\n\n![success](success.svg)\n![normalized step](steps.svg)\n![nodes](nodes.svg)\n"
-    );
-    let _ = writeln!(out, "## Parameters\n\n```toml\n{}```", ctx.config_toml);
-    out
 }
 
 /// Write every output file into `dir` (created if needed).

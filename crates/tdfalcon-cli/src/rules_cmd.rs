@@ -7,13 +7,12 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
 use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
-use serde::Serialize;
-use tdfalcon::agent::TdFalcon;
 use tdfalcon::persist::write_atomically;
 use tdfalcon::rules::{
     ExtractOptions, Role, RuleError, Schema, TranslatedRule, Verdict, VerdictThresholds,
     extract_network, parse_rules, render_refinement, render_rules,
 };
+use tdfalcon_cli::experiment::minefield_agent;
 
 use crate::common::{insert, insert_options, load_agent, load_config, print, train};
 use crate::train::{TrainArgs, summary};
@@ -222,12 +221,7 @@ fn check(args: CheckArgs) -> Result<()> {
                 .join(", ")
         );
     }
-    let mut agent = TdFalcon::new(
-        config.agent.clone(),
-        minefield::STATE_WIDTH,
-        minefield::Move::COUNT,
-        0,
-    )?;
+    let mut agent = minefield_agent(config.agent.clone(), 0)?;
     insert(&mut agent, &rules, &options)?;
     let mut out = String::new();
     for (file, n) in &per_file {
@@ -293,15 +287,6 @@ fn extract(args: ExtractArgs) -> Result<()> {
     }
 }
 
-#[derive(Serialize)]
-struct Counts {
-    kept: usize,
-    strengthened: usize,
-    weakened: usize,
-    overruled: usize,
-    superseded: usize,
-}
-
 fn refine(args: RefineArgs) -> Result<()> {
     if !(0.0..=1.0).contains(&args.tolerance) || !(0.0..=1.0).contains(&args.overrule) {
         bail!("--tolerance and --overrule must be in [0, 1]");
@@ -349,13 +334,6 @@ fn refine(args: RefineArgs) -> Result<()> {
     };
     let rows = agent.refinement_report(&thresholds)?;
     let count = |v: Verdict| rows.iter().filter(|r| r.verdict == v).count();
-    let counts = Counts {
-        kept: count(Verdict::Kept),
-        strengthened: count(Verdict::Strengthened),
-        weakened: count(Verdict::Weakened),
-        overruled: count(Verdict::Overruled),
-        superseded: count(Verdict::Superseded),
-    };
     if args.json {
         let mut out = String::new();
         for row in &rows {
@@ -379,7 +357,11 @@ fn refine(args: RefineArgs) -> Result<()> {
     out += &render_refinement(&rows);
     out += &format!(
         "{} kept, {} strengthened, {} weakened, {} overruled, {} superseded\n",
-        counts.kept, counts.strengthened, counts.weakened, counts.overruled, counts.superseded
+        count(Verdict::Kept),
+        count(Verdict::Strengthened),
+        count(Verdict::Weakened),
+        count(Verdict::Overruled),
+        count(Verdict::Superseded)
     );
     print(&out)
 }

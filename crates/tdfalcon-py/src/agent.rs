@@ -477,20 +477,16 @@ impl PyTdFalcon {
             .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
             .transpose()?;
         let mode = if learn { Mode::Learn } else { Mode::Evaluate };
+        // A bare minefield with a field seed runs natively; anything else (wrappers
+        // included, which must see every step) through reset/step.
         let native = match env.cast::<PyMinefield>() {
             Ok(n) => Some(n.clone()),
             Err(_) => env
-                .getattr("unwrapped")
-                .and_then(|u| u.getattr("_native"))
+                .getattr("_native")
                 .ok()
                 .and_then(|n| n.cast_into::<PyMinefield>().ok()),
         };
-        if let Some(native) = native {
-            let Some(seed) = seed else {
-                return Err(PyValueError::new_err(
-                    "TDFalcon.run_episode on a minefield needs the field's seed",
-                ));
-            };
+        if let (Some(native), Some(seed)) = (native, seed) {
             let mut native = native.borrow_mut();
             let episode = run_episode(&mut self.agent, &mut native.env, seed, mode, |_| {})
                 .map_err(agent_error)?;

@@ -217,12 +217,14 @@ def test_a_time_limit_cut_is_a_timeout_in_the_info():
     assert truncated and info["outcome"] == "timeout"
 
 
-def test_gymnasium_finds_the_environment_without_importing_tdfalcon():
+def test_gymnasium_makes_the_environment_without_importing_tdfalcon_first():
     import subprocess
     import sys
 
+    # Gymnasium 1.x imports the module named before the colon, which registers the id.
     code = (
-        "import gymnasium, sys; env = gymnasium.make('tdfalcon/Minefield-v0'); env.reset(seed=1); "
+        "import gymnasium, sys; assert 'tdfalcon' not in sys.modules; "
+        "env = gymnasium.make('tdfalcon:tdfalcon/Minefield-v0'); env.reset(seed=1); "
         "assert 'tdfalcon' in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

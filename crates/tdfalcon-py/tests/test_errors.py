@@ -135,7 +135,7 @@ def test_bad_epsilon(agent):
         (dict(widths=[2], vigilance=-1), "vigilance = -1"),
         (dict(widths=[2], tracked_channel=3), "tracked channel 3 does not exist"),
         (dict(widths=[2], match_tracking_epsilon=0.0), "match-tracking epsilon"),
-        (dict(channels=[{"width": 2, "alpah": 0.1}]), "channel 0: unknown field `alpah`"),
+        (dict(channels=[{"width": 2, "alpah": 0.1}]), "channel 0: unknown parameter `alpah`"),
         (dict(channels=[{"width": 2, "alpha": 0.1}], alpha=0.2), "`alpha` is given both"),
         (dict(channels=[{"width": 2}], widths=[2]), "not both"),
     ],

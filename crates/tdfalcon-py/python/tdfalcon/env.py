@@ -137,13 +137,7 @@ class MinefieldEnv(gym.Env):
         a = self._action(action)
         if not self._running:
             raise ValueError("the episode is over (or was never started): call reset first")
-        obs, reward, terminated, truncated, info = self._step(a)
-        if not (terminated or truncated) and self._time_limit_reached():
-            # gym.make's TimeLimit wrapper (max_episode_steps) is about to cut the trial:
-            # it is a time-out, and the info says so.
-            info["outcome"] = "timeout"
-            self._running = False
-        return obs, reward, terminated, truncated, info
+        return self._step(a)
 
     def _step(self, a: int) -> Tuple[np.ndarray, float, bool, bool, dict]:
         if not self._mask[a]:
@@ -235,9 +229,6 @@ class MinefieldEnv(gym.Env):
             return self._native.reset_layout(start["layout"])
         return self._native.reset(start["seed"])
 
-    def _time_limit_reached(self) -> bool:
-        limit = self.spec.max_episode_steps if self.spec is not None else None
-        return limit is not None and self._steps >= limit
 
     def _field_seed(self, seed: Optional[int]) -> int:
         if seed is not None:
@@ -271,7 +262,20 @@ class MinefieldEnv(gym.Env):
         self._mask = np.zeros(len(ACTIONS), dtype=np.int8)
 
 
-_FAST_WRAPPERS = ("OrderEnforcing", "PassiveEnvChecker", "EnvChecker")
+class TimeoutOutcome(gym.Wrapper):
+    """Sets ``info["outcome"] = "timeout"`` when a wrapper inside it (``gym.make``'s
+    ``TimeLimit``, for ``max_episode_steps``) cut the trial: ``gym.make("tdfalcon/Minefield-v0")``
+    puts it outermost, so the info of a cut trial says what happened, as it does at the
+    environment's own ``max_steps``."""
+
+    def step(self, action: Any) -> Tuple[np.ndarray, SupportsFloat, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if truncated and not terminated and info.get("outcome") is None:
+            info["outcome"] = "timeout"
+        return obs, reward, terminated, truncated, info
+
+
+_FAST_WRAPPERS = ("OrderEnforcing", "PassiveEnvChecker", "EnvChecker", "TimeoutOutcome")
 
 
 def _fast_minefield(env: Any) -> Optional[MinefieldEnv]:

@@ -215,7 +215,7 @@ impl TdFalcon {
         seed: u64,
     ) -> Result<Self, AgentError> {
         let art = params.art_params(state_width, action_count)?;
-        Ok(Self {
+        Ok(Self::from_data(TdFalconData {
             epsilon: params.epsilon_start,
             params,
             network: FusionArt::new(art),
@@ -223,8 +223,7 @@ impl TdFalcon {
             trials: 0,
             selections: Vec::new(),
             rule_base: RuleBase::default(),
-            one_hot: Vec::new(),
-        })
+        }))
     }
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).

@@ -265,6 +265,30 @@ fn match_value(overlap: f32, input_norm: f32) -> f32 {
     }
 }
 
+/// What a search or query needs of its input and options, worked out once: per channel the
+/// choice weight (γ or 0), the vigilance, the coverage and the input's norm `|x|`.
+struct Query {
+    gammas: Vec<f32>,
+    vigilance: Vec<f32>,
+    coverage: Vec<f32>,
+    input_norms: Vec<f32>,
+}
+
+/// Add the choice terms of `channels` (those with a non-zero weight) to `t`, in channel order.
+#[inline(always)]
+fn add_terms(
+    t: &mut [f32; LANES],
+    terms: &[[f32; LANES]],
+    gammas: &[f32],
+    channels: std::ops::Range<usize>,
+) {
+    for k in channels.filter(|&k| gammas[k] != 0.0) {
+        for l in 0..LANES {
+            t[l] += terms[k][l];
+        }
+    }
+}
+
 /// Heap entry: larger choice first, then lower index.
 #[derive(PartialEq)]
 struct Candidate(f32, usize);
@@ -533,13 +557,12 @@ impl FusionArt {
     ) -> Result<Option<Winner>, ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        let gammas = self.choice_weights(input, options.in_choice);
-        let vigilance = self.vigilances(options);
-        let coverage = self.coverages(options);
-        let input_norms: Vec<f32> = input
-            .iter()
-            .map(|x| x.map_or(0.0, |x| x.iter().sum()))
-            .collect();
+        let Query {
+            gammas,
+            vigilance,
+            coverage,
+            input_norms,
+        } = self.query(input, options);
         let channels = self.params.channels();
         let n = self.node_count();
         let mut best: Option<Winner> = None;
@@ -603,13 +626,12 @@ impl FusionArt {
         self.check_options(options)?;
         let width = self.params.channels()[channel].width;
         let use_one_hot = options.in_choice.is_none_or(|m| m[channel]);
-        let gammas = self.choice_weights(&rest, options.in_choice);
-        let vigilance = self.vigilances(options);
-        let coverage = self.coverages(options);
-        let input_norms: Vec<f32> = rest
-            .iter()
-            .map(|x| x.map_or(0.0, |x| x.iter().sum()))
-            .collect();
+        let Query {
+            gammas,
+            vigilance,
+            coverage,
+            input_norms,
+        } = self.query(&rest, options);
         let channels = self.params.channels();
         let n = self.node_count();
         let mut best: Vec<Option<Winner>> = vec![None; width];
@@ -638,11 +660,7 @@ impl FusionArt {
                 // Sum in channel order, as the generic choice does: channels before `channel`,
                 // then its term, then the channels after it.
                 let mut before = [0.0f32; LANES];
-                for k in (0..channel).filter(|&k| gammas[k] != 0.0) {
-                    for l in 0..LANES {
-                        before[l] += terms[k][l];
-                    }
-                }
+                add_terms(&mut before, &terms, &gammas, 0..channel);
                 let c = &channels[channel];
                 let norms = view.norms(channel);
                 let first = view.block * LANES;
@@ -652,11 +670,7 @@ impl FusionArt {
                     if use_one_hot {
                         add_choice_term(&mut t, c.gamma, c.alpha, row, norms);
                     }
-                    for k in (channel + 1..channels.len()).filter(|&k| gammas[k] != 0.0) {
-                        for l in 0..LANES {
-                            t[l] += terms[k][l];
-                        }
-                    }
+                    add_terms(&mut t, &terms, &gammas, channel + 1..channels.len());
                     // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
                     let mut ok_a = ok;
                     require_match(&mut ok_a, row, 1.0, vigilance[channel]);
@@ -675,18 +689,39 @@ impl FusionArt {
         Ok(best)
     }
 
-    fn coverages(&self, options: &SearchOptions<'_>) -> Vec<f32> {
-        match options.coverage {
-            Some(c) => c.to_vec(),
-            None => vec![0.0; self.channel_count()],
+    /// The [`Query`] of an input under options (both checked by the caller).
+    fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> Query {
+        Query {
+            gammas: self.choice_weights(input, options.in_choice),
+            vigilance: match options.vigilance {
+                Some(v) => v.to_vec(),
+                None => self.params.channels().iter().map(|c| c.vigilance).collect(),
+            },
+            coverage: match options.coverage {
+                Some(c) => c.to_vec(),
+                None => vec![0.0; self.channel_count()],
+            },
+            input_norms: input
+                .iter()
+                .map(|x| x.map_or(0.0, |x| x.iter().sum()))
+                .collect(),
         }
     }
 
-    fn vigilances(&self, options: &SearchOptions<'_>) -> Vec<f32> {
-        match options.vigilance {
-            Some(v) => v.to_vec(),
-            None => self.params.channels().iter().map(|c| c.vigilance).collect(),
-        }
+    /// Every present channel on which `node` fails the vigilance or the coverage.
+    fn failed_channels(&self, node: usize, input: &Input<'_>, q: &Query) -> ChannelSet {
+        input
+            .iter()
+            .enumerate()
+            .filter(|(k, x)| {
+                x.is_some_and(|x| {
+                    let o = self.store.overlap(*k, node, x);
+                    !meets(o, q.input_norms[*k], q.vigilance[*k])
+                        || !meets(o, self.store.norm(*k, node), q.coverage[*k])
+                })
+            })
+            .map(|(k, _)| k)
+            .collect()
     }
 
     /// The resonance search of a learning presentation, without learning: nodes are tried in
@@ -703,20 +738,14 @@ impl FusionArt {
     ) -> Result<SearchResult, ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        let gammas = self.choice_weights(input, options.in_choice);
-        let mut vigilance = self.vigilances(options);
-        let coverage = self.coverages(options);
+        let mut q = self.query(input, options);
         let tracked = self.params.tracked_channel();
         let tracked_input = match options.match_tracking {
             MatchTracking::On => input[tracked],
             MatchTracking::Off => None,
         };
         let epsilon = self.params.match_tracking_epsilon();
-        let choices = self.all_choices(input, &gammas);
-        let input_norms: Vec<f32> = input
-            .iter()
-            .map(|x| x.map_or(0.0, |x| x.iter().sum()))
-            .collect();
+        let choices = self.all_choices(input, &q.gammas);
         let mut result = SearchResult {
             resonance: None,
             perfect_mismatch: None,
@@ -729,41 +758,29 @@ impl FusionArt {
         let mut heap: Option<BinaryHeap<Candidate>> = None;
         let mut next = Some(Candidate(first_t, first));
         while let Some(Candidate(choice, node)) = next {
-            let failed: ChannelSet = input
-                .iter()
-                .enumerate()
-                .filter(|(k, x)| {
-                    x.is_some_and(|x| {
-                        let o = self.store.overlap(*k, node, x);
-                        !meets(o, input_norms[*k], vigilance[*k])
-                            || !meets(o, self.store.norm(*k, node), coverage[*k])
-                    })
-                })
-                .map(|(k, _)| k)
-                .collect();
+            let failed = self.failed_channels(node, input, &q);
             if failed.is_empty() {
                 result.resonance = Some(Winner { node, choice });
                 return Ok(result);
             }
+            let mut perfect = false;
             if let Some(x) = tracked_input {
-                let m = match_value(self.store.overlap(tracked, node, x), input_norms[tracked]);
-                if m >= 1.0 {
-                    result.perfect_mismatch = Some(PerfectMismatch { node, failed });
-                    result.resets.push(ResetEvent {
-                        node,
-                        failed,
-                        vigilance: vigilance[tracked],
-                    });
-                    return Ok(result);
+                let m = match_value(self.store.overlap(tracked, node, x), q.input_norms[tracked]);
+                perfect = m >= 1.0;
+                if !perfect {
+                    q.vigilance[tracked] = q.vigilance[tracked].max(m + epsilon);
                 }
-                vigilance[tracked] = vigilance[tracked].max(m + epsilon);
             }
             result.resets.push(ResetEvent {
                 node,
                 failed,
-                vigilance: vigilance[tracked],
+                vigilance: q.vigilance[tracked],
             });
-            if vigilance[tracked] > 1.0 {
+            if perfect {
+                result.perfect_mismatch = Some(PerfectMismatch { node, failed });
+                return Ok(result);
+            }
+            if q.vigilance[tracked] > 1.0 {
                 return Ok(result);
             }
             let heap = heap.get_or_insert_with(|| {

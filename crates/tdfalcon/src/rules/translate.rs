@@ -329,6 +329,18 @@ fn category(attr: &Attribute, values: &[String], value: &str, part: Part) -> Res
     })
 }
 
+/// A number where a categorical attribute needs one of its values.
+fn number_for_category(attr: &Attribute, values: &[String], n: f32) -> Fault {
+    (
+        TranslateError::UnknownValue {
+            attribute: attr.name.clone(),
+            value: n.to_string(),
+            expected: values.to_vec(),
+        },
+        Part::Value(0),
+    )
+}
+
 fn unsupported(attr: &Attribute, message: String) -> Fault {
     (
         TranslateError::Unsupported {
@@ -414,16 +426,7 @@ pub(crate) fn check_condition<'s>(
         (Kind::Categorical(values), Test::Is(v) | Test::IsNot(v)) => {
             let i = match v {
                 Value::Category(c) => category(attr, values, c, Part::Value(0))?,
-                Value::Number(n) => {
-                    return Err((
-                        TranslateError::UnknownValue {
-                            attribute: name.clone(),
-                            value: n.to_string(),
-                            expected: values.clone(),
-                        },
-                        Part::Value(0),
-                    ));
-                }
+                Value::Number(n) => return Err(number_for_category(attr, values, *n)),
             };
             if matches!(condition.test, Test::Is(_)) {
                 Slot::Ones(vec![i])
@@ -485,14 +488,7 @@ pub(crate) fn check_consequent<'s>(
             Slot::Ones(vec![category(attr, values, c, Part::Value(0))?])
         }
         (Kind::Categorical(values), Value::Number(n)) => {
-            return Err((
-                TranslateError::UnknownValue {
-                    attribute: name.clone(),
-                    value: n.to_string(),
-                    expected: values.clone(),
-                },
-                Part::Value(0),
-            ));
+            return Err(number_for_category(attr, values, *n));
         }
     };
     Ok((attr, slot))

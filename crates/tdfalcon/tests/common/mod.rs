@@ -28,6 +28,10 @@ fn norm(w: &[f32]) -> f32 {
     acc
 }
 
+/// What [`Reference::search`] found: the resonating node, the perfect mismatch `(node, every
+/// failed channel)` and the tracked vigilance after each reset.
+pub type SearchTrace = (Option<usize>, Option<(usize, Vec<usize>)>, Vec<f32>);
+
 impl Reference {
     /// Choice value of node j; `gammas[k] == 0` leaves channel k out.
     pub fn choice(&self, j: usize, input: &[Option<Vec<f32>>], gammas: &[f32]) -> f32 {
@@ -120,7 +124,7 @@ impl Reference {
         tracked: usize,
         epsilon: f32,
         tracking: bool,
-    ) -> (Option<usize>, Option<(usize, Vec<usize>)>, Vec<f32>) {
+    ) -> SearchTrace {
         let mut order: Vec<(usize, f32)> = (0..self.nodes.len())
             .map(|j| (j, self.choice(j, input, gammas)))
             .collect();
