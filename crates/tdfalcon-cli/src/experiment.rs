@@ -314,6 +314,22 @@ impl ExperimentSpec {
     }
 }
 
+/// A CSV text: the header line, then one line per row (fields never hold commas or quotes:
+/// scheme names and numbers).
+fn csv(header: &str, rows: impl Iterator<Item = Vec<String>>) -> String {
+    let mut out = format!("{header}\n");
+    for row in rows {
+        out += &row.join(",");
+        out.push('\n');
+    }
+    out
+}
+
+/// A number with six decimals, or nothing (an empty CSV field).
+fn fixed6(x: Option<f64>) -> String {
+    x.map(|v| format!("{v:.6}")).unwrap_or_default()
+}
+
 /// Two-sided 95 % Student t quantile for `df` degrees of freedom.
 pub fn t_quantile_95(df: usize) -> f64 {
     const TABLE: [f64; 30] = [
@@ -416,48 +432,37 @@ impl ExperimentResult {
     /// `curves.csv`: `scheme,run,trial,success_rate,normalized_step,nodes` (an empty
     /// normalized step when the window had no success).
     pub fn curves_csv(&self) -> String {
-        let mut out = String::from("scheme,run,trial,success_rate,normalized_step,nodes\n");
-        for r in &self.runs {
-            for c in &r.checkpoints {
-                let step = c
-                    .normalized_step
-                    .map(|s| format!("{s:.6}"))
-                    .unwrap_or_default();
-                out += &format!(
-                    "{},{},{},{:.6},{},{}\n",
-                    r.scheme.name(),
-                    r.run + 1,
-                    c.trial,
-                    c.success_rate,
-                    step,
-                    c.nodes
-                );
-            }
-        }
-        out
+        let rows = self.runs.iter().flat_map(|r| {
+            r.checkpoints.iter().map(move |c| {
+                vec![
+                    r.scheme.name().to_string(),
+                    (r.run + 1).to_string(),
+                    c.trial.to_string(),
+                    format!("{:.6}", c.success_rate),
+                    fixed6(c.normalized_step),
+                    c.nodes.to_string(),
+                ]
+            })
+        });
+        csv("scheme,run,trial,success_rate,normalized_step,nodes", rows)
     }
 
     /// `summary.csv`: `scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean`.
     pub fn summary_csv(&self) -> String {
-        let mut out = String::from(
-            "scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean\n",
-        );
-        for row in self.summary() {
-            let step = row
-                .normalized_step_mean
-                .map(|s| format!("{s:.6}"))
-                .unwrap_or_default();
-            out += &format!(
-                "{},{},{:.6},{:.6},{},{:.3}\n",
-                row.scheme.name(),
-                row.trial,
-                row.success_mean,
-                row.success_ci95,
-                step,
-                row.nodes_mean
-            );
-        }
-        out
+        let rows = self.summary().into_iter().map(|row| {
+            vec![
+                row.scheme.name().to_string(),
+                row.trial.to_string(),
+                format!("{:.6}", row.success_mean),
+                format!("{:.6}", row.success_ci95),
+                fixed6(row.normalized_step_mean),
+                format!("{:.3}", row.nodes_mean),
+            ]
+        });
+        csv(
+            "scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean",
+            rows,
+        )
     }
 
     /// Final success rate of every run of `scheme`, in run order.

@@ -189,9 +189,16 @@ fn bad_agent_parameters() {
     ));
     let mut p = TdFalconParams::paper();
     p.reward.gamma = 0.5;
+    // Channel parameters are part of TdFalconParams::check (for any width).
+    assert!(matches!(
+        p.check(),
+        Err(AgentParamError::Channel(ParamError::GammaSum { .. }))
+    ));
     assert!(matches!(
         TdFalcon::new(p, 4, 3, 0),
-        Err(AgentError::Params(ParamError::GammaSum { .. }))
+        Err(AgentError::AgentParams(AgentParamError::Channel(
+            ParamError::GammaSum { .. }
+        )))
     ));
     assert!(matches!(
         TdFalcon::new(TdFalconParams::paper(), 0, 3, 0),

@@ -161,11 +161,21 @@ pub struct LearnReport {
 }
 
 /// A TD-FALCON agent. It owns its random generator (PCG-64 MCG, seeded), so the same seed
-/// and the same transitions give the same network. Deserializing one checks that it holds
-/// together (as loading an agent file does).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+/// and the same transitions give the same network. It (de)serializes as its
+/// [`TdFalconData`]; deserializing checks that the agent holds together (as loading an agent
+/// file does).
+#[derive(Debug, Clone, Deserialize)]
 #[serde(try_from = "TdFalconData")]
 pub struct TdFalcon {
+    state: TdFalconData,
+    /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
+    one_hot: Vec<f32>,
+}
+
+/// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
+/// agent file loader checks it, `TryFrom<TdFalconData> for TdFalcon`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TdFalconData {
     params: ValidTdFalconParams,
     network: FusionArt,
     rng: Pcg64Mcg,
@@ -176,23 +186,12 @@ pub struct TdFalcon {
     /// The rules inserted so far and their nodes (for the refinement report).
     #[serde(default)]
     rule_base: RuleBase,
-    /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
-    #[serde(skip)]
-    one_hot: Vec<f32>,
 }
 
-/// The serialized form of a [`TdFalcon`], read before it is checked (the agent file loader
-/// checks it, `TryFrom<TdFalconData> for TdFalcon`).
-#[derive(Debug, Clone, Deserialize)]
-pub struct TdFalconData {
-    params: ValidTdFalconParams,
-    network: FusionArt,
-    rng: Pcg64Mcg,
-    epsilon: f32,
-    trials: u64,
-    selections: Vec<u64>,
-    #[serde(default)]
-    rule_base: RuleBase,
+impl Serialize for TdFalcon {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.state.serialize(serializer)
+    }
 }
 
 impl TdFalcon {
@@ -227,104 +226,99 @@ impl TdFalcon {
     }
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
-    pub(super) fn from_data(data: TdFalconData) -> Self {
+    pub(super) fn from_data(state: TdFalconData) -> Self {
         Self {
-            params: data.params,
-            network: data.network,
-            rng: data.rng,
-            epsilon: data.epsilon,
-            trials: data.trials,
-            selections: data.selections,
-            rule_base: data.rule_base,
+            state,
             one_hot: Vec::new(),
         }
     }
 
     /// The parameters.
     pub fn params(&self) -> &TdFalconParams {
-        &self.params
+        &self.state.params
     }
 
     /// The network.
     pub fn network(&self) -> &FusionArt {
-        &self.network
+        &self.state.network
     }
 
     /// The network, to insert rules into it.
     pub fn network_mut(&mut self) -> &mut FusionArt {
-        &mut self.network
+        &mut self.state.network
     }
 
     /// The rules inserted so far ([`TdFalcon::insert_rules`]) and the nodes holding them.
     pub fn rule_base(&self) -> &RuleBase {
-        &self.rule_base
+        &self.state.rule_base
     }
 
     /// The record of inserted rules, to change it (e.g. to clear it).
     pub fn rule_base_mut(&mut self) -> &mut RuleBase {
-        &mut self.rule_base
+        &mut self.state.rule_base
     }
 
     /// Width of the state channel.
     pub fn state_width(&self) -> usize {
-        self.network.params().channels()[STATE].width
+        self.state.network.params().channels()[STATE].width
     }
 
     /// Number of actions.
     pub fn action_count(&self) -> usize {
-        self.network.params().channels()[ACTION].width
+        self.state.network.params().channels()[ACTION].width
     }
 
     /// Committed nodes.
     pub fn node_count(&self) -> usize {
-        self.network.node_count()
+        self.state.network.node_count()
     }
 
     /// The current exploration rate.
     pub fn epsilon(&self) -> f32 {
-        self.epsilon
+        self.state.epsilon
     }
 
     /// Set the exploration rate (clamped to [0, 1]).
     pub fn set_epsilon(&mut self, epsilon: f32) {
-        self.epsilon = epsilon.clamp(0.0, 1.0);
+        self.state.epsilon = epsilon.clamp(0.0, 1.0);
     }
 
     /// Trials finished so far.
     pub fn trials(&self) -> u64 {
-        self.trials
+        self.state.trials
     }
 
     /// How many exploiting selections node `node` decided.
     pub fn selection_count(&self, node: usize) -> u64 {
-        self.selections.get(node).copied().unwrap_or(0)
+        self.state.selections.get(node).copied().unwrap_or(0)
     }
 
     /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.
     pub fn end_trial(&mut self) {
-        self.trials += 1;
-        if self.params.epsilon_decay_unit == DecayUnit::Trial {
+        self.state.trials += 1;
+        if self.state.params.epsilon_decay_unit == DecayUnit::Trial {
             self.decay_epsilon();
         }
     }
 
     /// End a learning step; ε decreases when it decays per step.
     pub fn end_step(&mut self) {
-        if self.params.epsilon_decay_unit == DecayUnit::Step {
+        if self.state.params.epsilon_decay_unit == DecayUnit::Step {
             self.decay_epsilon();
         }
     }
 
     /// Decrease ε by its decay, never below its floor.
     pub fn decay_epsilon(&mut self) {
-        self.epsilon = (self.epsilon - self.params.epsilon_decay).max(self.params.epsilon_floor);
+        self.state.epsilon = (self.state.epsilon - self.state.params.epsilon_decay)
+            .max(self.state.params.epsilon_floor);
     }
 
     /// The Q value stored in a node's reward weights (the agent's [`QReadout`](crate::channels::QReadout)).
     pub fn node_q(&self, node: usize) -> Result<f32, AgentError> {
-        let w1 = self.network.weight(node, REWARD, 0)?;
-        let w2 = self.network.weight(node, REWARD, 1)?;
-        Ok(self.params.q_readout.q(w1, w2))
+        let w1 = self.state.network.weight(node, REWARD, 0)?;
+        let w2 = self.state.network.weight(node, REWARD, 1)?;
+        Ok(self.state.params.q_readout.q(w1, w2))
     }
 
     fn check_mask(&self, mask: &[bool]) -> Result<(), AgentError> {
@@ -362,11 +356,12 @@ impl TdFalcon {
             ..SearchOptions::default()
         };
         match self
+            .state
             .network
             .best_match(&[Some(state), Some(&a), None], &options)?
         {
             Some(w) => self.node_q(w.node),
-            None => Ok(self.params.initial_q),
+            None => Ok(self.state.params.initial_q),
         }
     }
 
@@ -375,14 +370,15 @@ impl TdFalcon {
     /// covering the state under `performance_coverage`).
     pub fn q_values(&self, state: &[f32]) -> Result<Vec<Option<(usize, f32)>>, AgentError> {
         let zero = [0.0; 3];
-        let coverage = [self.params.performance_coverage, 0.0, 0.0];
+        let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&zero),
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
         let winners =
-            self.network
+            self.state
+                .network
                 .evaluate_one_hot(&[Some(state), None, None], ACTION, &options)?;
         winners
             .into_iter()
@@ -401,21 +397,26 @@ impl TdFalcon {
     pub fn direct_access(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
         let ones = vec![1.0; self.action_count()];
         let reward = [1.0, 0.0];
-        let vigilance = self.params.performance_vigilance();
-        let coverage = [self.params.performance_coverage, 0.0, 0.0];
+        let vigilance = self.state.params.performance_vigilance();
+        let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
         let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
-        Ok(match self.params.selection {
+        Ok(match self.state.params.selection {
             Selection::DirectCodeAccessMatchTracking => self
+                .state
                 .network
                 .search(&input, &options)?
                 .resonance
                 .map(|w| w.node),
-            _ => self.network.best_match(&input, &options)?.map(|w| w.node),
+            _ => self
+                .state
+                .network
+                .best_match(&input, &options)?
+                .map(|w| w.node),
         })
     }
 
@@ -428,14 +429,14 @@ impl TdFalcon {
     ) -> Result<Option<GreedyAction>, AgentError> {
         self.check_mask(mask)?;
         let feasible = || mask.iter().enumerate().filter(|(_, m)| **m).map(|(a, _)| a);
-        match self.params.selection {
+        match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
                 let Some(node) = self.direct_access(state)? else {
                     return Ok(None);
                 };
                 // Read-out x ∧ w with x = (1,…,1) is w itself: the arg-max of the node's
                 // action weights among feasible actions, ties to the lowest index.
-                let weights = self.network.weights(node, ACTION)?;
+                let weights = self.state.network.weights(node, ACTION)?;
                 Ok(arg_max(feasible().map(|a| (a, weights[a])))
                     .map(|(action, _)| GreedyAction { action, node }))
             }
@@ -451,11 +452,11 @@ impl TdFalcon {
     /// answers.
     pub fn max_q(&self, state: &[f32], mask: &[bool]) -> Result<f32, AgentError> {
         self.check_mask(mask)?;
-        match self.params.selection {
+        match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
                 match self.direct_access(state)? {
                     Some(node) => self.node_q(node),
-                    None => Ok(self.params.initial_q),
+                    None => Ok(self.state.params.initial_q),
                 }
             }
             Selection::PerActionEvaluation => {
@@ -464,7 +465,7 @@ impl TdFalcon {
                     .iter()
                     .zip(mask)
                     .filter(|(_, m)| **m)
-                    .map(|(v, _)| v.map_or(self.params.initial_q, |(_, q)| q))
+                    .map(|(v, _)| v.map_or(self.state.params.initial_q, |(_, q)| q))
                     .fold(f32::NEG_INFINITY, f32::max))
             }
         }
@@ -472,7 +473,7 @@ impl TdFalcon {
 
     fn random_feasible(&mut self, mask: &[bool]) -> usize {
         let count = mask.iter().filter(|&&m| m).count();
-        let pick = self.rng.random_range(0..count);
+        let pick = self.state.rng.random_range(0..count);
         mask.iter()
             .enumerate()
             .filter(|(_, m)| **m)
@@ -484,14 +485,14 @@ impl TdFalcon {
     /// generator and counts the deciding node's selection (for the refinement report).
     pub fn act(&mut self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
-        self.network.check_channel(STATE, state)?;
-        let explore_probability = match self.params.exploration {
-            Exploration::Epsilon => self.epsilon,
+        self.state.network.check_channel(STATE, state)?;
+        let explore_probability = match self.state.params.exploration {
+            Exploration::Epsilon => self.state.epsilon,
             Exploration::EpsilonOverActions => {
-                self.epsilon * (1.0 - 1.0 / self.action_count() as f32)
+                self.state.epsilon * (1.0 - 1.0 / self.action_count() as f32)
             }
         };
-        let u: f32 = self.rng.random();
+        let u: f32 = self.state.rng.random();
         if u < explore_probability {
             let action = self.random_feasible(mask);
             return Ok(Decision {
@@ -501,10 +502,10 @@ impl TdFalcon {
         }
         match self.greedy_action(state, mask)? {
             Some(GreedyAction { action, node }) => {
-                if self.selections.len() <= node {
-                    self.selections.resize(node + 1, 0);
+                if self.state.selections.len() <= node {
+                    self.state.selections.resize(node + 1, 0);
                 }
-                self.selections[node] += 1;
+                self.state.selections[node] += 1;
                 Ok(Decision {
                     action,
                     choice: Choice::Exploited { node },
@@ -524,7 +525,7 @@ impl TdFalcon {
     /// network alone.
     pub fn act_greedy(&self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
-        self.network.check_channel(STATE, state)?;
+        self.state.network.check_channel(STATE, state)?;
         Ok(match self.greedy_action(state, mask)? {
             Some(GreedyAction { action, node }) => Decision {
                 action,
@@ -543,10 +544,10 @@ impl TdFalcon {
         if !(0.0..=1.0).contains(&t.reward) {
             return Err(AgentError::Reward(t.reward));
         }
-        self.network.check_channel(STATE, t.state)?;
-        self.network.check_channel(STATE, t.next_state)?;
+        self.state.network.check_channel(STATE, t.state)?;
+        self.state.network.check_channel(STATE, t.next_state)?;
         let q = self.q_value(t.state, t.action)?;
-        if t.terminated && self.params.terminal_update == TerminalUpdate::Direct {
+        if t.terminated && self.state.params.terminal_update == TerminalUpdate::Direct {
             return Ok(TdTarget {
                 q_old: q,
                 q_new: t.reward,
@@ -556,7 +557,7 @@ impl TdFalcon {
         let next = if t.terminated {
             0.0
         } else {
-            match self.params.algorithm {
+            match self.state.params.algorithm {
                 TdAlgorithm::QLearning => self.max_q(t.next_state, t.next_mask)?,
                 // After a time limit no next action is taken: bootstrap from the greedy value.
                 TdAlgorithm::Sarsa => match t.next_action {
@@ -565,9 +566,9 @@ impl TdFalcon {
                 },
             }
         };
-        let td = t.reward + self.params.discount * next - q;
-        let alpha = self.params.learning_rate;
-        let q_new = match self.params.q_update {
+        let td = t.reward + self.state.params.discount * next - q;
+        let alpha = self.state.params.learning_rate;
+        let q_new = match self.state.params.q_update {
             QUpdate::Bounded => q + alpha * td * (1.0 - q),
             QUpdate::BoundedBothWays if td >= 0.0 => q + alpha * td * (1.0 - q),
             QUpdate::BoundedBothWays => q + alpha * td * q,
@@ -607,23 +608,23 @@ impl TdFalcon {
         q_new: f32,
         learner: usize,
     ) -> Result<(), AgentError> {
-        let credit = match self.params.credit_deciding_node {
+        let credit = match self.state.params.credit_deciding_node {
             Credit::Never => false,
             Credit::Terminal => t.terminated,
             Credit::Always => true,
         };
         if let (true, Some(node)) = (credit, t.decided_by)
             && node != learner
-            && node < self.network.node_count()
+            && node < self.state.network.node_count()
         {
             // Keep the template a point (w₁ + w₂ = 1): a fuzzy AND with R would widen the
             // reward box and the node would stop matching any reward. Under fuzzy-AND reward
             // learning a node's value only falls, so the credit only lowers it.
-            let q = match self.params.reward_learning {
+            let q = match self.state.params.reward_learning {
                 RewardLearning::FuzzyAnd => self.node_q(node)?.min(q_new),
                 RewardLearning::Overwrite => q_new,
             };
-            self.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
+            self.state.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
         }
         Ok(())
     }
@@ -649,12 +650,12 @@ impl TdFalcon {
 
     fn present(&mut self, state: &[f32], a: &[f32], r: &[f32; 2]) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
-        let in_choice = [true, true, self.params.reward_in_learning_choice];
+        let in_choice = [true, true, self.state.params.reward_in_learning_choice];
         let options = SearchOptions {
             in_choice: Some(&in_choice),
             ..SearchOptions::default()
         };
-        let search = self.network.search(&input, &options)?;
+        let search = self.state.network.search(&input, &options)?;
         let perfect_mismatch = search.perfect_mismatch;
         let learned = |node, committed, perfect_mismatch| Learned {
             node,
@@ -662,29 +663,31 @@ impl TdFalcon {
             perfect_mismatch,
         };
         if let Some(w) = search.resonance {
-            match self.params.reward_learning {
-                RewardLearning::FuzzyAnd => self.network.learn(w.node, &input)?,
+            match self.state.params.reward_learning {
+                RewardLearning::FuzzyAnd => self.state.network.learn(w.node, &input)?,
                 RewardLearning::Overwrite => {
-                    self.network.learn(w.node, &[Some(state), Some(a), None])?;
-                    self.network.overwrite(w.node, REWARD, r)?;
+                    self.state
+                        .network
+                        .learn(w.node, &[Some(state), Some(a), None])?;
+                    self.state.network.overwrite(w.node, REWARD, r)?;
                 }
             }
             return Ok(learned(w.node, false, perfect_mismatch));
         }
-        match (self.params.perfect_mismatch, perfect_mismatch) {
+        match (self.state.params.perfect_mismatch, perfect_mismatch) {
             // The reward channel alone failed (the state matches perfectly, the action too).
             (MismatchLearning::OverwriteReward, Some(pm)) if pm.failed.only() == Some(REWARD) => {
-                self.network.overwrite(pm.node, REWARD, r)?;
+                self.state.network.overwrite(pm.node, REWARD, r)?;
                 Ok(learned(pm.node, false, perfect_mismatch))
             }
             (MismatchLearning::OverwriteNode, Some(pm)) => {
-                self.network.overwrite(pm.node, STATE, state)?;
-                self.network.overwrite(pm.node, ACTION, a)?;
-                self.network.overwrite(pm.node, REWARD, r)?;
+                self.state.network.overwrite(pm.node, STATE, state)?;
+                self.state.network.overwrite(pm.node, ACTION, a)?;
+                self.state.network.overwrite(pm.node, REWARD, r)?;
                 Ok(learned(pm.node, false, perfect_mismatch))
             }
             _ => Ok(learned(
-                self.network.commit(&input)?,
+                self.state.network.commit(&input)?,
                 true,
                 perfect_mismatch,
             )),
