@@ -135,3 +135,25 @@ def test_copy_pickle_and_json_round_trip():
     clone = net.copy()
     clone.learn([np.full(4, 0.5), A], vigilance=[1.0, 1.0])
     assert clone.node_count == net.node_count + 1
+
+
+def test_learning_an_input_without_channels_is_an_error():
+    net = tdfalcon.FusionART(widths=[2, 2])
+    with pytest.raises(ValueError, match="leaves out every channel"):
+        net.learn([None, None])
+    assert net.node_count == 0
+
+
+def test_complement_code_and_fuzzy_art_without_match_tracking():
+    x = tdfalcon.complement_code([0.25, 1.0])
+    np.testing.assert_array_equal(x, np.array([0.25, 1.0, 0.75, 0.0], dtype=np.float32))
+    # a = (0.5, 0.5, 0.5, 0.5), b = (0.1, 0.1, 0.9, 0.9): |b ∧ a| / |b| = 1.2 / 2 = 0.6 < 0.9,
+    # so b gets a node of its own, and a comes back to node 0 (match 1), either way.
+    # (scripts/fuzzy_art_vs_artlib.py compares match_tracking=False with AdaptiveResonanceLib.)
+    a = tdfalcon.complement_code([0.5, 0.5])
+    b = tdfalcon.complement_code([0.1, 0.1])
+    for tracking in (True, False):
+        net = tdfalcon.FusionART(widths=[4], vigilance=[0.9])
+        assert net.learn([a], match_tracking=tracking) == 0
+        assert net.learn([b], match_tracking=tracking) == 1
+        assert net.learn([a], match_tracking=tracking) == 0
