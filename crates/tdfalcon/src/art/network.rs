@@ -14,8 +14,8 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    ALL_LANES, LANES, WeightStore, add_choice_term, any_lane, best_lane, meets, min,
-    require_coverage, require_match, scan,
+    ALL_LANES, BlockView, LANES, LaneMask, WeightStore, add_choice_term, any_lane, best_lane,
+    meets, min, require_coverage, require_match, scan,
 };
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
@@ -272,6 +272,25 @@ struct Query {
     vigilance: Vec<f32>,
     coverage: Vec<f32>,
     input_norms: Vec<f32>,
+}
+
+/// The lanes of a block whose nodes meet the vigilance and the coverage of every present
+/// channel.
+#[inline(always)]
+fn qualifying_lanes(
+    view: &BlockView<'_>,
+    input: &Input<'_>,
+    input_norms: &[f32],
+    vigilance: &[f32],
+    coverage: &[f32],
+) -> LaneMask {
+    let mut ok = ALL_LANES;
+    for k in (0..input.len()).filter(|&k| input[k].is_some()) {
+        let o = &view.overlaps[k];
+        require_match(&mut ok, o, input_norms[k], vigilance[k]);
+        require_coverage(&mut ok, o, view.norms(k), coverage[k]);
+    }
+    ok
 }
 
 /// Add the choice terms of `channels` (those with a non-zero weight) to `t`, in channel order.
@@ -573,12 +592,7 @@ impl FusionArt {
             |view| {
                 // Vigilance and coverage first: a block where no node qualifies needs no
                 // choice values (and their divisions) at all.
-                let mut ok = ALL_LANES;
-                for k in (0..channels.len()).filter(|&k| input[k].is_some()) {
-                    let o = &view.overlaps[k];
-                    require_match(&mut ok, o, input_norms[k], vigilance[k]);
-                    require_coverage(&mut ok, o, view.norms(k), coverage[k]);
-                }
+                let ok = qualifying_lanes(view, input, &input_norms, &vigilance, &coverage);
                 let first = view.block * LANES;
                 if !any_lane(&ok, n - first) {
                     return;
@@ -641,12 +655,7 @@ impl FusionArt {
             &rest,
             #[inline(always)]
             |view| {
-                let mut ok = ALL_LANES;
-                for k in (0..channels.len()).filter(|&k| rest[k].is_some()) {
-                    let o = &view.overlaps[k];
-                    require_match(&mut ok, o, input_norms[k], vigilance[k]);
-                    require_coverage(&mut ok, o, view.norms(k), coverage[k]);
-                }
+                let ok = qualifying_lanes(view, &rest, &input_norms, &vigilance, &coverage);
                 if !any_lane(&ok, n - view.block * LANES) {
                     return;
                 }
