@@ -1,5 +1,6 @@
 //! Conversions between Python objects and the Rust library's types: numpy arrays of values in
-//! [0, 1], action masks, and JSON-like data (for parameter overrides).
+//! [0, 1], action masks, and JSON-like data (for parameter overrides, which
+//! `tdfalcon::overrides` merges).
 //!
 //! **Arrays.** Any object `numpy.asarray` accepts is taken: float32 arrays are read as they
 //! are; every other real dtype (float64, float16, integers, bool) is converted to float64,
@@ -281,38 +282,6 @@ pub fn json_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, Py
             dict.into_any()
         }
     })
-}
-
-/// Merge `over` into `base`: objects key by key (recursively), anything else replaced. A key
-/// that `base` does not have is an error naming its path and the keys that exist, so a
-/// misspelt parameter never passes silently.
-pub fn merge(base: &mut Value, over: Value, path: &str) -> Result<(), String> {
-    match (base, over) {
-        (Value::Object(base), Value::Object(over)) => {
-            for (key, value) in over {
-                let here = if path.is_empty() {
-                    key.clone()
-                } else {
-                    format!("{path}.{key}")
-                };
-                match base.get_mut(&key) {
-                    Some(slot) => merge(slot, value, &here)?,
-                    None => {
-                        let known: Vec<&str> = base.keys().map(String::as_str).collect();
-                        return Err(format!(
-                            "unknown parameter `{here}` (expected one of {})",
-                            known.join(", ")
-                        ));
-                    }
-                }
-            }
-            Ok(())
-        }
-        (slot, over) => {
-            *slot = over;
-            Ok(())
-        }
-    }
 }
 
 /// Write every non-integer number of `value` with the shortest decimal that gives back the
