@@ -121,7 +121,35 @@ fn channel_params(
     widths: Option<Vec<usize>>,
     keyword: [(&str, Option<&Bound<'_, PyAny>>); 4],
 ) -> PyResult<Vec<ChannelParams>> {
-    let mut objects: Vec<Map<String, Value>> = match (channels, widths) {
+    let mut objects = channel_objects(channels, widths)?;
+    apply_keywords(&mut objects, keyword)?;
+    let count = objects.len();
+    let any_gamma = objects.iter().any(|o| o.contains_key("gamma"));
+    let share = if count == 0 { 0.0 } else { 1.0 / count as f32 };
+    objects
+        .into_iter()
+        .enumerate()
+        .map(|(k, mut object)| {
+            let width = object
+                .remove("width")
+                .ok_or_else(|| PyValueError::new_err(format!("channel {k}: `width` is missing")))?;
+            let width: usize = serde_json::from_value(width).map_err(|e| {
+                PyValueError::new_err(format!("channel {k}: parameter `width`: {e}"))
+            })?;
+            // The defaults are the Rust library's (ChannelParams::new), γ an equal share.
+            let base = ChannelParams::new(width).gamma(if any_gamma { 0.0 } else { share });
+            with_overrides(&base, Value::Object(object))
+                .map_err(|e| PyValueError::new_err(format!("channel {k}: {e}")))
+        })
+        .collect()
+}
+
+/// The channels as parameter objects: from `channels` (dicts or widths) or from `widths`.
+fn channel_objects(
+    channels: Option<&Bound<'_, PyAny>>,
+    widths: Option<Vec<usize>>,
+) -> PyResult<Vec<Map<String, Value>>> {
+    Ok(match (channels, widths) {
         (Some(_), Some(_)) => {
             return Err(PyValueError::new_err(
                 "give the channels either as `channels` (a list of dicts) or as `widths` (with \
@@ -168,7 +196,15 @@ fn channel_params(
             }
             out
         }
-    };
+    })
+}
+
+/// Put the keyword parameters (a scalar for every channel, or one value per channel) into the
+/// channel objects; a parameter given both ways is an error.
+fn apply_keywords(
+    objects: &mut [Map<String, Value>],
+    keyword: [(&str, Option<&Bound<'_, PyAny>>); 4],
+) -> PyResult<()> {
     let count = objects.len();
     for (name, value) in keyword {
         let Some(value) = value.filter(|v| !v.is_none()) else {
@@ -194,24 +230,7 @@ fn channel_params(
             }
         }
     }
-    let any_gamma = objects.iter().any(|o| o.contains_key("gamma"));
-    let share = if count == 0 { 0.0 } else { 1.0 / count as f32 };
-    objects
-        .into_iter()
-        .enumerate()
-        .map(|(k, mut object)| {
-            let width = object
-                .remove("width")
-                .ok_or_else(|| PyValueError::new_err(format!("channel {k}: `width` is missing")))?;
-            let width: usize = serde_json::from_value(width).map_err(|e| {
-                PyValueError::new_err(format!("channel {k}: parameter `width`: {e}"))
-            })?;
-            // The defaults are the Rust library's (ChannelParams::new), γ an equal share.
-            let base = ChannelParams::new(width).gamma(if any_gamma { 0.0 } else { share });
-            with_overrides(&base, Value::Object(object))
-                .map_err(|e| PyValueError::new_err(format!("channel {k}: {e}")))
-        })
-        .collect()
+    Ok(())
 }
 
 fn options_of<'a>(
