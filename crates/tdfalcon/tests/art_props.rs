@@ -207,4 +207,52 @@ proptest! {
             }
         }
     }
+
+    /// The untraced search (rule insertion's) finds what the traced one finds, at the
+    /// tracked channel's vigilance 1 (its fast path, one scan) and below (the plain search),
+    /// with channels left out of the input and of the choice.
+    #[test]
+    fn untraced_search_finds_what_the_search_finds(
+        case in case(40),
+        tracked_at_one in any::<bool>(),
+        absent in proptest::collection::vec(any::<bool>(), 3),
+        in_choice in proptest::collection::vec(any::<bool>(), 3),
+    ) {
+        let mut net = case.network();
+        let mut vigilance = case.vigilance.clone();
+        if tracked_at_one {
+            vigilance[0] = 1.0;
+        }
+        let in_choice = &in_choice[..case.widths.len()];
+        for x in &case.inputs {
+            let mut input = as_input(x);
+            for (k, a) in absent.iter().enumerate().skip(1).take(input.len() - 1) {
+                if *a {
+                    input[k] = None;
+                }
+            }
+            for choice in [None, Some(in_choice)] {
+                let opts = SearchOptions {
+                    vigilance: Some(&vigilance),
+                    in_choice: choice,
+                    ..SearchOptions::default()
+                };
+                let traced = net.search(&input, &opts).unwrap();
+                let untraced = net.search_untraced(&input, &opts).unwrap();
+                prop_assert!(untraced.resets.is_empty());
+                prop_assert_eq!(
+                    untraced.resonance.map(|w| (w.node, w.choice.to_bits())),
+                    traced.resonance.map(|w| (w.node, w.choice.to_bits()))
+                );
+                prop_assert_eq!(untraced.perfect_mismatch, traced.perfect_mismatch);
+            }
+            // Learning through either leaves the same network.
+            let opts = SearchOptions { vigilance: Some(&vigilance), ..SearchOptions::default() };
+            let mut other = net.clone();
+            let a = net.present(&input, &opts).unwrap();
+            let b = other.present_untraced(&input, &opts).unwrap();
+            prop_assert_eq!((a.node, a.committed), (b.node, b.committed));
+            prop_assert_eq!(all_weights(&net), all_weights(&other));
+        }
+    }
 }

@@ -6,7 +6,6 @@
 //! [`FusionArt::search`], ...); only [`FusionArt::learn`], [`FusionArt::commit`],
 //! [`FusionArt::overwrite`] and [`FusionArt::present`] change the network.
 
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use serde::{Deserialize, Serialize};
@@ -175,20 +174,55 @@ fn match_value(overlap: f32, input_norm: f32) -> f32 {
     }
 }
 
-/// Heap entry: larger choice first, then lower index.
-#[derive(PartialEq)]
-struct Candidate(f32, usize);
-impl Eq for Candidate {}
-impl Ord for Candidate {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0
-            .total_cmp(&other.0)
-            .then_with(|| other.1.cmp(&self.1))
+/// The choice values `T_j` of one block's lanes.
+#[inline(always)]
+fn block_choices(
+    channels: &[super::params::ChannelParams],
+    gammas: &[f32],
+    view: &super::store::BlockView<'_>,
+) -> [f32; LANES] {
+    let mut t = [0.0f32; LANES];
+    for (k, c) in channels.iter().enumerate() {
+        if gammas[k] == 0.0 {
+            continue;
+        }
+        let norms = view.norms(k);
+        let o = &view.overlaps[k];
+        for l in 0..LANES {
+            t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
+        }
     }
+    t
 }
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+
+/// The search's first candidate: the largest choice, ties to the lowest index (as the fold in
+/// [`FusionArt::search`] picks it when no choice is NaN).
+fn first_candidate(choices: &[f32]) -> Option<(usize, f32)> {
+    choices
+        .iter()
+        .enumerate()
+        .fold(None::<(usize, f32)>, |best, (j, &t)| match best {
+            Some((_, bt)) if bt >= t => best,
+            _ => Some((j, t)),
+        })
+}
+
+/// Heap entry: larger choice first (by `f32::total_cmp`), then lower index, packed into one
+/// integer so that building the heap of every node, once per search after a reset, costs
+/// integer comparisons only (it dominated rule insertion at vigilance 1).
+#[derive(PartialEq, Eq, PartialOrd, Ord)]
+struct Candidate(u128);
+
+impl Candidate {
+    fn new(choice: f32, node: usize) -> Self {
+        // The order of `f32::total_cmp`, as an unsigned integer.
+        let bits = choice.to_bits() as i32;
+        let ordered = (bits ^ ((((bits >> 31) as u32) >> 1) as i32)) as u32 ^ 0x8000_0000;
+        Self((u128::from(ordered) << 64) | u128::from(u64::MAX - node as u64))
+    }
+
+    fn node(&self) -> usize {
+        (u64::MAX - self.0 as u64) as usize
     }
 }
 
@@ -380,20 +414,7 @@ impl FusionArt {
             &self.store,
             input,
             #[inline(always)]
-            |view| {
-                let mut t = [0.0f32; LANES];
-                for (k, c) in channels.iter().enumerate() {
-                    if gammas[k] == 0.0 {
-                        continue;
-                    }
-                    let norms = view.norms(k);
-                    let o = &view.overlaps[k];
-                    for l in 0..LANES {
-                        t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
-                    }
-                }
-                out.extend_from_slice(&t);
-            },
+            |view| out.extend_from_slice(&block_choices(channels, gammas, view)),
         );
         out.truncate(n);
         out
@@ -626,34 +647,15 @@ impl FusionArt {
             resets: Vec::new(),
         };
         // The first candidate usually resonates, so build the heap only after a reset.
-        let first =
-            choices
-                .iter()
-                .enumerate()
-                .fold(None::<(usize, f32)>, |best, (j, &t)| match best {
-                    Some((_, bt)) if bt >= t => best,
-                    _ => Some((j, t)),
-                });
+        let first = first_candidate(&choices);
         let Some((first, first_t)) = first else {
             return Ok(result);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
-        let mut next = Some(Candidate(first_t, first));
-        while let Some(Candidate(choice, node)) = next {
+        let mut next = Some((first_t, first));
+        while let Some((choice, node)) = next {
             let matches = self.matches_of(node, input);
-            let failed = input
-                .iter()
-                .enumerate()
-                .find(|(k, x)| {
-                    x.is_some_and(|x| {
-                        !meets(
-                            self.store.overlap(*k, node, x),
-                            input_norms[*k],
-                            vigilance[*k],
-                        )
-                    })
-                })
-                .map(|(k, _)| k);
+            let failed = self.failed_channel(node, input, &input_norms, &vigilance);
             let Some(channel) = failed else {
                 result.resonance = Some(Winner { node, choice });
                 return Ok(result);
@@ -682,10 +684,147 @@ impl FusionArt {
                     .iter()
                     .enumerate()
                     .filter(|&(j, _)| j != first)
-                    .map(|(j, &t)| Candidate(t, j))
+                    .map(|(j, &t)| Candidate::new(t, j))
                     .collect()
             });
-            next = heap.pop();
+            next = heap.pop().map(|c| {
+                let node = c.node();
+                (choices[node], node)
+            });
+        }
+        Ok(result)
+    }
+
+    /// The first channel (in channel order) whose vigilance `node` fails, if any.
+    fn failed_channel(
+        &self,
+        node: usize,
+        input: &Input<'_>,
+        input_norms: &[f32],
+        vigilance: &[f32],
+    ) -> Option<usize> {
+        input
+            .iter()
+            .enumerate()
+            .find(|(k, x)| {
+                x.is_some_and(|x| {
+                    !meets(
+                        self.store.overlap(*k, node, x),
+                        input_norms[*k],
+                        vigilance[*k],
+                    )
+                })
+            })
+            .map(|(k, _)| k)
+    }
+
+    /// [`FusionArt::search`] without the trace: the same resonance and perfect mismatch, with
+    /// `resets` left empty.
+    ///
+    /// When the tracked channel's vigilance starts at 1 (rule insertion), match tracking can
+    /// only raise it above 1, which ends the search; so whether a node ends the search (it
+    /// resonates, is a perfect mismatch, or lifts the vigilance above 1) depends on that node
+    /// alone, and one vectorised scan finds the first such node in the search's order. Walking
+    /// the nodes one by one instead made inserting n rules cost O(n² log n). Other vigilances
+    /// go through [`FusionArt::search`].
+    pub fn search_untraced(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+    ) -> Result<SearchResult, ArtError> {
+        self.check_input(input)?;
+        self.check_options(options)?;
+        let vigilance = self.vigilances(options);
+        let tracked = self.params.tracked_channel();
+        if vigilance[tracked] < 1.0 {
+            let mut result = self.search(input, options)?;
+            result.resets.clear();
+            return Ok(result);
+        }
+        let epsilon = self.params.match_tracking_epsilon();
+        let gammas = self.choice_weights(input, options.in_choice);
+        let input_norms: Vec<f32> = input
+            .iter()
+            .map(|x| x.map_or(0.0, |x| x.iter().sum()))
+            .collect();
+        let n = self.node_count();
+        let channels = self.params.channels();
+        let mut choices = Vec::with_capacity(n.div_ceil(LANES) * LANES);
+        let mut ends = Vec::with_capacity(n.div_ceil(LANES) * LANES);
+        let mut top = [f32::NEG_INFINITY; LANES];
+        let mut nan = false;
+        scan(
+            &self.store,
+            input,
+            #[inline(always)]
+            |view| {
+                let t = block_choices(channels, &gammas, view);
+                let mut ok = ALL_LANES;
+                for (k, x) in input.iter().enumerate() {
+                    if x.is_some() {
+                        require_match(&mut ok, &view.overlaps[k], input_norms[k], vigilance[k]);
+                    }
+                }
+                for l in 0..LANES {
+                    let m_tracked = match input[tracked] {
+                        Some(_) => match_value(view.overlaps[tracked][l], input_norms[tracked]),
+                        None => 1.0,
+                    };
+                    ends.push(
+                        ok[l] != 0
+                            || m_tracked >= 1.0
+                            || vigilance[tracked].max(m_tracked + epsilon) > 1.0,
+                    );
+                }
+                // Lanes past the last node hold choice 0, below or equal to every real one.
+                for l in 0..LANES {
+                    nan |= t[l].is_nan();
+                    top[l] = if t[l] > top[l] { t[l] } else { top[l] };
+                }
+                choices.extend_from_slice(&t);
+            },
+        );
+        choices.truncate(n);
+        ends.truncate(n);
+        let result = SearchResult {
+            resonance: None,
+            perfect_mismatch: None,
+            resets: Vec::new(),
+        };
+        // The search's order: its first candidate, then the heap's order.
+        let top = top.iter().fold(f32::NEG_INFINITY, |m, &v| m.max(v));
+        let first = if nan {
+            None
+        } else {
+            choices.iter().position(|&t| t == top)
+        }
+        .or_else(|| first_candidate(&choices).map(|(j, _)| j));
+        let Some(first) = first else {
+            return Ok(result);
+        };
+        let mut result = result;
+        let end = if ends[first] {
+            Some(first)
+        } else {
+            (0..n)
+                .filter(|&j| j != first && ends[j])
+                .max_by_key(|&j| Candidate::new(choices[j], j))
+        };
+        let Some(node) = end else {
+            return Ok(result);
+        };
+        match self.failed_channel(node, input, &input_norms, &vigilance) {
+            None => {
+                result.resonance = Some(Winner {
+                    node,
+                    choice: choices[node],
+                })
+            }
+            Some(channel) => {
+                if self.matches_of(node, input)[tracked].unwrap_or(1.0) >= 1.0 {
+                    result.perfect_mismatch = Some(PerfectMismatch { node, channel });
+                }
+            }
         }
         Ok(result)
     }
@@ -744,15 +883,22 @@ impl FusionArt {
         Ok(())
     }
 
-    /// A whole learning presentation, read literally: search; learn in the resonating node, or
-    /// commit a new one when nothing resonates (also after a perfect mismatch, which is
-    /// reported so callers can react).
-    pub fn present(
+    /// [`FusionArt::present`] through [`FusionArt::search_untraced`]: the same learning, no
+    /// reset trace (fast at vigilance 1, as rule insertion presents).
+    pub fn present_untraced(
         &mut self,
         input: &Input<'_>,
         options: &SearchOptions<'_>,
     ) -> Result<Presentation, ArtError> {
-        let search = self.search(input, options)?;
+        let search = self.search_untraced(input, options)?;
+        self.learn_or_commit(input, search)
+    }
+
+    fn learn_or_commit(
+        &mut self,
+        input: &Input<'_>,
+        search: SearchResult,
+    ) -> Result<Presentation, ArtError> {
         let (node, committed) = match search.resonance {
             Some(w) => {
                 self.learn(w.node, input)?;
@@ -765,6 +911,18 @@ impl FusionArt {
             committed,
             search,
         })
+    }
+
+    /// A whole learning presentation, read literally: search; learn in the resonating node, or
+    /// commit a new one when nothing resonates (also after a perfect mismatch, which is
+    /// reported so callers can react).
+    pub fn present(
+        &mut self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+    ) -> Result<Presentation, ArtError> {
+        let search = self.search(input, options)?;
+        self.learn_or_commit(input, search)
     }
 }
 

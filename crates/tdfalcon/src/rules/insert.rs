@@ -32,6 +32,7 @@ use thiserror::Error;
 use crate::agent::{ACTION, REWARD, STATE, TdFalcon};
 use crate::art::{ArtError, FusionArt, SearchOptions};
 
+use super::insert_index::{EntryIndex, Key, NodeIndex};
 use super::rule::{Rule, RuleRef};
 use super::schema::Schema;
 use super::translate::{
@@ -195,27 +196,24 @@ fn rule_vigilance() -> SearchOptions<'static> {
 }
 
 /// The earlier knowledge a translated rule contradicts: (node, index of the earlier entry).
+/// The first such entry in order of insertion, else the lowest-numbered such node.
 fn find_contradiction(
     network: &FusionArt,
     entries: &[InsertedRule],
+    entry_index: &EntryIndex,
+    node_index: &NodeIndex,
     t: &TranslatedRule,
 ) -> Result<Option<(usize, Option<usize>)>, ArtError> {
-    let same = |e: &InsertedRule| {
-        e.superseded_by.is_none()
-            && e.translated.state == t.state
-            && e.translated.action == t.action
-    };
-    if let Some(i) = entries
-        .iter()
-        .position(|e| same(e) && e.translated.reward != t.reward)
-    {
+    let key = Key::of_rule(t);
+    if let Some(&i) = entry_index.get(&key).iter().find(|&&i| {
+        entries
+            .get(i)
+            .is_some_and(|e| e.superseded_by.is_none() && e.translated.reward != t.reward)
+    }) {
         return Ok(entries.get(i).map(|e| (e.node, Some(i))));
     }
-    for j in 0..network.node_count() {
-        if network.weights(j, STATE)? == t.state
-            && network.weights(j, ACTION)? == t.action
-            && network.weights(j, REWARD)? != t.reward
-        {
+    for j in node_index.get(&key) {
+        if network.weights(j, REWARD)? != t.reward {
             return Ok(Some((j, None)));
         }
     }
@@ -279,8 +277,11 @@ impl RuleBase {
         let mut refused = Vec::new();
         let mut superseded = Vec::new();
         let mut committed = 0;
+        let mut entry_index = EntryIndex::new(&entries);
+        let mut node_index = NodeIndex::new(&net)?;
         for (rule, t) in rules.iter().zip(translated) {
-            if let Some((node, earlier)) = find_contradiction(&net, &entries, &t)? {
+            let found = find_contradiction(&net, &entries, &entry_index, &node_index, &t)?;
+            if let Some((node, earlier)) = found {
                 let node_reward = net.weight(node, REWARD, 0)?;
                 let contradiction = Contradiction {
                     rule: rule.reference(),
@@ -296,12 +297,10 @@ impl RuleBase {
                     continue;
                 }
                 superseded.push(contradiction);
-                for e in entries.iter_mut().filter(|e| {
-                    e.superseded_by.is_none()
-                        && e.translated.state == t.state
-                        && e.translated.action == t.action
-                }) {
-                    e.superseded_by = Some(rule.reference());
+                for &i in entry_index.get(&Key::of_rule(&t)) {
+                    if let Some(e) = entries.get_mut(i).filter(|e| e.superseded_by.is_none()) {
+                        e.superseded_by = Some(rule.reference());
+                    }
                 }
                 if net.weights(node, STATE)? == t.state && net.weights(node, ACTION)? == t.action {
                     let old_reward = net.weights(node, REWARD)?;
@@ -313,10 +312,12 @@ impl RuleBase {
                             && e.superseded_by.is_none()
                             && e.translated.reward[..] == old_reward[..]
                     }) {
-                        let p = net.present(&e.translated.input(), &rule_vigilance())?;
+                        let p = net.present_untraced(&e.translated.input(), &rule_vigilance())?;
+                        node_index.refresh(&net, p.node)?;
                         committed += usize::from(p.committed);
                         e.node = p.node;
                     }
+                    entry_index.push(entries.len(), &t);
                     entries.push(InsertedRule {
                         rule: rule.clone(),
                         translated: t,
@@ -327,8 +328,10 @@ impl RuleBase {
                     continue;
                 }
             }
-            let p = net.present(&t.input(), &rule_vigilance())?;
+            let p = net.present_untraced(&t.input(), &rule_vigilance())?;
+            node_index.refresh(&net, p.node)?;
             committed += usize::from(p.committed);
+            entry_index.push(entries.len(), &t);
             entries.push(InsertedRule {
                 rule: rule.clone(),
                 translated: t,

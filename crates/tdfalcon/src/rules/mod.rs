@@ -24,6 +24,7 @@
 
 pub mod extract;
 pub mod insert;
+mod insert_index;
 pub mod parse;
 pub mod refine;
 pub mod rule;
