@@ -296,7 +296,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     };
     let want = |name: &str| wanted.iter().any(|w| w == name);
     if cfg!(debug_assertions) {
-        eprintln!(
+        say!(
             "warning: this is a debug build; timings are not representative (build with --release)"
         );
     }

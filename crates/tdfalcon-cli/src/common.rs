@@ -7,8 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use minefield::{Minefield, MinefieldConfig, Outcome};
-use tdfalcon::agent::{AgentFile, Mode, Preset, TdFalcon, TdFalconParams, run_episode};
-use tdfalcon::rules::{Contradictions, InsertOptions, Rule, parse_rules};
+use tdfalcon::agent::{
+    AgentFile, FileProblem, Mode, Preset, TdFalcon, TdFalconParams, run_episode,
+};
+use tdfalcon::rules::{
+    Contradictions, InsertOptions, Rule, RuleErrors, parse_rules_limited, rule_text,
+};
 use tdfalcon_cli::config::{Config, parse_preset};
 use tdfalcon_cli::experiment::{agent_seed, field_seed};
 
@@ -26,6 +30,20 @@ pub const META_RULES: &str = "rules";
 pub const META_COMMAND: &str = "command";
 /// Metadata key: how rules were translated and inserted (`InsertOptions`, compact JSON).
 pub const META_INSERT: &str = "insert_options";
+
+/// Write text to standard error, ignoring failures (a closed pipe, e.g. `2>&1 | head`):
+/// `eprint!` would panic there, and an error report has nowhere else to go.
+pub fn to_stderr(text: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
+}
+
+/// `eprintln!` through [`to_stderr`]: never panics.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::common::to_stderr(&(format!($($arg)*) + "\n"))
+    };
+}
 
 /// Write text to standard output; a closed pipe (e.g. `| head`) is not an error.
 pub fn print(text: &str) -> Result<()> {
@@ -52,13 +70,24 @@ pub fn read_rule_files(paths: &[PathBuf]) -> Result<Vec<Rule>> {
     let schema = minefield::schema();
     let mut rules = Vec::new();
     for path in paths {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read rule file {}", path.display()))?;
-        let parsed =
-            parse_rules(&schema, &path.display().to_string(), &text).map_err(|e| anyhow!("{e}"))?;
+        let parsed = parse_rule_file(&schema, path)?.map_err(|e| anyhow!("{e}"))?;
         rules.extend(parsed);
     }
     Ok(rules)
+}
+
+/// Read one rule file and parse it under the command line's limits: the outer error is a
+/// file that cannot be read, the inner one the file's problems (not UTF-8, over a limit, or
+/// errors in rules).
+pub fn parse_rule_file(
+    schema: &tdfalcon::rules::Schema,
+    path: &Path,
+) -> Result<std::result::Result<Vec<Rule>, RuleErrors>> {
+    let bytes =
+        std::fs::read(path).with_context(|| format!("cannot read rule file {}", path.display()))?;
+    let name = path.display().to_string();
+    Ok(rule_text(&name, &bytes)
+        .and_then(|text| parse_rules_limited(schema, &name, text, &crate::limits::parse_limits())))
 }
 
 /// Insertion options: the configuration's, with `--later-wins` applied.
@@ -98,7 +127,15 @@ pub struct LoadedAgent {
 
 /// Load an agent file and check that it fits the minefield.
 pub fn load_agent(path: &Path) -> Result<LoadedAgent> {
-    let file = AgentFile::load(path)?;
+    let file =
+        AgentFile::load_limited(path, crate::limits::get().max_agent_bytes).map_err(|e| match e
+            .problem
+        {
+            FileProblem::TooLarge { .. } => {
+                anyhow!("{e} (raise it with --max-agent-bytes BYTES)")
+            }
+            _ => e.into(),
+        })?;
     let agent = file.agent.clone();
     if agent.state_width() != minefield::STATE_WIDTH || agent.action_count() != 5 {
         bail!(
@@ -136,12 +173,22 @@ pub fn load_agent(path: &Path) -> Result<LoadedAgent> {
         }
     };
     let insert = match file.metadata.get(META_INSERT) {
-        Some(json) => serde_json::from_str(json).with_context(|| {
-            format!(
-                "agent file {}: bad `{META_INSERT}` metadata",
-                path.display()
-            )
-        })?,
+        Some(json) => {
+            let options: InsertOptions = serde_json::from_str(json).with_context(|| {
+                format!(
+                    "agent file {}: bad `{META_INSERT}` metadata",
+                    path.display()
+                )
+            })?;
+            let m = options.translation.not_equal_margin;
+            if !(0.0..=1.0).contains(&m) {
+                bail!(
+                    "agent file {}: bad `{META_INSERT}` metadata: translation.not_equal_margin = {m} must be in [0, 1]",
+                    path.display()
+                );
+            }
+            options
+        }
         None => file
             .metadata
             .get(META_PRESET)

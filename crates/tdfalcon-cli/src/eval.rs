@@ -49,6 +49,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
+    crate::limits::trials("--trials", args.trials)?;
     let loaded = load_agent(&args.agent)?;
     let mut agent = loaded.agent;
     let mut env = Minefield::new(loaded.minefield)?;

@@ -3,9 +3,11 @@
 //! Every subcommand is described in `docs/cli.md`. Every failure prints `error: ...` on
 //! standard error and exits with status 1 (2 for bad command-line arguments).
 
-mod bench;
+#[macro_use]
 mod common;
+mod bench;
 mod eval;
+mod limits;
 mod replay;
 mod rules_cmd;
 mod train;
@@ -28,6 +30,8 @@ use tdfalcon_cli::report::{ReportContext, write_all};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    #[command(flatten)]
+    limits: limits::Limits,
 }
 
 #[derive(Subcommand)]
@@ -70,9 +74,12 @@ struct ExperimentArgs {
     /// TOML file with any parameter (see docs/cli.md, "Configuration").
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Output folder.
+    /// Output folder (refused when it exists and is not empty, unless --force).
     #[arg(long, default_value = "results")]
     out: PathBuf,
+    /// Write into an existing, non-empty --out folder (replacing the files of a report).
+    #[arg(long)]
+    force: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -105,6 +112,21 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     if schemes.is_empty() {
         bail!("--schemes is empty");
     }
+    if let Some((i, s)) = schemes
+        .iter()
+        .enumerate()
+        .find(|(i, s)| schemes[..*i].contains(s))
+    {
+        bail!(
+            "scheme {} is given twice in the schemes ({}); give each once",
+            s.name(),
+            e.schemes[..=i].join(",")
+        );
+    }
+    limits::runs("--runs", e.runs)?;
+    limits::trials("--trials", e.trials)?;
+    limits::threads(args.threads)?;
+    prepare_out(&args.out, args.force)?;
     let spec = ExperimentSpec {
         agent: config.agent.clone(),
         insert: config.rules,
@@ -143,7 +165,7 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
             format!("{} {:.1} %", s.name(), mean * 100.0)
         })
         .collect();
-    eprintln!(
+    say!(
         "final success: {} ({:.1} s); wrote {}",
         table.join(", "),
         result.wall_time.as_secs_f64(),
@@ -152,8 +174,31 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
+/// Make sure the report can be written before the experiment runs: an existing folder with
+/// files in it is only written into with `--force`, and the folder must take new files.
+fn prepare_out(out: &std::path::Path, force: bool) -> Result<()> {
+    use anyhow::Context;
+    if let Ok(mut entries) = std::fs::read_dir(out)
+        && entries.next().is_some()
+        && !force
+    {
+        bail!(
+            "the output folder {} exists and is not empty; give --force to write the report into it (its report files are replaced), or another --out",
+            out.display()
+        );
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    for name in ["curves.csv", "summary.csv", "report.md"] {
+        let path = out.join(name);
+        tdfalcon::persist::check_writable(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    limits::set(cli.limits.clone());
     let result = match cli.command {
         Command::Experiment(args) => experiment(args),
         Command::Train(args) => train::run(args),
@@ -165,7 +210,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            say!("error: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -285,7 +285,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         Some(path) => {
             write_atomically(path, html(&replay)?.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;
-            eprintln!(
+            say!(
                 "wrote {} ({} frames, {} after {} steps)",
                 path.display(),
                 replay.frames.len(),

@@ -12,10 +12,12 @@ use tdfalcon::agent::TdFalcon;
 use tdfalcon::persist::write_atomically;
 use tdfalcon::rules::{
     ExtractOptions, Role, RuleError, Schema, TranslatedRule, Verdict, VerdictThresholds,
-    extract_network, parse_rules, render_refinement, render_rules,
+    extract_network, render_refinement, render_rules,
 };
 
-use crate::common::{insert, insert_options, load_agent, load_config, print, train};
+use crate::common::{
+    insert, insert_options, load_agent, load_config, parse_rule_file, print, train,
+};
 use crate::train::{TrainArgs, summary};
 
 /// The `rules` subcommands.
@@ -191,9 +193,7 @@ fn check(args: CheckArgs) -> Result<()> {
     let mut report = String::new();
     let mut per_file = Vec::new();
     for path in &args.files {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read rule file {}", path.display()))?;
-        match parse_rules(&schema, &path.display().to_string(), &text) {
+        match parse_rule_file(&schema, path)? {
             Ok(parsed) => {
                 per_file.push((path.display().to_string(), parsed.len()));
                 rules.extend(parsed);
@@ -211,7 +211,7 @@ fn check(args: CheckArgs) -> Result<()> {
         }
     }
     if error_count > 0 {
-        eprint!("{report}");
+        crate::common::to_stderr(&report);
         bail!(
             "{error_count} error{} in {}",
             if error_count == 1 { "" } else { "s" },
@@ -272,7 +272,7 @@ fn extract(args: ExtractArgs) -> Result<()> {
     let text = render_rules(&rules);
     let inexact = rules.iter().filter(|r| !r.exact).count();
     if inexact > 0 {
-        eprintln!(
+        say!(
             "warning: {inexact} of {} rules do not translate back to exactly their node's weights (marked `# inexact`); inserting them again gives other weights",
             rules.len()
         );
@@ -281,7 +281,7 @@ fn extract(args: ExtractArgs) -> Result<()> {
         Some(path) => {
             write_atomically(path, text.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;
-            eprintln!("wrote {} rules to {}", rules.len(), path.display());
+            say!("wrote {} rules to {}", rules.len(), path.display());
             Ok(())
         }
         None => print(&text),

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use crate::common::{
@@ -84,12 +84,18 @@ impl TrainArgs {
                 )
             }
         };
+        let trials = self.trials.unwrap_or(defaults.trials);
+        crate::limits::trials("--trials", trials)?;
+        if let Some(path) = &self.save {
+            tdfalcon::persist::check_writable(path)
+                .with_context(|| format!("cannot save to {}", path.display()))?;
+        }
         let spec = TrainSpec {
             params,
             minefield,
             rules,
             insert: insert_options(insert, self.later_wins),
-            trials: self.trials.unwrap_or(defaults.trials),
+            trials,
             seed: self.seed.unwrap_or(defaults.seed),
             window: self.window,
             progress: !self.quiet,

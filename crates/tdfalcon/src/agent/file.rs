@@ -172,6 +172,54 @@ pub enum FileProblem {
     /// The agent could not be encoded.
     #[error("cannot encode the agent: {0}")]
     Encode(String),
+    /// The file is larger than the reader accepts.
+    #[error("the file is larger than the limit of {limit} bytes")]
+    TooLarge {
+        /// The limit, in bytes.
+        limit: u64,
+    },
+}
+
+/// The largest agent file [`AgentFile::load`] reads: 256 MiB (a network of about two million
+/// minefield nodes in the binary form). [`AgentFile::load_limited`] takes another limit.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Read at most `limit` bytes of a file (a device such as `/dev/zero` or a pipe included).
+fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, FileProblem> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(FileProblem::Read)?;
+    let known = file.metadata().map_err(FileProblem::Read)?;
+    if known.is_file() && known.len() > limit {
+        return Err(FileProblem::TooLarge { limit });
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(FileProblem::Read)?;
+    if bytes.len() as u64 > limit {
+        return Err(FileProblem::TooLarge { limit });
+    }
+    Ok(bytes)
+}
+
+/// Deserialize the random generator's state, refusing states it cannot have: a PCG-64 MCG
+/// state is odd (it starts odd and is multiplied by an odd number), and an even one, 0 above
+/// all, would draw the same numbers for ever.
+pub(crate) fn deserialize_rng<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<rand_pcg::Pcg64Mcg, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct RngState {
+        state: u128,
+    }
+    let RngState { state } = RngState::deserialize(deserializer)?;
+    if state % 2 == 0 {
+        return Err(serde::de::Error::custom(format!(
+            "random generator state {state} is even; a PCG-64 MCG state is always odd"
+        )));
+    }
+    Ok(rand_pcg::Pcg64Mcg::new(state))
 }
 
 /// Loading or saving an agent file failed: the file and the problem.
@@ -304,11 +352,16 @@ impl AgentFile {
         save(path.as_ref(), &self.agent, &self.metadata, format)
     }
 
-    /// Load a file in either form and check it (see the [module docs](self)).
+    /// Load a file in either form and check it (see the [module docs](self)); a file over
+    /// [`DEFAULT_MAX_FILE_BYTES`] is refused.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, AgentFileError> {
+        Self::load_limited(path, DEFAULT_MAX_FILE_BYTES)
+    }
+
+    /// [`AgentFile::load`], refusing a file of more than `max_bytes` bytes (read no further).
+    pub fn load_limited(path: impl AsRef<Path>, max_bytes: u64) -> Result<Self, AgentFileError> {
         let path = path.as_ref();
-        let bytes =
-            std::fs::read(path).map_err(|e| AgentFileError::new(path, FileProblem::Read(e)))?;
+        let bytes = read_bounded(path, max_bytes).map_err(|p| AgentFileError::new(path, p))?;
         Self::from_bytes(&bytes).map_err(|p| AgentFileError::new(path, p))
     }
 }

@@ -371,6 +371,7 @@ impl TdFalconParams {
             ("epsilon_start", self.epsilon_start),
             ("epsilon_decay", self.epsilon_decay),
             ("epsilon_floor", self.epsilon_floor),
+            ("performance_coverage", self.performance_coverage),
         ];
         for (name, value) in unit {
             if !(0.0..=1.0).contains(&value) {

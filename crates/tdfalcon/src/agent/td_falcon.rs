@@ -120,9 +120,11 @@ pub struct LearnReport {
 /// A TD-FALCON agent. It owns its random generator (PCG-64 MCG, seeded), so the same seed
 /// and the same transitions give the same network.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TdFalcon {
     params: TdFalconParams,
     network: FusionArt,
+    #[serde(deserialize_with = "super::file::deserialize_rng")]
     rng: Pcg64Mcg,
     epsilon: f32,
     trials: u64,

@@ -926,6 +926,9 @@ impl FusionArt {
     }
 }
 
+/// The widest channel a saved network may have (2^24 elements).
+pub const MAX_SAVED_WIDTH: usize = 1 << 24;
+
 /// The serialized form: parameters and, per channel, the weights node after node.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -972,7 +975,15 @@ impl FusionArt {
             )));
         }
         for (k, (w, &width)) in data.weights.iter().zip(&widths).enumerate() {
-            if w.len() != data.nodes * width {
+            // A crafted width must not make later buffers (an all-ones vector of the
+            // channel, a block of LANES nodes) impossible to allocate, and `nodes × width`
+            // must not wrap around.
+            if width > MAX_SAVED_WIDTH {
+                return Err(ArtError::Data(format!(
+                    "channel {k}: width {width} is over the limit of {MAX_SAVED_WIDTH} elements"
+                )));
+            }
+            if data.nodes.checked_mul(width) != Some(w.len()) {
                 return Err(ArtError::Data(format!(
                     "channel {k}: {} weights for {} nodes of width {width}",
                     w.len(),

@@ -38,7 +38,10 @@ pub use insert::{
     Contradiction, Contradictions, InsertError, InsertOptions, InsertReport, InsertedRule,
     RuleBase, insert_rules,
 };
-pub use parse::{ReadRulesError, RuleError, RuleErrorKind, RuleErrors, parse_rules, read_rules};
+pub use parse::{
+    ParseLimits, ReadRulesError, RuleError, RuleErrorKind, RuleErrors, parse_rules,
+    parse_rules_limited, read_rules, rule_text,
+};
 pub use refine::{RefinementRow, Verdict, VerdictThresholds, render_refinement};
 pub use rule::{Condition, Consequent, Rule, RuleRef, Test, Value, is_valid_label};
 pub use schema::{AttrValue, Attribute, Kind, Role, Schema, SchemaBuilder, SchemaError};

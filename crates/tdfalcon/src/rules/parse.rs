@@ -29,7 +29,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use miette::{Diagnostic, NamedSource, SourceSpan};
+use miette::{Diagnostic, SourceSpan};
 use thiserror::Error;
 use winnow::ascii::{digit0, digit1};
 use winnow::combinator::{alt, opt};
@@ -198,6 +198,10 @@ pub enum RuleErrorKind {
     /// A test the attribute's kind does not allow (`<=` on a categorical attribute, numeric
     /// `!= 0.5`, strict `<`, ...).
     Unsupported,
+    /// A line or a file over a [`ParseLimits`] limit.
+    Limit,
+    /// Bytes that are not UTF-8.
+    Encoding,
 }
 
 impl RuleErrorKind {
@@ -214,6 +218,8 @@ impl RuleErrorKind {
             RuleErrorKind::MissingConsequent => "missing consequent",
             RuleErrorKind::DuplicateLabel => "label used before",
             RuleErrorKind::Unsupported => "not supported",
+            RuleErrorKind::Limit => "over a limit",
+            RuleErrorKind::Encoding => "not UTF-8",
         }
     }
 }
@@ -246,26 +252,126 @@ fn kind_of(error: &TranslateError) -> RuleErrorKind {
 ///     |                                              ^^^^^^
 /// ```
 ///
-/// It is also a [`miette::Diagnostic`] with the file as source code and the span labelled,
-/// for miette's renderers.
+/// A line longer than [`SHOWN_LINE_BYTES`] is shown as a window of about
+/// [`SHOWN_CONTEXT_BYTES`] bytes on either side of the problem, with `…` where it was cut.
+///
+/// It is also a [`miette::Diagnostic`] whose source code is that same window of its own line
+/// (with the right line number), so rendering one error costs the window, never the file,
+/// and no column grows past what a terminal shows. Errors share the file's text: an error
+/// costs no copy of its line.
 #[derive(Debug, Clone, Diagnostic)]
 #[diagnostic(code(tdfalcon::rules))]
 pub struct RuleError {
     kind: RuleErrorKind,
     message: String,
-    file: String,
+    file: Arc<str>,
     line: usize,
     column: usize,
-    line_text: String,
+    /// Byte range of the line (comment included, line break excluded) within the file.
+    line_range: (usize, usize),
     /// Characters of the line before the caret, and carets to draw.
     caret: (usize, usize),
     #[source_code]
-    source_code: NamedSource<Arc<str>>,
+    snippet: Snippet,
+    /// The span within [`Snippet`]'s window.
     #[label("{label}")]
+    snippet_span: SourceSpan,
+    /// The span within the file.
     span: SourceSpan,
     label: &'static str,
     #[help]
     help: Option<String>,
+}
+
+/// A line no longer than this many bytes is shown whole in messages.
+pub const SHOWN_LINE_BYTES: usize = 200;
+
+/// Bytes shown on either side of a problem in a longer line.
+pub const SHOWN_CONTEXT_BYTES: usize = 80;
+
+/// The largest char boundary of `text` at or below `at`.
+fn floor_boundary(text: &str, at: usize) -> usize {
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
+}
+
+/// The smallest char boundary of `text` at or above `at`.
+fn ceil_boundary(text: &str, at: usize) -> usize {
+    let mut at = at.min(text.len());
+    while !text.is_char_boundary(at) {
+        at += 1;
+    }
+    at
+}
+
+/// The part of a line shown for a problem at bytes `start..end` of it: the byte range, and
+/// whether something was cut before and after it.
+fn shown_window(line: &str, start: usize, end: usize) -> (usize, usize, bool, bool) {
+    if line.len() <= SHOWN_LINE_BYTES {
+        return (0, line.len(), false, false);
+    }
+    let from = floor_boundary(line, start.saturating_sub(SHOWN_CONTEXT_BYTES));
+    let end = end.clamp(start, start.saturating_add(SHOWN_CONTEXT_BYTES));
+    let to = ceil_boundary(line, end.saturating_add(SHOWN_CONTEXT_BYTES));
+    (from, to, from > 0, to < line.len())
+}
+
+/// The window of one line that an error shows to miette: the file's text is shared, the
+/// window is a range of it, and spans are relative to the window.
+#[derive(Clone)]
+struct Snippet {
+    name: Arc<str>,
+    text: Arc<str>,
+    /// Byte range of the window within `text` (inside one line).
+    window: (usize, usize),
+    /// The line, from 0.
+    line: usize,
+    /// Characters of the line before the window.
+    column: usize,
+}
+
+impl fmt::Debug for Snippet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Not the text: every error of a file shares it.
+        write!(f, "Snippet({}:{})", self.name, self.line + 1)
+    }
+}
+
+impl miette::SourceCode for Snippet {
+    fn read_span<'a>(
+        &'a self,
+        span: &SourceSpan,
+        context_lines_before: usize,
+        context_lines_after: usize,
+    ) -> Result<Box<dyn miette::SpanContents<'a> + 'a>, miette::MietteError> {
+        let window = self
+            .text
+            .get(self.window.0..self.window.1)
+            .unwrap_or_default();
+        // The window is inside one line: context lines add nothing but the whole window.
+        let inner = miette::SourceCode::read_span(
+            window.as_bytes(),
+            span,
+            context_lines_before,
+            context_lines_after,
+        )?;
+        let start = inner.span().offset();
+        let column = self.column
+            + window
+                .get(..start)
+                .map_or(0, |before| before.chars().count());
+        Ok(Box::new(miette::MietteSpanContents::new_named(
+            self.name.to_string(),
+            inner.data(),
+            *inner.span(),
+            self.line + inner.line(),
+            column,
+            inner.line_count(),
+        )))
+    }
 }
 
 impl RuleError {
@@ -296,7 +402,10 @@ impl RuleError {
 
     /// The text of the line (comment included, line break excluded).
     pub fn source_line(&self) -> &str {
-        &self.line_text
+        self.snippet
+            .text
+            .get(self.line_range.0..self.line_range.1)
+            .unwrap_or_default()
     }
 
     /// The byte span within the whole file.
@@ -319,15 +428,32 @@ impl fmt::Display for RuleError {
         )?;
         let gutter = self.line.to_string();
         let pad = " ".repeat(gutter.len());
-        writeln!(f, "  {gutter} | {}", self.line_text)?;
+        let line = self.source_line();
+        let start = self.span.offset().saturating_sub(self.line_range.0);
+        let (from, to, cut_before, cut_after) = shown_window(line, start, start + self.span.len());
+        let shown = line.get(from..to).unwrap_or_default();
+        let (dots_before, dots_after) = (
+            if cut_before { "…" } else { "" },
+            if cut_after { "…" } else { "" },
+        );
+        writeln!(f, "  {gutter} | {dots_before}{shown}{dots_after}")?;
         // Keep tabs so that the caret lines up under the same terminal tab stops.
-        let lead: String = self
-            .line_text
+        let lead: String = dots_before
             .chars()
-            .take(self.caret.0)
+            .chain(shown.get(..start - from).unwrap_or_default().chars())
             .map(|c| if c == '\t' { '\t' } else { ' ' })
             .collect();
-        write!(f, "  {pad} | {lead}{}", "^".repeat(self.caret.1.max(1)))?;
+        let carets = if cut_before || cut_after {
+            shown
+                .get(start - from..)
+                .unwrap_or_default()
+                .chars()
+                .count()
+                .min(self.caret.1)
+        } else {
+            self.caret.1
+        };
+        write!(f, "  {pad} | {lead}{}", "^".repeat(carets.max(1)))?;
         if let Some(help) = &self.help {
             write!(f, "\n  {pad} = help: {help}")?;
         }
@@ -451,11 +577,20 @@ fn is_keyword(tok: &Tok<'_>, keyword: &str) -> bool {
     matches!(tok, Tok::Word(w) if w.eq_ignore_ascii_case(keyword))
 }
 
+/// A name or token as quoted in a message: whole up to 60 characters, else its first 60
+/// and `…` (a message never copies a long line).
+fn shortened(text: &str) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(60) {
+        None => text.into(),
+        Some((cut, _)) => format!("{}…", &text[..cut]).into(),
+    }
+}
+
 fn describe(tok: Option<&Token<'_>>, line: &str) -> String {
     match tok {
         None => "end of line".to_string(),
         Some(t) => match line.get(t.start..t.end) {
-            Some(text) => format!("`{text}`"),
+            Some(text) => format!("`{}`", shortened(text)),
             None => "a token".to_string(),
         },
     }
@@ -836,7 +971,8 @@ fn checking_error(error: TranslateError, (start, end): Span) -> LineError {
 
 /// Check a syntactically correct rule against the schema; every problem is pushed.
 fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
-    let mut seen: Vec<String> = Vec::new();
+    // A set: a line may hold thousands of conditions.
+    let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
     for c in &raw.conditions {
         let condition = Condition {
             attribute: c.attribute.clone(),
@@ -847,13 +983,15 @@ fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
                 e,
                 span_of(part, c.attribute_span, c.operator, &c.values),
             )),
-            Ok((attr, _)) if seen.contains(&attr.name) => errors.push(checking_error(
+            Ok((attr, _)) if seen.contains(attr.name.as_str()) => errors.push(checking_error(
                 TranslateError::DuplicateCondition {
                     attribute: attr.name.clone(),
                 },
                 c.attribute_span,
             )),
-            Ok((attr, _)) => seen.push(attr.name.clone()),
+            Ok((attr, _)) => {
+                seen.insert(&attr.name);
+            }
         }
     }
     seen.clear();
@@ -873,14 +1011,14 @@ fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
                 valid.push(consequent);
                 errors.push(checking_error(e, span));
             }
-            Ok((attr, _)) if seen.contains(&attr.name) => errors.push(checking_error(
+            Ok((attr, _)) if seen.contains(attr.name.as_str()) => errors.push(checking_error(
                 TranslateError::DuplicateConsequent {
                     attribute: attr.name.clone(),
                 },
                 c.attribute_span,
             )),
             Ok((attr, _)) => {
-                seen.push(attr.name.clone());
+                seen.insert(&attr.name);
                 valid.push(consequent);
             }
         }
@@ -910,55 +1048,162 @@ fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
     }
 }
 
-fn build_error(
-    e: LineError,
-    file: &str,
+/// Where the errors of one line point: the file's text and name, the line.
+struct LinePlace<'a> {
+    file: &'a Arc<str>,
+    text: &'a Arc<str>,
     line_no: usize,
-    line_text: &str,
-    line_offset: usize,
-    source_code: &NamedSource<Arc<str>>,
-) -> RuleError {
-    let before = line_text.get(..e.start).unwrap_or(line_text);
-    let caret_start = before.chars().count();
+    /// Byte range of the line (line break excluded) within the file.
+    range: (usize, usize),
+}
+
+/// Counts the characters of a line up to growing byte offsets, so that the columns of a
+/// line's errors (in order) cost one pass over the line, not one per error.
+struct ColumnCounter {
+    byte: usize,
+    chars: usize,
+}
+
+impl ColumnCounter {
+    fn chars_before(&mut self, line: &str, at: usize) -> usize {
+        let at = floor_boundary(line, at);
+        if at < self.byte {
+            self.byte = 0;
+            self.chars = 0;
+        }
+        self.chars += line.get(self.byte..at).map_or(0, |s| s.chars().count());
+        self.byte = at;
+        self.chars
+    }
+}
+
+fn build_error(e: LineError, place: &LinePlace<'_>, columns: &mut ColumnCounter) -> RuleError {
+    let line_text = place
+        .text
+        .get(place.range.0..place.range.1)
+        .unwrap_or_default();
+    let start = floor_boundary(line_text, e.start);
+    let end = ceil_boundary(line_text, e.end.max(start));
+    let caret_start = columns.chars_before(line_text, start);
+    // Characters under the caret, counted only as far as a message can show them.
+    let shown_end = ceil_boundary(line_text, end.min(start.saturating_add(SHOWN_LINE_BYTES)));
     let caret_len = line_text
-        .get(e.start..e.end)
+        .get(start..shown_end)
         .map_or(1, |s| s.chars().count());
+    let (from, to, _, _) = shown_window(line_text, start, end);
+    let snippet = Snippet {
+        name: place.file.clone(),
+        text: place.text.clone(),
+        window: (place.range.0 + from, place.range.0 + to),
+        line: place.line_no - 1,
+        column: columns.chars_before(line_text, from),
+    };
+    let snippet_len = end.min(to).saturating_sub(start);
     RuleError {
         label: e.kind.short(),
         kind: e.kind,
         message: e.message,
-        file: file.to_string(),
-        line: line_no,
+        file: place.file.clone(),
+        line: place.line_no,
         column: caret_start + 1,
-        line_text: line_text.to_string(),
+        line_range: place.range,
         caret: (caret_start, caret_len),
-        source_code: source_code.clone(),
-        span: SourceSpan::new(
-            (line_offset + e.start).into(),
-            e.end.saturating_sub(e.start),
-        ),
+        snippet,
+        snippet_span: SourceSpan::new((start - from).into(), snippet_len),
+        span: SourceSpan::new((place.range.0 + start).into(), end - start),
         help: e.help,
+    }
+}
+
+/// Limits on what one rule file may hold, so that a hostile file is refused up front instead
+/// of exhausting memory or time.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseLimits {
+    /// The longest line, in bytes ([`ParseLimits::DEFAULT_LINE_BYTES`]).
+    pub max_line_bytes: usize,
+    /// The most rules in one file ([`ParseLimits::DEFAULT_RULES`]).
+    pub max_rules: usize,
+    /// How a user raises `max_line_bytes`, named in the error (e.g. a command-line flag).
+    pub line_bytes_setting: String,
+    /// How a user raises `max_rules`, named in the error.
+    pub rules_setting: String,
+}
+
+impl ParseLimits {
+    /// The default longest line: 1 MiB.
+    pub const DEFAULT_LINE_BYTES: usize = 1 << 20;
+    /// The default most rules per file: 100 000.
+    pub const DEFAULT_RULES: usize = 100_000;
+}
+
+impl Default for ParseLimits {
+    fn default() -> Self {
+        Self {
+            max_line_bytes: Self::DEFAULT_LINE_BYTES,
+            max_rules: Self::DEFAULT_RULES,
+            line_bytes_setting: "`ParseLimits::max_line_bytes`".into(),
+            rules_setting: "`ParseLimits::max_rules`".into(),
+        }
     }
 }
 
 /// Parse a rule file. `file_name` is used in messages and recorded in every rule.
 ///
 /// Returns every rule, or every problem of the file at once (in order of line and column).
+/// The [default limits](ParseLimits) apply.
 pub fn parse_rules(
     schema: &Schema,
     file_name: &str,
     source: &str,
 ) -> Result<Vec<Rule>, RuleErrors> {
-    let source_code = NamedSource::new(file_name, Arc::<str>::from(source));
+    parse_rules_limited(schema, file_name, source, &ParseLimits::default())
+}
+
+/// [`parse_rules`] with the given limits: a line longer than `max_line_bytes` is an error
+/// (and is not parsed), and parsing stops with an error at the rule after `max_rules`.
+pub fn parse_rules_limited(
+    schema: &Schema,
+    file_name: &str,
+    source: &str,
+    limits: &ParseLimits,
+) -> Result<Vec<Rule>, RuleErrors> {
+    let text: Arc<str> = Arc::from(source);
+    let file: Arc<str> = Arc::from(file_name);
     let mut rules = Vec::new();
     let mut errors = Vec::new();
     let mut labels: HashMap<String, usize> = HashMap::new();
     let mut offset = 0;
+    let mut rule_lines = 0usize;
     for (index, raw_line) in source.split('\n').enumerate() {
         let line_no = index + 1;
         let line_offset = offset;
         offset += raw_line.len() + 1;
         let line_text = raw_line.strip_suffix('\r').unwrap_or(raw_line);
+        let place = LinePlace {
+            file: &file,
+            text: &text,
+            line_no,
+            range: (line_offset, line_offset + line_text.len()),
+        };
+        let mut columns = ColumnCounter { byte: 0, chars: 0 };
+        if line_text.len() > limits.max_line_bytes {
+            let error = LineError {
+                kind: RuleErrorKind::Limit,
+                message: format!(
+                    "the line is {} bytes long, over the limit of {} bytes",
+                    line_text.len(),
+                    limits.max_line_bytes
+                ),
+                start: 0,
+                end: 0,
+                help: Some(format!(
+                    "raise the limit with {}",
+                    limits.line_bytes_setting
+                )),
+            };
+            errors.push(build_error(error, &place, &mut columns));
+            continue;
+        }
         let code = match line_text.find('#') {
             Some(i) => line_text.get(..i).unwrap_or(line_text),
             None => line_text,
@@ -966,6 +1211,21 @@ pub fn parse_rules(
         let tokens = lex(code);
         if tokens.is_empty() {
             continue;
+        }
+        rule_lines += 1;
+        if rule_lines > limits.max_rules {
+            let error = LineError {
+                kind: RuleErrorKind::Limit,
+                message: format!(
+                    "more than {} rules in the file; the rest is not read",
+                    limits.max_rules
+                ),
+                start: 0,
+                end: 0,
+                help: Some(format!("raise the limit with {}", limits.rules_setting)),
+            };
+            errors.push(build_error(error, &place, &mut columns));
+            break;
         }
         let mut parser = LineParser {
             schema,
@@ -983,7 +1243,8 @@ pub fn parse_rules(
                         line_errors.push(LineError {
                             kind: RuleErrorKind::DuplicateLabel,
                             message: format!(
-                                "duplicate label `{label}` (first used on line {first})"
+                                "duplicate label `{}` (first used on line {first})",
+                                shortened(label)
                             ),
                             start: *start,
                             end: *end,
@@ -1026,7 +1287,7 @@ pub fn parse_rules(
         errors.extend(
             line_errors
                 .into_iter()
-                .map(|e| build_error(e, file_name, line_no, line_text, line_offset, &source_code)),
+                .map(|e| build_error(e, &place, &mut columns)),
         );
     }
     if errors.is_empty() {
@@ -1039,14 +1300,53 @@ pub fn parse_rules(
     }
 }
 
+/// Rule file contents as text: bytes that are not UTF-8 are an error at their place (line,
+/// column and byte offset).
+pub fn rule_text<'b>(file_name: &str, bytes: &'b [u8]) -> Result<&'b str, RuleErrors> {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => Ok(text),
+        Err(e) => {
+            let at = e.valid_up_to();
+            // The valid part, up to the end of the bad byte's line, stands in for the file.
+            let valid = std::str::from_utf8(&bytes[..at]).unwrap_or_default();
+            let line_start = valid.rfind('\n').map_or(0, |i| i + 1);
+            let line_no = valid.matches('\n').count() + 1;
+            let text: Arc<str> = Arc::from(valid);
+            let file: Arc<str> = Arc::from(file_name);
+            let place = LinePlace {
+                file: &file,
+                text: &text,
+                line_no,
+                range: (line_start, at),
+            };
+            let error = LineError {
+                kind: RuleErrorKind::Encoding,
+                message: format!(
+                    "the file is not UTF-8 text: byte 0x{:02x} at byte offset {at} is not valid UTF-8",
+                    bytes[at]
+                ),
+                start: at - line_start,
+                end: at - line_start,
+                help: Some("save the rule file as UTF-8".into()),
+            };
+            let mut columns = ColumnCounter { byte: 0, chars: 0 };
+            Err(RuleErrors {
+                file: file_name.to_string(),
+                errors: vec![build_error(error, &place, &mut columns)],
+            })
+        }
+    }
+}
+
 /// Read and parse a rule file; the path as given is the file name in messages.
 pub fn read_rules(schema: &Schema, path: impl AsRef<Path>) -> Result<Vec<Rule>, ReadRulesError> {
     let path = path.as_ref();
-    let source = std::fs::read_to_string(path).map_err(|source| ReadRulesError::Io {
+    let bytes = std::fs::read(path).map_err(|source| ReadRulesError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    Ok(parse_rules(schema, &path.display().to_string(), &source)?)
+    let name = path.display().to_string();
+    Ok(parse_rules(schema, &name, rule_text(&name, &bytes)?)?)
 }
 
 #[cfg(test)]

@@ -199,11 +199,15 @@ pub fn render_refinement(rows: &[RefinementRow]) -> String {
             if i > 0 {
                 line.push_str("  ");
             }
-            // Numbers right-aligned, text left-aligned.
+            // Numbers right-aligned, text left-aligned. Padded by hand: `format!`'s width
+            // must stay below 65 536, and a label may be longer.
+            let pad = " ".repeat(w.saturating_sub(cell.chars().count()));
             if (3..=5).contains(&i) {
-                line.push_str(&format!("{cell:>w$}"));
+                line.push_str(&pad);
+                line.push_str(cell);
             } else {
-                line.push_str(&format!("{cell:<w$}"));
+                line.push_str(cell);
+                line.push_str(&pad);
             }
         }
         out.push_str(line.trim_end());
