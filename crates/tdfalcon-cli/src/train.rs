@@ -88,7 +88,7 @@ impl TrainArgs {
         crate::limits::trials("--trials", trials)?;
         if let Some(path) = &self.save {
             tdfalcon::persist::check_writable(path)
-                .with_context(|| format!("cannot save to {}", path.display()))?;
+                .with_context(|| format!("cannot write {}", path.display()))?;
         }
         let spec = TrainSpec {
             params,
