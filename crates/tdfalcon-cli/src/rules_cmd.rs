@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
 use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
+use rayon::prelude::*;
 use serde::Serialize;
 use tdfalcon::agent::TdFalcon;
 use tdfalcon::persist::write_atomically;
@@ -142,19 +143,23 @@ fn render_fancy(errors: &[RuleError]) -> String {
         GraphicalTheme::unicode_nocolor()
     };
     let handler = GraphicalReportHandler::new_themed(theme).with_width(100);
-    let mut out = String::new();
-    for e in errors {
-        let mut one = String::new();
-        if handler.render_report(&mut one, &Fancy(e)).is_err() {
-            // Fall back on the error's own rendering.
-            one = format!("{e}\n");
-        }
-        out += &one;
-        if !out.ends_with('\n') {
-            out.push('\n');
-        }
-    }
-    out
+    // Each error renders on its own (its source is a window of its line), so a file of many
+    // errors renders in parallel, in order.
+    let rendered: Vec<String> = errors
+        .par_iter()
+        .map(|e| {
+            let mut one = String::new();
+            if handler.render_report(&mut one, &Fancy(e)).is_err() {
+                // Fall back on the error's own rendering.
+                one = format!("{e}\n");
+            }
+            if !one.ends_with('\n') {
+                one.push('\n');
+            }
+            one
+        })
+        .collect();
+    rendered.concat()
 }
 
 fn fmt_vector(v: &[f32]) -> String {
