@@ -52,7 +52,7 @@ def main():
         cfg = os.path.join(CONFIGS, cell + ".toml")
         out = os.path.join(a.out, cell)
         cmd = [a.falcon, "experiment", "--config", cfg, "--runs", str(a.runs),
-               "--trials", str(a.trials), "--schemes", a.schemes, "--out", out, "--quiet"]
+               "--trials", str(a.trials), "--schemes", a.schemes, "--out", out, "--force", "--quiet"]
         t0 = time.time()
         subprocess.run(cmd, check=True, stderr=subprocess.DEVNULL)
         res = summarise(os.path.join(out, "curves.csv"))

@@ -2,4 +2,6 @@
 
 pub mod config;
 pub mod experiment;
+pub mod fuzz_targets;
+pub mod render;
 pub mod report;

@@ -1,25 +1,23 @@
 //! `tdfalcon rules check | extract | refine`.
 
-use std::fmt;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
-use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
-use rayon::prelude::*;
 use serde::Serialize;
 use tdfalcon::agent::TdFalcon;
 use tdfalcon::persist::write_atomically;
 use tdfalcon::rules::{
-    ExtractOptions, Role, RuleError, Schema, TranslatedRule, Verdict, VerdictThresholds,
-    extract_network, render_refinement, render_rules,
+    ExtractOptions, Role, Schema, TranslatedRule, Verdict, VerdictThresholds, extract_network,
+    render_refinement, render_rules,
 };
 
 use crate::common::{
     insert, insert_options, load_agent, load_config, parse_rule_file, print, train,
 };
 use crate::train::{TrainArgs, summary};
+use tdfalcon_cli::render::render_fancy;
 
 /// The `rules` subcommands.
 #[derive(Subcommand, Debug)]
@@ -102,66 +100,6 @@ pub fn run(command: RulesCommand) -> Result<()> {
     }
 }
 
-/// A rule error shown by miette: the message as the headline (the error's own `Display`
-/// already draws the source line, which miette draws better).
-struct Fancy<'a>(&'a RuleError);
-
-impl fmt::Debug for Fancy<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fmt::Debug::fmt(self.0, f)
-    }
-}
-
-impl fmt::Display for Fancy<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.0.message())
-    }
-}
-
-impl std::error::Error for Fancy<'_> {}
-
-impl Diagnostic for Fancy<'_> {
-    fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
-        Diagnostic::code(self.0)
-    }
-    fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
-        Diagnostic::help(self.0)
-    }
-    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
-        Diagnostic::source_code(self.0)
-    }
-    fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
-        Diagnostic::labels(self.0)
-    }
-}
-
-fn render_fancy(errors: &[RuleError]) -> String {
-    let color = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-    let theme = if color {
-        GraphicalTheme::unicode()
-    } else {
-        GraphicalTheme::unicode_nocolor()
-    };
-    let handler = GraphicalReportHandler::new_themed(theme).with_width(100);
-    // Each error renders on its own (its source is a window of its line), so a file of many
-    // errors renders in parallel, in order.
-    let rendered: Vec<String> = errors
-        .par_iter()
-        .map(|e| {
-            let mut one = String::new();
-            if handler.render_report(&mut one, &Fancy(e)).is_err() {
-                // Fall back on the error's own rendering.
-                one = format!("{e}\n");
-            }
-            if !one.ends_with('\n') {
-                one.push('\n');
-            }
-            one
-        })
-        .collect();
-    rendered.concat()
-}
-
 fn fmt_vector(v: &[f32]) -> String {
     v.iter()
         .map(|x| x.to_string())
@@ -210,7 +148,9 @@ fn check(args: CheckArgs) -> Result<()> {
                         report += &format!("{e}\n");
                     }
                 } else {
-                    report += &render_fancy(errors.errors());
+                    let color =
+                        std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+                    report += &render_fancy(errors.errors(), color);
                 }
             }
         }
