@@ -765,21 +765,21 @@ impl FusionArt {
                         require_match(&mut ok, &view.overlaps[k], input_norms[k], vigilance[k]);
                     }
                 }
-                for l in 0..LANES {
+                for (&lane_ok, &overlap) in ok.iter().zip(&view.overlaps[tracked]) {
                     let m_tracked = match input[tracked] {
-                        Some(_) => match_value(view.overlaps[tracked][l], input_norms[tracked]),
+                        Some(_) => match_value(overlap, input_norms[tracked]),
                         None => 1.0,
                     };
                     ends.push(
-                        ok[l] != 0
+                        lane_ok != 0
                             || m_tracked >= 1.0
                             || vigilance[tracked].max(m_tracked + epsilon) > 1.0,
                     );
                 }
                 // Lanes past the last node hold choice 0, below or equal to every real one.
-                for l in 0..LANES {
-                    nan |= t[l].is_nan();
-                    top[l] = if t[l] > top[l] { t[l] } else { top[l] };
+                for (top, &t) in top.iter_mut().zip(&t) {
+                    nan |= t.is_nan();
+                    *top = if t > *top { t } else { *top };
                 }
                 choices.extend_from_slice(&t);
             },
