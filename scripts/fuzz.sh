@@ -36,7 +36,7 @@ run() {
     local t=$1
     mkdir -p "fuzz/corpus/$t" "fuzz/artifacts/$t"
     # shellcheck disable=SC2046
-    cargo fuzz run --fuzz-dir fuzz -O "$t" "fuzz/corpus/$t" $(seeds_of "$t") -- \
+    cargo fuzz run --fuzz-dir fuzz "$t" "fuzz/corpus/$t" $(seeds_of "$t") -- \
         -max_total_time="$seconds" -timeout=2 -rss_limit_mb=1024 -malloc_limit_mb=1024 \
         -print_final_stats=1 "$@"
 }

@@ -765,17 +765,20 @@ impl FusionArt {
                         require_match(&mut ok, &view.overlaps[k], input_norms[k], vigilance[k]);
                     }
                 }
-                for (&lane_ok, &overlap) in ok.iter().zip(&view.overlaps[tracked]) {
-                    let m_tracked = match input[tracked] {
-                        Some(_) => match_value(overlap, input_norms[tracked]),
-                        None => 1.0,
-                    };
-                    ends.push(
-                        lane_ok != 0
-                            || m_tracked >= 1.0
-                            || vigilance[tracked].max(m_tracked + epsilon) > 1.0,
-                    );
+                // Per lane, without branches (so the lanes vectorise): the tracked match,
+                // then whether the node ends the search.
+                let mut m_tracked = [1.0f32; LANES];
+                if input[tracked].is_some() {
+                    for (m, &o) in m_tracked.iter_mut().zip(&view.overlaps[tracked]) {
+                        *m = match_value(o, input_norms[tracked]);
+                    }
                 }
+                let mut lane_ends = [false; LANES];
+                for ((end, &lane_ok), &m) in lane_ends.iter_mut().zip(&ok).zip(&m_tracked) {
+                    *end =
+                        (lane_ok != 0) | (m >= 1.0) | (vigilance[tracked].max(m + epsilon) > 1.0);
+                }
+                ends.extend_from_slice(&lane_ends);
                 // Lanes past the last node hold choice 0, below or equal to every real one.
                 for (top, &t) in top.iter_mut().zip(&t) {
                     nan |= t.is_nan();
