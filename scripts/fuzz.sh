@@ -34,6 +34,7 @@ seeds_of() {
 
 run() {
     local t=$1
+    shift
     mkdir -p "fuzz/corpus/$t" "fuzz/artifacts/$t"
     # shellcheck disable=SC2046
     cargo fuzz run --fuzz-dir fuzz "$t" "fuzz/corpus/$t" $(seeds_of "$t") -- \
