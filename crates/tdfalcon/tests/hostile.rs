@@ -449,3 +449,27 @@ fn ten_thousand_rules_insert_in_half_a_second() {
     println!("10 000 rules inserted in {best:.3} s (best of 3)");
     assert!(best < 0.5, "{best:.3} s");
 }
+
+/// Found by the `agent_binary` fuzz target: a binary file whose rule record holds a NaN
+/// loaded, then saved as JSON (`null`) that could not be loaded again. Rule records are
+/// checked at load like the rest of the agent.
+#[test]
+fn a_rule_record_with_a_value_outside_the_unit_interval_is_refused() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/seeds/agent_binary/found-nan-in-rule-record.payload"
+    );
+    let payload = std::fs::read(path).unwrap();
+    let mut bytes = tdfalcon::agent::file::MAGIC.to_vec();
+    bytes.extend_from_slice(&tdfalcon::agent::file::FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&tdfalcon::agent::file::crc32(&payload).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    match AgentFile::from_bytes(&bytes) {
+        Err(FileProblem::Inconsistent(text)) => {
+            assert!(text.contains("outside [0, 1]"), "{text}")
+        }
+        Err(other) => panic!("refused for another reason: {other}"),
+        Ok(_) => panic!("the NaN rule record was accepted"),
+    }
+}

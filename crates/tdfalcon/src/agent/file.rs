@@ -582,7 +582,58 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
             e.node
         ));
     }
+    for e in agent.rule_base().entries() {
+        check_rule_record(e, channels[STATE].width, channels[ACTION].width)
+            .map_err(|problem| format!("rule {}: {problem}", e.rule.reference()))?;
+    }
     Ok(())
+}
+
+/// A recorded rule holds what insertion records: vectors of the channels' widths and, like
+/// every number of the rule language, values in [0, 1] (so that it also saves and loads
+/// again: JSON has no NaN).
+fn check_rule_record(
+    e: &crate::rules::InsertedRule,
+    state_width: usize,
+    action_width: usize,
+) -> Result<(), String> {
+    use crate::rules::{Test, Value};
+    let t = &e.translated;
+    if t.state.len() != state_width || t.action.len() != action_width {
+        return Err(format!(
+            "its vectors have {} and {} elements, the network's channels {state_width} and {action_width}",
+            t.state.len(),
+            t.action.len()
+        ));
+    }
+    let unit = |v: f32| (0.0..=1.0).contains(&v);
+    if !t
+        .state
+        .iter()
+        .chain(&t.action)
+        .chain(&t.reward)
+        .all(|&v| unit(v))
+    {
+        return Err("its vectors hold a value outside [0, 1]".into());
+    }
+    let mut numbers = vec![e.rule.reward];
+    let value = |v: &Value| match v {
+        Value::Number(x) => Some(*x),
+        Value::Category(_) => None,
+    };
+    for c in &e.rule.conditions {
+        match &c.test {
+            Test::Is(v) | Test::IsNot(v) => numbers.extend(value(v)),
+            Test::Within { low, high } => numbers.extend([*low, *high]),
+            Test::AtMost(x) | Test::AtLeast(x) => numbers.push(*x),
+            Test::OneOf(_) => {}
+        }
+    }
+    numbers.extend(e.rule.consequents.iter().filter_map(|c| value(&c.value)));
+    match numbers.iter().find(|&&x| !unit(x)) {
+        Some(x) => Err(format!("its number {x} is outside [0, 1]")),
+        None => Ok(()),
+    }
 }
 
 fn is_number(item: &str) -> bool {
