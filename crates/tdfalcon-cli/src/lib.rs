@@ -2,5 +2,7 @@
 
 pub mod config;
 pub mod experiment;
+pub mod fuzz_targets;
 pub mod progress;
+pub mod render;
 pub mod report;

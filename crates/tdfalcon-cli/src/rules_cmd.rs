@@ -1,21 +1,22 @@
 //! `tdfalcon rules check | extract | refine`.
 
-use std::fmt;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
-use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
 use tdfalcon::persist::write_atomically;
 use tdfalcon::rules::{
-    ExtractOptions, Role, RuleError, Schema, TranslatedRule, Verdict, VerdictThresholds,
-    extract_network, parse_rules, render_refinement, render_rules,
+    ExtractOptions, Role, Schema, TranslatedRule, Verdict, VerdictThresholds, extract_network,
+    render_refinement, render_rules,
 };
 use tdfalcon_cli::experiment::minefield_agent;
 
-use crate::common::{insert, insert_options, load_agent, load_config, print, train};
+use crate::common::{
+    insert, insert_options, load_agent, load_config, parse_rule_file, print, train,
+};
 use crate::train::{TrainArgs, summary};
+use tdfalcon_cli::render::render_fancy;
 
 /// The `rules` subcommands.
 #[derive(Subcommand, Debug)]
@@ -98,62 +99,6 @@ pub fn run(command: RulesCommand) -> Result<()> {
     }
 }
 
-/// A rule error shown by miette: the message as the headline (the error's own `Display`
-/// already draws the source line, which miette draws better).
-struct Fancy<'a>(&'a RuleError);
-
-impl fmt::Debug for Fancy<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fmt::Debug::fmt(self.0, f)
-    }
-}
-
-impl fmt::Display for Fancy<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.0.message())
-    }
-}
-
-impl std::error::Error for Fancy<'_> {}
-
-impl Diagnostic for Fancy<'_> {
-    fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
-        Diagnostic::code(self.0)
-    }
-    fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
-        Diagnostic::help(self.0)
-    }
-    fn source_code(&self) -> Option<&dyn miette::SourceCode> {
-        Diagnostic::source_code(self.0)
-    }
-    fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
-        Diagnostic::labels(self.0)
-    }
-}
-
-fn render_fancy(errors: &[RuleError]) -> String {
-    let color = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
-    let theme = if color {
-        GraphicalTheme::unicode()
-    } else {
-        GraphicalTheme::unicode_nocolor()
-    };
-    let handler = GraphicalReportHandler::new_themed(theme).with_width(100);
-    let mut out = String::new();
-    for e in errors {
-        let mut one = String::new();
-        if handler.render_report(&mut one, &Fancy(e)).is_err() {
-            // Fall back on the error's own rendering.
-            one = format!("{e}\n");
-        }
-        out += &one;
-        if !out.ends_with('\n') {
-            out.push('\n');
-        }
-    }
-    out
-}
-
 fn fmt_vector(v: &[f32]) -> String {
     v.iter()
         .map(|x| x.to_string())
@@ -190,9 +135,7 @@ fn check(args: CheckArgs) -> Result<()> {
     let mut report = String::new();
     let mut per_file = Vec::new();
     for path in &args.files {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read rule file {}", path.display()))?;
-        match parse_rules(&schema, &path.display().to_string(), &text) {
+        match parse_rule_file(&schema, path)? {
             Ok(parsed) => {
                 per_file.push((path.display().to_string(), parsed.len()));
                 rules.extend(parsed);
@@ -204,13 +147,15 @@ fn check(args: CheckArgs) -> Result<()> {
                         report += &format!("{e}\n");
                     }
                 } else {
-                    report += &render_fancy(errors.errors());
+                    let color =
+                        std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+                    report += &render_fancy(errors.errors(), color);
                 }
             }
         }
     }
     if error_count > 0 {
-        eprint!("{report}");
+        crate::common::to_stderr(&report);
         bail!(
             "{error_count} error{} in {}",
             if error_count == 1 { "" } else { "s" },
@@ -271,7 +216,7 @@ fn extract(args: ExtractArgs) -> Result<()> {
     let text = render_rules(&rules);
     let inexact = rules.iter().filter(|r| !r.exact).count();
     if inexact > 0 {
-        eprintln!(
+        say!(
             "warning: {inexact} of {} rules do not translate back to exactly their node's weights (marked `# inexact`); inserting them again gives other weights",
             rules.len()
         );
@@ -280,7 +225,7 @@ fn extract(args: ExtractArgs) -> Result<()> {
         Some(path) => {
             write_atomically(path, text.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;
-            eprintln!("wrote {} rules to {}", rules.len(), path.display());
+            say!("wrote {} rules to {}", rules.len(), path.display());
             Ok(())
         }
         None => print(&text),

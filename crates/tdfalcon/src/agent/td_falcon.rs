@@ -175,9 +175,11 @@ pub struct TdFalcon {
 /// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
 /// agent file loader checks it, `TryFrom<TdFalconData> for TdFalcon`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TdFalconData {
     params: ValidTdFalconParams,
     network: FusionArt,
+    #[serde(deserialize_with = "super::file::deserialize_rng")]
     rng: Pcg64Mcg,
     epsilon: f32,
     trials: u64,

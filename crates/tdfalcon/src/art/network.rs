@@ -6,7 +6,6 @@
 //! [`FusionArt::search`], ...); only [`FusionArt::learn`], [`FusionArt::commit`],
 //! [`FusionArt::overwrite`] and [`FusionArt::present`] change the network.
 
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use serde::{Deserialize, Serialize};
@@ -308,20 +307,43 @@ fn add_terms(
     }
 }
 
-/// Heap entry: larger choice first, then lower index.
-#[derive(PartialEq)]
-struct Candidate(f32, usize);
-impl Eq for Candidate {}
-impl Ord for Candidate {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.0
-            .total_cmp(&other.0)
-            .then_with(|| other.1.cmp(&self.1))
+/// The choice values `T_j` of one block's lanes.
+#[inline(always)]
+fn block_choices(
+    channels: &[super::params::ChannelParams],
+    gammas: &[f32],
+    view: &super::store::BlockView<'_>,
+) -> [f32; LANES] {
+    let mut t = [0.0f32; LANES];
+    for (k, c) in channels.iter().enumerate() {
+        if gammas[k] == 0.0 {
+            continue;
+        }
+        let norms = view.norms(k);
+        let o = &view.overlaps[k];
+        for l in 0..LANES {
+            t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
+        }
     }
+    t
 }
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+
+/// Heap entry: larger choice first (by `f32::total_cmp`), then lower index, packed into one
+/// integer so that building the heap of every node, once per search after a reset, costs
+/// integer comparisons only (it dominated rule insertion at vigilance 1).
+#[derive(PartialEq, Eq, PartialOrd, Ord)]
+struct Candidate(u128);
+
+impl Candidate {
+    fn new(choice: f32, node: usize) -> Self {
+        // The order of `f32::total_cmp`, as an unsigned integer.
+        let bits = choice.to_bits() as i32;
+        let ordered = (bits ^ ((((bits >> 31) as u32) >> 1) as i32)) as u32 ^ 0x8000_0000;
+        Self((u128::from(ordered) << 64) | u128::from(u64::MAX - node as u64))
+    }
+
+    fn node(&self) -> usize {
+        (u64::MAX - self.0 as u64) as usize
     }
 }
 
@@ -513,20 +535,7 @@ impl FusionArt {
             &self.store,
             input,
             #[inline(always)]
-            |view| {
-                let mut t = [0.0f32; LANES];
-                for (k, c) in channels.iter().enumerate() {
-                    if gammas[k] == 0.0 {
-                        continue;
-                    }
-                    let norms = view.norms(k);
-                    let o = &view.overlaps[k];
-                    for l in 0..LANES {
-                        t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
-                    }
-                }
-                out.extend_from_slice(&t);
-            },
+            |view| out.extend_from_slice(&block_choices(channels, gammas, view)),
         );
         out.truncate(n);
         out
@@ -765,8 +774,8 @@ impl FusionArt {
             return Ok(result);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
-        let mut next = Some(Candidate(first_t, first));
-        while let Some(Candidate(choice, node)) = next {
+        let mut next = Some((first_t, first));
+        while let Some((choice, node)) = next {
             let failed = self.failed_channels(node, input, &q);
             if failed.is_empty() {
                 result.resonance = Some(Winner { node, choice });
@@ -797,10 +806,100 @@ impl FusionArt {
                     .iter()
                     .enumerate()
                     .filter(|&(j, _)| j != first)
-                    .map(|(j, &t)| Candidate(t, j))
+                    .map(|(j, &t)| Candidate::new(t, j))
                     .collect()
             });
-            next = heap.pop();
+            next = heap.pop().map(|c| {
+                let node = c.node();
+                (choices[node], node)
+            });
+        }
+        Ok(result)
+    }
+
+    /// [`FusionArt::search`] without the trace: the same resonance and perfect mismatch, with
+    /// `resets` left empty.
+    ///
+    /// When the tracked channel is present, match tracking is on and its vigilance starts at 1
+    /// (rule insertion), match tracking can only raise it above 1, which ends the search; so
+    /// whether a node ends the search (it resonates, is a perfect mismatch, or lifts the
+    /// vigilance above 1) depends on that node alone, and one vectorised scan finds the first
+    /// such node in the search's order. Walking the nodes one by one instead made inserting n
+    /// rules cost O(n² log n). Every other case goes through [`FusionArt::search`].
+    pub fn search_untraced(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+    ) -> Result<SearchResult, ArtError> {
+        self.check_input(input)?;
+        self.check_options(options)?;
+        let q = self.query(input, options);
+        let tracked = self.params.tracked_channel();
+        if q.vigilance[tracked] < 1.0
+            || input[tracked].is_none()
+            || options.match_tracking == MatchTracking::Off
+        {
+            let mut result = self.search(input, options)?;
+            result.resets.clear();
+            return Ok(result);
+        }
+        let epsilon = self.params.match_tracking_epsilon();
+        let n = self.node_count();
+        let channels = self.params.channels();
+        let mut choices = Vec::with_capacity(n.div_ceil(LANES) * LANES);
+        let mut ends = Vec::with_capacity(n.div_ceil(LANES) * LANES);
+        scan(
+            &self.store,
+            input,
+            #[inline(always)]
+            |view| {
+                let t = block_choices(channels, &q.gammas, view);
+                let ok = qualifying_lanes(view, input, &q.input_norms, &q.vigilance, &q.coverage);
+                // Per lane, without branches (so the lanes vectorise): the tracked match,
+                // then whether the node ends the search.
+                let mut lane_ends = [false; LANES];
+                for ((end, &lane_ok), &o) in
+                    lane_ends.iter_mut().zip(&ok).zip(&view.overlaps[tracked])
+                {
+                    let m = match_value(o, q.input_norms[tracked]);
+                    *end =
+                        (lane_ok != 0) | (m >= 1.0) | (q.vigilance[tracked].max(m + epsilon) > 1.0);
+                }
+                ends.extend_from_slice(&lane_ends);
+                choices.extend_from_slice(&t);
+            },
+        );
+        choices.truncate(n);
+        ends.truncate(n);
+        let mut result = SearchResult {
+            resonance: None,
+            perfect_mismatch: None,
+            resets: Vec::new(),
+        };
+        // The search's order: its first candidate, then the heap's order.
+        let Some((first, _)) = arg_max(choices.iter().copied().enumerate()) else {
+            return Ok(result);
+        };
+        let end = if ends[first] {
+            Some(first)
+        } else {
+            (0..n)
+                .filter(|&j| j != first && ends[j])
+                .max_by_key(|&j| Candidate::new(choices[j], j))
+        };
+        let Some(node) = end else {
+            return Ok(result);
+        };
+        let failed = self.failed_channels(node, input, &q);
+        if failed.is_empty() {
+            result.resonance = Some(Winner {
+                node,
+                choice: choices[node],
+            });
+        } else if let Some(x) = input[tracked]
+            && match_value(self.store.overlap(tracked, node, x), q.input_norms[tracked]) >= 1.0
+        {
+            result.perfect_mismatch = Some(PerfectMismatch { node, failed });
         }
         Ok(result)
     }
@@ -868,16 +967,23 @@ impl FusionArt {
         Ok(())
     }
 
-    /// A whole learning presentation, read literally: search; learn in the resonating node, or
-    /// commit a new one when nothing resonates (also after a perfect mismatch, which is
-    /// reported so callers can react).
-    pub fn present(
+    /// [`FusionArt::present`] through [`FusionArt::search_untraced`]: the same learning, no
+    /// reset trace (fast at vigilance 1, as rule insertion presents).
+    pub fn present_untraced(
         &mut self,
         input: &Input<'_>,
         options: &SearchOptions<'_>,
     ) -> Result<Presentation, ArtError> {
         self.check_learning_input(input)?;
-        let search = self.search(input, options)?;
+        let search = self.search_untraced(input, options)?;
+        self.learn_or_commit(input, search)
+    }
+
+    fn learn_or_commit(
+        &mut self,
+        input: &Input<'_>,
+        search: SearchResult,
+    ) -> Result<Presentation, ArtError> {
         let (node, committed) = match search.resonance {
             Some(w) => {
                 self.learn(w.node, input)?;
@@ -891,7 +997,23 @@ impl FusionArt {
             search,
         })
     }
+
+    /// A whole learning presentation, read literally: search; learn in the resonating node, or
+    /// commit a new one when nothing resonates (also after a perfect mismatch, which is
+    /// reported so callers can react).
+    pub fn present(
+        &mut self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+    ) -> Result<Presentation, ArtError> {
+        self.check_learning_input(input)?;
+        let search = self.search(input, options)?;
+        self.learn_or_commit(input, search)
+    }
 }
+
+/// The widest channel a saved network may have (2^24 elements).
+pub const MAX_SAVED_WIDTH: usize = 1 << 24;
 
 /// The serialized form: parameters and, per channel, the weights node after node.
 #[derive(Serialize, Deserialize)]
@@ -939,7 +1061,15 @@ impl FusionArt {
             )));
         }
         for (k, (w, &width)) in data.weights.iter().zip(&widths).enumerate() {
-            if w.len() != data.nodes * width {
+            // A crafted width must not make later buffers (an all-ones vector of the
+            // channel, a block of LANES nodes) impossible to allocate, and `nodes × width`
+            // must not wrap around.
+            if width > MAX_SAVED_WIDTH {
+                return Err(ArtError::Data(format!(
+                    "channel {k}: width {width} is over the limit of {MAX_SAVED_WIDTH} elements"
+                )));
+            }
+            if data.nodes.checked_mul(width) != Some(w.len()) {
                 return Err(ArtError::Data(format!(
                     "channel {k}: {} weights for {} nodes of width {width}",
                     w.len(),
