@@ -29,7 +29,7 @@ use crate::agent::{ACTION, QReadout, REWARD, STATE, TdFalcon};
 use crate::art::{ArtError, FusionArt};
 
 use super::rule::{Condition, Consequent, Rule, Test, Value, write_number};
-use super::schema::{Attribute, Kind, Role, Schema};
+use super::schema::{Attribute, Bounds, Kind, Role, Schema};
 use super::translate::{SchemaMismatch, check_fit};
 
 /// How extracted rules are written.
@@ -80,11 +80,16 @@ pub enum ExtractError {
     Art(#[from] ArtError),
 }
 
-/// Pick the number to write for `value`: the fewest decimals (up to `options.decimals`)
-/// whose `f32` passes `ok`, else `value` itself or a neighbour within a few ulps that passes,
-/// else (inexact) `value` rounded as the options say. Returns the number and whether it
-/// passes.
-fn pick(value: f32, ok: impl Fn(f32) -> bool, options: &ExtractOptions) -> (f32, bool) {
+/// Pick the number to write for `value` (in `range`, the attribute's units): the fewest
+/// decimals (up to `options.decimals`) whose `f32` passes `ok`, else `value` itself or a
+/// neighbour within a few ulps that passes, else (inexact) `value` rounded as the options
+/// say. Returns the number and whether it passes.
+fn pick(
+    value: f32,
+    range: Bounds,
+    ok: impl Fn(f32) -> bool,
+    options: &ExtractOptions,
+) -> (f32, bool) {
     let value = if value == 0.0 { 0.0 } else { value };
     let decimals = options.decimals.min(12) as usize;
     for d in 0..=decimals {
@@ -99,7 +104,7 @@ fn pick(value: f32, ok: impl Fn(f32) -> bool, options: &ExtractOptions) -> (f32,
         let mut down = value;
         for _ in 0..=8 {
             for x in [up, down] {
-                if (0.0..=1.0).contains(&x) && ok(x) {
+                if range.contains(x) && ok(x) {
                     return (x, true);
                 }
             }
@@ -138,9 +143,21 @@ fn numeric_condition(
     if w0 == 0.0 && w1 == 0.0 {
         return None;
     }
-    // The box [a, b] = [w0, 1 − w1]; b must give back w1 as 1 − b.
-    let (a, a_ok) = pick(w0, |x| x == w0, options);
-    let (b, b_ok) = pick(1.0 - w1, |x| 1.0 - x == w1, options);
+    // The box [a, b] = [w0, 1 − w1] in [0, 1], written in the attribute's units; b must give
+    // back w1 as 1 − b.
+    let range = attr.range();
+    let (a, a_ok) = pick(
+        range.from_unit(w0),
+        range,
+        |x| range.to_unit(x) == w0,
+        options,
+    );
+    let (b, b_ok) = pick(
+        range.from_unit(1.0 - w1),
+        range,
+        |x| 1.0 - range.to_unit(x) == w1,
+        options,
+    );
     let (test, ok) = if w1 == 1.0 - w0 {
         (Test::Is(Value::Number(a)), a_ok)
     } else if w0 > 1.0 - w1 {
@@ -225,7 +242,13 @@ fn consequent(
                     fmt_weights(w)
                 ));
             }
-            let (v, ok) = pick(w0, |x| x == w0, options);
+            let range = attr.range();
+            let (v, ok) = pick(
+                range.from_unit(w0),
+                range,
+                |x| range.to_unit(x) == w0,
+                options,
+            );
             if !ok {
                 notes.push(format!(
                     "{}: rounded to {} decimals",
@@ -302,7 +325,7 @@ pub fn extract_node(
         reward.get(1).copied().unwrap_or(0.0),
     );
     let reward_factor = if r1 == 1.0 - r0 {
-        let (p, ok) = pick(r0, |x| x == r0, options);
+        let (p, ok) = pick(r0, Bounds::UNIT, |x| x == r0, options);
         if !ok {
             notes.push(format!("REWARD: rounded to {} decimals", options.decimals));
         }
@@ -317,7 +340,7 @@ pub fn extract_node(
             "reward weights {} are not complement coded; REWARD is the node's Q",
             fmt_weights(&reward)
         ));
-        pick(q, |x| x == q, options).0
+        pick(q, Bounds::UNIT, |x| x == q, options).0
     };
     let rule = Rule::new(
         &format!("N{}", node + 1),
@@ -395,17 +418,20 @@ mod tests {
         let options = ExtractOptions::default();
         // The upper bound of `<= 0.3`: 1 − 0.3 is rounded in f32, yet "0.3" gives it back.
         let w1 = 1.0f32 - 0.3;
-        assert_eq!(pick(1.0 - w1, |x| 1.0 - x == w1, &options), (0.3, true));
-        assert_eq!(pick(0.5, |x| x == 0.5, &options), (0.5, true));
+        assert_eq!(
+            pick(1.0 - w1, Bounds::UNIT, |x| 1.0 - x == w1, &options),
+            (0.3, true)
+        );
+        assert_eq!(pick(0.5, Bounds::UNIT, |x| x == 0.5, &options), (0.5, true));
         // No short decimal: every digit.
         let v = 0.123_456_79f32;
-        assert_eq!(pick(v, |x| x == v, &options), (v, true));
+        assert_eq!(pick(v, Bounds::UNIT, |x| x == v, &options), (v, true));
         // Rounding on request.
         let rounded = ExtractOptions {
             exact: false,
             ..options
         };
-        assert_eq!(pick(v, |x| x == v, &rounded), (0.123, false));
+        assert_eq!(pick(v, Bounds::UNIT, |x| x == v, &rounded), (0.123, false));
     }
 
     #[test]
@@ -415,6 +441,7 @@ mod tests {
             role: Role::State,
             kind: Kind::Categorical(vec!["X".into(), "Y".into(), "Z".into()]),
             offset: 0,
+            bounds: None,
         };
         let values = ["X".to_string(), "Y".into(), "Z".into()];
         let mut notes = Vec::new();

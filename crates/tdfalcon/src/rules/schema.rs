@@ -25,6 +25,44 @@ pub enum Kind {
     Categorical(Vec<String>),
 }
 
+/// The declared range `[low, high]` of a numeric attribute, in the domain's own units (metres,
+/// radians, ...). Rules and observations of a bounded attribute are written in these units;
+/// the channel holds `(v − low) / (high − low)`. An attribute without bounds reads [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    /// The value coded as 0.
+    pub low: f32,
+    /// The value coded as 1.
+    pub high: f32,
+}
+
+/// Both ends are finite and `low < high` (checked by [`SchemaBuilder::build`]), so equality
+/// is total.
+impl Eq for Bounds {}
+
+impl Bounds {
+    /// The range of an attribute without declared bounds: the identity mapping.
+    pub const UNIT: Bounds = Bounds {
+        low: 0.0,
+        high: 1.0,
+    };
+
+    /// Whether `v` lies within the range (false for NaN).
+    pub fn contains(&self, v: f32) -> bool {
+        (self.low..=self.high).contains(&v)
+    }
+
+    /// `v` in the domain's units to [0, 1] (exact identity for [`Bounds::UNIT`]).
+    pub fn to_unit(&self, v: f32) -> f32 {
+        ((v - self.low) / (self.high - self.low)).clamp(0.0, 1.0)
+    }
+
+    /// A value in [0, 1] back to the domain's units (exact identity for [`Bounds::UNIT`]).
+    pub fn from_unit(&self, u: f32) -> f32 {
+        self.low + u * (self.high - self.low)
+    }
+}
+
 /// One attribute of a schema.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Attribute {
@@ -36,6 +74,9 @@ pub struct Attribute {
     pub kind: Kind,
     /// First element of its slot within its channel.
     pub offset: usize,
+    /// The declared range of a numeric attribute (`None`: values are in [0, 1]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<Bounds>,
 }
 
 impl Attribute {
@@ -54,12 +95,18 @@ impl Attribute {
             Kind::Categorical(values) => values.iter().position(|v| v == value),
         }
     }
+
+    /// The range a numeric value of this attribute is written in ([`Bounds::UNIT`] when none
+    /// is declared).
+    pub fn range(&self) -> Bounds {
+        self.bounds.unwrap_or(Bounds::UNIT)
+    }
 }
 
 /// The value of one attribute in an observation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum AttrValue {
-    /// A numeric reading in [0, 1].
+    /// A numeric reading, in the attribute's range ([0, 1] without declared bounds).
     Numeric(f32),
     /// The index of a categorical value.
     Category(usize),
@@ -78,6 +125,16 @@ pub enum SchemaError {
         attribute: String,
         /// What is wrong.
         problem: String,
+    },
+    /// Numeric bounds that are not finite with `low < high`.
+    #[error("attribute `{attribute}`: bounds [{low}, {high}] must be finite with low < high")]
+    BadBounds {
+        /// The attribute.
+        attribute: String,
+        /// The lower bound given.
+        low: f32,
+        /// The upper bound given.
+        high: f32,
     },
     /// A name that cannot be written in the rule language.
     #[error("`{0}` is not a valid name: use letters, digits and `_`, starting with a letter")]
@@ -116,14 +173,26 @@ pub struct Schema {
 /// Builder for a [`Schema`]; attributes are laid out in the order they are added.
 #[derive(Debug, Default, Clone)]
 pub struct SchemaBuilder {
-    attributes: Vec<(String, Role, Kind)>,
+    attributes: Vec<(String, Role, Kind, Option<Bounds>)>,
 }
 
 impl SchemaBuilder {
     /// Add a numeric attribute (complement coded, two elements).
     pub fn numeric(mut self, name: &str, role: Role) -> Self {
         self.attributes
-            .push((name.to_string(), role, Kind::Numeric));
+            .push((name.to_string(), role, Kind::Numeric, None));
+        self
+    }
+
+    /// Add a numeric attribute whose values (in rules and observations) lie in
+    /// `[low, high]`, coded as `(v − low) / (high − low)` and its complement.
+    pub fn numeric_within(mut self, name: &str, role: Role, low: f32, high: f32) -> Self {
+        self.attributes.push((
+            name.to_string(),
+            role,
+            Kind::Numeric,
+            Some(Bounds { low, high }),
+        ));
         self
     }
 
@@ -131,7 +200,7 @@ impl SchemaBuilder {
     pub fn categorical(mut self, name: &str, role: Role, values: &[&str]) -> Self {
         let values = values.iter().map(|v| v.to_string()).collect();
         self.attributes
-            .push((name.to_string(), role, Kind::Categorical(values)));
+            .push((name.to_string(), role, Kind::Categorical(values), None));
         self
     }
 
@@ -139,8 +208,17 @@ impl SchemaBuilder {
     pub fn build(self) -> Result<Schema, SchemaError> {
         let mut attributes: Vec<Attribute> = Vec::with_capacity(self.attributes.len());
         let (mut state_width, mut action_width) = (0, 0);
-        for (name, role, kind) in self.attributes {
+        for (name, role, kind, bounds) in self.attributes {
             check_name(&name)?;
+            if let Some(Bounds { low, high }) = bounds
+                && !(low.is_finite() && high.is_finite() && low < high)
+            {
+                return Err(SchemaError::BadBounds {
+                    attribute: name,
+                    low,
+                    high,
+                });
+            }
             if attributes.iter().any(|a| a.name == name) {
                 return Err(SchemaError::DuplicateAttribute(name));
             }
@@ -170,6 +248,7 @@ impl SchemaBuilder {
                 role,
                 kind,
                 offset: *width,
+                bounds,
             };
             *width += attribute.width();
             attributes.push(attribute);
@@ -235,7 +314,8 @@ impl Schema {
     }
 
     /// Encode one value per attribute of `role` (in schema order) into the channel vector:
-    /// numeric `v` → `(v, 1 − v)`, categorical `i` → one-hot.
+    /// numeric `v` → `(u, 1 − u)` with `u` = `v` mapped from the attribute's range to [0, 1]
+    /// (`u = v` without bounds), categorical `i` → one-hot.
     pub fn encode(&self, role: Role, values: &[AttrValue]) -> Result<Vec<f32>, SchemaError> {
         let mut out = vec![0.0; self.width(role)];
         let attrs: Vec<&Attribute> = self.attributes_of(role).collect();
@@ -253,11 +333,16 @@ impl Schema {
             };
             match (&attr.kind, *value) {
                 (Kind::Numeric, AttrValue::Numeric(v)) => {
-                    if !(0.0..=1.0).contains(&v) {
-                        return Err(bad(format!("{v} is not in [0, 1]")));
+                    let range = attr.range();
+                    if !range.contains(v) {
+                        return Err(bad(format!(
+                            "{v} is not in [{}, {}]",
+                            range.low, range.high
+                        )));
                     }
-                    out[attr.offset] = v;
-                    out[attr.offset + 1] = 1.0 - v;
+                    let u = range.to_unit(v);
+                    out[attr.offset] = u;
+                    out[attr.offset + 1] = 1.0 - u;
                 }
                 (Kind::Categorical(values), AttrValue::Category(i)) => {
                     if i >= values.len() {

@@ -106,13 +106,17 @@ pub enum TranslateError {
         /// The name written.
         value: String,
     },
-    /// A number outside [0, 1] (or NaN).
-    #[error("value {value} for attribute `{attribute}` is outside [0, 1]")]
+    /// A number outside the attribute's range (or NaN): [0, 1], or its declared bounds.
+    #[error("value {value} for attribute `{attribute}` is outside [{low}, {high}]")]
     OutOfRange {
         /// The attribute.
         attribute: String,
         /// The value.
         value: f32,
+        /// The lowest value allowed.
+        low: f32,
+        /// The highest value allowed.
+        high: f32,
     },
     /// `in [a, b]` with `a > b`.
     #[error(
@@ -290,14 +294,18 @@ fn positive_zero(v: f32) -> f32 {
     if v == 0.0 { 0.0 } else { v }
 }
 
-fn unit(attribute: &str, v: f32, part: Part) -> Result<f32, Fault> {
-    if (0.0..=1.0).contains(&v) {
-        Ok(positive_zero(v))
+/// A number written for a numeric attribute, checked against its range and mapped to [0, 1].
+fn unit(attr: &Attribute, v: f32, part: Part) -> Result<f32, Fault> {
+    let range = attr.range();
+    if range.contains(v) {
+        Ok(positive_zero(range.to_unit(v)))
     } else {
         Err((
             TranslateError::OutOfRange {
-                attribute: attribute.to_string(),
+                attribute: attr.name.clone(),
                 value: v,
+                low: range.low,
+                high: range.high,
             },
             part,
         ))
@@ -346,11 +354,12 @@ pub(crate) fn check_condition<'s>(
     let name = &attr.name;
     let slot = match (&attr.kind, &condition.test) {
         (Kind::Numeric, Test::Is(Value::Number(v))) => {
-            let v = unit(name, *v, Part::Value(0))?;
+            let v = unit(attr, *v, Part::Value(0))?;
             Slot::Pair(v, 1.0 - v)
         }
-        (Kind::Numeric, Test::IsNot(Value::Number(v))) => {
-            let v = unit(name, *v, Part::Value(0))?;
+        (Kind::Numeric, Test::IsNot(Value::Number(written))) => {
+            let v = unit(attr, *written, Part::Value(0))?;
+            let range = attr.range();
             if v == 1.0 {
                 // Exactly `<= 1 − m`, so that extraction can write the slot back.
                 Slot::Pair(0.0, 1.0 - (1.0 - margin))
@@ -360,7 +369,8 @@ pub(crate) fn check_condition<'s>(
                 return Err(unsupported(
                     attr,
                     format!(
-                        "`{name} != {v}` cannot be translated: on a numeric attribute only `!= 0` and `!= 1` are boxes (use `<=`, `>=` or `in [a, b]`)"
+                        "`{name} != {written}` cannot be translated: on a numeric attribute only `!= {}` and `!= {}` are boxes (use `<=`, `>=` or `in [a, b]`)",
+                        range.low, range.high
                     ),
                 ));
             }
@@ -375,22 +385,22 @@ pub(crate) fn check_condition<'s>(
             ));
         }
         (Kind::Numeric, Test::Within { low, high }) => {
-            let a = unit(name, *low, Part::Value(0))?;
-            let b = unit(name, *high, Part::Value(1))?;
-            if a > b {
+            let a = unit(attr, *low, Part::Value(0))?;
+            let b = unit(attr, *high, Part::Value(1))?;
+            if low > high {
                 return Err((
                     TranslateError::EmptyRange {
                         attribute: name.clone(),
-                        low: a,
-                        high: b,
+                        low: *low,
+                        high: *high,
                     },
                     Part::Values,
                 ));
             }
             Slot::Pair(a, 1.0 - b)
         }
-        (Kind::Numeric, Test::AtMost(b)) => Slot::Pair(0.0, 1.0 - unit(name, *b, Part::Value(0))?),
-        (Kind::Numeric, Test::AtLeast(a)) => Slot::Pair(unit(name, *a, Part::Value(0))?, 0.0),
+        (Kind::Numeric, Test::AtMost(b)) => Slot::Pair(0.0, 1.0 - unit(attr, *b, Part::Value(0))?),
+        (Kind::Numeric, Test::AtLeast(a)) => Slot::Pair(unit(attr, *a, Part::Value(0))?, 0.0),
         (Kind::Numeric, Test::OneOf(_)) => {
             return Err(unsupported(
                 attr,
@@ -457,7 +467,7 @@ pub(crate) fn check_consequent<'s>(
     let name = &attr.name;
     let slot = match (&attr.kind, &consequent.value) {
         (Kind::Numeric, Value::Number(v)) => {
-            let v = unit(name, *v, Part::Value(0))?;
+            let v = unit(attr, *v, Part::Value(0))?;
             Slot::Pair(v, 1.0 - v)
         }
         (Kind::Numeric, Value::Category(c)) => {
