@@ -2,6 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 use tdfalcon::agent::{
     ACTION, AgentError, AgentFile, Choice, Format, Metadata, Mode, Preset, REWARD, STATE, TdFalcon,
     TdFalconParams, Transition, run_episode,
@@ -9,15 +13,12 @@ use tdfalcon::agent::{
 use tdfalcon::rules::{
     Contradictions, InsertOptions, VerdictThresholds, parse_rules, render_refinement, render_rules,
 };
-use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyTypeError, PyValueError};
-use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
 use crate::convert::{json_to_py, mask, merge, py_to_json, shortest_f32, unit_vector};
 use crate::env::{PyMinefield, outcome_name};
-use crate::errors::{agent_file_error, io_error, rules_error, value_error};
+use crate::errors::{agent_file_error, io_error, located_rules_error, rules_error, value_error};
+use crate::schema::PySchema;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
@@ -104,7 +105,10 @@ fn action_index(action: i64, count: usize) -> PyResult<usize> {
 
 /// Where rule text comes from: a file (path-like, or a string naming an existing file), or
 /// the string itself.
-fn rule_source(rules: &Bound<'_, PyAny>, name: Option<String>) -> PyResult<(String, String)> {
+pub(crate) fn rule_source(
+    rules: &Bound<'_, PyAny>,
+    name: Option<String>,
+) -> PyResult<(String, String)> {
     let read = |path: &Path| -> PyResult<(String, String)> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| io_error(&e, format!("cannot read rule file {}: {e}", path.display())))?;
@@ -163,8 +167,11 @@ fn preset_of(metadata: &Metadata) -> Option<Preset> {
 }
 
 impl PyTdFalcon {
-    fn schema(&self) -> tdfalcon::rules::Schema {
-        minefield::schema()
+    /// The schema rules are read against: the one given (`tdfalcon.Schema`), else the
+    /// minefield's.
+    /// (A schema that does not fit the agent's widths is refused by the library.)
+    fn schema(&self, given: Option<&PySchema>) -> tdfalcon::rules::Schema {
+        given.map_or_else(minefield::schema, |s| s.schema.clone())
     }
 
     fn from_file(file: AgentFile) -> Self {
@@ -438,7 +445,8 @@ impl PyTdFalcon {
         Ok(d)
     }
 
-    /// Insert IF-THEN rules (SPEC 3.4) parsed against the minefield's schema: `rules` is a
+    /// Insert IF-THEN rules (SPEC 3.4) parsed against `schema` (a `tdfalcon.Schema`; the
+    /// minefield's when `None`): `rules` is a
     /// path (an `os.PathLike`, or a string naming an existing file) or rule text. Every
     /// vigilance is 1 during insertion. `not_equal_margin` (in [0, 1]) sets how numeric
     /// `!= 1` / `!= 0` translate (`!= 1` → `(0, m)`); by default it is the preset's, as in the
@@ -448,7 +456,7 @@ impl PyTdFalcon {
     /// contradictions) are a `tdfalcon.RulesError` (a `ValueError`); a refused insertion changes
     /// nothing. Returns `{"committed": int, "rules": [{"label", "file", "line", "node",
     /// "committed"}, ...], "superseded": [str, ...]}`.
-    #[pyo3(signature = (rules, not_equal_margin=None, later_wins=false, name=None))]
+    #[pyo3(signature = (rules, not_equal_margin=None, later_wins=false, name=None, schema=None))]
     fn insert_rules<'py>(
         &mut self,
         py: Python<'py>,
@@ -456,6 +464,7 @@ impl PyTdFalcon {
         not_equal_margin: Option<f32>,
         later_wins: bool,
         name: Option<String>,
+        schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let base = preset_of(&self.metadata)
             .map_or_else(InsertOptions::default, InsertOptions::for_preset);
@@ -477,8 +486,8 @@ impl PyTdFalcon {
             translation,
         };
         let (file, text) = rule_source(rules, name)?;
-        let schema = self.schema();
-        let parsed = parse_rules(&schema, &file, &text).map_err(rules_error)?;
+        let schema = self.schema(schema.as_deref());
+        let parsed = parse_rules(&schema, &file, &text).map_err(|e| located_rules_error(py, &e))?;
         let report = self
             .agent
             .insert_rules(&schema, &parsed, &options)
@@ -508,12 +517,18 @@ impl PyTdFalcon {
     }
 
     /// Every node read back as a rule (SPEC 3.5), as a rule file's text (`N1` is node 0).
-    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead.
-    #[pyo3(signature = (as_list=false))]
-    fn extract_rules<'py>(&self, py: Python<'py>, as_list: bool) -> PyResult<Bound<'py, PyAny>> {
+    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead. `schema`
+    /// names the attributes (a `tdfalcon.Schema`; the minefield's when `None`).
+    #[pyo3(signature = (as_list=false, schema=None))]
+    fn extract_rules<'py>(
+        &self,
+        py: Python<'py>,
+        as_list: bool,
+        schema: Option<PyRef<'py, PySchema>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let rules = self
             .agent
-            .extract_rules(&self.schema())
+            .extract_rules(&self.schema(schema.as_deref()))
             .map_err(value_error)?;
         if !as_list {
             return Ok(render_rules(&rules).into_pyobject(py)?.into_any());

@@ -1,12 +1,12 @@
 //! `tdfalcon.FusionART`: a fusion ART network with any number of channels.
 
-use tdfalcon::art::{ArtError, ChannelParams, FusionArt, FusionArtParams, SearchOptions};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use serde_json::{Map, Value};
+use tdfalcon::art::{ArtError, ChannelParams, FusionArt, FusionArtParams, SearchOptions};
 
 use crate::convert::{Matrix, json_to_py, py_to_json, shortest_f32, unit_array, unit_vector};
 use crate::errors::value_error;

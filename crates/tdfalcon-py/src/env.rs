@@ -1,12 +1,12 @@
 //! `tdfalcon._tdfalcon.Minefield`: the Rust minefield, wrapped thinly. The Gymnasium environment
 //! `tdfalcon.MinefieldEnv` (pure Python) is built on it.
 
-use tdfalcon::env::{Environment, Step};
 use minefield::{Minefield, MinefieldConfig, Outcome, RewardMode, TrialInfo};
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use tdfalcon::env::{Environment, Step};
 
 use crate::errors::value_error;
 

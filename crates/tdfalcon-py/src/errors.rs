@@ -9,13 +9,13 @@
 
 use std::fmt::Display;
 
-use tdfalcon::agent::{AgentFileError as RustAgentFileError, FileProblem};
 use pyo3::create_exception;
 use pyo3::exceptions::{
     PyFileExistsError, PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError,
     PyValueError,
 };
 use pyo3::prelude::*;
+use tdfalcon::agent::{AgentFileError as RustAgentFileError, FileProblem};
 
 create_exception!(
     tdfalcon,
@@ -61,5 +61,37 @@ pub fn agent_file_error(e: RustAgentFileError) -> PyErr {
     match &e.problem {
         FileProblem::Read(io) | FileProblem::Write(io) => io_error(io, message),
         _ => AgentFileError::new_err(message),
+    }
+}
+
+/// Rule text that does not parse, as a `RulesError` whose message lists every problem (as the
+/// `tdfalcon` command prints them) and which carries them as data: `errors`, a list of
+/// `{"file", "line", "column", "kind", "message"}` (line and column from 1; kind the Rust
+/// `RuleErrorKind` name, e.g. `"UnknownValue"`), and `file`,
+/// `line`, `column` of the first.
+pub fn located_rules_error(py: Python<'_>, e: &tdfalcon::rules::RuleErrors) -> PyErr {
+    let err = RulesError::new_err(e.to_string());
+    let located = || -> PyResult<()> {
+        let value = err.value(py);
+        let list = pyo3::types::PyList::empty(py);
+        for r in e.errors() {
+            let d = pyo3::types::PyDict::new(py);
+            d.set_item("file", r.file())?;
+            d.set_item("line", r.line())?;
+            d.set_item("column", r.column())?;
+            d.set_item("kind", format!("{:?}", r.kind()))?;
+            d.set_item("message", r.message())?;
+            list.append(d)?;
+        }
+        value.setattr("errors", list)?;
+        value.setattr("file", e.file())?;
+        let first = e.errors().first();
+        value.setattr("line", first.map(|r| r.line()))?;
+        value.setattr("column", first.map(|r| r.column()))?;
+        Ok(())
+    };
+    match located() {
+        Ok(()) => err,
+        Err(failed) => failed,
     }
 }

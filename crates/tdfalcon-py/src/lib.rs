@@ -6,6 +6,7 @@
 //!   Python).
 //! - [`convert`]: numpy arrays and parameter dicts to Rust values, with their checks.
 //! - [`errors`]: Rust errors as Python exceptions.
+//! - [`schema`]: `Schema`, the attributes of any task, for rules and state vectors.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -15,6 +16,7 @@ pub mod art;
 pub mod convert;
 pub mod env;
 pub mod errors;
+pub mod schema;
 
 /// The rule sets shipped with the project, by name.
 const RULES: [(&str, &str); 3] = [
@@ -67,6 +69,7 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<art::PyFusionArt>()?;
     m.add_class::<agent::PyTdFalcon>()?;
     m.add_class::<env::PyMinefield>()?;
+    m.add_class::<schema::PySchema>()?;
     m.add_function(wrap_pyfunction!(rules_text, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;
     m.add("RulesError", py.get_type::<errors::RulesError>())?;

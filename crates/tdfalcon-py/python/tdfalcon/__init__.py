@@ -11,6 +11,18 @@ Python bindings of the Rust library of the same name (Teng, Tan & Tan, IJCNN 200
 - :func:`run_episode` -- one episode of an agent on an environment.
 - :func:`rules_text` -- the rule sets shipped with the project (``"p1"``, ``"n"``, ``"p2"``).
 
+Any other task (see ``docs/gymnasium.md``):
+
+- :class:`Schema` -- a task's attributes (numeric with bounds, categorical with values) and
+  actions; rules are parsed and checked against it and inserted with
+  ``TDFalcon.insert_rules(rules, schema=...)``.
+- :class:`FalconObservation` -- a Gymnasium wrapper turning ``Box``, ``Discrete``,
+  ``MultiBinary``, ``MultiDiscrete``, ``Tuple`` and ``Dict`` observations into state vectors,
+  with the matching schema (:class:`SpaceEncoder` does the encoding).
+- :mod:`tdfalcon.rewards` -- reward scalings into [0, 1] (:class:`MinMax`,
+  :class:`DiscountedMinMax`, :class:`RunningMinMax`).
+- :func:`train`, :func:`evaluate`, :class:`History`, :func:`agent_for` -- the training driver.
+
 Errors raised by the Rust library keep its messages: ``ValueError`` for bad parameters and
 inputs (:class:`RulesError` and :class:`AgentFileError` are ``ValueError`` subclasses),
 ``TypeError`` for arguments of the wrong kind, ``OSError`` for files that cannot be read or
@@ -25,20 +37,36 @@ from ._tdfalcon import (
     FusionART,
     Minefield,
     RulesError,
+    Schema,
     TDFalcon,
     minefield_schema,
     rules_text,
 )
 from .env import MinefieldEnv, run_episode
+from . import rewards
+from .rewards import DiscountedMinMax, MinMax, RunningMinMax
+from .spaces import FalconObservation, SpaceEncoder
+from .training import History, agent_for, evaluate, train
 
 __version__ = _tdfalcon.__version__
 
 __all__ = [
     "AgentFileError",
+    "DiscountedMinMax",
+    "FalconObservation",
+    "History",
+    "MinMax",
+    "RunningMinMax",
+    "SpaceEncoder",
+    "agent_for",
+    "evaluate",
+    "rewards",
+    "train",
     "FusionART",
     "Minefield",
     "MinefieldEnv",
     "RulesError",
+    "Schema",
     "TDFalcon",
     "minefield_schema",
     "rules_text",

@@ -1,0 +1,291 @@
+"""Training and greedy evaluation of a TD-FALCON agent on any Gymnasium environment.
+
+:func:`train` runs learning episodes (epsilon-greedy, every transition learned), evaluates the
+greedy policy every ``eval_every`` episodes, and returns a :class:`History` that loads into
+pandas. :func:`evaluate` runs the greedy evaluation alone.
+
+Evaluation draws no random number from the agent and learns nothing: actions come from
+``agent.greedy`` (the arg-max over the feasible actions, ties to the first); where no node
+answers (an empty network, or a state no node covers), the action is drawn uniformly among the
+feasible ones from a generator seeded for that evaluation episode alone
+(``numpy.random.default_rng((seed, k))``), so the agent's own random stream, and therefore
+training, is the same whether or not it is evaluated.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import time
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+
+import numpy as np
+
+from . import _tdfalcon
+from .rewards import RewardScaling, scaling_for
+
+__all__ = ["History", "train", "evaluate", "agent_for", "EVAL_SEED_OFFSET"]
+
+#: Evaluation episode ``k`` resets the environment with ``seed + EVAL_SEED_OFFSET + k``, so
+#: that every evaluation sees the same starts and none is a training start.
+EVAL_SEED_OFFSET = 1_000_003
+
+Callback = Callable[[Dict[str, Any]], Optional[bool]]
+
+
+def agent_for(schema_or_env: Any, preset: str = "default", *, seed: int = 0, **overrides: Any) -> "_tdfalcon.TDFalcon":
+    """A :class:`tdfalcon.TDFalcon` sized for a :class:`tdfalcon.Schema` (or a wrapped
+    environment's ``schema``): ``state_width`` and ``actions`` from it, the rest as
+    ``TDFalcon(preset, seed=seed, **overrides)``."""
+    schema = getattr(schema_or_env, "schema", schema_or_env)
+    if not isinstance(schema, _tdfalcon.Schema):
+        raise TypeError(f"expected a tdfalcon.Schema or an environment with one, got {type(schema_or_env).__name__}")
+    return _tdfalcon.TDFalcon(preset, state_width=schema.state_width, actions=schema.action_count, seed=seed, **overrides)
+
+
+@dataclasses.dataclass
+class History:
+    """What :func:`train` did: one record per training episode and one per evaluation.
+
+    ``episodes``: ``{"episode", "env_steps", "return", "length", "success", "terminated",
+    "truncated", "nodes", "epsilon", "clipped", "seconds"}`` (``return`` is the raw,
+    unscaled return; ``success`` is ``None`` when the environment reports none; ``env_steps``
+    counts training steps up to the episode's end; ``seconds`` is wall time since the start).
+
+    ``evaluations``: ``{"episode", "env_steps", "mean_return", "std_return", "mean_length",
+    "success_rate", "nodes", "returns", "no_node_steps"}``, after ``episode`` training episodes
+    (``no_node_steps``: greedy steps where no node answered and the fallback chose).
+    """
+
+    episodes: List[Dict[str, Any]] = dataclasses.field(default_factory=list)
+    evaluations: List[Dict[str, Any]] = dataclasses.field(default_factory=list)
+
+    def to_frame(self):
+        """The training episodes as a ``pandas.DataFrame`` (pandas is needed for this only)."""
+        import pandas as pd
+
+        return pd.DataFrame.from_records(self.episodes)
+
+    def eval_frame(self):
+        """The evaluations as a ``pandas.DataFrame``."""
+        import pandas as pd
+
+        return pd.DataFrame.from_records([{k: v for k, v in e.items() if k != "returns"} for e in self.evaluations])
+
+    @property
+    def env_steps(self) -> int:
+        """Training environment steps taken."""
+        return self.episodes[-1]["env_steps"] if self.episodes else 0
+
+    def __len__(self) -> int:
+        return len(self.episodes)
+
+
+def _success(info: Dict[str, Any]) -> Optional[bool]:
+    for key in ("success", "is_success"):
+        if key in info and info[key] is not None:
+            return bool(info[key])
+    return None
+
+
+def _fallback(mask: Optional[np.ndarray], n: int, rng: np.random.Generator) -> int:
+    feasible = np.arange(n) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
+    if feasible.size == 0:
+        feasible = np.arange(n)
+    return int(feasible[rng.integers(feasible.size)])
+
+
+def evaluate(
+    agent: "_tdfalcon.TDFalcon",
+    env: Any,
+    episodes: int = 10,
+    *,
+    seed: int = 0,
+    max_steps: Optional[int] = None,
+) -> Dict[str, Any]:
+    """Greedy episodes of ``agent`` on ``env``, learning nothing and drawing nothing from the
+    agent (see the module docs). Episode ``k`` resets with ``seed + EVAL_SEED_OFFSET + k``.
+
+    Returns ``{"mean_return", "std_return", "mean_length", "success_rate", "returns",
+    "lengths", "no_node_steps"}`` (``success_rate`` is ``None`` when the environment reports no
+    success).
+    """
+    n = agent.action_count
+    returns: List[float] = []
+    lengths: List[int] = []
+    successes: List[bool] = []
+    no_node = 0
+    for k in range(int(episodes)):
+        rng = np.random.default_rng((int(seed), k))
+        obs, info = env.reset(seed=int(seed) + EVAL_SEED_OFFSET + k)
+        total, steps = 0.0, 0
+        while True:
+            mask = info.get("action_mask")
+            action = agent.greedy(obs, mask)
+            if action is None:
+                no_node += 1
+                action = _fallback(mask, n, rng)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            steps += 1
+            if terminated or truncated or (max_steps is not None and steps >= max_steps):
+                break
+        returns.append(total)
+        lengths.append(steps)
+        s = _success(info)
+        if s is not None:
+            successes.append(s)
+    return {
+        "mean_return": float(np.mean(returns)) if returns else float("nan"),
+        "std_return": float(np.std(returns)) if returns else float("nan"),
+        "mean_length": float(np.mean(lengths)) if lengths else float("nan"),
+        "success_rate": float(np.mean(successes)) if successes else None,
+        "returns": returns,
+        "lengths": lengths,
+        "no_node_steps": no_node,
+    }
+
+
+def _eval_env(env: Any, eval_env: Any) -> Any:
+    if eval_env is not None:
+        return eval_env
+    try:
+        return copy.deepcopy(env)
+    except Exception:  # an environment that cannot be copied is evaluated in place
+        return env
+
+
+def train(
+    agent: "_tdfalcon.TDFalcon",
+    env: Any,
+    episodes: int,
+    *,
+    eval_every: Optional[int] = None,
+    eval_episodes: int = 10,
+    callbacks: Sequence[Callback] = (),
+    progress: bool = True,
+    reward_scaling: Optional[RewardScaling] = None,
+    seed: int = 0,
+    max_env_steps: Optional[int] = None,
+    eval_env: Any = None,
+) -> History:
+    """Train ``agent`` on ``env`` for ``episodes`` episodes and return the :class:`History`.
+
+    Args:
+        agent: a :class:`tdfalcon.TDFalcon` whose widths fit the observations (for a
+            :class:`tdfalcon.FalconObservation`, :func:`agent_for` makes one).
+        env: a Gymnasium environment whose observations are state vectors in [0, 1] (wrap
+            others in :class:`tdfalcon.FalconObservation`); ``info["action_mask"]``, when
+            present, is the feasibility mask.
+        episodes: the most training episodes to run.
+        eval_every: evaluate the greedy policy after every ``eval_every`` training episodes
+            (``None``: only once, at the end).
+        eval_episodes: episodes per evaluation (0: no evaluation).
+        callbacks: called with every record, training episode (``record["kind"] ==
+            "episode"``) and evaluation (``"eval"``); one returning ``True`` stops training.
+        progress: show a tqdm progress bar.
+        reward_scaling: how rewards reach [0, 1] (:mod:`tdfalcon.rewards`); ``None`` needs
+            rewards already in [0, 1]. A scaling that needs the discount gets the agent's.
+        seed: the first training reset is ``env.reset(seed=seed)`` (later ones continue the
+            environment's stream); evaluations use seeds from ``seed + EVAL_SEED_OFFSET``.
+        max_env_steps: stop when training has taken this many environment steps (the episode
+            under way is cut short and counts as truncated).
+        eval_env: the environment evaluations run on (default: a copy of ``env``, so that
+            evaluating does not move the training environment's random stream).
+
+    The same seeds give the same history (wall times aside).
+    """
+    scale = scaling_for(reward_scaling, float(agent.params["discount"]))
+    evaluation_env = _eval_env(env, eval_env) if eval_episodes > 0 else None
+    history = History()
+    env_steps = 0
+    start = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=int(episodes), unit="ep", dynamic_ncols=True)
+
+    def emit(record: Dict[str, Any]) -> bool:
+        stop = False
+        for cb in callbacks:
+            if cb(record):
+                stop = True
+        return stop
+
+    def run_evaluation(after: int) -> bool:
+        result = evaluate(agent, evaluation_env, eval_episodes, seed=seed)
+        record = {
+            "kind": "eval",
+            "episode": after,
+            "env_steps": env_steps,
+            "nodes": agent.node_count,
+            **result,
+        }
+        record.pop("lengths")
+        history.evaluations.append({k: v for k, v in record.items() if k != "kind"})
+        return emit(record)
+
+    stop = False
+    try:
+        for episode in range(int(episodes)):
+            obs, info = env.reset(seed=int(seed) if episode == 0 else None)
+            mask = info.get("action_mask")
+            action = agent.act(obs, mask)
+            total, steps, clipped = 0.0, 0, int(info.get("clipped", 0))
+            terminated = truncated = False
+            while True:
+                next_obs, reward, terminated, truncated, info = env.step(action)
+                steps += 1
+                env_steps += 1
+                total += float(reward)
+                clipped += int(info.get("clipped", 0))
+                if max_env_steps is not None and env_steps >= max_env_steps:
+                    truncated = True
+                done = bool(terminated or truncated)
+                next_mask = info.get("action_mask")
+                next_action = None if done else agent.act(next_obs, next_mask)
+                agent.learn(
+                    obs,
+                    action,
+                    scale(float(reward), bool(terminated)),
+                    next_obs,
+                    bool(terminated),
+                    next_action_mask=None if terminated else next_mask,
+                    next_action=next_action,
+                )
+                if done:
+                    break
+                obs, action = next_obs, next_action
+            agent.end_trial()
+            record = {
+                "kind": "episode",
+                "episode": episode + 1,
+                "env_steps": env_steps,
+                "return": total,
+                "length": steps,
+                "success": _success(info),
+                "terminated": bool(terminated),
+                "truncated": bool(truncated),
+                "nodes": agent.node_count,
+                "epsilon": agent.epsilon,
+                "clipped": clipped,
+                "seconds": time.perf_counter() - start,
+            }
+            history.episodes.append({k: v for k, v in record.items() if k != "kind"})
+            stop = emit(record)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}", refresh=False)
+            out_of_steps = max_env_steps is not None and env_steps >= max_env_steps
+            if evaluation_env is not None and eval_every and (episode + 1) % eval_every == 0:
+                stop = run_evaluation(episode + 1) or stop
+            if stop or out_of_steps:
+                break
+        last = len(history.episodes)
+        if evaluation_env is not None and (not history.evaluations or history.evaluations[-1]["episode"] != last):
+            run_evaluation(last)
+    finally:
+        if bar is not None:
+            bar.close()
+    return history
