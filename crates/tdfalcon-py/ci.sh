@@ -15,7 +15,9 @@ echo "== tdfalcon-py: virtual environment in $venv ($("$python" --version))"
 "$python" -m venv "$venv"
 export PATH="$venv/bin:$PATH"   # maturin, for the build without isolation below
 "$venv/bin/python" -m pip install --quiet --upgrade pip
-"$venv/bin/python" -m pip install --quiet "maturin>=1,<2" gymnasium numpy pytest
+# tqdm: the training driver's progress bar; pandas: the history test. Never torch (the
+# comparison with Stable-Baselines3 has its own requirements, scripts/requirements-compare.txt).
+"$venv/bin/python" -m pip install --quiet "maturin>=1,<2" gymnasium numpy pytest tqdm pandas
 
 echo "== tdfalcon-py: pip install ./crates/tdfalcon-py"
 # Keep the Rust build out of the source tree, and reuse it between runs when CARGO_TARGET_DIR

@@ -204,7 +204,10 @@ def train(
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=int(episodes), unit="ep", dynamic_ncols=True)
+        if max_env_steps is None:
+            bar = tqdm(total=int(episodes), unit="ep", dynamic_ncols=True)
+        else:
+            bar = tqdm(total=int(max_env_steps), unit="step", dynamic_ncols=True)
 
     def emit(record: Dict[str, Any]) -> bool:
         stop = False
@@ -275,7 +278,7 @@ def train(
             history.episodes.append({k: v for k, v in record.items() if k != "kind"})
             stop = emit(record)
             if bar is not None:
-                bar.update(1)
+                bar.update(1 if max_env_steps is None else steps)
                 bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}", refresh=False)
             out_of_steps = max_env_steps is not None and env_steps >= max_env_steps
             if evaluation_env is not None and eval_every and (episode + 1) % eval_every == 0:

@@ -1,0 +1,178 @@
+"""TD-FALCON on Gymnasium tasks, without rules and with a short rule set (docs/gymnasium.md).
+
+    python examples/gym_tasks.py cartpole --rules --episodes 300
+    python examples/gym_tasks.py frozenlake-slippery --steps 20000 --seed 3
+
+Each task below says how its observations are named and bounded, how its rewards reach
+[0, 1], which agent settings it uses and what return counts as solved. The rule files are in
+``examples/rules/``. ``scripts/compare_gym.py`` imports these definitions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pathlib
+import time
+from typing import Any, Callable, Dict, Optional
+
+import gymnasium as gym
+
+import tdfalcon
+from tdfalcon.rewards import DiscountedMinMax, RewardScaling, Unit
+
+RULES = pathlib.Path(__file__).resolve().parent / "rules"
+
+
+@dataclasses.dataclass
+class Task:
+    """One Gymnasium task set up for TD-FALCON."""
+
+    env_id: str
+    make_kwargs: Dict[str, Any]
+    wrap: Dict[str, Any]
+    scaling: Callable[[], RewardScaling]
+    agent: Dict[str, Any]
+    rules_agent: Dict[str, Any]
+    rules: str
+    threshold: float
+    steps: int
+    discrete: bool
+
+    def make(self) -> tdfalcon.FalconObservation:
+        return tdfalcon.FalconObservation(gym.make(self.env_id, **self.make_kwargs), **self.wrap)
+
+    def make_agent(self, env, seed: int, rules: bool):
+        settings = self.rules_agent if rules else self.agent
+        agent = tdfalcon.agent_for(env, seed=seed, **settings)
+        if rules:
+            agent.insert_rules(RULES / self.rules, schema=env.schema)
+        return agent
+
+
+# Fine state nodes for continuous observations (the minefield's vigilance 0.2 lumps them into
+# a handful), a slower epsilon decay, and for rules no state performance vigilance: a rule's
+# box leaves most attributes open, so it matches a state's vector only partly and would never
+# answer at the baseline vigilance (it still answers only where its box covers the state).
+CONTINUOUS = dict(state={"vigilance": 0.85}, discount=0.9, epsilon_decay=0.0001)
+CONTINUOUS_RULES = dict(CONTINUOUS, performance_vigilance_state=0.0)
+# One-hot cells: every cell its own node (vigilance 1), Q-learning-like.
+TABULAR = dict(state={"vigilance": 1.0}, discount=0.95, epsilon_decay=0.0002, epsilon_start=0.5)
+TABULAR_RULES = dict(TABULAR, performance_vigilance_state=0.0)
+
+CELLS4x12 = {"Cell": [f"c{i}" for i in range(48)]}
+CELLS4x4 = {"Cell": [f"c{i}" for i in range(16)]}
+
+TASKS: Dict[str, Task] = {
+    "cartpole": Task(
+        "CartPole-v1",
+        {},
+        dict(
+            names=["CartPosition", "CartVelocity", "PoleAngle", "PoleAngularVelocity"],
+            bounds={"CartPosition": (-2.4, 2.4), "CartVelocity": (-3.0, 3.0), "PoleAngle": (-0.21, 0.21), "PoleAngularVelocity": (-3.5, 3.5)},
+            actions=["Left", "Right"],
+            action_name="Push",
+        ),
+        lambda: DiscountedMinMax(0.0, 1.0),
+        CONTINUOUS,
+        CONTINUOUS_RULES,
+        "cartpole.rules",
+        475.0,
+        200_000,
+        False,
+    ),
+    "mountaincar": Task(
+        "MountainCar-v0",
+        {},
+        dict(names=["Position", "Velocity"], actions=["Left", "Coast", "Right"], action_name="Accelerate"),
+        lambda: DiscountedMinMax(-1.0, 0.0),
+        dict(CONTINUOUS, discount=0.98),
+        dict(CONTINUOUS_RULES, discount=0.98),
+        "mountaincar.rules",
+        -110.0,
+        120_000,
+        False,
+    ),
+    "cliffwalking": Task(
+        "CliffWalking-v1",
+        # The task has no time limit; a greedy policy that loops would never end an episode.
+        {"max_episode_steps": 200},
+        dict(names=["Cell"], values=CELLS4x12, actions=["Up", "Right", "Down", "Left"], action_name="Move"),
+        lambda: DiscountedMinMax(-100.0, 0.0),
+        TABULAR,
+        TABULAR_RULES,
+        "cliffwalking.rules",
+        -13.0,
+        50_000,
+        True,
+    ),
+    "frozenlake": Task(
+        "FrozenLake-v1",
+        {"is_slippery": False},
+        dict(names=["Cell"], values=CELLS4x4, actions=["Left", "Down", "Right", "Up"], action_name="Move"),
+        Unit,
+        TABULAR,
+        TABULAR_RULES,
+        "frozenlake.rules",
+        1.0,
+        20_000,
+        True,
+    ),
+    "frozenlake-slippery": Task(
+        "FrozenLake-v1",
+        {"is_slippery": True},
+        dict(names=["Cell"], values=CELLS4x4, actions=["Left", "Down", "Right", "Up"], action_name="Move"),
+        Unit,
+        TABULAR,
+        TABULAR_RULES,
+        "frozenlake-slippery.rules",
+        0.7,
+        100_000,
+        True,
+    ),
+}
+
+
+def run(task: Task, seed: int, rules: bool, steps: Optional[int] = None, eval_every: int = 20, eval_episodes: int = 20, progress: bool = True, episodes: int = 10**9):
+    """Train one agent; returns (agent, history, seconds)."""
+    env = task.make()
+    agent = task.make_agent(env, seed, rules)
+    start = time.perf_counter()
+    history = tdfalcon.train(
+        agent,
+        env,
+        episodes,
+        eval_every=eval_every,
+        eval_episodes=eval_episodes,
+        reward_scaling=task.scaling(),
+        seed=seed,
+        max_env_steps=steps or task.steps,
+        progress=progress,
+    )
+    return agent, history, time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("task", choices=sorted(TASKS))
+    parser.add_argument("--rules", action="store_true", help="insert the task's rule set first")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, help="training env steps (default: the task's budget)")
+    parser.add_argument("--episodes", type=int, default=10**9, help="at most this many training episodes")
+    parser.add_argument("--eval-every", type=int, default=20)
+    parser.add_argument("--eval-episodes", type=int, default=20)
+    args = parser.parse_args()
+    task = TASKS[args.task]
+    env = task.make()
+    print(env.schema)
+    if args.rules:
+        probe = task.make_agent(env, args.seed, True)
+        print(f"rules inserted: {probe.node_count} nodes; greedy before training:", tdfalcon.evaluate(probe, env, args.eval_episodes, seed=args.seed)["mean_return"])
+    agent, history, seconds = run(task, args.seed, args.rules, args.steps, args.eval_every, args.eval_episodes, episodes=args.episodes)
+    for e in history.evaluations[-5:]:
+        print(f"after {e['env_steps']:>7} steps ({e['episode']} episodes): greedy return {e['mean_return']:.3f}, {e['nodes']} nodes")
+    print(f"{history.env_steps} steps in {seconds:.1f} s; {agent.node_count} nodes; threshold {task.threshold}")
+
+
+if __name__ == "__main__":
+    main()

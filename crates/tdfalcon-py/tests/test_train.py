@@ -1,0 +1,176 @@
+"""The training driver on real Gymnasium tasks: rules decide, learning beats chance,
+evaluation leaves the agent alone, histories load into pandas, reward scalings."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tdfalcon
+from tdfalcon.rewards import DiscountedMinMax, MinMax, RunningMinMax, Unit
+
+NAMES = ["CartPosition", "CartVelocity", "PoleAngle", "PoleAngularVelocity"]
+BOUNDS = {"CartPosition": (-2.4, 2.4), "CartVelocity": (-3.0, 3.0), "PoleAngle": (-0.21, 0.21), "PoleAngularVelocity": (-3.5, 3.5)}
+RULES = """\
+FallingRight: IF PoleAngle >= 0 AND PoleAngularVelocity >= 0 THEN Push Right
+FallingLeft:  IF PoleAngle <= 0 AND PoleAngularVelocity <= 0 THEN Push Left
+"""
+# State nodes fine enough for CartPole (the minefield's 0.2 lumps all of it into a few nodes).
+CARTPOLE_AGENT = dict(state={"vigilance": 0.85}, discount=0.9, epsilon_decay=0.0001)
+# A rule's box leaves most attributes open, so it matches a state's vector at about 0.25:
+# rules answer where their box covers the state only with no performance vigilance.
+RULE_AGENT = dict(CARTPOLE_AGENT, performance_vigilance_state=0.0)
+
+
+def cartpole():
+    return tdfalcon.FalconObservation(gym.make("CartPole-v1"), names=NAMES, bounds=BOUNDS, actions=["Left", "Right"], action_name="Push")
+
+
+def random_policy_return(env, episodes, seed):
+    rng = np.random.default_rng(seed)
+    total = []
+    for k in range(episodes):
+        env.reset(seed=seed + tdfalcon.training.EVAL_SEED_OFFSET + k)
+        done, ret = False, 0.0
+        while not done:
+            _, r, term, trunc, _ = env.step(int(rng.integers(2)))
+            ret += r
+            done = term or trunc
+        total.append(ret)
+    return float(np.mean(total))
+
+
+def test_a_rule_on_cartpole_is_inserted_and_decides():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=0, **RULE_AGENT)
+    report = agent.insert_rules(RULES, schema=env.schema)
+    assert report["committed"] == 2 and agent.node_count == 2
+    leaning_right = env.schema.encode([0.0, 0.0, 0.1, 0.5])
+    leaning_left = env.schema.encode([0.0, 0.0, -0.1, -0.5])
+    assert agent.greedy(leaning_right) == 1 and agent.greedy(leaning_left) == 0
+    result = tdfalcon.evaluate(agent, env, 5, seed=0)
+    # Pushing under the falling pole balances far longer than chance (about 22 steps).
+    assert result["mean_return"] > 3 * random_policy_return(env, 5, seed=0)
+
+
+def test_training_on_cartpole_beats_a_random_policy():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=1, **CARTPOLE_AGENT)
+    history = tdfalcon.train(agent, env, 1000, eval_episodes=20, reward_scaling=DiscountedMinMax(0, 1), max_env_steps=6000, progress=False)
+    assert history.env_steps == 6000
+    learned = history.evaluations[-1]["mean_return"]
+    # One fixed seed; across seeds the return after 6000 steps varies widely (docs/gymnasium.md).
+    assert learned > 1.5 * random_policy_return(env, 20, seed=0), learned
+
+
+def test_evaluation_learns_nothing_and_draws_nothing_from_the_agent():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=2, **CARTPOLE_AGENT)
+    tdfalcon.train(agent, env, 5, eval_episodes=0, reward_scaling=DiscountedMinMax(0, 1), progress=False)
+    before = agent.to_bytes()
+    twin = agent.copy()
+    first = tdfalcon.evaluate(agent, env, 3, seed=4)
+    assert agent.to_bytes() == before
+    assert tdfalcon.evaluate(agent, env, 3, seed=4) == first
+    # The random stream is untouched: both go on to choose the same actions.
+    obs = env.reset(seed=9)[0]
+    assert [agent.act(obs) for _ in range(50)] == [twin.act(obs) for _ in range(50)]
+
+
+def test_same_seed_same_history_and_the_history_loads_into_pandas():
+    pd = pytest.importorskip("pandas")
+    runs = []
+    for _ in range(2):
+        env = cartpole()
+        agent = tdfalcon.agent_for(env, seed=3, **CARTPOLE_AGENT)
+        seen = []
+        h = tdfalcon.train(agent, env, 12, eval_every=4, eval_episodes=2, callbacks=[seen.append], reward_scaling=DiscountedMinMax(0, 1), seed=5, progress=False)
+        runs.append(h)
+    a, b = runs
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]
+    assert strip(a.episodes) == strip(b.episodes) and a.evaluations == b.evaluations
+    frame = a.to_frame()
+    assert isinstance(frame, pd.DataFrame) and len(frame) == 12
+    assert {"return", "length", "success", "nodes", "epsilon", "env_steps"} <= set(frame.columns)
+    assert frame["return"].tolist() == [r["return"] for r in a.episodes]
+    assert list(a.eval_frame()["episode"]) == [4, 8, 12]
+    assert [r["kind"] for r in seen].count("eval") == 3
+
+
+def test_a_callback_stops_training():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=0, **CARTPOLE_AGENT)
+    h = tdfalcon.train(agent, env, 100, eval_episodes=0, callbacks=[lambda r: r["episode"] >= 3], reward_scaling=DiscountedMinMax(0, 1), progress=False)
+    assert len(h) == 3
+
+
+def test_rewards_outside_the_unit_interval_need_a_scaling():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=0, **CARTPOLE_AGENT)
+    # CartPole pays 1: in [0, 1], but a scaling is what makes the return learnable.
+    mc = tdfalcon.FalconObservation(gym.make("MountainCar-v0"))
+    car = tdfalcon.agent_for(mc, seed=0)
+    with pytest.raises(ValueError, match=r"reward -1.0 is not in \[0, 1\]"):
+        tdfalcon.train(car, mc, 1, eval_episodes=0, progress=False)
+    h = tdfalcon.train(car, mc, 1, eval_episodes=0, reward_scaling=DiscountedMinMax(-1, 0), progress=False)
+    assert h.episodes[0]["return"] == -200.0
+
+
+def test_discounted_min_max_is_the_affine_image_of_the_discounted_return():
+    gamma = 0.9
+    s = DiscountedMinMax(-1, 0, discount=gamma)
+    # MountainCar: T steps of -1, the last one terminating.
+    for T in [1, 5, 40]:
+        scaled = sum(gamma**t * s(-1.0, t == T - 1) for t in range(T))
+        raw = sum(gamma**t * -1.0 for t in range(T))
+        assert scaled == pytest.approx(((1 - gamma) * raw - (-1)) / (0 - (-1)))
+    assert DiscountedMinMax(0, 1, 0.9)(1.0, False) == pytest.approx(0.1)
+    assert MinMax(-10, 20)(5.0, True) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="outside the declared bounds"):
+        MinMax(-10, 20)(21.0, False)
+    with pytest.raises(ValueError, match="must contain 0"):
+        DiscountedMinMax(1, 2)
+    with pytest.raises(ValueError, match="differs from the agent"):
+        DiscountedMinMax(-1, 0, 0.5).with_discount(0.9)
+    with pytest.raises(ValueError, match="not in"):
+        Unit()(2.0, False)
+    running = RunningMinMax(0.9)
+    assert running(0.0, False) == 0.0
+    assert running(-100.0, False) == pytest.approx(0.0)
+    assert running(-1.0, True) == pytest.approx(0.1 * 0.99 + 0.9)
+    assert pickle.loads(pickle.dumps(s)).__dict__ == s.__dict__
+
+
+def test_an_action_mask_from_the_environment_is_honoured():
+    env = tdfalcon.FalconObservation(gym.make("Taxi-v4"))
+    agent = tdfalcon.agent_for(env, seed=0, epsilon_start=1.0, epsilon_decay=0.0)
+    masks_respected = []
+
+    class Watch(gym.Wrapper):
+        def step(self, action):
+            masks_respected.append(bool(self._mask[action]))
+            out = self.env.step(action)
+            self._mask = out[4]["action_mask"]
+            return out
+
+        def reset(self, **kw):
+            out = self.env.reset(**kw)
+            self._mask = out[1]["action_mask"]
+            return out
+
+    tdfalcon.train(agent, Watch(env), 2, eval_episodes=0, reward_scaling=DiscountedMinMax(-10, 20), progress=False)
+    assert len(masks_respected) == 400 and all(masks_respected)
+
+
+def test_agents_and_wrapped_envs_save_load_and_pickle(tmp_path):
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=0, **CARTPOLE_AGENT)
+    agent.insert_rules(RULES, schema=env.schema)
+    path = tmp_path / "cartpole.agent"
+    agent.save(path)
+    loaded = tdfalcon.TDFalcon.load(path)
+    assert loaded.to_bytes() == agent.to_bytes()
+    again_env, again_agent = pickle.loads(pickle.dumps((env, agent)))
+    assert again_env.schema == env.schema
+    assert again_agent.extract_rules(schema=again_env.schema) == agent.extract_rules(schema=env.schema)
