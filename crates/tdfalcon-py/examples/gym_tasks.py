@@ -56,9 +56,27 @@ class Task:
 # answer at the baseline vigilance (it still answers only where its box covers the state).
 CONTINUOUS = dict(state={"vigilance": 0.85}, discount=0.9, epsilon_decay=0.0001)
 CONTINUOUS_RULES = dict(CONTINUOUS, performance_vigilance_state=0.0)
-# One-hot cells: every cell its own node (vigilance 1), Q-learning-like.
-TABULAR = dict(state={"vigilance": 1.0}, discount=0.95, epsilon_decay=0.0002, epsilon_start=0.5)
-TABULAR_RULES = dict(TABULAR, performance_vigilance_state=0.0)
+
+
+def tabular(steps: int) -> Dict[str, Any]:
+    """One-hot cells: every cell its own node (vigilance 1); every node may answer whatever
+    its Q (no reward performance vigilance: with the default 0.5 a cell whose value has
+    fallen below 0.5 would never be chosen again); and the tabular Q-learning baseline's
+    discount and exploration, epsilon from 1 to 0.05 linearly over the first half of the
+    budget."""
+    return dict(
+        state={"vigilance": 1.0},
+        performance_vigilance_reward=0.0,
+        discount=0.99,
+        epsilon_start=1.0,
+        epsilon_floor=0.05,
+        epsilon_decay=0.95 / (0.5 * steps),
+    )
+
+
+def tabular_rules(steps: int) -> Dict[str, Any]:
+    return dict(tabular(steps), performance_vigilance_state=0.0)
+
 
 CELLS4x12 = {"Cell": [f"c{i}" for i in range(48)]}
 CELLS4x4 = {"Cell": [f"c{i}" for i in range(16)]}
@@ -99,8 +117,8 @@ TASKS: Dict[str, Task] = {
         {"max_episode_steps": 200},
         dict(names=["Cell"], values=CELLS4x12, actions=["Up", "Right", "Down", "Left"], action_name="Move"),
         lambda: DiscountedMinMax(-100.0, 0.0),
-        TABULAR,
-        TABULAR_RULES,
+        tabular(50_000),
+        tabular_rules(50_000),
         "cliffwalking.rules",
         -13.0,
         50_000,
@@ -111,8 +129,8 @@ TASKS: Dict[str, Task] = {
         {"is_slippery": False},
         dict(names=["Cell"], values=CELLS4x4, actions=["Left", "Down", "Right", "Up"], action_name="Move"),
         Unit,
-        TABULAR,
-        TABULAR_RULES,
+        tabular(20_000),
+        tabular_rules(20_000),
         "frozenlake.rules",
         1.0,
         20_000,
@@ -123,8 +141,8 @@ TASKS: Dict[str, Task] = {
         {"is_slippery": True},
         dict(names=["Cell"], values=CELLS4x4, actions=["Left", "Down", "Right", "Up"], action_name="Move"),
         Unit,
-        TABULAR,
-        TABULAR_RULES,
+        tabular(100_000),
+        tabular_rules(100_000),
         "frozenlake-slippery.rules",
         0.7,
         100_000,

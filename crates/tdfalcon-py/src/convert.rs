@@ -156,6 +156,25 @@ pub fn mask(obj: Option<&Bound<'_, PyAny>>, count: usize, what: &str) -> PyResul
             "{what}: expected a 1-D array of {count} entries (one per action), got shape {shape:?}"
         )));
     }
+    // The dtypes environments use (bool, and int8 as Gymnasium's masks), read in place:
+    // `astype` costs more than the rest of an `act`.
+    if let Ok(a) = array.cast::<PyArrayDyn<bool>>() {
+        return Ok(a.readonly().as_array().iter().copied().collect());
+    }
+    if let Ok(a) = array.cast::<PyArrayDyn<i8>>() {
+        return a
+            .readonly()
+            .as_array()
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| match v {
+                0 | 1 => Ok(v == 1),
+                _ => Err(PyValueError::new_err(format!(
+                    "{what}[{i}]: value {v} is not a boolean (0 or 1)"
+                ))),
+            })
+            .collect();
+    }
     let as64 = array
         .call_method1("astype", ("float64",))?
         .cast_into::<PyArrayDyn<f64>>()
