@@ -267,16 +267,18 @@ def summarise(runs_path: pathlib.Path, out: pathlib.Path) -> None:
         return
     for task in sorted({k[0] for k in groups}):
         fig, ax = plt.subplots(figsize=(6, 4))
+        threshold = None
         for (t, algo, budget), rs in sorted(groups.items()):
             if t != task:
                 continue
+            threshold = rs[0]["threshold"]
             xs = sorted({c[0] for r in rs for c in r["curve"]})
             grid = np.array(xs, dtype=float)
             ys = np.array([np.interp(grid, [c[0] for c in r["curve"]], [c[1] for c in r["curve"]]) for r in rs])
             mean, sd = ys.mean(axis=0), ys.std(axis=0)
             ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
             ax.fill_between(grid, mean - sd, mean + sd, alpha=0.2)
-        ax.axhline(rs[0]["threshold"], color="grey", linestyle=":", linewidth=1)
+        ax.axhline(threshold, color="grey", linestyle=":", linewidth=1, label="threshold")
         ax.set_xlabel("environment steps")
         ax.set_ylabel("greedy return")
         ax.set_title(task)
