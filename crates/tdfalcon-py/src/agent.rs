@@ -125,9 +125,10 @@ pub(crate) fn rule_source(
         if one_line && !s.is_empty() && path.is_file() {
             return read(path);
         }
-        if one_line && s.trim_end().ends_with(".rules") {
-            // Looks like a file name, but there is no such file: say so rather than
-            // reporting a syntax error in "p1.rules".
+        let looks_like_a_path = !s.trim().is_empty() && !s.trim().contains(char::is_whitespace);
+        if one_line && (s.trim_end().ends_with(".rules") || looks_like_a_path) {
+            // Looks like a file name (a rule always has spaces), but there is no such file:
+            // say so rather than reporting a syntax error in "p1.rules".
             return read(path);
         }
         return Ok((name.unwrap_or_else(|| "<rules>".to_string()), s.to_string()));

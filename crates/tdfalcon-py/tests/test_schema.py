@@ -74,6 +74,9 @@ def test_a_missing_rule_file_is_a_file_error(tmp_path):
         schema().check_rules(tmp_path / "no-such.rules")
     with pytest.raises(FileNotFoundError):
         schema().check_rules(str(tmp_path / "no-such.rules"))
+    # Any one-word string is a path (rule text always has spaces), whatever its extension.
+    with pytest.raises(FileNotFoundError, match="rules/cartpole.txt"):
+        schema().check_rules("rules/cartpole.txt")
     path = tmp_path / "ok.rules"
     path.write_text("IF Level <= 0.5 THEN Push Left\n")
     assert schema().check_rules(path) == 1

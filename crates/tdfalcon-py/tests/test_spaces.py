@@ -149,3 +149,12 @@ def test_wrapped_env_pickles_and_goes_on_identically():
         a = env.step(action)
         b = twin.step(action)
         np.testing.assert_array_equal(a[0], b[0])
+
+
+def test_generated_names_inside_tuple_and_dict():
+    # Gymnasium's Dict orders its keys.
+    assert SpaceEncoder(SPACES["dict"]).names == [
+        "gear", "inner_t0", "inner_t1_b0", "lights_d0", "lights_d1", "position",
+    ]
+    assert SpaceEncoder(SPACES["tuple"]).names == ["t0", "t1_x0", "t1_x1", "t2_b0", "t2_b1"]
+    assert SpaceEncoder(SPACES["discrete_start"]).attributes == [("s", ["vm1", "v0", "v1"])]
