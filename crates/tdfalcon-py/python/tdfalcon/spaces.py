@@ -22,7 +22,8 @@ bounds is clipped to them and counted (:attr:`FalconObservation.clipped`, and
 
 Generated names: ``x0``, ``x1``, ... for the elements of a lone ``Box`` or ``MultiBinary``,
 ``s`` for a lone ``Discrete``, and for the parts of a ``Tuple`` / ``Dict`` the part's index
-(``t0_``) or key as a prefix. Values of a ``Discrete(n, start)`` are ``v<k>`` for ``k`` from
+(``t0_``) or key as a prefix (a ``Discrete`` or one-element ``Box`` part is named by it
+alone, e.g. ``gear``, ``t0``; Gymnasium's ``Dict`` orders its keys). Values of a ``Discrete(n, start)`` are ``v<k>`` for ``k`` from
 ``start`` (``vm1`` for -1).
 """
 
