@@ -17,8 +17,9 @@ use tdfalcon::rules::{
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
 use crate::convert::{json_to_py, mask, py_to_json, shortest_f32, unit_vector};
 use crate::env::{PyMinefield, outcome_name};
-use crate::errors::{agent_file_error, io_error, rules_error, value_error};
+use crate::errors::{agent_file_error, io_error, located_rules_error, rules_error, value_error};
 use crate::gym::PyEnv;
+use crate::schema::PySchema;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
@@ -151,7 +152,10 @@ fn action_index(action: i64, count: usize) -> PyResult<usize> {
 
 /// Where rule text comes from: a file (path-like, or a string naming an existing file), or
 /// the string itself.
-fn rule_source(rules: &Bound<'_, PyAny>, name: Option<String>) -> PyResult<(String, String)> {
+pub(crate) fn rule_source(
+    rules: &Bound<'_, PyAny>,
+    name: Option<String>,
+) -> PyResult<(String, String)> {
     let read = |path: &Path| -> PyResult<(String, String)> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| io_error(&e, format!("cannot read rule file {}: {e}", path.display())))?;
@@ -168,9 +172,10 @@ fn rule_source(rules: &Bound<'_, PyAny>, name: Option<String>) -> PyResult<(Stri
         if one_line && !s.is_empty() && path.is_file() {
             return read(path);
         }
-        if one_line && s.trim_end().ends_with(".rules") {
-            // Looks like a file name, but there is no such file: say so rather than
-            // reporting a syntax error in "p1.rules".
+        let looks_like_a_path = !s.trim().is_empty() && !s.trim().contains(char::is_whitespace);
+        if one_line && (s.trim_end().ends_with(".rules") || looks_like_a_path) {
+            // Looks like a file name (a rule always has spaces), but there is no such file:
+            // say so rather than reporting a syntax error in "p1.rules".
             return read(path);
         }
         return Ok((name.unwrap_or_else(|| "<rules>".to_string()), s.to_string()));
@@ -210,8 +215,11 @@ fn preset_of(metadata: &Metadata) -> Option<Preset> {
 }
 
 impl PyTdFalcon {
-    fn schema(&self) -> tdfalcon::rules::Schema {
-        minefield::schema()
+    /// The schema rules are read against: the one given (`tdfalcon.Schema`), else the
+    /// minefield's.
+    /// (A schema that does not fit the agent's widths is refused by the library.)
+    fn schema(&self, given: Option<&PySchema>) -> tdfalcon::rules::Schema {
+        given.map_or_else(minefield::schema, |s| s.schema.clone())
     }
 
     fn from_file(file: AgentFile) -> Self {
@@ -531,7 +539,8 @@ impl PyTdFalcon {
         )
     }
 
-    /// Insert IF-THEN rules (SPEC 3.4) parsed against the minefield's schema: `rules` is a
+    /// Insert IF-THEN rules (SPEC 3.4) parsed against `schema` (a `tdfalcon.Schema`; the
+    /// minefield's when `None`): `rules` is a
     /// path (an `os.PathLike`, or a string naming an existing file) or rule text. Every
     /// vigilance is 1 during insertion. `not_equal_margin` (in [0, 1]) sets how numeric
     /// `!= 1` / `!= 0` translate (`!= 1` → `(0, m)`); by default it is the preset's, as in the
@@ -541,7 +550,7 @@ impl PyTdFalcon {
     /// contradictions) are a `tdfalcon.RulesError` (a `ValueError`); a refused insertion changes
     /// nothing. Returns `{"committed": int, "rules": [{"label", "file", "line", "node",
     /// "committed"}, ...], "superseded": [str, ...]}`.
-    #[pyo3(signature = (rules, not_equal_margin=None, later_wins=false, name=None))]
+    #[pyo3(signature = (rules, not_equal_margin=None, later_wins=false, name=None, schema=None))]
     fn insert_rules<'py>(
         &mut self,
         py: Python<'py>,
@@ -549,6 +558,7 @@ impl PyTdFalcon {
         not_equal_margin: Option<f32>,
         later_wins: bool,
         name: Option<String>,
+        schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let base =
             preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);
@@ -568,8 +578,8 @@ impl PyTdFalcon {
             .check()
             .map_err(|e| PyValueError::new_err(format!("not_equal_margin: {e}")))?;
         let (file, text) = rule_source(rules, name)?;
-        let schema = self.schema();
-        let parsed = parse_rules(&schema, &file, &text).map_err(rules_error)?;
+        let schema = self.schema(schema.as_deref());
+        let parsed = parse_rules(&schema, &file, &text).map_err(|e| located_rules_error(py, &e))?;
         let report = self
             .agent
             .insert_rules(&schema, &parsed, &options)
@@ -599,12 +609,18 @@ impl PyTdFalcon {
     }
 
     /// Every node read back as a rule (SPEC 3.5), as a rule file's text (`N1` is node 0).
-    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead.
-    #[pyo3(signature = (as_list=false))]
-    fn extract_rules<'py>(&self, py: Python<'py>, as_list: bool) -> PyResult<Bound<'py, PyAny>> {
+    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead. `schema`
+    /// names the attributes (a `tdfalcon.Schema`; the minefield's when `None`).
+    #[pyo3(signature = (as_list=false, schema=None))]
+    fn extract_rules<'py>(
+        &self,
+        py: Python<'py>,
+        as_list: bool,
+        schema: Option<PyRef<'py, PySchema>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let rules = self
             .agent
-            .extract_rules(&self.schema())
+            .extract_rules(&self.schema(schema.as_deref()))
             .map_err(value_error)?;
         if !as_list {
             return Ok(render_rules(&rules).into_pyobject(py)?.into_any());
