@@ -257,6 +257,11 @@ pub fn complement_code(x: &[f32]) -> Vec<f32> {
 }
 
 #[inline]
+/// `w` with a subnormal value (and −0) read as 0: learning never leaves subnormal weights.
+fn flush_subnormal(w: f32) -> f32 {
+    if w.abs() < f32::MIN_POSITIVE { 0.0 } else { w }
+}
+
 fn match_value(overlap: f32, input_norm: f32) -> f32 {
     if input_norm == 0.0 {
         1.0
@@ -814,7 +819,9 @@ impl FusionArt {
     }
 
     /// Template learning (equation 6 of SPEC 1): `w ← (1 − β) w + β (x ∧ w)` on every present
-    /// channel.
+    /// channel. A weight that would become subnormal (below `f32::MIN_POSITIVE`, left by slow
+    /// learning shrinking a weight towards 0 step after step) is set to 0, so the network never
+    /// holds subnormal weights: they are slow on x86 and unreadable as rules.
     pub fn learn(&mut self, node: usize, input: &Input<'_>) -> Result<(), ArtError> {
         self.check_learning_input(input)?;
         self.check_node(node)?;
@@ -826,7 +833,7 @@ impl FusionArt {
                     .enumerate()
                     .map(|(d, &xd)| {
                         let old = self.store.get(k, node, d);
-                        (1.0 - beta) * old + beta * min(xd, old)
+                        flush_subnormal((1.0 - beta) * old + beta * min(xd, old))
                     })
                     .collect();
                 self.store.set(k, node, &w);
