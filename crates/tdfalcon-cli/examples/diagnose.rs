@@ -59,7 +59,7 @@ fn main() -> anyhow::Result<()> {
 
 /// The network as rules, then one greedy episode (which changes nothing in the agent).
 fn print_stop(agent: &TdFalcon, schema: &Schema, env: &mut Minefield) -> anyhow::Result<()> {
-    for r in agent.extract_rules(schema)? {
+    for r in agent.extract_rules(schema, &tdfalcon::rules::ExtractOptions::default())? {
         println!(
             "  {}  [selections {}]",
             r.rule,

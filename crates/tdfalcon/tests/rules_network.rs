@@ -302,7 +302,7 @@ fn a_schema_that_does_not_fit_is_refused() {
         .insert_rules(&schema, &set, &InsertOptions::default())
         .unwrap_err();
     assert!(matches!(err, InsertError::Schema(_)), "{err}");
-    assert!(extract_network(a.network(), &schema, &ExtractOptions::default()).is_err());
+    assert!(extract_network(a.network(), &schema, &ExtractOptions::exact()).is_err());
 }
 
 #[test]
@@ -319,7 +319,7 @@ fn extraction_gives_the_rules_back() {
         &InsertOptions::default(),
     )
     .unwrap();
-    let extracted = a.extract_rules(&schema).unwrap();
+    let extracted = a.extract_rules(&schema, &ExtractOptions::exact()).unwrap();
     assert!(extracted.iter().all(|r| r.exact && r.notes.is_empty()));
     let text = render_rules(&extracted);
     insta::assert_snapshot!(text);
@@ -350,7 +350,7 @@ fn extraction_of_learned_and_odd_nodes() {
         Some(&[0.25, 0.5]),
     ])
     .unwrap();
-    let extracted = extract_network(&net, &schema, &ExtractOptions::default()).unwrap();
+    let extracted = extract_network(&net, &schema, &ExtractOptions::exact()).unwrap();
     assert!(!extracted[0].exact);
     insta::assert_snapshot!(render_rules(&extracted));
     // The inexact rule still parses.
@@ -360,14 +360,14 @@ fn extraction_of_learned_and_odd_nodes() {
     let mut net = network(&schema);
     let set = rules("IF FrontSonar = 0.123456 THEN Move Front (REWARD = 0.987654)");
     insert_rules(&mut net, &schema, &set, &InsertOptions::default()).unwrap();
-    let exact = extract_network(&net, &schema, &ExtractOptions::default()).unwrap();
+    let exact = extract_network(&net, &schema, &ExtractOptions::exact()).unwrap();
     assert_eq!(
         exact[0].rule.to_string(),
         "N1: IF FrontSonar = 0.123456 THEN Move Front (REWARD = 0.987654)"
     );
     let options = ExtractOptions {
-        exact: false,
-        ..ExtractOptions::default()
+        all_digits: false,
+        ..ExtractOptions::exact()
     };
     let rounded = extract_network(&net, &schema, &options).unwrap();
     assert_eq!(
@@ -375,6 +375,13 @@ fn extraction_of_learned_and_odd_nodes() {
         "N1: IF FrontSonar = 0.123 THEN Move Front (REWARD = 0.988)"
     );
     assert!(!rounded[0].exact);
+    // The readable form (the default): 2 decimals.
+    let readable = extract_network(&net, &schema, &ExtractOptions::default()).unwrap();
+    assert_eq!(
+        readable[0].rule.to_string(),
+        "N1: IF FrontSonar = 0.12 THEN Move Front (REWARD = 0.99)"
+    );
+    assert!(readable[0].notes.is_empty());
 }
 
 #[test]

@@ -176,7 +176,7 @@ proptest! {
         };
         insert_rules(&mut net, &schema, &parsed, &options)
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let extracted = extract_network(&net, &schema, &ExtractOptions::default())
+        let extracted = extract_network(&net, &schema, &ExtractOptions::exact())
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(extracted.len(), net.node_count());
         for e in &extracted {

@@ -25,12 +25,17 @@ impl TdFalcon {
         result
     }
 
-    /// Read every node of the agent's network back as a rule, `REWARD` read with the agent's
-    /// Q read-out.
-    pub fn extract_rules(&self, schema: &Schema) -> Result<Vec<ExtractedRule>, ExtractError> {
+    /// Read every node of the agent's network back as a rule, written as `options` say
+    /// ([`ExtractOptions::default`]: readable; [`ExtractOptions::exact`]), `REWARD` read with
+    /// the agent's Q read-out (it replaces `options.q_readout`).
+    pub fn extract_rules(
+        &self,
+        schema: &Schema,
+        options: &ExtractOptions,
+    ) -> Result<Vec<ExtractedRule>, ExtractError> {
         let options = ExtractOptions {
             q_readout: self.params().q_readout,
-            ..ExtractOptions::default()
+            ..*options
         };
         extract_network(self.network(), schema, &options)
     }

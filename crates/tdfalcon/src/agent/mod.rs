@@ -1,6 +1,7 @@
 //! TD-FALCON: reinforcement learning over a three-channel fusion ART network (SPEC section 2).
 
 pub mod episode;
+pub mod fidelity;
 pub mod file;
 mod knowledge;
 pub mod params;

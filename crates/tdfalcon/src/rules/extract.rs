@@ -1,5 +1,18 @@
 //! Rule extraction (SPEC 3.5): any node read back as a rule in the same language.
 //!
+//! Two forms ([`ExtractOptions`]):
+//!
+//! - **readable** (the default, [`ExtractOptions::default`]): bounds and `REWARD` rounded to
+//!   [`ExtractOptions::decimals`] (2); weights below [`ExtractOptions::zero_below`] (and
+//!   subnormal ones) read as 0; a numeric side within [`ExtractOptions::dont_care_tolerance`]
+//!   of the range's end left open, and a condition open on both sides (it covers the whole
+//!   range) dropped as "don't care"; a categorical weight read as 1 from
+//!   [`ExtractOptions::category_threshold`] (0.5) on, and a slot read as all ones dropped
+//!   (every value matches). Short rules that insert to approximately the node; how well they
+//!   reproduce the network's decisions is measured by [`crate::agent::fidelity`].
+//! - **exact** ([`ExtractOptions::exact`]): the rule translates back to the node's weights
+//!   whenever the language can say so, bit for bit:
+//!
 //! | slot weights | written |
 //! |---|---|
 //! | numeric `(0, 0)` (spans [0, 1]) | omitted |
@@ -15,12 +28,12 @@
 //! | action slot | the arg-max value (ties: the first), marked inexact unless one-hot |
 //! | reward `(p, 1 − p)` | `REWARD p`; other reward weights: the node's Q, marked inexact |
 //!
-//! Numbers are written with at most [`ExtractOptions::decimals`] decimals (trailing zeros
-//! trimmed) when that gives back exactly the same weight; otherwise, with
-//! [`ExtractOptions::exact`] (the default), with as many digits as the `f32` needs. So the
-//! nodes of a network that only had rules inserted extract to rules that translate to the
-//! very same weights, bit for bit. Every [`ExtractedRule`] says whether its rule is exact
-//! (checked by translating it back) and notes what was approximated.
+//! In the exact form numbers are written with at most [`ExtractOptions::decimals`] decimals
+//! (trailing zeros trimmed) when that gives back exactly the same weight, otherwise with as
+//! many digits as the `f32` needs. So the nodes of a network that only had rules inserted
+//! extract to rules that translate to the very same weights. Every [`ExtractedRule`] says
+//! whether its rule is exact (checked by translating it back) and, in the exact form, notes
+//! what was approximated.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -32,28 +45,99 @@ use super::rule::{Condition, Consequent, Rule, Test, Value, write_number};
 use super::schema::{Attribute, Kind, Role, Schema};
 use super::translate::{SchemaMismatch, check_fit};
 
-/// How extracted rules are written.
+/// How extracted rules are written (see the [module docs](self)); check with
+/// [`ExtractOptions::check`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ExtractOptions {
-    /// Numbers get at most this many decimals when that does not change the weight (3).
-    pub decimals: u32,
-    /// When rounding would change a weight: write every digit the `f32` needs (true, the
-    /// default: the round trip holds) or round anyway (false: shorter, inexact).
+    /// The exact form (true) or the readable one (false, the default).
     pub exact: bool,
+    /// Readable: bounds and `REWARD` are rounded to this many decimals (2). Exact: numbers
+    /// get at most this many decimals when that keeps the weight exact (3).
+    pub decimals: u32,
+    /// Exact form only: when no short decimal gives the weight back, write every digit the
+    /// `f32` needs (true) or round to `decimals` anyway (false: shorter, inexact).
+    pub all_digits: bool,
+    /// Readable: a lower bound at most this, or an upper bound at least 1 minus this, is left
+    /// open; a condition open on both sides covers the whole range and is dropped (0.05).
+    pub dont_care_tolerance: f32,
+    /// Readable: a categorical weight at or above this reads as 1, below as 0 (0.5).
+    pub category_threshold: f32,
+    /// Readable: a weight below this (subnormal ones included) reads as 0 (0.001).
+    pub zero_below: f32,
     /// How a node's Q is read when its reward weights are not complement coded (for
     /// complement-coded weights `(p, 1 − p)` every read-out gives `p`).
     pub q_readout: QReadout,
 }
 
 impl Default for ExtractOptions {
+    /// The readable form.
     fn default() -> Self {
         Self {
-            decimals: 3,
-            exact: true,
+            exact: false,
+            decimals: 2,
+            all_digits: true,
+            dont_care_tolerance: 0.05,
+            category_threshold: 0.5,
+            zero_below: 0.001,
             q_readout: QReadout::First,
         }
     }
+}
+
+/// Extraction options out of range.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ExtractOptionsError {
+    /// `decimals` above 12.
+    #[error("decimals must be at most 12, got {0}")]
+    Decimals(u32),
+    /// `dont_care_tolerance` not in [0, 0.5).
+    #[error("dont_care_tolerance must be in [0, 0.5), got {0}")]
+    DontCareTolerance(f32),
+    /// `category_threshold` not in (0, 1].
+    #[error("category_threshold must be in (0, 1], got {0}")]
+    CategoryThreshold(f32),
+    /// `zero_below` not in [0, 0.5).
+    #[error("zero_below must be in [0, 0.5), got {0}")]
+    ZeroBelow(f32),
+}
+
+impl ExtractOptions {
+    /// The exact form: 3 decimals when exact, every digit otherwise, nothing dropped.
+    pub fn exact() -> Self {
+        Self {
+            exact: true,
+            decimals: 3,
+            ..Self::default()
+        }
+    }
+
+    /// Check the options (the ranges above; NaN is refused).
+    pub fn check(&self) -> Result<(), ExtractOptionsError> {
+        if self.decimals > 12 {
+            return Err(ExtractOptionsError::Decimals(self.decimals));
+        }
+        if !(0.0..0.5).contains(&self.dont_care_tolerance) {
+            return Err(ExtractOptionsError::DontCareTolerance(
+                self.dont_care_tolerance,
+            ));
+        }
+        if !(self.category_threshold > 0.0 && self.category_threshold <= 1.0) {
+            return Err(ExtractOptionsError::CategoryThreshold(
+                self.category_threshold,
+            ));
+        }
+        if !(0.0..0.5).contains(&self.zero_below) {
+            return Err(ExtractOptionsError::ZeroBelow(self.zero_below));
+        }
+        Ok(())
+    }
+}
+
+/// `x` rounded to `decimals` decimals (as written in decimal, then read back as `f32`).
+pub(crate) fn round_decimals(x: f32, decimals: u32) -> f32 {
+    let d = decimals.min(12) as usize;
+    format!("{x:.d$}").parse().unwrap_or(x)
 }
 
 /// A node read back as a rule.
@@ -78,6 +162,9 @@ pub enum ExtractError {
     /// A network error (e.g. no such node).
     #[error(transparent)]
     Art(#[from] ArtError),
+    /// The options are out of range.
+    #[error(transparent)]
+    Options(#[from] ExtractOptionsError),
 }
 
 /// Pick the number to write for `value`: the fewest decimals (up to `options.decimals`)
@@ -94,7 +181,7 @@ fn pick(value: f32, ok: impl Fn(f32) -> bool, options: &ExtractOptions) -> (f32,
             return (x, true);
         }
     }
-    if options.exact {
+    if options.all_digits {
         let mut up = value;
         let mut down = value;
         for _ in 0..=8 {
@@ -156,7 +243,7 @@ fn numeric_condition(
     } else {
         (Test::Within { low: a, high: b }, a_ok && b_ok)
     };
-    if !ok && options.exact {
+    if !ok && options.all_digits {
         notes.push(format!(
             "{name}: the weights {} cannot be written exactly (no f32 b gives 1 − b = {} exactly); the nearest bound is written",
             fmt_weights(&[w0, w1]),
@@ -168,14 +255,60 @@ fn numeric_condition(
     Some(test)
 }
 
+/// A weight as the readable form reads it: below `zero_below` (subnormals included) it is 0.
+fn readable_weight(w: f32, options: &ExtractOptions) -> f32 {
+    if w < options.zero_below || w.is_subnormal() {
+        0.0
+    } else {
+        w
+    }
+}
+
+fn readable_numeric_condition(
+    attr: &Attribute,
+    w0: f32,
+    w1: f32,
+    options: &ExtractOptions,
+    notes: &mut Vec<String>,
+) -> Option<Test> {
+    let (w0, w1) = (readable_weight(w0, options), readable_weight(w1, options));
+    let tol = options.dont_care_tolerance;
+    let a = round_decimals(w0, options.decimals);
+    let b = round_decimals(1.0 - w1, options.decimals);
+    if a > b {
+        notes.push(format!(
+            "{}: the node's box [{a}, {b}] is empty (lower bound above upper bound); written with the bounds swapped",
+            attr.name
+        ));
+        return Some(Test::Within { low: b, high: a });
+    }
+    let (open_low, open_high) = (a <= tol, b >= 1.0 - tol);
+    match (open_low, open_high) {
+        (true, true) => None,
+        (true, false) => Some(Test::AtMost(b)),
+        (false, true) => Some(Test::AtLeast(a)),
+        (false, false) if a == b => Some(Test::Is(Value::Number(a))),
+        (false, false) => Some(Test::Within { low: a, high: b }),
+    }
+}
+
+/// A categorical slot: weights from `threshold` on read as 1. The exact form notes weights
+/// that are not 0/1 (threshold 0.5); the readable form also drops an all-ones slot (every
+/// value matches).
 fn categorical_condition(
     attr: &Attribute,
     values: &[String],
     w: &[f32],
+    options: &ExtractOptions,
     notes: &mut Vec<String>,
 ) -> Option<Test> {
+    let threshold = if options.exact {
+        0.5
+    } else {
+        options.category_threshold
+    };
     let binary = w.iter().all(|&v| v == 0.0 || v == 1.0);
-    if !binary {
+    if !binary && options.exact {
         notes.push(format!(
             "{}: weights {} are not 0/1; rounded at 0.5",
             attr.name,
@@ -183,11 +316,12 @@ fn categorical_condition(
         ));
     }
     let ones: Vec<usize> = (0..w.len())
-        .filter(|&i| w.get(i).is_some_and(|&v| v >= 0.5))
+        .filter(|&i| w.get(i).is_some_and(|&v| v >= threshold))
         .collect();
     let name = |i: usize| values.get(i).cloned().unwrap_or_default();
     match ones.len() {
         0 => None,
+        n if n == values.len() && !options.exact => None,
         1 => ones.first().map(|&i| Test::Is(Value::Category(name(i)))),
         n if n + 1 == values.len() && values.len() >= 3 => (0..values.len())
             .find(|i| !ones.contains(i))
@@ -218,11 +352,17 @@ fn consequent(
                 w.first().copied().unwrap_or(0.0),
                 w.get(1).copied().unwrap_or(0.0),
             );
-            if w1 != 1.0 - w0 {
+            if w1 != 1.0 - w0 && options.exact {
                 notes.push(format!(
                     "{}: weights {} are not complement coded; wrote the first",
                     attr.name,
                     fmt_weights(w)
+                ));
+            }
+            if !options.exact {
+                return Value::Number(round_decimals(
+                    readable_weight(w0, options),
+                    options.decimals,
                 ));
             }
             let (v, ok) = pick(w0, |x| x == w0, options);
@@ -240,7 +380,7 @@ fn consequent(
                 .iter()
                 .enumerate()
                 .all(|(j, &v)| v == if j == i { 1.0 } else { 0.0 });
-            if !one_hot {
+            if !one_hot && options.exact {
                 notes.push(format!(
                     "{}: weights {} are not one-hot; wrote the arg-max",
                     attr.name,
@@ -266,6 +406,7 @@ pub fn extract_node(
     options: &ExtractOptions,
 ) -> Result<ExtractedRule, ExtractError> {
     check_fit(schema, network)?;
+    options.check()?;
     let state = network.weights(node, STATE)?;
     let action = network.weights(node, ACTION)?;
     let reward = network.weights(node, REWARD)?;
@@ -273,15 +414,16 @@ pub fn extract_node(
     let mut conditions = Vec::new();
     for attr in schema.attributes_of(Role::State) {
         let w = slot(&state, attr);
+        let (w0, w1) = (
+            w.first().copied().unwrap_or(0.0),
+            w.get(1).copied().unwrap_or(0.0),
+        );
         let test = match &attr.kind {
-            Kind::Numeric => numeric_condition(
-                attr,
-                w.first().copied().unwrap_or(0.0),
-                w.get(1).copied().unwrap_or(0.0),
-                options,
-                &mut notes,
-            ),
-            Kind::Categorical(values) => categorical_condition(attr, values, w, &mut notes),
+            Kind::Numeric if options.exact => numeric_condition(attr, w0, w1, options, &mut notes),
+            Kind::Numeric => readable_numeric_condition(attr, w0, w1, options, &mut notes),
+            Kind::Categorical(values) => {
+                categorical_condition(attr, values, w, options, &mut notes)
+            }
         };
         if let Some(test) = test {
             conditions.push(Condition {
@@ -301,7 +443,14 @@ pub fn extract_node(
         reward.first().copied().unwrap_or(0.0),
         reward.get(1).copied().unwrap_or(0.0),
     );
-    let reward_factor = if r1 == 1.0 - r0 {
+    let reward_factor = if !options.exact {
+        let q = if r1 == 1.0 - r0 {
+            r0
+        } else {
+            options.q_readout.q(r0, r1).clamp(0.0, 1.0)
+        };
+        round_decimals(readable_weight(q, options), options.decimals)
+    } else if r1 == 1.0 - r0 {
         let (p, ok) = pick(r0, |x| x == r0, options);
         if !ok {
             notes.push(format!("REWARD: rounded to {} decimals", options.decimals));
@@ -328,7 +477,7 @@ pub fn extract_node(
             false
         }
     };
-    if !exact && notes.is_empty() {
+    if !exact && notes.is_empty() && options.exact {
         notes.push("the rule does not translate back to exactly the node's weights".into());
     }
     Ok(ExtractedRule {
@@ -352,7 +501,8 @@ pub fn extract_network(
 }
 
 /// Write extracted rules as a rule file: a header comment, then one rule per line; the notes
-/// of an inexact rule follow it as a comment on the same line.
+/// of a rule (the exact form notes every approximation) follow it as a comment on the same
+/// line.
 pub fn render_rules(rules: &[ExtractedRule]) -> String {
     let mut s = format!(
         "# {} rule{} extracted from the network's nodes (N1 is node 0)\n",
@@ -361,8 +511,8 @@ pub fn render_rules(rules: &[ExtractedRule]) -> String {
     );
     for r in rules {
         s.push_str(&r.rule.to_string());
-        if !r.exact || !r.notes.is_empty() {
-            s.push_str("  # inexact: ");
+        if !r.notes.is_empty() {
+            s.push_str(if r.exact { "  # note: " } else { "  # inexact: " });
             s.push_str(&r.notes.join("; ").replace('\n', " "));
         }
         s.push('\n');
@@ -376,7 +526,7 @@ mod tests {
 
     #[test]
     fn pick_prefers_short_decimals_that_give_the_weight_back() {
-        let options = ExtractOptions::default();
+        let options = ExtractOptions::exact();
         // The upper bound of `<= 0.3`: 1 − 0.3 is rounded in f32, yet "0.3" gives it back.
         let w1 = 1.0f32 - 0.3;
         assert_eq!(pick(1.0 - w1, |x| 1.0 - x == w1, &options), (0.3, true));
@@ -386,7 +536,7 @@ mod tests {
         assert_eq!(pick(v, |x| x == v, &options), (v, true));
         // Rounding on request.
         let rounded = ExtractOptions {
-            exact: false,
+            all_digits: false,
             ..options
         };
         assert_eq!(pick(v, |x| x == v, &rounded), (0.123, false));
@@ -402,7 +552,8 @@ mod tests {
         };
         let values = ["X".to_string(), "Y".into(), "Z".into()];
         let mut notes = Vec::new();
-        let mut test = |w: &[f32]| categorical_condition(&attr, &values, w, &mut notes);
+        let exact = ExtractOptions::exact();
+        let mut test = |w: &[f32]| categorical_condition(&attr, &values, w, &exact, &mut notes);
         assert_eq!(test(&[0.0, 0.0, 0.0]), None);
         assert_eq!(
             test(&[0.0, 1.0, 0.0]),
@@ -421,5 +572,81 @@ mod tests {
             Some(Test::Is(Value::Category("Y".into())))
         );
         assert_eq!(notes.len(), 1);
+    }
+
+    #[test]
+    fn readable_numeric_conditions() {
+        let attr = Attribute {
+            name: "S".into(),
+            role: Role::State,
+            kind: Kind::Numeric,
+            offset: 0,
+        };
+        let options = ExtractOptions::default();
+        let mut notes = Vec::new();
+        let mut test = |w0: f32, w1: f32| {
+            readable_numeric_condition(&attr, w0, w1, &options, &mut notes)
+        };
+        // [0.0625, 0.61378205] → rounded to 2 decimals.
+        assert_eq!(
+            test(0.0625, 1.0 - 0.613_782_05),
+            Some(Test::Within {
+                low: 0.06,
+                high: 0.61
+            })
+        );
+        // Within the tolerance of both ends: don't care.
+        assert_eq!(test(0.04, 0.03), None);
+        // A subnormal lower bound is 0, so the side is open.
+        assert_eq!(test(2.87e-41, 0.5), Some(Test::AtMost(0.5)));
+        assert_eq!(test(0.3, 1e-30), Some(Test::AtLeast(0.3)));
+        assert_eq!(test(0.25, 0.75), Some(Test::Is(Value::Number(0.25))));
+        assert!(notes.is_empty());
+    }
+
+    #[test]
+    fn readable_categorical_uses_the_threshold_and_drops_all_ones() {
+        let attr = Attribute {
+            name: "B".into(),
+            role: Role::State,
+            kind: Kind::Categorical(vec!["X".into(), "Y".into(), "Z".into()]),
+            offset: 0,
+        };
+        let values = ["X".to_string(), "Y".into(), "Z".into()];
+        let options = ExtractOptions {
+            category_threshold: 0.3,
+            ..ExtractOptions::default()
+        };
+        let mut notes = Vec::new();
+        let mut test = |w: &[f32]| categorical_condition(&attr, &values, w, &options, &mut notes);
+        assert_eq!(
+            test(&[0.2, 0.7, 0.0]),
+            Some(Test::Is(Value::Category("Y".into())))
+        );
+        assert_eq!(
+            test(&[0.35, 0.7, 0.0]),
+            Some(Test::IsNot(Value::Category("Z".into())))
+        );
+        assert_eq!(test(&[1.0, 1.0, 0.9]), None);
+        assert!(notes.is_empty());
+    }
+
+    #[test]
+    fn options_are_checked() {
+        let bad = ExtractOptions {
+            dont_care_tolerance: 0.5,
+            ..ExtractOptions::default()
+        };
+        assert_eq!(
+            bad.check(),
+            Err(ExtractOptionsError::DontCareTolerance(0.5))
+        );
+        let nan = ExtractOptions {
+            category_threshold: f32::NAN,
+            ..ExtractOptions::default()
+        };
+        assert!(nan.check().is_err());
+        assert!(ExtractOptions::default().check().is_ok());
+        assert!(ExtractOptions::exact().check().is_ok());
     }
 }

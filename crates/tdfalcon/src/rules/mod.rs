@@ -28,10 +28,12 @@ pub mod parse;
 pub mod refine;
 pub mod rule;
 pub mod schema;
+pub mod simplify;
 pub mod translate;
 
 pub use extract::{
-    ExtractError, ExtractOptions, ExtractedRule, extract_network, extract_node, render_rules,
+    ExtractError, ExtractOptions, ExtractOptionsError, ExtractedRule, extract_network,
+    extract_node, render_rules,
 };
 pub use insert::{
     Contradiction, Contradictions, InsertError, InsertOptions, InsertReport, InsertedRule,
@@ -40,5 +42,8 @@ pub use insert::{
 pub use parse::{ReadRulesError, RuleError, RuleErrorKind, RuleErrors, parse_rules, read_rules};
 pub use refine::{RefinementRow, Verdict, VerdictThresholds, refinement_row, render_refinement};
 pub use rule::{Condition, Consequent, Rule, RuleRef, Test, Value, is_valid_label};
+pub use simplify::{
+    SimplifiedRule, SimplifyError, SimplifyOptions, render_simplified, simplify,
+};
 pub use schema::{AttrValue, Attribute, Kind, Role, Schema, SchemaBuilder, SchemaError};
 pub use translate::{SchemaMismatch, TranslateError, TranslateOptions, TranslatedRule};
