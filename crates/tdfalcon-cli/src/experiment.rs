@@ -13,8 +13,11 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow, bail};
 use minefield::{Minefield, MinefieldConfig, Outcome, RuleSet};
 use rayon::prelude::*;
+use tdfalcon::agent::fidelity::{evaluation_states, extract_and_simplify};
 use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
-use tdfalcon::rules::{InsertOptions, Rule, parse_rules};
+use tdfalcon::rules::{
+    Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions, parse_rules,
+};
 
 use crate::progress::progress_bar;
 
@@ -31,6 +34,9 @@ pub enum Scheme {
     NAv,
     /// P1 + N.
     P1NAv,
+    /// Our design: rules learned by another AV agent on other fields, extracted (readable),
+    /// simplified and inserted ([`ExperimentSpec::learned_rules`]).
+    XAv,
 }
 
 impl Scheme {
@@ -43,6 +49,16 @@ impl Scheme {
         Scheme::P1NAv,
     ];
 
+    /// Every scheme [`Scheme::from_name`] knows: the paper's five, then ours.
+    pub const KNOWN: [Scheme; 6] = [
+        Scheme::Av,
+        Scheme::P1Av,
+        Scheme::P1P2Av,
+        Scheme::NAv,
+        Scheme::P1NAv,
+        Scheme::XAv,
+    ];
+
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -51,18 +67,19 @@ impl Scheme {
             Scheme::P1P2Av => "P1P2-AV",
             Scheme::NAv => "N-AV",
             Scheme::P1NAv => "P1N-AV",
+            Scheme::XAv => "X-AV",
         }
     }
 
     /// A scheme by name.
     pub fn from_name(name: &str) -> Result<Scheme> {
-        Scheme::ALL
+        Scheme::KNOWN
             .into_iter()
             .find(|s| s.name().eq_ignore_ascii_case(name))
             .ok_or_else(|| {
                 anyhow!(
                     "unknown scheme `{name}` (expected one of {})",
-                    Scheme::ALL.map(|s| s.name()).join(", ")
+                    Scheme::KNOWN.map(|s| s.name()).join(", ")
                 )
             })
     }
@@ -70,7 +87,7 @@ impl Scheme {
     /// The built-in rule sets it inserts ([`minefield::rule_sets`]), in order.
     pub fn rule_sources(self) -> Vec<&'static RuleSet> {
         let names: &[&str] = match self {
-            Scheme::Av => &[],
+            Scheme::Av | Scheme::XAv => &[],
             Scheme::P1Av => &["p1"],
             Scheme::P1P2Av => &["p1", "p2"],
             Scheme::NAv => &["n"],
@@ -172,6 +189,15 @@ pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
 
 const STREAM_AGENT: u64 = 1;
 const STREAM_FIELDS: u64 = 2;
+/// X-AV's source agents, their training fields and the evaluation fields whose states rank
+/// their rules: streams of their own, so a source agent never meets the fields of the runs
+/// its rules are given to (`tdfalcon eval` uses stream 3).
+const STREAM_SOURCE_AGENT: u64 = 16;
+const STREAM_SOURCE_FIELDS: u64 = 17;
+const STREAM_SOURCE_EVAL: u64 = 18;
+
+/// States of evaluation episodes on which X-AV ranks and prunes a source agent's rules.
+pub const SOURCE_STATES: usize = 10_000;
 
 /// The seed of the agent of run `run`.
 pub fn agent_seed(seed: u64, run: usize) -> u64 {
@@ -211,9 +237,55 @@ impl ExperimentSpec {
         Ok(())
     }
 
+    /// X-AV's rules for run `run`: an AV agent (its own seed) trained for `trials` trials on
+    /// fields of its own stream, read out in the readable form, its rules ranked by how often
+    /// their node decided on [`SOURCE_STATES`] states of greedy episodes (fields of a third
+    /// stream), those that never decided pruned.
+    pub fn learned_rules(&self, run: usize) -> Result<Vec<Rule>> {
+        let seed = |stream| derive_seed(self.seed, stream, run as u64);
+        let mut source = minefield_agent(self.agent.clone(), seed(STREAM_SOURCE_AGENT))?;
+        let mut env = Minefield::new(self.minefield.clone())?;
+        let fields = seed(STREAM_SOURCE_FIELDS);
+        train(
+            &mut source,
+            &mut env,
+            self.trials,
+            |t| derive_seed(fields, 0, t as u64),
+            |_, _, _| {},
+        )
+        .with_context(|| format!("X-AV source agent of run {run}"))?;
+        let eval = seed(STREAM_SOURCE_EVAL);
+        let states = evaluation_states(&source, &mut env, SOURCE_STATES, 1_000_000, |t| {
+            derive_seed(eval, 0, t as u64)
+        })?;
+        let simplify = SimplifyOptions {
+            prune_unused: true,
+            ..SimplifyOptions::default()
+        };
+        let rules = extract_and_simplify(
+            &source,
+            &minefield::schema(),
+            &states,
+            &ExtractOptions::default(),
+            &simplify,
+        )?;
+        Ok(rules.into_iter().map(|r| r.rule).collect())
+    }
+
     /// A new agent for `scheme`, run `run`, with its rules inserted.
     pub fn agent(&self, scheme: Scheme, run: usize) -> Result<TdFalcon> {
         let mut agent = minefield_agent(self.agent.clone(), agent_seed(self.seed, run))?;
+        if scheme == Scheme::XAv {
+            let rules = self.learned_rules(run)?;
+            let options = InsertOptions {
+                contradictions: Contradictions::LaterWins,
+                ..self.insert
+            };
+            agent
+                .insert_rules(&minefield::schema(), &rules, &options)
+                .map_err(|e| anyhow!("X-AV: {e}"))?;
+            return Ok(agent);
+        }
         let rules = scheme.rules()?;
         if !rules.is_empty() {
             agent

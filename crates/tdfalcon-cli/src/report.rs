@@ -43,16 +43,17 @@ pub const REPORT_CHECKPOINTS: [usize; 5] = [200, 600, 1000, 2000, 3000];
 /// A run counts as collapsed when its final success rate is below this.
 pub const COLLAPSE_THRESHOLD: f64 = 0.8;
 
-const COLOURS: [RGBColor; 5] = [
+const COLOURS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
     RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
 ];
 
 fn colour(scheme: Scheme) -> RGBColor {
-    let i = Scheme::ALL.iter().position(|&s| s == scheme).unwrap_or(0);
+    let i = Scheme::KNOWN.iter().position(|&s| s == scheme).unwrap_or(0);
     COLOURS[i % COLOURS.len()]
 }
 

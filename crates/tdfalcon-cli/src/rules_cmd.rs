@@ -7,14 +7,18 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Args, Subcommand};
 use miette::{Diagnostic, GraphicalReportHandler, GraphicalTheme};
+use minefield::Minefield;
+use tdfalcon::agent::fidelity::{Fidelity, evaluation_states, fidelity, node_decisions};
 use tdfalcon::persist::write_atomically;
 use tdfalcon::rules::{
-    ExtractOptions, Role, RuleError, Schema, TranslatedRule, Verdict, VerdictThresholds,
-    extract_network, parse_rules, render_refinement, render_rules,
+    Contradictions, ExtractOptions, InsertOptions, Role, Rule, RuleError, Schema, SimplifyOptions,
+    TranslatedRule, Verdict, VerdictThresholds, parse_rules, render_refinement, render_rules,
+    render_simplified, simplify,
 };
-use tdfalcon_cli::experiment::minefield_agent;
+use tdfalcon_cli::experiment::{derive_seed, minefield_agent};
 
 use crate::common::{insert, insert_options, load_agent, load_config, print, train};
+use crate::eval::EVAL_STREAM;
 use crate::train::{TrainArgs, summary};
 
 /// The `rules` subcommands.
@@ -60,13 +64,49 @@ pub struct ExtractArgs {
     /// Write the rules to this file (atomically) instead of standard output.
     #[arg(long, short, value_name = "FILE")]
     pub out: Option<PathBuf>,
-    /// Numbers get at most this many decimals when that keeps the weight exact.
-    #[arg(long, default_value_t = 3)]
-    pub decimals: u32,
-    /// Round numbers to `--decimals` even when that changes the weights (shorter rules; the
-    /// round trip then holds only approximately).
+    /// Today's exact form: every node, numbers exact (all digits when needed), nothing
+    /// dropped, approximations noted.
     #[arg(long)]
+    pub exact: bool,
+    /// Decimals: readable form, bounds and REWARD rounded to this [default: 2]; exact form,
+    /// at most this many when that keeps the weight exact [default: 3].
+    #[arg(long)]
+    pub decimals: Option<u32>,
+    /// With --exact: round numbers to --decimals even when that changes the weights.
+    #[arg(long, requires = "exact")]
     pub round: bool,
+    /// Readable form: a bound within this of the range's end is left open; a condition open
+    /// on both sides is dropped as "don't care".
+    #[arg(long, default_value_t = 0.05)]
+    pub dont_care_tolerance: f32,
+    /// Readable form: a categorical weight at or above this reads as 1.
+    #[arg(long, default_value_t = 0.5)]
+    pub category_threshold: f32,
+    /// Readable form: a weight below this (subnormal ones included) reads as 0.
+    #[arg(long, default_value_t = 0.001)]
+    pub zero_below: f32,
+    /// States of greedy evaluation episodes on which fidelity and each node's decisions are
+    /// measured (0: no fidelity report; then --prune, --merge and ranking are refused).
+    #[arg(long, default_value_t = 10_000)]
+    pub states: usize,
+    /// Seed of the evaluation fields (the stream `tdfalcon eval` uses).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Drop the rules whose node never decided on those states.
+    #[arg(long)]
+    pub prune: bool,
+    /// Merge rules with the same move whose boxes overlap or touch.
+    #[arg(long)]
+    pub merge: bool,
+    /// Merging: REWARDs within this count as the same consequent.
+    #[arg(long, default_value_t = 0.1)]
+    pub merge_reward_tolerance: f32,
+    /// Keep only the N most used rules.
+    #[arg(long, value_name = "N")]
+    pub top: Option<usize>,
+    /// Keep node order instead of ranking by decisions, then REWARD.
+    #[arg(long)]
+    pub no_rank: bool,
 }
 
 /// Options of `tdfalcon rules refine`.
@@ -258,33 +298,113 @@ fn check(args: CheckArgs) -> Result<()> {
     print(&out)
 }
 
+/// The most evaluation episodes `rules extract` runs to collect its states.
+const MAX_EVAL_EPISODES: usize = 1_000_000;
+
 fn extract(args: ExtractArgs) -> Result<()> {
     let loaded = load_agent(&args.agent)?;
+    let agent = &loaded.agent;
     let schema = minefield::schema();
-    let options = ExtractOptions {
-        decimals: args.decimals,
-        exact: !args.round,
-        q_readout: loaded.agent.params().q_readout,
+    let base = if args.exact {
+        ExtractOptions::exact()
+    } else {
+        ExtractOptions::default()
     };
-    let rules = extract_network(loaded.agent.network(), &schema, &options)
+    let options = ExtractOptions {
+        decimals: args.decimals.unwrap_or(base.decimals),
+        all_digits: !args.round,
+        dont_care_tolerance: args.dont_care_tolerance,
+        category_threshold: args.category_threshold,
+        zero_below: args.zero_below,
+        ..base
+    };
+    options.check().context("rules extract")?;
+    let simplify_options = SimplifyOptions {
+        prune_unused: args.prune,
+        merge: args.merge,
+        merge_reward_tolerance: args.merge_reward_tolerance,
+        decimals: options.decimals,
+        rank: !args.no_rank && args.states > 0,
+        top: args.top,
+    };
+    simplify_options.check().context("rules extract")?;
+    if args.states == 0 && (args.prune || args.merge) {
+        bail!("--prune and --merge count decisions on evaluation states: give --states N (N > 0)");
+    }
+    let extracted = agent
+        .extract_rules(&schema, &options)
         .map_err(|e| anyhow!("agent file {}: {e}", args.agent.display()))?;
-    let text = render_rules(&rules);
-    let inexact = rules.iter().filter(|r| !r.exact).count();
-    if inexact > 0 {
-        eprintln!(
-            "warning: {inexact} of {} rules do not translate back to exactly their node's weights (marked `# inexact`); inserting them again gives other weights",
-            rules.len()
-        );
+    let states = if args.states > 0 {
+        let mut env = Minefield::new(loaded.minefield.clone())?;
+        evaluation_states(agent, &mut env, args.states, MAX_EVAL_EPISODES, |t| {
+            derive_seed(args.seed, EVAL_STREAM, t as u64)
+        })?
+    } else {
+        Vec::new()
+    };
+    let decided = node_decisions(agent, &states)?;
+    let simplified = simplify(&extracted, &decided, &schema, &simplify_options)?;
+    let unsimplified = !args.prune && !args.merge && args.top.is_none();
+    let text = if unsimplified && !simplify_options.rank {
+        render_rules(&extracted)
+    } else {
+        render_simplified(&simplified)
+    };
+    if args.exact {
+        let inexact = extracted.iter().filter(|r| !r.exact).count();
+        if inexact > 0 {
+            eprintln!(
+                "warning: {inexact} of {} rules do not translate back to exactly their node's weights (marked `# inexact`); inserting them again gives other weights",
+                extracted.len()
+            );
+        }
+    }
+    if !states.is_empty() {
+        let rules: Vec<Rule> = simplified.iter().map(|r| r.rule.clone()).collect();
+        let insert = InsertOptions {
+            contradictions: Contradictions::LaterWins,
+            ..loaded.insert
+        };
+        let report = fidelity(agent, &schema, &rules, &insert, &states)?;
+        eprint!("{}", render_fidelity(&report, args.seed));
     }
     match &args.out {
         Some(path) => {
             write_atomically(path, text.as_bytes())
                 .with_context(|| format!("cannot write {}", path.display()))?;
-            eprintln!("wrote {} rules to {}", rules.len(), path.display());
+            eprintln!("wrote {} rules to {}", simplified.len(), path.display());
             Ok(())
         }
         None => print(&text),
     }
+}
+
+/// The fidelity report: agreement, then each rule's coverage.
+fn render_fidelity(report: &Fidelity, seed: u64) -> String {
+    let pct = |n: usize| 100.0 * n as f64 / report.states.max(1) as f64;
+    let mut out = format!(
+        "fidelity: the rules, inserted into a fresh agent, take the network's greedy action in {} of {} states ({:.2} %) of greedy evaluation episodes (seed {seed}); no rule answered in {} of them, no node of the network in {}\n",
+        report.agreed,
+        report.states,
+        100.0 * report.agreement(),
+        report.undecided,
+        report.network_undecided,
+    );
+    out += "rule     decided  coverage  agrees\n";
+    for r in &report.rules {
+        out += &format!(
+            "{:<8} {:>7}  {:>7.2}%  {:>6}\n",
+            r.label,
+            r.decided,
+            pct(r.decided),
+            if r.decided == 0 {
+                "-".to_string()
+            } else {
+                format!("{:.1}%", 100.0 * r.agreed as f64 / r.decided as f64)
+            }
+        );
+    }
+    out
 }
 
 fn refine(args: RefineArgs) -> Result<()> {

@@ -10,8 +10,10 @@ use tdfalcon::agent::{
     ACTION, AgentError, AgentFile, Choice, Format, Metadata, Mode, Preset, REWARD, STATE, TdFalcon,
     TdFalconParams, Transition, run_episode,
 };
+use tdfalcon::agent::fidelity::{SampledState, fidelity, node_decisions};
 use tdfalcon::rules::{
-    Contradictions, InsertOptions, VerdictThresholds, parse_rules, render_refinement, render_rules,
+    Contradictions, ExtractOptions, InsertOptions, SimplifyOptions, VerdictThresholds,
+    parse_rules, render_refinement, render_rules, render_simplified, simplify,
 };
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
@@ -219,6 +221,47 @@ impl PyTdFalcon {
             agent: file.agent,
             metadata: file.metadata,
         }
+    }
+
+    /// Observations (and masks, or every action feasible) as states to decide in.
+    fn sampled_states(
+        &self,
+        states: &Bound<'_, PyAny>,
+        action_masks: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Vec<SampledState>> {
+        let masks: Option<Vec<Bound<'_, PyAny>>> = action_masks
+            .filter(|m| !m.is_none())
+            .map(|m| m.try_iter()?.collect::<PyResult<_>>())
+            .transpose()?;
+        let mut out = Vec::new();
+        for (i, obs) in states.try_iter()?.enumerate() {
+            let state = unit_vector(&obs?, &format!("states[{i}]"))?;
+            self.agent
+                .network()
+                .check_channel(STATE, &state)
+                .map_err(|e| PyValueError::new_err(format!("states[{i}]: {e}")))?;
+            let m = match &masks {
+                Some(ms) => Some(ms.get(i).ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "action_masks has {} entries, fewer than the states",
+                        ms.len()
+                    ))
+                })?),
+                None => None,
+            };
+            let mask = mask(m, self.agent.action_count(), &format!("action_masks[{i}]"))?;
+            out.push(SampledState { state, mask });
+        }
+        if let Some(ms) = &masks
+            && ms.len() != out.len()
+        {
+            return Err(PyValueError::new_err(format!(
+                "action_masks has {} entries for {} states",
+                ms.len(),
+                out.len()
+            )));
+        }
+        Ok(out)
     }
 
     fn file(&self) -> AgentFile {
@@ -599,26 +642,139 @@ impl PyTdFalcon {
     }
 
     /// Every node read back as a rule (SPEC 3.5), as a rule file's text (`N1` is node 0).
-    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead.
-    #[pyo3(signature = (as_list=false))]
-    fn extract_rules<'py>(&self, py: Python<'py>, as_list: bool) -> PyResult<Bound<'py, PyAny>> {
+    /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead (with
+    /// `states`: `{"nodes", "rule", "decided"}`).
+    ///
+    /// The options are those of `tdfalcon rules extract` (docs/rules.md): the readable form
+    /// by default (`decimals` 2, `dont_care_tolerance`, `category_threshold`, `zero_below`),
+    /// the exact one with `exact=True` (`decimals` 3). Given `states` (observations, with
+    /// `action_masks` or all actions feasible), the rules are ranked by how often their node
+    /// gives the greedy decision there, then `prune` (drop the rules that never decided),
+    /// `merge` (same move, REWARDs within `merge_reward_tolerance`, boxes that overlap or
+    /// touch) and `top` (keep the first N) apply.
+    #[pyo3(signature = (as_list=false, *, exact=false, decimals=None, dont_care_tolerance=0.05, category_threshold=0.5, zero_below=0.001, states=None, action_masks=None, prune=false, merge=false, merge_reward_tolerance=0.1, top=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn extract_rules<'py>(
+        &self,
+        py: Python<'py>,
+        as_list: bool,
+        exact: bool,
+        decimals: Option<u32>,
+        dont_care_tolerance: f32,
+        category_threshold: f32,
+        zero_below: f32,
+        states: Option<&Bound<'py, PyAny>>,
+        action_masks: Option<&Bound<'py, PyAny>>,
+        prune: bool,
+        merge: bool,
+        merge_reward_tolerance: f32,
+        top: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let base = if exact {
+            ExtractOptions::exact()
+        } else {
+            ExtractOptions::default()
+        };
+        let options = ExtractOptions {
+            decimals: decimals.unwrap_or(base.decimals),
+            dont_care_tolerance,
+            category_threshold,
+            zero_below,
+            ..base
+        };
+        options.check().map_err(value_error)?;
         let rules = self
             .agent
-            .extract_rules(&self.schema())
+            .extract_rules(&self.schema(), &options)
             .map_err(value_error)?;
+        let Some(states) = states else {
+            if prune || merge || top.is_some() {
+                return Err(PyValueError::new_err(
+                    "prune, merge and top rank the rules by their decisions: give states",
+                ));
+            }
+            if !as_list {
+                return Ok(render_rules(&rules).into_pyobject(py)?.into_any());
+            }
+            let list = PyList::empty(py);
+            for r in &rules {
+                let d = PyDict::new(py);
+                d.set_item("node", r.node)?;
+                d.set_item("rule", r.rule.to_string())?;
+                d.set_item("exact", r.exact)?;
+                d.set_item("notes", r.notes.clone())?;
+                list.append(d)?;
+            }
+            return Ok(list.into_any());
+        };
+        let sampled = self.sampled_states(states, action_masks)?;
+        let simplify_options = SimplifyOptions {
+            prune_unused: prune,
+            merge,
+            merge_reward_tolerance,
+            decimals: options.decimals,
+            rank: true,
+            top,
+        };
+        let decided = node_decisions(&self.agent, &sampled).map_err(agent_error)?;
+        let simplified =
+            simplify(&rules, &decided, &self.schema(), &simplify_options).map_err(value_error)?;
         if !as_list {
-            return Ok(render_rules(&rules).into_pyobject(py)?.into_any());
+            return Ok(render_simplified(&simplified).into_pyobject(py)?.into_any());
         }
         let list = PyList::empty(py);
-        for r in &rules {
+        for r in &simplified {
             let d = PyDict::new(py);
-            d.set_item("node", r.node)?;
+            d.set_item("nodes", r.nodes.clone())?;
             d.set_item("rule", r.rule.to_string())?;
-            d.set_item("exact", r.exact)?;
-            d.set_item("notes", r.notes.clone())?;
+            d.set_item("decided", r.decided)?;
             list.append(d)?;
         }
         Ok(list.into_any())
+    }
+
+    /// How faithfully `rules` (rule text or a rule file) reproduce this agent's greedy
+    /// decisions on `states` (with `action_masks`, or every action feasible): the rules are
+    /// inserted into a fresh agent with this agent's parameters (the later of two
+    /// contradicting rules wins) and its greedy action is compared with this agent's.
+    /// Returns `{"states", "agreed", "agreement", "undecided", "network_undecided", "rules":
+    /// [{"label", "decided", "agreed"}, ...]}`.
+    #[pyo3(signature = (rules, states, action_masks=None))]
+    fn rule_fidelity<'py>(
+        &self,
+        py: Python<'py>,
+        rules: &Bound<'py, PyAny>,
+        states: &Bound<'py, PyAny>,
+        action_masks: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (file, text) = rule_source(rules, None)?;
+        let schema = self.schema();
+        let parsed = parse_rules(&schema, &file, &text).map_err(rules_error)?;
+        let sampled = self.sampled_states(states, action_masks)?;
+        let base =
+            preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);
+        let options = InsertOptions {
+            contradictions: Contradictions::LaterWins,
+            ..base
+        };
+        let report =
+            fidelity(&self.agent, &schema, &parsed, &options, &sampled).map_err(rules_error)?;
+        let list = PyList::empty(py);
+        for r in &report.rules {
+            let d = PyDict::new(py);
+            d.set_item("label", &r.label)?;
+            d.set_item("decided", r.decided)?;
+            d.set_item("agreed", r.agreed)?;
+            list.append(d)?;
+        }
+        let out = PyDict::new(py);
+        out.set_item("states", report.states)?;
+        out.set_item("agreed", report.agreed)?;
+        out.set_item("agreement", report.agreement())?;
+        out.set_item("undecided", report.undecided)?;
+        out.set_item("network_undecided", report.network_undecided)?;
+        out.set_item("rules", list)?;
+        Ok(out)
     }
 
     /// What learning did to every inserted rule: a list of `{"rule", "file", "line", "node",

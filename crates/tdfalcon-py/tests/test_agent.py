@@ -292,3 +292,66 @@ def test_any_gymnasium_environment_runs_in_the_rust_loop():
     results = [tdfalcon.run_episode(agent, Corridor(), seed=s) for s in range(5)]
     assert all(r["terminated"] for r in results)
     assert results[0]["outcome"] == "success" and results[0]["start_distance"] is None
+
+
+def greedy_states(agent, seeds):
+    """States (and masks) of greedy episodes of `agent` on the minefield."""
+    env = tdfalcon.MinefieldEnv()
+    states, masks = [], []
+    for seed in seeds:
+        obs, info = env.reset(seed=seed)
+        while True:
+            states.append(obs)
+            masks.append(info["action_mask"])
+            action = agent.greedy(obs, info["action_mask"])
+            if action is None:
+                action = int(np.flatnonzero(info["action_mask"])[0])
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+    return states, masks
+
+
+def test_readable_extraction_fidelity_and_a_round_trip_into_a_new_agent():
+    agent = tdfalcon.TDFalcon(preset="default", seed=3)
+    env = tdfalcon.MinefieldEnv()
+    for t in range(300):
+        agent.run_episode(env, seed=7_000 + t)
+    states, masks = greedy_states(agent, range(50_000, 50_040))
+    readable = agent.extract_rules(as_list=True)
+    assert len(readable) == agent.node_count
+    for r in readable:
+        # No number with more than 2 decimals.
+        numbers = [w for w in r["rule"].replace("[", " ").replace("]", " ").replace(",", " ").replace(")", " ").split() if w[0].isdigit()]
+        assert all(len(n.partition(".")[2]) <= 2 for n in numbers), r["rule"]
+    exact = agent.extract_rules(exact=True)
+    assert "inexact" in exact and "inexact" not in agent.extract_rules()
+    ranked = agent.extract_rules(as_list=True, states=states, action_masks=masks, prune=True)
+    assert all(r["decided"] > 0 for r in ranked)
+    assert [r["decided"] for r in ranked] == sorted((r["decided"] for r in ranked), reverse=True)
+    assert sum(r["decided"] for r in ranked) <= len(states)
+    top = agent.extract_rules(states=states, action_masks=masks, top=3)
+    assert top.startswith("# 3 rules")
+    # Fidelity, against the same comparison done here: the rules inserted into a fresh agent.
+    text = agent.extract_rules(states=states, action_masks=masks, prune=True)
+    report = agent.rule_fidelity(text, states, masks)
+    fresh = tdfalcon.TDFalcon(preset="default")
+    fresh.insert_rules(text, later_wins=True)
+
+    def act(a, s, m):
+        g = a.greedy(s, m)
+        return int(np.flatnonzero(m)[0]) if g is None else g
+
+    agreed = sum(act(fresh, s, m) == act(agent, s, m) for s, m in zip(states, masks))
+    assert report["states"] == len(states)
+    assert report["agreed"] == agreed
+    assert report["agreement"] == pytest.approx(agreed / len(states))
+    assert sum(r["decided"] for r in report["rules"]) + report["undecided"] == len(states)
+    print(f"{len(ranked)} rules, fidelity {report['agreement']:.1%} on {len(states)} states")
+    assert report["agreement"] >= 0.9
+    with pytest.raises(ValueError, match="give states"):
+        agent.extract_rules(prune=True)
+    with pytest.raises(ValueError, match="dont_care_tolerance"):
+        agent.extract_rules(dont_care_tolerance=0.7)
+    with pytest.raises(ValueError, match="action_masks"):
+        agent.rule_fidelity(text, states, masks[:-1])

@@ -119,9 +119,45 @@ class TDFalcon:
         name: Optional[str] = None,
     ) -> Dict[str, Any]: ...
     @overload
-    def extract_rules(self, as_list: Literal[False] = False) -> str: ...
+    def extract_rules(
+        self,
+        as_list: Literal[False] = False,
+        *,
+        exact: bool = False,
+        decimals: Optional[int] = None,
+        dont_care_tolerance: float = 0.05,
+        category_threshold: float = 0.5,
+        zero_below: float = 0.001,
+        states: Optional[Sequence[ArrayLike]] = None,
+        action_masks: Optional[Sequence[ArrayLike]] = None,
+        prune: bool = False,
+        merge: bool = False,
+        merge_reward_tolerance: float = 0.1,
+        top: Optional[int] = None,
+    ) -> str: ...
     @overload
-    def extract_rules(self, as_list: Literal[True]) -> List[Dict[str, Any]]: ...
+    def extract_rules(
+        self,
+        as_list: Literal[True],
+        *,
+        exact: bool = False,
+        decimals: Optional[int] = None,
+        dont_care_tolerance: float = 0.05,
+        category_threshold: float = 0.5,
+        zero_below: float = 0.001,
+        states: Optional[Sequence[ArrayLike]] = None,
+        action_masks: Optional[Sequence[ArrayLike]] = None,
+        prune: bool = False,
+        merge: bool = False,
+        merge_reward_tolerance: float = 0.1,
+        top: Optional[int] = None,
+    ) -> List[Dict[str, Any]]: ...
+    def rule_fidelity(
+        self,
+        rules: Union[str, "PathLike[str]"],
+        states: Sequence[ArrayLike],
+        action_masks: Optional[Sequence[ArrayLike]] = None,
+    ) -> Dict[str, Any]: ...
     @overload
     def refinement_report(self, as_text: Literal[False] = False) -> List[Dict[str, Any]]: ...
     @overload

@@ -153,8 +153,10 @@ pub struct Fidelity {
     pub states: usize,
     /// States where the rule set's decision is the network's.
     pub agreed: usize,
-    /// States where no rule answered.
+    /// States where no rule answered (the rule agent took the lowest feasible action).
     pub undecided: usize,
+    /// States where no node of the network answered (it took the lowest feasible action).
+    pub network_undecided: usize,
     /// Every rule, in the order given.
     pub rules: Vec<RuleCoverage>,
 }
@@ -198,9 +200,11 @@ pub fn fidelity(
             agreed: 0,
         })
         .collect();
-    let (mut agreed, mut undecided) = (0, 0);
+    let (mut agreed, mut undecided, mut network_undecided) = (0, 0, 0);
     for s in states {
-        let wanted = agent.act_greedy(&s.state, &s.mask)?.action;
+        let network = agent.act_greedy(&s.state, &s.mask)?;
+        network_undecided += usize::from(network.deciding_node().is_none());
+        let wanted = network.action;
         let decision = taught.act_greedy(&s.state, &s.mask)?;
         let same = decision.action == wanted;
         agreed += usize::from(same);
@@ -223,6 +227,7 @@ pub fn fidelity(
         states: states.len(),
         agreed,
         undecided,
+        network_undecided,
         rules: coverage,
     })
 }
@@ -236,6 +241,12 @@ pub enum FidelityError {
     /// The rules could not be inserted into the fresh agent.
     #[error("cannot insert the rules into a fresh agent: {0}")]
     Insert(#[from] InsertError),
+    /// Extraction failed.
+    #[error(transparent)]
+    Extract(#[from] crate::rules::ExtractError),
+    /// The simplification options are out of range.
+    #[error(transparent)]
+    Simplify(#[from] crate::rules::SimplifyError),
     /// The episodes ended before giving enough states.
     #[error("{episodes} evaluation episodes gave only {got} of the {wanted} states asked for")]
     TooFewStates {
@@ -246,4 +257,20 @@ pub enum FidelityError {
         /// Episodes run.
         episodes: usize,
     },
+}
+
+/// Extract `agent`'s rules as `extract` says and simplify them as `simplify` says, a node's
+/// decisions counted on `states` ([`node_decisions`]): the rules one agent hands to another.
+pub fn extract_and_simplify(
+    agent: &TdFalcon,
+    schema: &Schema,
+    states: &[SampledState],
+    extract: &crate::rules::ExtractOptions,
+    simplify: &crate::rules::SimplifyOptions,
+) -> Result<Vec<crate::rules::SimplifiedRule>, FidelityError> {
+    let extracted = agent.extract_rules(schema, extract)?;
+    let decided = node_decisions(agent, states)?;
+    Ok(crate::rules::simplify(
+        &extracted, &decided, schema, simplify,
+    )?)
 }

@@ -512,7 +512,11 @@ pub fn render_rules(rules: &[ExtractedRule]) -> String {
     for r in rules {
         s.push_str(&r.rule.to_string());
         if !r.notes.is_empty() {
-            s.push_str(if r.exact { "  # note: " } else { "  # inexact: " });
+            s.push_str(if r.exact {
+                "  # note: "
+            } else {
+                "  # inexact: "
+            });
             s.push_str(&r.notes.join("; ").replace('\n', " "));
         }
         s.push('\n');
@@ -584,9 +588,8 @@ mod tests {
         };
         let options = ExtractOptions::default();
         let mut notes = Vec::new();
-        let mut test = |w0: f32, w1: f32| {
-            readable_numeric_condition(&attr, w0, w1, &options, &mut notes)
-        };
+        let mut test =
+            |w0: f32, w1: f32| readable_numeric_condition(&attr, w0, w1, &options, &mut notes);
         // [0.0625, 0.61378205] → rounded to 2 decimals.
         assert_eq!(
             test(0.0625, 1.0 - 0.613_782_05),

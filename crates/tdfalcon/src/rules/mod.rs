@@ -42,8 +42,6 @@ pub use insert::{
 pub use parse::{ReadRulesError, RuleError, RuleErrorKind, RuleErrors, parse_rules, read_rules};
 pub use refine::{RefinementRow, Verdict, VerdictThresholds, refinement_row, render_refinement};
 pub use rule::{Condition, Consequent, Rule, RuleRef, Test, Value, is_valid_label};
-pub use simplify::{
-    SimplifiedRule, SimplifyError, SimplifyOptions, render_simplified, simplify,
-};
 pub use schema::{AttrValue, Attribute, Kind, Role, Schema, SchemaBuilder, SchemaError};
+pub use simplify::{SimplifiedRule, SimplifyError, SimplifyOptions, render_simplified, simplify};
 pub use translate::{SchemaMismatch, TranslateError, TranslateOptions, TranslatedRule};

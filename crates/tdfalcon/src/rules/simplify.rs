@@ -283,7 +283,8 @@ fn merge(
         let reward = if total == 0 {
             (keep.rule.reward + absorbed.rule.reward) / 2.0
         } else {
-            (keep.rule.reward * keep.decided as f32 + absorbed.rule.reward * absorbed.decided as f32)
+            (keep.rule.reward * keep.decided as f32
+                + absorbed.rule.reward * absorbed.decided as f32)
                 / total as f32
         };
         let merged_box = hull(&boxes[i], &boxes[j]);
@@ -393,7 +394,10 @@ mod tests {
             top: Some(1),
             ..SimplifyOptions::default()
         };
-        assert_eq!(simplify(&rules, &[0, 4, 4], &schema(), &top).unwrap().len(), 1);
+        assert_eq!(
+            simplify(&rules, &[0, 4, 4], &schema(), &top).unwrap().len(),
+            1
+        );
         let bad = SimplifyOptions {
             top: Some(0),
             ..SimplifyOptions::default()
@@ -415,13 +419,21 @@ mod tests {
             ..SimplifyOptions::default()
         };
         // The bearing sets do not meet: no merge.
-        assert_eq!(simplify(&rules, &[1, 1], &schema(), &options).unwrap().len(), 2);
+        assert_eq!(
+            simplify(&rules, &[1, 1], &schema(), &options)
+                .unwrap()
+                .len(),
+            2
+        );
         let rules = extracted(
             "A: IF S <= 0.5 AND B in {X, Y} THEN Move L (REWARD 0.5)\n\
              B: IF S >= 0.5 AND B != X THEN Move L (REWARD 0.5)\n",
         );
         let out = simplify(&rules, &[1, 1], &schema(), &options).unwrap();
         assert_eq!(out.len(), 1);
-        assert_eq!(out[0].rule.to_string(), "A: IF TRUE THEN Move L (REWARD = 0.5)");
+        assert_eq!(
+            out[0].rule.to_string(),
+            "A: IF TRUE THEN Move L (REWARD = 0.5)"
+        );
     }
 }
