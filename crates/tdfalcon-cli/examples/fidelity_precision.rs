@@ -26,6 +26,9 @@ const SEED: u64 = 1;
 /// The evaluation stream of `tdfalcon eval` (its fields never train an agent).
 const EVAL_STREAM: u64 = 3;
 
+/// One agent under one setting: rules, most conditions, most decimals, agreement.
+type Measured = (usize, usize, usize, f64);
+
 /// One extraction setting.
 #[derive(Clone, Copy)]
 struct Setting {
@@ -90,9 +93,9 @@ fn main() -> Result<()> {
         two("2 dec. + top 10", false, false, Some(10)),
     ]);
     // (setting, run) → (rules, max conditions, max decimals, agreement)
-    let rows: Vec<Vec<(usize, usize, usize, f64)>> = (0..runs)
+    let rows: Vec<Vec<Measured>> = (0..runs)
         .into_par_iter()
-        .map(|run| -> Result<Vec<(usize, usize, usize, f64)>> {
+        .map(|run| -> Result<Vec<Measured>> {
             let mut agent = minefield_agent(params.clone(), agent_seed(SEED, run))?;
             let mut env = Minefield::new(MinefieldConfig::default())?;
             train(
@@ -146,7 +149,7 @@ fn main() -> Result<()> {
     let mut summary = Vec::new();
     for (i, s) in settings.iter().enumerate() {
         let col: Vec<_> = rows.iter().map(|r| r[i]).collect();
-        let mean = |f: &dyn Fn(&(usize, usize, usize, f64)) -> f64| {
+        let mean = |f: &dyn Fn(&Measured) -> f64| {
             col.iter().map(f).sum::<f64>() / col.len() as f64
         };
         let max_rules = col.iter().map(|c| c.0).max().unwrap_or(0);

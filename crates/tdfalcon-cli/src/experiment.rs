@@ -238,9 +238,11 @@ impl ExperimentSpec {
     }
 
     /// X-AV's rules for run `run`: an AV agent (its own seed) trained for `trials` trials on
-    /// fields of its own stream, read out in the readable form, its rules ranked by how often
-    /// their node decided on [`SOURCE_STATES`] states of greedy episodes (fields of a third
-    /// stream), those that never decided pruned.
+    /// fields of its own stream, read out in the readable form (every node), its rules ranked
+    /// by how often their node decided on [`SOURCE_STATES`] states of greedy episodes (fields
+    /// of a third stream). Not pruned: the rules that never decide in greedy episodes cover
+    /// the states exploration meets, and pruning them measurably hurts the new agent
+    /// (docs/rules.md).
     pub fn learned_rules(&self, run: usize) -> Result<Vec<Rule>> {
         let seed = |stream| derive_seed(self.seed, stream, run as u64);
         let mut source = minefield_agent(self.agent.clone(), seed(STREAM_SOURCE_AGENT))?;
@@ -258,10 +260,7 @@ impl ExperimentSpec {
         let states = evaluation_states(&source, &mut env, SOURCE_STATES, 1_000_000, |t| {
             derive_seed(eval, 0, t as u64)
         })?;
-        let simplify = SimplifyOptions {
-            prune_unused: true,
-            ..SimplifyOptions::default()
-        };
+        let simplify = SimplifyOptions::default();
         let rules = extract_and_simplify(
             &source,
             &minefield::schema(),
