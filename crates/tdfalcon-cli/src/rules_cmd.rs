@@ -104,7 +104,8 @@ pub struct ExtractArgs {
     /// Keep only the N most used rules.
     #[arg(long, value_name = "N")]
     pub top: Option<usize>,
-    /// Keep node order instead of ranking by decisions, then REWARD.
+    /// Keep node order instead of ranking by decisions, then REWARD (the exact form keeps node
+    /// order unless --prune, --merge or --top is given).
     #[arg(long)]
     pub no_rank: bool,
 }
@@ -324,7 +325,10 @@ fn extract(args: ExtractArgs) -> Result<()> {
         merge: args.merge,
         merge_reward_tolerance: args.merge_reward_tolerance,
         decimals: options.decimals,
-        rank: !args.no_rank && args.states > 0,
+        // The exact form keeps node order unless a simplification is asked for.
+        rank: !args.no_rank
+            && args.states > 0
+            && (!args.exact || args.prune || args.merge || args.top.is_some()),
         top: args.top,
     };
     simplify_options.check().context("rules extract")?;

@@ -214,11 +214,11 @@ fn train_save_eval_extract_and_reinsert_give_the_same_network() {
     assert_eq!(report["trials"], 20);
     assert!(report["success_rate"].as_f64().unwrap() <= 1.0);
 
-    // Extract to stdout and to a file: the same text, in the rule language.
-    let text = ok(tdfalcon().args(["rules", "extract"]).arg(&agent));
+    // Extract (the exact form) to stdout and to a file: the same text, in the rule language.
+    let text = ok(tdfalcon().args(["rules", "extract", "--exact"]).arg(&agent));
     let rules = dir.path().join("extracted.rules");
     ok(tdfalcon()
-        .args(["rules", "extract"])
+        .args(["rules", "extract", "--exact"])
         .arg(&agent)
         .arg("-o")
         .arg(&rules));
@@ -446,7 +446,7 @@ fn rules_extract_of_inserted_rules_round_trips() {
         .arg(&agent));
     let rules = dir.path().join("out.rules");
     ok(tdfalcon()
-        .args(["rules", "extract"])
+        .args(["rules", "extract", "--exact"])
         .arg(&agent)
         .arg("--out")
         .arg(&rules));
@@ -737,3 +737,55 @@ fn a_good_config_file_is_used() {
     let replay = ok(tdfalcon().arg("replay").arg(&agent));
     assert!(replay.contains("(8 x 8, 3 mines"), "{replay}");
 }
+
+#[test]
+fn readable_extraction_reports_fidelity_and_simplifies() {
+    let dir = TempDir::new().unwrap();
+    let agent = trained(&dir, "a.json", 120);
+    let out = tdfalcon()
+        .args(["rules", "extract", "--states", "2000", "--prune"])
+        .arg(&agent)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let (text, report) = (
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    );
+    assert!(report.starts_with("fidelity: "), "{report}");
+    assert!(report.contains(" of 2000 states"), "{report}");
+    // Every rule kept decided at least once, and the decisions are ranked.
+    let decided: Vec<u64> = text
+        .lines()
+        .filter_map(|l| l.split("# decided ").nth(1))
+        .map(|d| d.split(';').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(!decided.is_empty() && decided.iter().all(|&d| d > 0), "{text}");
+    assert!(decided.windows(2).all(|w| w[0] >= w[1]), "{text}");
+    // No number with more than 2 decimals in the rules.
+    for line in text.lines().filter(|l| l.starts_with('N')) {
+        let rule = line.split("  #").next().unwrap();
+        for word in rule.split(|c: char| !(c.is_ascii_digit() || c == '.')) {
+            if let Some((_, d)) = word.split_once('.') {
+                assert!(d.len() <= 2, "{rule}");
+            }
+        }
+    }
+    let rules = dir.path().join("r.rules");
+    std::fs::write(&rules, &text).unwrap();
+    let check = ok(tdfalcon().args(["rules", "check", "--later-wins"]).arg(&rules));
+    assert!(check.contains("OK"), "{check}");
+    let err = fails(
+        tdfalcon()
+            .args(["rules", "extract", "--states", "0", "--merge"])
+            .arg(&agent),
+    );
+    assert!(err.contains("--states"), "{err}");
+    let err = fails(
+        tdfalcon()
+            .args(["rules", "extract", "--dont-care-tolerance", "0.6"])
+            .arg(&agent),
+    );
+    assert!(err.contains("dont_care_tolerance"), "{err}");
+}
+
