@@ -34,6 +34,8 @@ type Measured = (usize, usize, usize, f64);
 struct Setting {
     name: &'static str,
     decimals: u32,
+    widen: bool,
+    tolerance: f32,
     prune: bool,
     merge: bool,
     top: Option<usize>,
@@ -74,6 +76,8 @@ fn main() -> Result<()> {
                 "4 decimals",
             ][decimals as usize],
             decimals,
+            widen: false,
+            tolerance: 0.05,
             prune: false,
             merge: false,
             top: None,
@@ -82,6 +86,8 @@ fn main() -> Result<()> {
     let two = |name, prune, merge, top| Setting {
         name,
         decimals: 2,
+        widen: false,
+        tolerance: 0.05,
         prune,
         merge,
         top,
@@ -91,6 +97,23 @@ fn main() -> Result<()> {
         two("2 dec. + prune + merge", true, true, None),
         two("2 dec. + top 20", false, false, Some(20)),
         two("2 dec. + top 10", false, false, Some(10)),
+        Setting {
+            widen: true,
+            ..two("2 dec. widened", false, false, None)
+        },
+        Setting {
+            widen: true,
+            decimals: 1,
+            ..two("1 decimal widened", false, false, None)
+        },
+        Setting {
+            tolerance: 0.07,
+            ..two("2 dec. + tolerance 0.07", false, false, None)
+        },
+        Setting {
+            tolerance: 0.07,
+            ..two("2 dec. + tolerance 0.07 + prune", true, false, None)
+        },
     ]);
     // (setting, run) → (rules, max conditions, max decimals, agreement)
     let rows: Vec<Vec<Measured>> = (0..runs)
@@ -117,6 +140,8 @@ fn main() -> Result<()> {
                 .map(|s| {
                     let extract = ExtractOptions {
                         decimals: s.decimals,
+                        widen_bounds: s.widen,
+                        dont_care_tolerance: s.tolerance,
                         ..ExtractOptions::default()
                     };
                     let simplify = SimplifyOptions {
@@ -149,9 +174,7 @@ fn main() -> Result<()> {
     let mut summary = Vec::new();
     for (i, s) in settings.iter().enumerate() {
         let col: Vec<_> = rows.iter().map(|r| r[i]).collect();
-        let mean = |f: &dyn Fn(&Measured) -> f64| {
-            col.iter().map(f).sum::<f64>() / col.len() as f64
-        };
+        let mean = |f: &dyn Fn(&Measured) -> f64| col.iter().map(f).sum::<f64>() / col.len() as f64;
         let max_rules = col.iter().map(|c| c.0).max().unwrap_or(0);
         let max_cond = col.iter().map(|c| c.1).max().unwrap_or(0);
         let max_dec = col.iter().map(|c| c.2).max().unwrap_or(0);

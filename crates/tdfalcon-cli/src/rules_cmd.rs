@@ -85,6 +85,9 @@ pub struct ExtractArgs {
     /// Readable form: a weight below this (subnormal ones included) reads as 0.
     #[arg(long, default_value_t = 0.001)]
     pub zero_below: f32,
+    /// Readable form: round bounds outwards (lower down, upper up) instead of to the nearest.
+    #[arg(long)]
+    pub widen_bounds: bool,
     /// States of greedy evaluation episodes on which fidelity and each node's decisions are
     /// measured (0: no fidelity report; then --prune, --merge and ranking are refused).
     #[arg(long, default_value_t = 10_000)]
@@ -317,6 +320,7 @@ fn extract(args: ExtractArgs) -> Result<()> {
         dont_care_tolerance: args.dont_care_tolerance,
         category_threshold: args.category_threshold,
         zero_below: args.zero_below,
+        widen_bounds: args.widen_bounds,
         ..base
     };
     options.check().context("rules extract")?;

@@ -760,7 +760,10 @@ fn readable_extraction_reports_fidelity_and_simplifies() {
         .filter_map(|l| l.split("# decided ").nth(1))
         .map(|d| d.split(';').next().unwrap().parse().unwrap())
         .collect();
-    assert!(!decided.is_empty() && decided.iter().all(|&d| d > 0), "{text}");
+    assert!(
+        !decided.is_empty() && decided.iter().all(|&d| d > 0),
+        "{text}"
+    );
     assert!(decided.windows(2).all(|w| w[0] >= w[1]), "{text}");
     // No number with more than 2 decimals in the rules.
     for line in text.lines().filter(|l| l.starts_with('N')) {
@@ -773,7 +776,9 @@ fn readable_extraction_reports_fidelity_and_simplifies() {
     }
     let rules = dir.path().join("r.rules");
     std::fs::write(&rules, &text).unwrap();
-    let check = ok(tdfalcon().args(["rules", "check", "--later-wins"]).arg(&rules));
+    let check = ok(tdfalcon()
+        .args(["rules", "check", "--later-wins"])
+        .arg(&rules));
     assert!(check.contains("OK"), "{check}");
     let err = fails(
         tdfalcon()
@@ -788,4 +793,3 @@ fn readable_extraction_reports_fidelity_and_simplifies() {
     );
     assert!(err.contains("dont_care_tolerance"), "{err}");
 }
-

@@ -646,13 +646,14 @@ impl PyTdFalcon {
     /// `states`: `{"nodes", "rule", "decided"}`).
     ///
     /// The options are those of `tdfalcon rules extract` (docs/rules.md): the readable form
-    /// by default (`decimals` 2, `dont_care_tolerance`, `category_threshold`, `zero_below`),
+    /// by default (`decimals` 2, `dont_care_tolerance`, `category_threshold`, `zero_below`,
+    /// `widen_bounds`),
     /// the exact one with `exact=True` (`decimals` 3). Given `states` (observations, with
     /// `action_masks` or all actions feasible), the rules are ranked by how often their node
     /// gives the greedy decision there, then `prune` (drop the rules that never decided),
     /// `merge` (same move, REWARDs within `merge_reward_tolerance`, boxes that overlap or
     /// touch) and `top` (keep the first N) apply.
-    #[pyo3(signature = (as_list=false, *, exact=false, decimals=None, dont_care_tolerance=0.05, category_threshold=0.5, zero_below=0.001, states=None, action_masks=None, prune=false, merge=false, merge_reward_tolerance=0.1, top=None))]
+    #[pyo3(signature = (as_list=false, *, exact=false, decimals=None, dont_care_tolerance=0.05, category_threshold=0.5, zero_below=0.001, widen_bounds=false, states=None, action_masks=None, prune=false, merge=false, merge_reward_tolerance=0.1, top=None))]
     #[allow(clippy::too_many_arguments)]
     fn extract_rules<'py>(
         &self,
@@ -663,6 +664,7 @@ impl PyTdFalcon {
         dont_care_tolerance: f32,
         category_threshold: f32,
         zero_below: f32,
+        widen_bounds: bool,
         states: Option<&Bound<'py, PyAny>>,
         action_masks: Option<&Bound<'py, PyAny>>,
         prune: bool,
@@ -680,6 +682,7 @@ impl PyTdFalcon {
             dont_care_tolerance,
             category_threshold,
             zero_below,
+            widen_bounds,
             ..base
         };
         options.check().map_err(value_error)?;

@@ -253,3 +253,26 @@ fn complement_coding_by_hand() {
     assert_eq!(complement_code(&[0.25, 1.0]), [0.25, 1.0, 0.75, 0.0]);
     assert!(complement_code(&[]).is_empty());
 }
+
+#[test]
+fn slow_learning_never_leaves_subnormal_weights() {
+    // β = 0.5 and x = 0 halve the weight at every step: 1, 0.5, 0.25, ... 2⁻¹²⁶ is the
+    // smallest normal f32, so without the flush step 127 would give a subnormal 2⁻¹²⁷.
+    let params = FusionArtParams::new()
+        .channel(ChannelParams::new(2).gamma(1.0).beta(0.5))
+        .check()
+        .unwrap();
+    let mut net = FusionArt::new(params);
+    let node = net.commit(&[Some(&[1.0, 1.0])]).unwrap();
+    for step in 1..=200 {
+        net.learn(node, &[Some(&[0.0, 1.0])]).unwrap();
+        let w = net.weights(node, 0).unwrap();
+        assert!(!w[0].is_subnormal(), "step {step}: {}", w[0]);
+        if step <= 126 {
+            assert_eq!(w[0], 2f32.powi(-step), "step {step}");
+        } else {
+            assert_eq!(w[0], 0.0, "step {step}");
+        }
+        assert_eq!(w[1], 1.0);
+    }
+}

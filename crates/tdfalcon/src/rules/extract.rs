@@ -65,6 +65,9 @@ pub struct ExtractOptions {
     pub category_threshold: f32,
     /// Readable: a weight below this (subnormal ones included) reads as 0 (0.001).
     pub zero_below: f32,
+    /// Readable: round a box's bounds outwards (lower down, upper up), so that every state in
+    /// the node's box is in the rule's (true), or to the nearest (false, the default).
+    pub widen_bounds: bool,
     /// How a node's Q is read when its reward weights are not complement coded (for
     /// complement-coded weights `(p, 1 − p)` every read-out gives `p`).
     pub q_readout: QReadout,
@@ -80,6 +83,7 @@ impl Default for ExtractOptions {
             dont_care_tolerance: 0.05,
             category_threshold: 0.5,
             zero_below: 0.001,
+            widen_bounds: false,
             q_readout: QReadout::First,
         }
     }
@@ -132,6 +136,19 @@ impl ExtractOptions {
         }
         Ok(())
     }
+}
+
+/// `x` rounded down (`up` false) or up to `decimals` decimals; a hair (10⁻⁴ of the last
+/// decimal) of float noise is forgiven, so 0.29 stored as 0.28999999 stays 0.29.
+fn round_decimals_directed(x: f32, decimals: u32, up: bool) -> f32 {
+    let scale = 10f64.powi(decimals.min(12) as i32);
+    let scaled = f64::from(x) * scale;
+    let r = if up {
+        (scaled - 1e-4).ceil()
+    } else {
+        (scaled + 1e-4).floor()
+    };
+    round_decimals((r / scale) as f32, decimals)
 }
 
 /// `x` rounded to `decimals` decimals (as written in decimal, then read back as `f32`).
@@ -273,8 +290,17 @@ fn readable_numeric_condition(
 ) -> Option<Test> {
     let (w0, w1) = (readable_weight(w0, options), readable_weight(w1, options));
     let tol = options.dont_care_tolerance;
-    let a = round_decimals(w0, options.decimals);
-    let b = round_decimals(1.0 - w1, options.decimals);
+    let (a, b) = if options.widen_bounds {
+        (
+            round_decimals_directed(w0, options.decimals, false),
+            round_decimals_directed(1.0 - w1, options.decimals, true),
+        )
+    } else {
+        (
+            round_decimals(w0, options.decimals),
+            round_decimals(1.0 - w1, options.decimals),
+        )
+    };
     if a > b {
         notes.push(format!(
             "{}: the node's box [{a}, {b}] is empty (lower bound above upper bound); written with the bounds swapped",
@@ -605,6 +631,25 @@ mod tests {
         assert_eq!(test(0.3, 1e-30), Some(Test::AtLeast(0.3)));
         assert_eq!(test(0.25, 0.75), Some(Test::Is(Value::Number(0.25))));
         assert!(notes.is_empty());
+        let wide = ExtractOptions {
+            widen_bounds: true,
+            ..ExtractOptions::default()
+        };
+        assert_eq!(
+            readable_numeric_condition(&attr, 0.0625, 1.0 - 0.613_782_05, &wide, &mut notes),
+            Some(Test::Within {
+                low: 0.06,
+                high: 0.62
+            })
+        );
+        // Float noise is forgiven: 1 − 0.71 in f32 gives back 0.71, not 0.72.
+        assert_eq!(
+            readable_numeric_condition(&attr, 0.29, 1.0 - 0.71, &wide, &mut notes),
+            Some(Test::Within {
+                low: 0.29,
+                high: 0.71
+            })
+        );
     }
 
     #[test]
