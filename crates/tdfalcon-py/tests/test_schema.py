@@ -95,7 +95,9 @@ def test_rules_insert_into_an_agent_with_the_schema_and_extract_in_its_units():
     agent = tdfalcon.agent_for(s, seed=3)
     report = agent.insert_rules("IF PoleAngle >= 0.125 THEN Push Right", schema=s)
     assert report["committed"] == 1
-    assert "PoleAngle >= 0.125" in agent.extract_rules(schema=s)
+    assert "PoleAngle >= 0.125" in agent.extract_rules(schema=s, exact=True)
+    # The readable form rounds in the attribute's units (2 decimals, ties to even).
+    assert "PoleAngle >= 0.12 " in agent.extract_rules(schema=s)
     # The minefield's schema does not fit this agent: the library says so.
     with pytest.raises(ValueError, match="widths"):
         agent.extract_rules()

@@ -3,7 +3,7 @@
 
 use tdfalcon::agent::{Preset, TdFalcon};
 use tdfalcon::rules::{
-    AttrValue, InsertOptions, Role, Schema, SchemaError, parse_rules, render_rules,
+    AttrValue, ExtractOptions, InsertOptions, Role, Schema, SchemaError, parse_rules, render_rules,
 };
 
 fn pole_schema() -> Schema {
@@ -85,7 +85,20 @@ fn rules_are_written_in_the_attribute_units() {
     agent
         .insert_rules(&schema, &rules, &InsertOptions::default())
         .unwrap();
-    let text = render_rules(&agent.extract_rules(&schema).unwrap());
+    // The readable form rounds in the attribute's units (0.125 → 0.12, ties to even), not on the unit scale
+    // (where the bound is 0.75).
+    let readable = render_rules(
+        &agent
+            .extract_rules(&schema, &ExtractOptions::default())
+            .unwrap(),
+    );
+    assert!(readable.contains("PoleAngle >= 0.12"), "{readable}");
+    assert!(readable.contains("PoleAngle <= 0"), "{readable}");
+    let text = render_rules(
+        &agent
+            .extract_rules(&schema, &ExtractOptions::exact())
+            .unwrap(),
+    );
     assert!(text.contains("PoleAngle >= 0.125"), "{text}");
     assert!(text.contains("PoleAngle <= 0"), "{text}");
     let again = parse_rules(&schema, "extracted.rules", &text).unwrap();
