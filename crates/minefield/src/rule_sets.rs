@@ -8,7 +8,7 @@ use tdfalcon::synthetic::Shape;
 use crate::encode::SONAR_COUNT;
 use crate::geometry::{Bearing, Move};
 
-/// One built-in rule set: its name (`p1`, `n`, `p2`), the file name it is reported under and
+/// One built-in rule set: its name (`p1`, `n`, `p2`, `h`, `w`), the file name it is reported under and
 /// its text.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RuleSet {
@@ -22,7 +22,7 @@ pub struct RuleSet {
     pub description: &'static str,
 }
 
-const RULE_SETS: [RuleSet; 3] = [
+const RULE_SETS: [RuleSet; 5] = [
     RuleSet {
         name: "p1",
         file: "p1.rules",
@@ -41,14 +41,26 @@ const RULE_SETS: [RuleSet; 3] = [
         text: include_str!("../../../rules/p2.rules"),
         description: "our reconstruction of the lost Table V: the second-best moves",
     },
+    RuleSet {
+        name: "h",
+        file: "h.rules",
+        text: include_str!("../../../rules/h.rules"),
+        description: "half of Table IV (4 of the 8 P1 rules): partial knowledge",
+    },
+    RuleSet {
+        name: "w",
+        file: "w.rules",
+        text: include_str!("../../../rules/w.rules"),
+        description: "deliberately wrong rules (REWARD 1 for bad moves), for the benchmark",
+    },
 ];
 
-/// The built-in rule sets, in the order p1, n, p2.
+/// The built-in rule sets, in the order p1, n, p2, h, w.
 pub fn rule_sets() -> &'static [RuleSet] {
     &RULE_SETS
 }
 
-/// A built-in rule set by name (`p1`, `n`, `p2`).
+/// A built-in rule set by name (`p1`, `n`, `p2`, `h`, `w`).
 pub fn rule_set(name: &str) -> Option<&'static RuleSet> {
     RULE_SETS.iter().find(|r| r.name == name)
 }

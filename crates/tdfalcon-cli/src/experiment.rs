@@ -31,6 +31,12 @@ pub enum Scheme {
     NAv,
     /// P1 + N.
     P1NAv,
+    /// The wrong rules of `rules/w.rules` (the rule-integration benchmark).
+    WAv,
+    /// Half of P1 (`rules/h.rules`).
+    HAv,
+    /// P1 + the wrong rules.
+    P1WAv,
 }
 
 impl Scheme {
@@ -43,6 +49,15 @@ impl Scheme {
         Scheme::P1NAv,
     ];
 
+    /// The rule-integration benchmark's schemes (docs/knowledge.md): wrong, partial, and
+    /// correct plus wrong knowledge. Not run unless asked for (`--schemes`).
+    pub const BENCHMARK: [Scheme; 3] = [Scheme::WAv, Scheme::HAv, Scheme::P1WAv];
+
+    /// Every scheme: the paper's five, then the benchmark's.
+    pub fn every() -> impl Iterator<Item = Scheme> {
+        Scheme::ALL.into_iter().chain(Scheme::BENCHMARK)
+    }
+
     /// The name used in files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
@@ -51,18 +66,20 @@ impl Scheme {
             Scheme::P1P2Av => "P1P2-AV",
             Scheme::NAv => "N-AV",
             Scheme::P1NAv => "P1N-AV",
+            Scheme::WAv => "W-AV",
+            Scheme::HAv => "H-AV",
+            Scheme::P1WAv => "P1W-AV",
         }
     }
 
     /// A scheme by name.
     pub fn from_name(name: &str) -> Result<Scheme> {
-        Scheme::ALL
-            .into_iter()
+        Scheme::every()
             .find(|s| s.name().eq_ignore_ascii_case(name))
             .ok_or_else(|| {
                 anyhow!(
                     "unknown scheme `{name}` (expected one of {})",
-                    Scheme::ALL.map(|s| s.name()).join(", ")
+                    Scheme::every().map(|s| s.name()).collect::<Vec<_>>().join(", ")
                 )
             })
     }
@@ -75,6 +92,9 @@ impl Scheme {
             Scheme::P1P2Av => &["p1", "p2"],
             Scheme::NAv => &["n"],
             Scheme::P1NAv => &["p1", "n"],
+            Scheme::WAv => &["w"],
+            Scheme::HAv => &["h"],
+            Scheme::P1WAv => &["p1", "w"],
         };
         names
             .iter()
@@ -463,6 +483,27 @@ impl ExperimentResult {
             "scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean",
             rows,
         )
+    }
+
+    /// The area under one run's success curve over the first `trials` trials: its mean
+    /// success rate over them (the checkpoint windows ending at or before `trials`).
+    pub fn area_under_success(run: &RunResult, trials: usize) -> Option<f64> {
+        let windows: Vec<f64> = run
+            .checkpoints
+            .iter()
+            .filter(|c| c.trial <= trials)
+            .map(|c| c.success_rate)
+            .collect();
+        (!windows.is_empty()).then(|| windows.iter().sum::<f64>() / windows.len() as f64)
+    }
+
+    /// Mean and 95 % CI over runs of [`ExperimentResult::area_under_success`] for `scheme`.
+    pub fn area_under_success_ci(&self, scheme: Scheme, trials: usize) -> Option<(f64, f64)> {
+        let areas: Vec<f64> = self
+            .runs_of(scheme)
+            .filter_map(|r| Self::area_under_success(r, trials))
+            .collect();
+        mean_ci95(&areas)
     }
 
     /// Final success rate of every run of `scheme`, in run order.

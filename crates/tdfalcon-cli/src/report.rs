@@ -43,16 +43,19 @@ pub const REPORT_CHECKPOINTS: [usize; 5] = [200, 600, 1000, 2000, 3000];
 /// A run counts as collapsed when its final success rate is below this.
 pub const COLLAPSE_THRESHOLD: f64 = 0.8;
 
-const COLOURS: [RGBColor; 5] = [
+const COLOURS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
     RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
 ];
 
 fn colour(scheme: Scheme) -> RGBColor {
-    let i = Scheme::ALL.iter().position(|&s| s == scheme).unwrap_or(0);
+    let i = Scheme::every().position(|s| s == scheme).unwrap_or(0);
     COLOURS[i % COLOURS.len()]
 }
 
@@ -250,6 +253,7 @@ pub fn report_markdown(result: &ExperimentResult, ctx: &ReportContext<'_>) -> St
             );
         }
     }
+    benchmark_table(result, &rows, &mut out);
     finals_table(result, &mut out);
     let _ = writeln!(
         out,
@@ -257,6 +261,52 @@ pub fn report_markdown(result: &ExperimentResult, ctx: &ReportContext<'_>) -> St
     );
     let _ = writeln!(out, "## Parameters\n\n```toml\n{}```", ctx.config_toml);
     out
+}
+
+/// The checkpoints of the rule-integration benchmark (docs/knowledge.md).
+const BENCHMARK_CHECKPOINTS: [usize; 4] = [200, 600, 1000, 3000];
+/// The trials the area under the success curve is taken over.
+const AREA_TRIALS: usize = 1000;
+
+/// One line per scheme: success at the benchmark's checkpoints, the area under the success
+/// curve over the first 1000 trials and the final node count (a section of `report.md`).
+fn benchmark_table(result: &ExperimentResult, rows: &[SummaryRow], out: &mut String) {
+    let _ = writeln!(
+        out,
+        "\n## Per scheme: success (%) at 200, 600, 1000, 3000 trials, area under the success \
+         curve over trials 1–{AREA_TRIALS} (%), final nodes\n"
+    );
+    let _ = writeln!(
+        out,
+        "| scheme | 200 | 600 | 1000 | 3000 | AUC 1–{AREA_TRIALS} | nodes |"
+    );
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|");
+    for scheme in result.schemes() {
+        let of = |trial: usize| {
+            rows.iter()
+                .find(|r| r.scheme == scheme && r.trial == trial)
+                .map_or("–".to_string(), |r| {
+                    format!("{} ± {}", pct(r.success_mean), pct(r.success_ci95))
+                })
+        };
+        let cells: Vec<String> = BENCHMARK_CHECKPOINTS.iter().map(|&t| of(t)).collect();
+        let auc = result
+            .area_under_success_ci(scheme, AREA_TRIALS)
+            .map_or("–".to_string(), |(m, c)| format!("{} ± {}", pct(m), pct(c)));
+        let nodes = rows
+            .iter()
+            .filter(|r| r.scheme == scheme)
+            .next_back()
+            .map_or("–".to_string(), |r| {
+                format!("{:.1} ± {:.1}", r.nodes_mean, r.nodes_ci95)
+            });
+        let _ = writeln!(
+            out,
+            "| {} | {} | {auc} | {nodes} |",
+            scheme.name(),
+            cells.join(" | ")
+        );
+    }
 }
 
 /// The per-run final success rates of every scheme (a section of `report.md`).

@@ -22,6 +22,7 @@ impl TdFalcon {
         let mut base = std::mem::take(self.rule_base_mut());
         let result = base.insert(self.network_mut(), schema, rules, options);
         *self.rule_base_mut() = base;
+        self.note_new_nodes();
         result
     }
 

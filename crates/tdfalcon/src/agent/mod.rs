@@ -2,15 +2,17 @@
 
 pub mod episode;
 pub mod file;
+mod explore;
 mod knowledge;
 pub mod params;
 pub mod td_falcon;
 
 pub use episode::{Episode, Mode, StepRecord, TrialError, run_episode, train};
+pub use explore::{Origin, Provenance};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
-    AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, MismatchLearning, Preset,
-    QReadout, QUpdate, RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
+    AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice,
+    MismatchLearning, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
     UnknownPreset, ValidTdFalconParams,
 };
 pub use td_falcon::{

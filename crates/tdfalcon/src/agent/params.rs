@@ -136,6 +136,49 @@ pub enum DecayUnit {
     Step,
 }
 
+/// How an exploring step (and a step where no node answers) picks among the feasible actions
+/// (our design after Teng & Tan, WI-IAT 2012; docs/knowledge.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExplorationChoice {
+    /// Uniformly among the feasible actions (the paper).
+    #[default]
+    Uniform,
+    /// Knowledge-based: leave out the actions the network predicts to fail in similar
+    /// situations (a node answering for `(S, e_a)` under the lowered state vigilance
+    /// `exploration_state_vigilance`, or a rule node whose antecedent `S` satisfies, with
+    /// `Q < exploration_fail_q`); among the rest, prefer the untried ones (no node answers);
+    /// then uniformly. When every feasible action is predicted to fail, uniformly among all.
+    KnowledgeBased,
+}
+
+/// How a rule node's state match is computed in action selection (vigilance adaptation, our
+/// design after Teng, Tan & Zurada, TNNLS 2015; docs/knowledge.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RuleMatch {
+    /// Like every node: `|S ∧ w| / |S|` against the state vigilance (the paper).
+    #[default]
+    Input,
+    /// Over the attributes the rule constrains: a rule node passes the state vigilance when
+    /// `S` satisfies its antecedent, i.e. its coverage `|S ∧ w| / |w|` is at least
+    /// `rule_coverage`, however few attributes it constrains. Learned nodes are unchanged.
+    Constrained,
+}
+
+fn default_exploration_fail_q() -> f32 {
+    0.2
+}
+fn default_exploration_state_vigilance() -> f32 {
+    0.1
+}
+fn default_greedy_exploitation_q() -> f32 {
+    0.5
+}
+fn default_rule_coverage() -> f32 {
+    1.0
+}
+
 /// All of TD-FALCON's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -202,6 +245,34 @@ pub struct TdFalconParams {
     pub epsilon_decay_unit: DecayUnit,
     /// The form of ε-greedy.
     pub exploration: Exploration,
+    /// How exploring steps choose their action (our design, docs/knowledge.md).
+    #[serde(default)]
+    pub exploration_choice: ExplorationChoice,
+    /// Knowledge-based exploration: an action whose predicted Q is below this is avoided.
+    #[serde(default = "default_exploration_fail_q")]
+    pub exploration_fail_q: f32,
+    /// Knowledge-based exploration: the lowered state vigilance of the "similar situations"
+    /// query.
+    #[serde(default = "default_exploration_state_vigilance")]
+    pub exploration_state_vigilance: f32,
+    /// Greedy exploitation (our design, docs/knowledge.md): while a rule node answers for the
+    /// state with `Q ≥ greedy_exploitation_q`, follow it without ε exploration.
+    #[serde(default)]
+    pub greedy_exploitation: bool,
+    /// The Q threshold of greedy exploitation.
+    #[serde(default = "default_greedy_exploitation_q")]
+    pub greedy_exploitation_q: f32,
+    /// How a rule node's state match is computed in direct code access (vigilance adaptation).
+    #[serde(default)]
+    pub rule_match: RuleMatch,
+    /// The least coverage of a rule node's state template under [`RuleMatch::Constrained`]
+    /// (1: the state satisfies the antecedent).
+    #[serde(default = "default_rule_coverage")]
+    pub rule_coverage: f32,
+    /// Action-channel vigilance of per-action evaluation and of `Q(s, a)` reads: 1 makes the
+    /// winner for `(S, e_a)` a node holding action `a`; 0 is the paper (no vigilance test).
+    #[serde(default)]
+    pub per_action_action_vigilance: f32,
 }
 
 /// Named parameter sets.
@@ -328,6 +399,14 @@ impl TdFalconParams {
             epsilon_floor: 0.005,
             epsilon_decay_unit: DecayUnit::Trial,
             exploration: Exploration::Epsilon,
+            exploration_choice: ExplorationChoice::Uniform,
+            exploration_fail_q: default_exploration_fail_q(),
+            exploration_state_vigilance: default_exploration_state_vigilance(),
+            greedy_exploitation: false,
+            greedy_exploitation_q: default_greedy_exploitation_q(),
+            rule_match: RuleMatch::Input,
+            rule_coverage: default_rule_coverage(),
+            per_action_action_vigilance: 0.0,
         }
     }
 
@@ -420,6 +499,17 @@ impl TdFalconParams {
             ("epsilon_start", self.epsilon_start),
             ("epsilon_decay", self.epsilon_decay),
             ("epsilon_floor", self.epsilon_floor),
+            ("exploration_fail_q", self.exploration_fail_q),
+            (
+                "exploration_state_vigilance",
+                self.exploration_state_vigilance,
+            ),
+            ("greedy_exploitation_q", self.greedy_exploitation_q),
+            ("rule_coverage", self.rule_coverage),
+            (
+                "per_action_action_vigilance",
+                self.per_action_action_vigilance,
+            ),
         ];
         for (name, value) in unit {
             if !(0.0..=1.0).contains(&value) {

@@ -186,6 +186,10 @@ pub struct TdFalconData {
     /// The rules inserted so far and their nodes (for the refinement report).
     #[serde(default)]
     rule_base: RuleBase,
+    /// Per node, the trials finished when it was created (its provenance, with the rule
+    /// base); `None` for nodes of an agent saved before this was recorded.
+    #[serde(default)]
+    node_since: Vec<Option<u64>>,
 }
 
 impl Serialize for TdFalcon {
@@ -222,15 +226,41 @@ impl TdFalcon {
             trials: 0,
             selections: Vec::new(),
             rule_base: RuleBase::default(),
+            node_since: Vec::new(),
         }))
     }
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
-    pub(super) fn from_data(state: TdFalconData) -> Self {
+    pub(super) fn from_data(mut state: TdFalconData) -> Self {
+        // Nodes of a file saved before provenance was recorded: creation trial unknown.
+        let nodes = state.network.node_count();
+        if state.node_since.len() < nodes {
+            state.node_since.resize(nodes, None);
+        }
         Self {
             state,
             one_hot: Vec::new(),
         }
+    }
+
+    /// The trials finished when node `node` was created, if recorded.
+    pub fn node_since(&self, node: usize) -> Option<u64> {
+        self.state.node_since.get(node).copied().flatten()
+    }
+
+    /// Record the creation trial of nodes committed since the last call.
+    pub(super) fn note_new_nodes(&mut self) {
+        let nodes = self.state.network.node_count();
+        let trials = self.state.trials;
+        if self.state.node_since.len() < nodes {
+            self.state.node_since.resize(nodes, Some(trials));
+        }
+    }
+
+    /// Draw a uniform index into `candidates` (not empty) from the agent's generator.
+    pub(super) fn pick_uniform(&mut self, candidates: &[usize]) -> usize {
+        let pick = self.state.rng.random_range(0..candidates.len());
+        candidates[pick]
     }
 
     /// The parameters.
@@ -350,9 +380,9 @@ impl TdFalcon {
     pub fn q_value(&self, state: &[f32], action: usize) -> Result<f32, AgentError> {
         self.check_action(action)?;
         let a = one_hot(self.action_count(), action);
-        let zero = [0.0; 3];
+        let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
         let options = SearchOptions {
-            vigilance: Some(&zero),
+            vigilance: Some(&vigilance),
             ..SearchOptions::default()
         };
         match self
@@ -369,10 +399,10 @@ impl TdFalcon {
     /// deciding node and its Q, or `None` when no node answers (an empty network, or none
     /// covering the state under `performance_coverage`).
     pub fn q_values(&self, state: &[f32]) -> Result<Vec<Option<(usize, f32)>>, AgentError> {
-        let zero = [0.0; 3];
+        let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
-            vigilance: Some(&zero),
+            vigilance: Some(&vigilance),
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
@@ -405,19 +435,13 @@ impl TdFalcon {
             ..SearchOptions::default()
         };
         let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
-        Ok(match self.state.params.selection {
-            Selection::DirectCodeAccessMatchTracking => self
-                .state
-                .network
-                .search(&input, &options)?
-                .resonance
-                .map(|w| w.node),
-            _ => self
-                .state
-                .network
-                .best_match(&input, &options)?
-                .map(|w| w.node),
-        })
+        let winner = match self.state.params.selection {
+            Selection::DirectCodeAccessMatchTracking => {
+                self.state.network.search(&input, &options)?.resonance
+            }
+            _ => self.state.network.best_match(&input, &options)?,
+        };
+        Ok(self.adapt_rule_match(state, winner)?.map(|w| w.node))
     }
 
     /// The greedy action among the feasible ones, with its deciding node; `None` when no node
@@ -471,7 +495,7 @@ impl TdFalcon {
         }
     }
 
-    fn random_feasible(&mut self, mask: &[bool]) -> usize {
+    pub(super) fn random_feasible(&mut self, mask: &[bool]) -> usize {
         let count = mask.iter().filter(|&&m| m).count();
         let pick = self.state.rng.random_range(0..count);
         mask.iter()
@@ -486,6 +510,9 @@ impl TdFalcon {
     pub fn act(&mut self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
         self.state.network.check_channel(STATE, state)?;
+        if let Some(greedy) = self.greedy_rule_decision(state, mask)? {
+            return Ok(self.exploited(greedy));
+        }
         let explore_probability = match self.state.params.exploration {
             Exploration::Epsilon => self.state.epsilon,
             Exploration::EpsilonOverActions => {
@@ -494,27 +521,30 @@ impl TdFalcon {
         };
         let u: f32 = self.state.rng.random();
         if u < explore_probability {
-            let action = self.random_feasible(mask);
+            let action = self.explore_action(state, mask)?;
             return Ok(Decision {
                 action,
                 choice: Choice::Explored,
             });
         }
         match self.greedy_action(state, mask)? {
-            Some(GreedyAction { action, node }) => {
-                if self.state.selections.len() <= node {
-                    self.state.selections.resize(node + 1, 0);
-                }
-                self.state.selections[node] += 1;
-                Ok(Decision {
-                    action,
-                    choice: Choice::Exploited { node },
-                })
-            }
+            Some(greedy) => Ok(self.exploited(greedy)),
             None => Ok(Decision {
-                action: self.random_feasible(mask),
+                action: self.explore_action(state, mask)?,
                 choice: Choice::NoNode,
             }),
+        }
+    }
+
+    /// The exploited decision of `greedy`, its selection counted.
+    fn exploited(&mut self, GreedyAction { action, node }: GreedyAction) -> Decision {
+        if self.state.selections.len() <= node {
+            self.state.selections.resize(node + 1, 0);
+        }
+        self.state.selections[node] += 1;
+        Decision {
+            action,
+            choice: Choice::Exploited { node },
         }
     }
 
@@ -645,6 +675,7 @@ impl TdFalcon {
         let r = [q, 1.0 - q];
         let result = self.present(state, &a, &r);
         self.one_hot = a;
+        self.note_new_nodes();
         result
     }
 

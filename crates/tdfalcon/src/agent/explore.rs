@@ -1,0 +1,255 @@
+//! The mechanisms that put inserted knowledge to use during learning (our designs after
+//! Teng, Tan & Zurada, TNNLS 2015, and Teng & Tan, WI-IAT 2012, whose full texts we do not
+//! have; docs/knowledge.md): vigilance adaptation for rule nodes, greedy exploitation,
+//! knowledge-based exploration, and each node's provenance. Each is a named variation point
+//! of [`TdFalconParams`](super::TdFalconParams) that is off in every preset, so the paper's
+//! and the project's numbers are unchanged unless a configuration asks for one.
+
+use serde::{Deserialize, Serialize};
+
+use super::params::{ExplorationChoice, RuleMatch};
+use super::td_falcon::{ACTION, AgentError, GreedyAction, REWARD, STATE, TdFalcon};
+use crate::art::{SearchOptions, Winner};
+use crate::rules::RuleRef;
+
+/// Tolerance of the "state satisfies the antecedent" test (`coverage ≥ rule_coverage`).
+const COVERAGE_TOLERANCE: f32 = 1e-6;
+
+/// Where a node came from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Origin {
+    /// Inserted from rules (every rule the node holds, in order of insertion).
+    Rules(Vec<RuleRef>),
+    /// Committed by learning.
+    Learned,
+}
+
+/// A node's provenance: its origin and the trial it was created in (`None` for nodes of an
+/// agent saved before provenance was recorded).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// Rule or learned.
+    pub origin: Origin,
+    /// The number of trials finished when the node was created.
+    pub since_trial: Option<u64>,
+}
+
+impl std::fmt::Display for Provenance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.origin {
+            Origin::Rules(rules) => {
+                let names: Vec<String> = rules.iter().map(|r| r.to_string()).collect();
+                write!(f, "rule {}", names.join(", "))?;
+            }
+            Origin::Learned => f.write_str("learned")?,
+        }
+        match self.since_trial {
+            Some(t) => write!(f, " (since trial {t})"),
+            None => f.write_str(" (since: not recorded)"),
+        }
+    }
+}
+
+impl TdFalcon {
+    /// The nodes holding a rule that is still in force (not superseded), in increasing order.
+    pub fn rule_nodes(&self) -> Vec<usize> {
+        let mut nodes: Vec<usize> = self
+            .rule_base()
+            .entries()
+            .iter()
+            .filter(|e| e.superseded_by.is_none())
+            .map(|e| e.node)
+            .filter(|&n| n < self.node_count())
+            .collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        nodes
+    }
+
+    /// Whether `node` holds a rule still in force.
+    pub fn is_rule_node(&self, node: usize) -> bool {
+        self.rule_base()
+            .entries()
+            .iter()
+            .any(|e| e.node == node && e.superseded_by.is_none())
+    }
+
+    /// Where node `node` came from and since when; `None` past the last node.
+    pub fn provenance(&self, node: usize) -> Option<Provenance> {
+        if node >= self.node_count() {
+            return None;
+        }
+        let rules: Vec<RuleRef> = self
+            .rule_base()
+            .rules_of(node)
+            .map(|e| e.rule.reference())
+            .collect();
+        Some(Provenance {
+            origin: if rules.is_empty() {
+                Origin::Learned
+            } else {
+                Origin::Rules(rules)
+            },
+            since_trial: self.node_since(node),
+        })
+    }
+
+    /// The share `|S ∧ w| / |w|` of node `node`'s state template that `state` satisfies (1 for
+    /// an empty template: a rule without conditions holds everywhere).
+    pub fn state_coverage(&self, state: &[f32], node: usize) -> Result<f32, AgentError> {
+        let w = self.network().weights(node, STATE)?;
+        let norm: f32 = w.iter().sum();
+        if norm <= 0.0 {
+            return Ok(1.0);
+        }
+        let overlap: f32 = state.iter().zip(&w).map(|(s, w)| s.min(*w)).sum();
+        Ok(overlap / norm)
+    }
+
+    /// Whether `state` satisfies the antecedent of rule node `node` (coverage at least
+    /// `rule_coverage`).
+    fn satisfies_rule(&self, state: &[f32], node: usize) -> Result<bool, AgentError> {
+        Ok(self.state_coverage(state, node)? >= self.params().rule_coverage - COVERAGE_TOLERANCE)
+    }
+
+    /// Vigilance adaptation ([`RuleMatch::Constrained`]) in direct code access: a rule node
+    /// whose antecedent the state satisfies passes the state vigilance whatever its match
+    /// `|S ∧ w| / |S|`; it must still meet the action and reward performance vigilances. It
+    /// wins over `winner` (the network's answer under the ordinary vigilances) when its
+    /// choice value is larger.
+    pub(super) fn adapt_rule_match(
+        &self,
+        state: &[f32],
+        winner: Option<Winner>,
+    ) -> Result<Option<Winner>, AgentError> {
+        if self.params().rule_match == RuleMatch::Input {
+            return Ok(winner);
+        }
+        let vigilance = self.params().performance_vigilance();
+        let mut candidates = Vec::new();
+        for node in self.rule_nodes() {
+            if Some(node) == winner.map(|w| w.node) || !self.satisfies_rule(state, node)? {
+                continue;
+            }
+            let action = self.network().weights(node, ACTION)?;
+            let action_match = action.iter().sum::<f32>() / action.len() as f32;
+            let reward_match = self.network().weight(node, REWARD, 0)?.min(1.0);
+            if action_match >= vigilance[ACTION] && reward_match >= vigilance[REWARD] {
+                candidates.push(node);
+            }
+        }
+        if candidates.is_empty() {
+            return Ok(winner);
+        }
+        let ones = vec![1.0; self.action_count()];
+        let reward = [1.0, 0.0];
+        let choice = self
+            .network()
+            .choice_values(&[Some(state), Some(&ones[..]), Some(&reward[..])])?;
+        let mut best = winner;
+        for node in candidates {
+            if best.is_none_or(|b| choice[node] > b.choice) {
+                best = Some(Winner {
+                    node,
+                    choice: choice[node],
+                });
+            }
+        }
+        Ok(best)
+    }
+
+    /// Greedy exploitation: the greedy decision when it comes from a rule node with
+    /// `Q ≥ greedy_exploitation_q`, to be followed without ε exploration; `None` otherwise
+    /// (or when the option is off).
+    pub(super) fn greedy_rule_decision(
+        &self,
+        state: &[f32],
+        mask: &[bool],
+    ) -> Result<Option<GreedyAction>, AgentError> {
+        if !self.params().greedy_exploitation {
+            return Ok(None);
+        }
+        let Some(greedy) = self.greedy_action(state, mask)? else {
+            return Ok(None);
+        };
+        if self.is_rule_node(greedy.node)
+            && self.node_q(greedy.node)? >= self.params().greedy_exploitation_q
+        {
+            Ok(Some(greedy))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The Q the network predicts for each action in situations similar to `state`: the
+    /// winner for `(S, e_a)` under the lowered state vigilance `exploration_state_vigilance`,
+    /// the action vigilance 1 (it holds `a`) and the performance coverage, and every rule node
+    /// whose antecedent `S` satisfies (the lower Q wins). `None`: untried (nothing answers).
+    pub fn predicted_q(&self, state: &[f32]) -> Result<Vec<Option<f32>>, AgentError> {
+        let p = self.params();
+        let vigilance = [p.exploration_state_vigilance, 1.0, 0.0];
+        let coverage = [p.performance_coverage, 0.0, 0.0];
+        let options = SearchOptions {
+            vigilance: Some(&vigilance),
+            coverage: Some(&coverage),
+            ..SearchOptions::default()
+        };
+        let winners =
+            self.network()
+                .evaluate_one_hot(&[Some(state), None, None], ACTION, &options)?;
+        let mut predicted = Vec::with_capacity(winners.len());
+        for w in winners {
+            predicted.push(w.map(|w| self.node_q(w.node)).transpose()?);
+        }
+        for node in self.rule_nodes() {
+            if !self.satisfies_rule(state, node)? {
+                continue;
+            }
+            let q = self.node_q(node)?;
+            let action = self.network().weights(node, ACTION)?;
+            for (a, &wa) in action.iter().enumerate() {
+                if wa >= 1.0 {
+                    predicted[a] = Some(predicted[a].map_or(q, |p| p.min(q)));
+                }
+            }
+        }
+        Ok(predicted)
+    }
+
+    /// The action of an exploring step, or of a step where no node answers, under
+    /// `exploration_choice`. Draws exactly one random number, as uniform exploration does.
+    pub(super) fn explore_action(
+        &mut self,
+        state: &[f32],
+        mask: &[bool],
+    ) -> Result<usize, AgentError> {
+        let candidates: Vec<usize> = match self.params().exploration_choice {
+            ExplorationChoice::Uniform => return Ok(self.random_feasible(mask)),
+            ExplorationChoice::KnowledgeBased => {
+                let predicted = self.predicted_q(state)?;
+                let fail_q = self.params().exploration_fail_q;
+                let safe: Vec<usize> = feasible(mask)
+                    .filter(|&a| predicted[a].is_none_or(|q| q >= fail_q))
+                    .collect();
+                let untried: Vec<usize> = safe
+                    .iter()
+                    .copied()
+                    .filter(|&a| predicted[a].is_none())
+                    .collect();
+                if !untried.is_empty() {
+                    untried
+                } else if !safe.is_empty() {
+                    safe
+                } else {
+                    feasible(mask).collect()
+                }
+            }
+        };
+        Ok(self.pick_uniform(&candidates))
+    }
+}
+
+/// The feasible actions of a mask, in increasing order.
+fn feasible(mask: &[bool]) -> impl Iterator<Item = usize> + '_ {
+    mask.iter().enumerate().filter(|(_, m)| **m).map(|(a, _)| a)
+}
