@@ -130,10 +130,15 @@ struct Replay {
     frames: Vec<Frame>,
 }
 
-fn choice_text(choice: Choice) -> String {
+/// How a step's action was chosen; a deciding node is named with its provenance (the rule it
+/// holds, or learned, and since which trial), so the replay shows when a rule node decided.
+fn choice_text(agent: &TdFalcon, choice: Choice) -> String {
     match choice {
         Choice::Explored => "explored (random)".into(),
-        Choice::Exploited { node } => format!("node N{}", node + 1),
+        Choice::Exploited { node } => match agent.provenance(node) {
+            Some(p) => format!("node N{}: {p}", node + 1),
+            None => format!("node N{}", node + 1),
+        },
         Choice::NoNode => "lowest feasible move: no node answers".into(),
     }
 }
@@ -171,7 +176,7 @@ fn record(agent: &mut TdFalcon, env: Minefield, seed: u64, name: String) -> Resu
             action: step
                 .and_then(|s| Move::from_index(s.action))
                 .map(Move::name),
-            choice: step.map(|s| choice_text(s.choice)),
+            choice: step.map(|s| choice_text(agent, s.choice)),
             reward: step.map(|s| s.reward),
             turned_around: snap.info.turned_around,
             outcome: snap.info.outcome.map(|o| o.to_string()),

@@ -258,6 +258,21 @@ fn check(args: CheckArgs) -> Result<()> {
     print(&out)
 }
 
+/// One line per rule node: its provenance and how many exploiting selections it decided.
+fn provenance_lines(agent: &tdfalcon::agent::TdFalcon) -> String {
+    let mut out = String::from("rule nodes (provenance; exploiting selections decided):\n");
+    for node in agent.rule_nodes() {
+        if let Some(p) = agent.provenance(node) {
+            out += &format!(
+                "  N{}: {p}; decided {}\n",
+                node + 1,
+                agent.selection_count(node)
+            );
+        }
+    }
+    out
+}
+
 fn extract(args: ExtractArgs) -> Result<()> {
     let loaded = load_agent(&args.agent)?;
     let schema = minefield::schema();
@@ -355,6 +370,7 @@ fn refine(args: RefineArgs) -> Result<()> {
         agent.node_count()
     );
     out += &render_refinement(&rows);
+    out += &provenance_lines(&agent);
     out += &format!(
         "{} kept, {} strengthened, {} weakened, {} overruled, {} superseded\n",
         count(Verdict::Kept),
