@@ -143,3 +143,20 @@ fn with_the_action_vigilance_each_action_is_answered_by_a_node_holding_it() {
     }
     assert!(answered > 0);
 }
+
+#[test]
+fn favourable_actions_are_explored_with_the_untried_ones() {
+    let state = encode_state(&[0.1, 0.1, 0.1, 0.1, 0.1], Bearing::Front); // P1R1: Front, Q 1
+    let picks = |favourable: Option<f32>| {
+        let mut agent = agent_with(&["p1"], |p| {
+            p.exploration_choice = ExplorationChoice::KnowledgeBased;
+            p.exploration_favourable_q = favourable;
+        });
+        agent.set_epsilon(1.0);
+        (0..200)
+            .map(|_| agent.act(&state, &ALL_FEASIBLE).unwrap().action)
+            .collect::<Vec<_>>()
+    };
+    assert!(picks(Some(0.5)).contains(&Move::Front.index()));
+    assert!(!picks(None).contains(&Move::Front.index()));
+}

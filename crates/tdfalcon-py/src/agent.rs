@@ -687,6 +687,29 @@ impl PyTdFalcon {
         self.agent.node_q(node).map_err(agent_error)
     }
 
+    /// Where a node came from: `(origin, rules, since_trial)`, `origin` `"rule"` or
+    /// `"learned"`, `rules` the `(label, file, line)` of every rule the node holds, and
+    /// `since_trial` the trials finished when it was created (`None` when not recorded).
+    #[allow(clippy::type_complexity)]
+    fn provenance(
+        &self,
+        node: isize,
+    ) -> PyResult<(&'static str, Vec<(String, String, usize)>, Option<u64>)> {
+        let node = py_index(node, self.agent.node_count(), "node")?;
+        let p = self
+            .agent
+            .provenance(node)
+            .ok_or_else(|| pyo3::exceptions::PyIndexError::new_err("node out of range"))?;
+        Ok(match p.origin {
+            tdfalcon::agent::Origin::Learned => ("learned", Vec::new(), p.since_trial),
+            tdfalcon::agent::Origin::Rules(rules) => (
+                "rule",
+                rules.into_iter().map(|r| (r.label, r.file, r.line)).collect(),
+                p.since_trial,
+            ),
+        })
+    }
+
     /// A copy of the agent's network as a `FusionART`.
     #[getter]
     fn network(&self) -> PyFusionArt {

@@ -228,16 +228,20 @@ impl TdFalcon {
             ExplorationChoice::KnowledgeBased => {
                 let predicted = self.predicted_q(state)?;
                 let fail_q = self.params().exploration_fail_q;
+                let favourable_q = self.params().exploration_favourable_q;
                 let safe: Vec<usize> = feasible(mask)
                     .filter(|&a| predicted[a].is_none_or(|q| q >= fail_q))
                     .collect();
-                let untried: Vec<usize> = safe
+                let preferred: Vec<usize> = safe
                     .iter()
                     .copied()
-                    .filter(|&a| predicted[a].is_none())
+                    .filter(|&a| match predicted[a] {
+                        None => true,
+                        Some(q) => favourable_q.is_some_and(|f| q >= f),
+                    })
                     .collect();
-                if !untried.is_empty() {
-                    untried
+                if !preferred.is_empty() {
+                    preferred
                 } else if !safe.is_empty() {
                     safe
                 } else {

@@ -147,8 +147,10 @@ pub enum ExplorationChoice {
     /// Knowledge-based: leave out the actions the network predicts to fail in similar
     /// situations (a node answering for `(S, e_a)` under the lowered state vigilance
     /// `exploration_state_vigilance`, or a rule node whose antecedent `S` satisfies, with
-    /// `Q < exploration_fail_q`); among the rest, prefer the untried ones (no node answers);
-    /// then uniformly. When every feasible action is predicted to fail, uniformly among all.
+    /// `Q < exploration_fail_q`); among the rest, prefer the untried ones (no node answers)
+    /// and, with `exploration_favourable_q`, the favourable ones (predicted `Q` at least
+    /// that); then uniformly. When every feasible action is predicted to fail, uniformly
+    /// among all.
     KnowledgeBased,
 }
 
@@ -251,6 +253,10 @@ pub struct TdFalconParams {
     /// Knowledge-based exploration: an action whose predicted Q is below this is avoided.
     #[serde(default = "default_exploration_fail_q")]
     pub exploration_fail_q: f32,
+    /// Knowledge-based exploration: actions predicted at least this Q are preferred with the
+    /// untried ones (`None`: only the untried are preferred).
+    #[serde(default)]
+    pub exploration_favourable_q: Option<f32>,
     /// Knowledge-based exploration: the lowered state vigilance of the "similar situations"
     /// query.
     #[serde(default = "default_exploration_state_vigilance")]
@@ -401,6 +407,7 @@ impl TdFalconParams {
             exploration: Exploration::Epsilon,
             exploration_choice: ExplorationChoice::Uniform,
             exploration_fail_q: default_exploration_fail_q(),
+            exploration_favourable_q: None,
             exploration_state_vigilance: default_exploration_state_vigilance(),
             greedy_exploitation: false,
             greedy_exploitation_q: default_greedy_exploitation_q(),
@@ -516,13 +523,16 @@ impl TdFalconParams {
                 return Err(AgentParamError::OutOfRange { name, value });
             }
         }
-        if let Some(value) = self.performance_vigilance_state
-            && !(0.0..=1.0).contains(&value)
-        {
-            return Err(AgentParamError::OutOfRange {
-                name: "performance_vigilance_state",
-                value,
-            });
+        let optional = [
+            ("performance_vigilance_state", self.performance_vigilance_state),
+            ("exploration_favourable_q", self.exploration_favourable_q),
+        ];
+        for (name, value) in optional {
+            if let Some(value) = value
+                && !(0.0..=1.0).contains(&value)
+            {
+                return Err(AgentParamError::OutOfRange { name, value });
+            }
         }
         if self.epsilon_floor > self.epsilon_start {
             return Err(AgentParamError::EpsilonFloor {
