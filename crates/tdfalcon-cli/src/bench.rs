@@ -40,7 +40,7 @@ pub struct BenchArgs {
     /// trial, memory).
     #[arg(long, value_delimiter = ',')]
     pub only: Option<Vec<String>>,
-    /// Parameter preset of the agents: paper, java-lineage or default.
+    /// Parameter preset of the agents: paper, java-lineage, default or knowledge.
     #[arg(long)]
     pub preset: Option<String>,
 }

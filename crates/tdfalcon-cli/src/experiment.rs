@@ -79,7 +79,10 @@ impl Scheme {
             .ok_or_else(|| {
                 anyhow!(
                     "unknown scheme `{name}` (expected one of {})",
-                    Scheme::every().map(|s| s.name()).collect::<Vec<_>>().join(", ")
+                    Scheme::every()
+                        .map(|s| s.name())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )
             })
     }

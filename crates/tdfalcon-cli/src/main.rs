@@ -64,7 +64,7 @@ struct ExperimentArgs {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Parameter preset: paper, java-lineage or default.
+    /// Parameter preset: paper, java-lineage, default or knowledge.
     #[arg(long)]
     preset: Option<String>,
     /// TOML file with any parameter (see docs/cli.md, "Configuration").

@@ -292,11 +292,12 @@ fn benchmark_table(result: &ExperimentResult, rows: &[SummaryRow], out: &mut Str
         let cells: Vec<String> = BENCHMARK_CHECKPOINTS.iter().map(|&t| of(t)).collect();
         let auc = result
             .area_under_success_ci(scheme, AREA_TRIALS)
-            .map_or("–".to_string(), |(m, c)| format!("{} ± {}", pct(m), pct(c)));
+            .map_or("–".to_string(), |(m, c)| {
+                format!("{} ± {}", pct(m), pct(c))
+            });
         let nodes = rows
             .iter()
-            .filter(|r| r.scheme == scheme)
-            .next_back()
+            .rfind(|r| r.scheme == scheme)
             .map_or("–".to_string(), |r| {
                 format!("{:.1} ± {:.1}", r.nodes_mean, r.nodes_ci95)
             });

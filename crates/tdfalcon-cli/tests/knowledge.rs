@@ -61,9 +61,13 @@ fn every_node_knows_its_rule_or_that_it_was_learned() {
     let json = serde_json::to_string(&agent).unwrap();
     let start = json.find(",\"node_since\":[").unwrap();
     let end = start + json[start..].find(']').unwrap() + 1;
-    let old: TdFalcon = serde_json::from_str(&format!("{}{}", &json[..start], &json[end..])).unwrap();
+    let old: TdFalcon =
+        serde_json::from_str(&format!("{}{}", &json[..start], &json[end..])).unwrap();
     assert_eq!(old.provenance(0).unwrap().since_trial, None);
-    assert!(matches!(old.provenance(0).unwrap().origin, Origin::Rules(_)));
+    assert!(matches!(
+        old.provenance(0).unwrap().origin,
+        Origin::Rules(_)
+    ));
 }
 
 #[test]
@@ -95,8 +99,7 @@ fn greedy_exploitation_follows_a_rule_node_whatever_epsilon() {
         (0..50)
             .filter(|_| {
                 let d = agent.act(&state, &ALL_FEASIBLE).unwrap();
-                matches!(d.choice, Choice::Exploited { .. })
-                    && d.action == Move::Front.index()
+                matches!(d.choice, Choice::Exploited { .. }) && d.action == Move::Front.index()
             })
             .count()
     };

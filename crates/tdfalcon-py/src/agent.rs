@@ -193,7 +193,7 @@ fn rule_source(rules: &Bound<'_, PyAny>, name: Option<String>) -> PyResult<(Stri
 ///                         state={"vigilance": 0.2})
 /// ```
 ///
-/// `preset` is `"default"`, `"paper"` or `"java-lineage"`; any keyword overrides a field of
+/// `preset` is `"default"`, `"paper"`, `"java-lineage"` or `"knowledge"`; any keyword overrides a field of
 /// the preset's parameters (nested dicts for the `state`, `action`, `reward` channels), as the
 /// `[agent]` section of a `tdfalcon` config file does. Unknown keys and out-of-range values are a
 /// `ValueError` naming them. `state_width` and `actions` size the network (18 and 5 for the

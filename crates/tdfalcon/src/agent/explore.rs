@@ -143,9 +143,9 @@ impl TdFalcon {
         }
         let ones = vec![1.0; self.action_count()];
         let reward = [1.0, 0.0];
-        let choice = self
-            .network()
-            .choice_values(&[Some(state), Some(&ones[..]), Some(&reward[..])])?;
+        let choice =
+            self.network()
+                .choice_values(&[Some(state), Some(&ones[..]), Some(&reward[..])])?;
         let mut best = winner;
         for node in candidates {
             if best.is_none_or(|b| choice[node] > b.choice) {

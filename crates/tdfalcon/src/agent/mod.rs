@@ -1,8 +1,8 @@
 //! TD-FALCON: reinforcement learning over a three-channel fusion ART network (SPEC section 2).
 
 pub mod episode;
-pub mod file;
 mod explore;
+pub mod file;
 mod knowledge;
 pub mod params;
 pub mod td_falcon;
@@ -12,8 +12,8 @@ pub use explore::{Origin, Provenance};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
     AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice,
-    MismatchLearning, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
-    UnknownPreset, ValidTdFalconParams,
+    MismatchLearning, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm,
+    TdFalconParams, TerminalUpdate, UnknownPreset, ValidTdFalconParams,
 };
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,

@@ -291,11 +291,21 @@ pub enum Preset {
     JavaLineage,
     /// The project's defaults, settled by measurement (docs/ablation.md).
     Default,
+    /// The defaults with inserted knowledge put to use (docs/knowledge.md): knowledge-based
+    /// exploration (favourable and untried actions preferred) and greedy exploitation of rule
+    /// nodes. Not the default: it lifts most cells but moves a few entries of the default
+    /// table beyond their confidence intervals (docs/knowledge.md).
+    Knowledge,
 }
 
 impl Preset {
     /// Every preset, for listings.
-    pub const ALL: [Preset; 3] = [Preset::Paper, Preset::JavaLineage, Preset::Default];
+    pub const ALL: [Preset; 4] = [
+        Preset::Paper,
+        Preset::JavaLineage,
+        Preset::Default,
+        Preset::Knowledge,
+    ];
 
     /// The preset's name as written on the command line and in config files.
     pub fn name(self) -> &'static str {
@@ -303,6 +313,7 @@ impl Preset {
             Preset::Paper => "paper",
             Preset::JavaLineage => "java-lineage",
             Preset::Default => "default",
+            Preset::Knowledge => "knowledge",
         }
     }
 
@@ -317,7 +328,7 @@ impl Preset {
     /// readings are 1 or at most 0.5, like the minefield's sonar).
     pub fn insert_options(self) -> InsertOptions {
         let mut options = InsertOptions::default();
-        if self == Preset::Default {
+        if matches!(self, Preset::Default | Preset::Knowledge) {
             options.translation.not_equal_margin = 0.5;
         }
         options
@@ -329,13 +340,14 @@ impl Preset {
             Preset::Paper => TdFalconParams::paper(),
             Preset::JavaLineage => TdFalconParams::java_lineage(),
             Preset::Default => TdFalconParams::project_default(),
+            Preset::Knowledge => TdFalconParams::knowledge(),
         }
     }
 }
 
 /// An unknown preset name.
 #[derive(Debug, Error, Clone, PartialEq, Eq)]
-#[error("unknown preset `{name}` (expected one of paper, java-lineage, default)")]
+#[error("unknown preset `{name}` (expected one of paper, java-lineage, default, knowledge)")]
 pub struct UnknownPreset {
     /// The name given.
     pub name: String,
@@ -452,6 +464,18 @@ impl TdFalconParams {
         p
     }
 
+    /// The project's defaults with inserted knowledge put to use (docs/knowledge.md):
+    /// knowledge-based exploration preferring untried and favourable (predicted Q ≥ 0.5)
+    /// actions and avoiding those predicted to fail (Q < 0.2 at state vigilance 0.1), and
+    /// greedy exploitation of rule nodes with Q ≥ 0.5.
+    pub fn knowledge() -> Self {
+        let mut p = Self::project_default();
+        p.exploration_choice = ExplorationChoice::KnowledgeBased;
+        p.exploration_favourable_q = Some(0.5);
+        p.greedy_exploitation = true;
+        p
+    }
+
     /// The fusion ART parameters for the given channel widths, checked.
     pub fn art_params(
         &self,
@@ -524,7 +548,10 @@ impl TdFalconParams {
             }
         }
         let optional = [
-            ("performance_vigilance_state", self.performance_vigilance_state),
+            (
+                "performance_vigilance_state",
+                self.performance_vigilance_state,
+            ),
             ("exploration_favourable_q", self.exploration_favourable_q),
         ];
         for (name, value) in optional {
