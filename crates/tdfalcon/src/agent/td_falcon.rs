@@ -170,6 +170,9 @@ pub struct TdFalcon {
     state: TdFalconData,
     /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
     one_hot: Vec<f32>,
+    /// Nodes whose creation trial has been settled (recorded, or unknown because they came
+    /// with a file saved before provenance was recorded); later nodes are recorded when noted.
+    noted_nodes: usize,
 }
 
 /// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
@@ -231,13 +234,9 @@ impl TdFalcon {
     }
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
-    pub(super) fn from_data(mut state: TdFalconData) -> Self {
-        // Nodes of a file saved before provenance was recorded: creation trial unknown.
-        let nodes = state.network.node_count();
-        if state.node_since.len() < nodes {
-            state.node_since.resize(nodes, None);
-        }
+    pub(super) fn from_data(state: TdFalconData) -> Self {
         Self {
+            noted_nodes: state.network.node_count(),
             state,
             one_hot: Vec::new(),
         }
@@ -251,9 +250,13 @@ impl TdFalcon {
     /// Record the creation trial of nodes committed since the last call.
     pub(super) fn note_new_nodes(&mut self) {
         let nodes = self.state.network.node_count();
-        let trials = self.state.trials;
-        if self.state.node_since.len() < nodes {
-            self.state.node_since.resize(nodes, Some(trials));
+        if nodes > self.noted_nodes {
+            // Nodes present before (a file saved without provenance): creation trial unknown.
+            if self.state.node_since.len() < self.noted_nodes {
+                self.state.node_since.resize(self.noted_nodes, None);
+            }
+            self.state.node_since.resize(nodes, Some(self.state.trials));
+            self.noted_nodes = nodes;
         }
     }
 
