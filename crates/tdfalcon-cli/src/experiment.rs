@@ -34,6 +34,12 @@ pub enum Scheme {
     NAv,
     /// P1 + N.
     P1NAv,
+    /// The wrong rules of `rules/w.rules` (the rule-integration benchmark).
+    WAv,
+    /// Half of P1 (`rules/h.rules`).
+    HAv,
+    /// P1 + the wrong rules.
+    P1WAv,
     /// Our design: rules learned by another AV agent on other fields, extracted (readable),
     /// simplified and inserted ([`ExperimentSpec::learned_rules`]).
     XAv,
@@ -49,13 +55,17 @@ impl Scheme {
         Scheme::P1NAv,
     ];
 
-    /// Every scheme [`Scheme::from_name`] knows: the paper's five, then ours.
-    pub const KNOWN: [Scheme; 6] = [
+    /// Every scheme [`Scheme::from_name`] knows: the paper's five, the benchmark's, then the
+    /// learned-rules scheme.
+    pub const KNOWN: [Scheme; 9] = [
         Scheme::Av,
         Scheme::P1Av,
         Scheme::P1P2Av,
         Scheme::NAv,
         Scheme::P1NAv,
+        Scheme::WAv,
+        Scheme::HAv,
+        Scheme::P1WAv,
         Scheme::XAv,
     ];
 
@@ -67,6 +77,9 @@ impl Scheme {
             Scheme::P1P2Av => "P1P2-AV",
             Scheme::NAv => "N-AV",
             Scheme::P1NAv => "P1N-AV",
+            Scheme::WAv => "W-AV",
+            Scheme::HAv => "H-AV",
+            Scheme::P1WAv => "P1W-AV",
             Scheme::XAv => "X-AV",
         }
     }
@@ -92,6 +105,9 @@ impl Scheme {
             Scheme::P1P2Av => &["p1", "p2"],
             Scheme::NAv => &["n"],
             Scheme::P1NAv => &["p1", "n"],
+            Scheme::WAv => &["w"],
+            Scheme::HAv => &["h"],
+            Scheme::P1WAv => &["p1", "w"],
         };
         names
             .iter()
@@ -534,6 +550,27 @@ impl ExperimentResult {
             "scheme,trial,success_mean,success_ci95,normalized_step_mean,nodes_mean",
             rows,
         )
+    }
+
+    /// The area under one run's success curve over the first `trials` trials: its mean
+    /// success rate over them (the checkpoint windows ending at or before `trials`).
+    pub fn area_under_success(run: &RunResult, trials: usize) -> Option<f64> {
+        let windows: Vec<f64> = run
+            .checkpoints
+            .iter()
+            .filter(|c| c.trial <= trials)
+            .map(|c| c.success_rate)
+            .collect();
+        (!windows.is_empty()).then(|| windows.iter().sum::<f64>() / windows.len() as f64)
+    }
+
+    /// Mean and 95 % CI over runs of [`ExperimentResult::area_under_success`] for `scheme`.
+    pub fn area_under_success_ci(&self, scheme: Scheme, trials: usize) -> Option<(f64, f64)> {
+        let areas: Vec<f64> = self
+            .runs_of(scheme)
+            .filter_map(|r| Self::area_under_success(r, trials))
+            .collect();
+        mean_ci95(&areas)
     }
 
     /// Final success rate of every run of `scheme`, in run order.

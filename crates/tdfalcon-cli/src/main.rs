@@ -52,7 +52,8 @@ enum Command {
 
 #[derive(Args)]
 struct ExperimentArgs {
-    /// Comma-separated schemes (AV, P1-AV, P1P2-AV, N-AV, P1N-AV).
+    /// Comma-separated schemes: the paper's AV, P1-AV, P1P2-AV, N-AV, P1N-AV (the default), and the
+    /// rule-integration benchmark's W-AV, H-AV, P1W-AV (docs/knowledge.md).
     #[arg(long, value_delimiter = ',')]
     schemes: Option<Vec<String>>,
     /// Independent runs per scheme [default: 30].
@@ -67,7 +68,7 @@ struct ExperimentArgs {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Parameter preset: paper, java-lineage or default.
+    /// Parameter preset: paper, java-lineage, default or knowledge.
     #[arg(long)]
     preset: Option<String>,
     /// TOML file with any parameter (see docs/cli.md, "Configuration").

@@ -250,6 +250,21 @@ fn check(args: CheckArgs) -> Result<()> {
 /// The most evaluation episodes `rules extract` runs to collect its states.
 const MAX_EVAL_EPISODES: usize = 1_000_000;
 
+/// One line per rule node: its provenance and how many exploiting selections it decided.
+fn provenance_lines(agent: &tdfalcon::agent::TdFalcon) -> String {
+    let mut out = String::from("rule nodes (provenance; exploiting selections decided):\n");
+    for node in agent.rule_nodes() {
+        if let Some(p) = agent.provenance(node) {
+            out += &format!(
+                "  N{}: {p}; decided {}\n",
+                node + 1,
+                agent.selection_count(node)
+            );
+        }
+    }
+    out
+}
+
 fn extract(args: ExtractArgs) -> Result<()> {
     let loaded = load_agent(&args.agent)?;
     let agent = &loaded.agent;
@@ -428,6 +443,7 @@ fn refine(args: RefineArgs) -> Result<()> {
         agent.node_count()
     );
     out += &render_refinement(&rows);
+    out += &provenance_lines(&agent);
     out += &format!(
         "{} kept, {} strengthened, {} weakened, {} overruled, {} superseded\n",
         count(Verdict::Kept),

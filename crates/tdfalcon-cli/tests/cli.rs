@@ -185,7 +185,7 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
     }
     let file = json_file(&dir.path().join("p1.json"));
     assert_eq!(file["format"], "falcon-agent");
-    assert_eq!(file["version"], 1);
+    assert_eq!(file["version"], 2);
     assert_eq!(file["metadata"]["environment"], "minefield");
     assert_eq!(file["agent"]["network"]["nodes"], 8);
     assert_eq!(
@@ -292,13 +292,13 @@ fn bad_agent_files_are_clean_errors() {
     let middle = flipped.len() / 2;
     flipped[middle] ^= 0x40;
     cases.push(("flipped.falcon".into(), flipped, "corrupt"));
-    let mut v2 = binary_bytes.clone();
-    v2[8] = 2;
-    cases.push(("v2.falcon".into(), v2, "version 2"));
+    let mut v1 = binary_bytes.clone();
+    v1[8] = 1;
+    cases.push(("v1.falcon".into(), v1, "version 1"));
     let text = String::from_utf8(json_bytes.clone()).unwrap();
     cases.push((
         "v9.json".into(),
-        text.replacen("\"version\": 1", "\"version\": 9", 1)
+        text.replacen("\"version\": 2", "\"version\": 9", 1)
             .into_bytes(),
         "version 9",
     ));

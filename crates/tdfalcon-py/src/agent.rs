@@ -200,7 +200,7 @@ pub(crate) fn rule_source(
 ///                         state={"vigilance": 0.2})
 /// ```
 ///
-/// `preset` is `"default"`, `"paper"` or `"java-lineage"`; any keyword overrides a field of
+/// `preset` is `"default"`, `"paper"`, `"java-lineage"` or `"knowledge"`; any keyword overrides a field of
 /// the preset's parameters (nested dicts for the `state`, `action`, `reward` channels), as the
 /// `[agent]` section of a `tdfalcon` config file does. Unknown keys and out-of-range values are a
 /// `ValueError` naming them. `state_width` and `actions` size the network (18 and 5 for the
@@ -857,6 +857,32 @@ impl PyTdFalcon {
     fn node_q(&self, node: isize) -> PyResult<f32> {
         let node = py_index(node, self.agent.node_count(), "node")?;
         self.agent.node_q(node).map_err(agent_error)
+    }
+
+    /// Where a node came from: `(origin, rules, since_trial)`, `origin` `"rule"` or
+    /// `"learned"`, `rules` the `(label, file, line)` of every rule the node holds, and
+    /// `since_trial` the trials finished when it was created (`None` when not recorded).
+    #[allow(clippy::type_complexity)]
+    fn provenance(
+        &self,
+        node: isize,
+    ) -> PyResult<(&'static str, Vec<(String, String, usize)>, Option<u64>)> {
+        let node = py_index(node, self.agent.node_count(), "node")?;
+        let p = self
+            .agent
+            .provenance(node)
+            .ok_or_else(|| pyo3::exceptions::PyIndexError::new_err("node out of range"))?;
+        Ok(match p.origin {
+            tdfalcon::agent::Origin::Learned => ("learned", Vec::new(), p.since_trial),
+            tdfalcon::agent::Origin::Rules(rules) => (
+                "rule",
+                rules
+                    .into_iter()
+                    .map(|r| (r.label, r.file, r.line))
+                    .collect(),
+                p.since_trial,
+            ),
+        })
     }
 
     /// A copy of the agent's network as a `FusionART`.

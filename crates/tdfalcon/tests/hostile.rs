@@ -450,26 +450,34 @@ fn ten_thousand_rules_insert_in_half_a_second() {
     assert!(best < 0.5, "{best:.3} s");
 }
 
-/// Found by the `agent_binary` fuzz target: a binary file whose rule record holds a NaN
+/// Found by the `agent_binary` fuzz target: a binary file whose rule record held a NaN
 /// loaded, then saved as JSON (`null`) that could not be loaded again. Rule records are
-/// checked at load like the rest of the agent.
+/// checked at load like the rest of the agent. (The fuzzer's input was a version-1 payload;
+/// the same defect is rebuilt here in the current format, with a value JSON can carry.)
 #[test]
 fn a_rule_record_with_a_value_outside_the_unit_interval_is_refused() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../fuzz/seeds/agent_binary/found-nan-in-rule-record.payload"
-    );
-    let payload = std::fs::read(path).unwrap();
-    let mut bytes = tdfalcon::agent::file::MAGIC.to_vec();
-    bytes.extend_from_slice(&tdfalcon::agent::file::FORMAT_VERSION.to_le_bytes());
-    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    bytes.extend_from_slice(&tdfalcon::agent::file::crc32(&payload).to_le_bytes());
-    bytes.extend_from_slice(&payload);
-    match AgentFile::from_bytes(&bytes) {
+    let schema = minefield_schema();
+    let rules = parse_rules(
+        &schema,
+        "one.rules",
+        "IF FrontSonar != 1 AND TargetBearing = Front THEN Move Front",
+    )
+    .unwrap();
+    let mut agent = TdFalcon::new(TdFalconParams::default(), schema.state_width(), 5, 1).unwrap();
+    agent
+        .insert_rules(&schema, &rules, &InsertOptions::default())
+        .unwrap();
+    // Edited as text: the generator state is a u128, which a `serde_json::Value` cannot hold.
+    let text = String::from_utf8(AgentFile::new(agent).to_bytes(Format::Json).unwrap()).unwrap();
+    let record = text.find("\"translated\"").expect("a rule record");
+    let state = record + text[record..].find('[').expect("its state vector") + 1;
+    let end = state + text[state..].find([',', ']']).unwrap();
+    let crafted = format!("{}2.0{}", &text[..state], &text[end..]);
+    match AgentFile::from_bytes(crafted.as_bytes()) {
         Err(FileProblem::Inconsistent(text)) => {
             assert!(text.contains("outside [0, 1]"), "{text}")
         }
         Err(other) => panic!("refused for another reason: {other}"),
-        Ok(_) => panic!("the NaN rule record was accepted"),
+        Ok(_) => panic!("the out-of-range rule record was accepted"),
     }
 }

@@ -23,14 +23,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! # Format (version 1)
+//! # Format (version 2)
 //!
 //! **JSON** (chosen by a `.json` extension, [`Format::Json`]): one object,
 //!
 //! ```text
 //! {
 //!   "format": "falcon-agent",
-//!   "version": 1,
+//!   "version": 2,
 //!   "falcon": "0.1.0",              // the library version that wrote it (information only)
 //!   "metadata": { "key": "value", ... },
 //!   "agent": {
@@ -81,8 +81,14 @@ use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon, TdFalconData};
 /// The format name written in JSON files.
 pub const FORMAT_NAME: &str = "falcon-agent";
 
-/// The format version this library writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this library writes and reads. Version 2 added the knowledge options
+/// and node provenance of docs/knowledge.md to the agent; the binary form (postcard, not
+/// self-describing) changed with them, so only version-2 binary files are read. A version-1
+/// JSON file is still read: the fields added in version 2 take their defaults.
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The JSON format versions this library reads (see [`FORMAT_VERSION`]).
+pub const JSON_VERSIONS_READ: [u64; 2] = [1, 2];
 
 /// The first eight bytes of a binary agent file.
 pub const MAGIC: [u8; 8] = *b"\x89FALCON\n";
@@ -144,7 +150,7 @@ pub enum FileProblem {
     },
     /// Another format version.
     #[error(
-        "format version {found} is not supported: this build of tdfalcon reads version {FORMAT_VERSION}"
+        "format version {found} is not supported: this build of tdfalcon reads version {FORMAT_VERSION} and version 1 in JSON form (a version-1 binary file can be saved as JSON by the build that wrote it)"
     )]
     UnsupportedVersion {
         /// The file's version.
@@ -509,7 +515,7 @@ fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FilePro
         }
     }
     match &header.version {
-        Some(v) if v.as_u64() == Some(u64::from(FORMAT_VERSION)) => {}
+        Some(v) if v.as_u64().is_some_and(|v| JSON_VERSIONS_READ.contains(&v)) => {}
         Some(v) => match v.as_u64() {
             Some(found) => return Err(FileProblem::UnsupportedVersion { found }),
             None => {
@@ -814,14 +820,14 @@ mod tests {
     #[test]
     fn other_versions_are_refused() {
         let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
-        bytes[8] = 2;
+        bytes[8] = 1;
         assert!(matches!(
             AgentFile::from_bytes(&bytes),
-            Err(FileProblem::UnsupportedVersion { found: 2 })
+            Err(FileProblem::UnsupportedVersion { found: 1 })
         ));
         let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
             .unwrap()
-            .replace("\"version\": 1", "\"version\": 7");
+            .replace("\"version\": 2", "\"version\": 7");
         assert!(matches!(
             AgentFile::from_bytes(json.as_bytes()),
             Err(FileProblem::UnsupportedVersion { found: 7 })

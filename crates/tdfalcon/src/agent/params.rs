@@ -136,6 +136,51 @@ pub enum DecayUnit {
     Step,
 }
 
+/// How an exploring step (and a step where no node answers) picks among the feasible actions
+/// (our design after Teng & Tan, WI-IAT 2012; docs/knowledge.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExplorationChoice {
+    /// Uniformly among the feasible actions (the paper).
+    #[default]
+    Uniform,
+    /// Knowledge-based: leave out the actions the network predicts to fail in similar
+    /// situations (a node answering for `(S, e_a)` under the lowered state vigilance
+    /// `exploration_state_vigilance`, or a rule node whose antecedent `S` satisfies, with
+    /// `Q < exploration_fail_q`); among the rest, prefer the untried ones (no node answers)
+    /// and, with `exploration_favourable_q`, the favourable ones (predicted `Q` at least
+    /// that); then uniformly. When every feasible action is predicted to fail, uniformly
+    /// among all.
+    KnowledgeBased,
+}
+
+/// How a rule node's state match is computed in action selection (vigilance adaptation, our
+/// design after Teng, Tan & Zurada, TNNLS 2015; docs/knowledge.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RuleMatch {
+    /// Like every node: `|S ∧ w| / |S|` against the state vigilance (the paper).
+    #[default]
+    Input,
+    /// Over the attributes the rule constrains: a rule node passes the state vigilance when
+    /// `S` satisfies its antecedent, i.e. its coverage `|S ∧ w| / |w|` is at least
+    /// `rule_coverage`, however few attributes it constrains. Learned nodes are unchanged.
+    Constrained,
+}
+
+fn default_exploration_fail_q() -> f32 {
+    0.2
+}
+fn default_exploration_state_vigilance() -> f32 {
+    0.1
+}
+fn default_greedy_exploitation_q() -> f32 {
+    0.5
+}
+fn default_rule_coverage() -> f32 {
+    1.0
+}
+
 /// All of TD-FALCON's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -202,6 +247,38 @@ pub struct TdFalconParams {
     pub epsilon_decay_unit: DecayUnit,
     /// The form of ε-greedy.
     pub exploration: Exploration,
+    /// How exploring steps choose their action (our design, docs/knowledge.md).
+    #[serde(default)]
+    pub exploration_choice: ExplorationChoice,
+    /// Knowledge-based exploration: an action whose predicted Q is below this is avoided.
+    #[serde(default = "default_exploration_fail_q")]
+    pub exploration_fail_q: f32,
+    /// Knowledge-based exploration: actions predicted at least this Q are preferred with the
+    /// untried ones (`None`: only the untried are preferred).
+    #[serde(default)]
+    pub exploration_favourable_q: Option<f32>,
+    /// Knowledge-based exploration: the lowered state vigilance of the "similar situations"
+    /// query.
+    #[serde(default = "default_exploration_state_vigilance")]
+    pub exploration_state_vigilance: f32,
+    /// Greedy exploitation (our design, docs/knowledge.md): while a rule node answers for the
+    /// state with `Q ≥ greedy_exploitation_q`, follow it without ε exploration.
+    #[serde(default)]
+    pub greedy_exploitation: bool,
+    /// The Q threshold of greedy exploitation.
+    #[serde(default = "default_greedy_exploitation_q")]
+    pub greedy_exploitation_q: f32,
+    /// How a rule node's state match is computed in direct code access (vigilance adaptation).
+    #[serde(default)]
+    pub rule_match: RuleMatch,
+    /// The least coverage of a rule node's state template under [`RuleMatch::Constrained`]
+    /// (1: the state satisfies the antecedent).
+    #[serde(default = "default_rule_coverage")]
+    pub rule_coverage: f32,
+    /// Action-channel vigilance of per-action evaluation and of `Q(s, a)` reads: 1 makes the
+    /// winner for `(S, e_a)` a node holding action `a`; 0 is the paper (no vigilance test).
+    #[serde(default)]
+    pub per_action_action_vigilance: f32,
 }
 
 /// Named parameter sets.
@@ -214,11 +291,21 @@ pub enum Preset {
     JavaLineage,
     /// The project's defaults, settled by measurement (docs/ablation.md).
     Default,
+    /// The defaults with inserted knowledge put to use (docs/knowledge.md): knowledge-based
+    /// exploration (favourable and untried actions preferred) and greedy exploitation of rule
+    /// nodes. Not the default: it lifts most cells but moves a few entries of the default
+    /// table beyond their confidence intervals (docs/knowledge.md).
+    Knowledge,
 }
 
 impl Preset {
     /// Every preset, for listings.
-    pub const ALL: [Preset; 3] = [Preset::Paper, Preset::JavaLineage, Preset::Default];
+    pub const ALL: [Preset; 4] = [
+        Preset::Paper,
+        Preset::JavaLineage,
+        Preset::Default,
+        Preset::Knowledge,
+    ];
 
     /// The preset's name as written on the command line and in config files.
     pub fn name(self) -> &'static str {
@@ -226,6 +313,7 @@ impl Preset {
             Preset::Paper => "paper",
             Preset::JavaLineage => "java-lineage",
             Preset::Default => "default",
+            Preset::Knowledge => "knowledge",
         }
     }
 
@@ -240,7 +328,7 @@ impl Preset {
     /// readings are 1 or at most 0.5, like the minefield's sonar).
     pub fn insert_options(self) -> InsertOptions {
         let mut options = InsertOptions::default();
-        if self == Preset::Default {
+        if matches!(self, Preset::Default | Preset::Knowledge) {
             options.translation.not_equal_margin = 0.5;
         }
         options
@@ -252,13 +340,14 @@ impl Preset {
             Preset::Paper => TdFalconParams::paper(),
             Preset::JavaLineage => TdFalconParams::java_lineage(),
             Preset::Default => TdFalconParams::project_default(),
+            Preset::Knowledge => TdFalconParams::knowledge(),
         }
     }
 }
 
 /// An unknown preset name.
 #[derive(Debug, Error, Clone, PartialEq, Eq)]
-#[error("unknown preset `{name}` (expected one of paper, java-lineage, default)")]
+#[error("unknown preset `{name}` (expected one of paper, java-lineage, default, knowledge)")]
 pub struct UnknownPreset {
     /// The name given.
     pub name: String,
@@ -328,6 +417,15 @@ impl TdFalconParams {
             epsilon_floor: 0.005,
             epsilon_decay_unit: DecayUnit::Trial,
             exploration: Exploration::Epsilon,
+            exploration_choice: ExplorationChoice::Uniform,
+            exploration_fail_q: default_exploration_fail_q(),
+            exploration_favourable_q: None,
+            exploration_state_vigilance: default_exploration_state_vigilance(),
+            greedy_exploitation: false,
+            greedy_exploitation_q: default_greedy_exploitation_q(),
+            rule_match: RuleMatch::Input,
+            rule_coverage: default_rule_coverage(),
+            per_action_action_vigilance: 0.0,
         }
     }
 
@@ -363,6 +461,18 @@ impl TdFalconParams {
         p.performance_vigilance_reward = 0.5;
         p.performance_coverage = 0.9;
         p.credit_deciding_node = Credit::Terminal;
+        p
+    }
+
+    /// The project's defaults with inserted knowledge put to use (docs/knowledge.md):
+    /// knowledge-based exploration preferring untried and favourable (predicted Q ≥ 0.5)
+    /// actions and avoiding those predicted to fail (Q < 0.2 at state vigilance 0.1), and
+    /// greedy exploitation of rule nodes with Q ≥ 0.5.
+    pub fn knowledge() -> Self {
+        let mut p = Self::project_default();
+        p.exploration_choice = ExplorationChoice::KnowledgeBased;
+        p.exploration_favourable_q = Some(0.5);
+        p.greedy_exploitation = true;
         p
     }
 
@@ -421,19 +531,36 @@ impl TdFalconParams {
             ("epsilon_decay", self.epsilon_decay),
             ("epsilon_floor", self.epsilon_floor),
             ("performance_coverage", self.performance_coverage),
+            ("exploration_fail_q", self.exploration_fail_q),
+            (
+                "exploration_state_vigilance",
+                self.exploration_state_vigilance,
+            ),
+            ("greedy_exploitation_q", self.greedy_exploitation_q),
+            ("rule_coverage", self.rule_coverage),
+            (
+                "per_action_action_vigilance",
+                self.per_action_action_vigilance,
+            ),
         ];
         for (name, value) in unit {
             if !(0.0..=1.0).contains(&value) {
                 return Err(AgentParamError::OutOfRange { name, value });
             }
         }
-        if let Some(value) = self.performance_vigilance_state
-            && !(0.0..=1.0).contains(&value)
-        {
-            return Err(AgentParamError::OutOfRange {
-                name: "performance_vigilance_state",
-                value,
-            });
+        let optional = [
+            (
+                "performance_vigilance_state",
+                self.performance_vigilance_state,
+            ),
+            ("exploration_favourable_q", self.exploration_favourable_q),
+        ];
+        for (name, value) in optional {
+            if let Some(value) = value
+                && !(0.0..=1.0).contains(&value)
+            {
+                return Err(AgentParamError::OutOfRange { name, value });
+            }
         }
         if self.epsilon_floor > self.epsilon_start {
             return Err(AgentParamError::EpsilonFloor {
