@@ -100,7 +100,13 @@ impl Config {
 
     /// Parse TOML text (see the module docs).
     pub fn parse(text: &str, preset: Option<Preset>) -> Result<Self> {
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow!("{e}"))?;
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow!("{e}"))?;
+        Self::from_table(table, preset)
+    }
+
+    /// The same configuration as [`Config::parse`], from an already parsed table (the Python
+    /// sweep hands over a dictionary).
+    pub fn from_table(mut table: toml::Table, preset: Option<Preset>) -> Result<Self> {
         for key in table.keys() {
             if !["preset", "agent", "rules", "minefield", "experiment"].contains(&key.as_str()) {
                 bail!(

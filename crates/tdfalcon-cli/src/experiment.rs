@@ -16,6 +16,7 @@ use rayon::prelude::*;
 use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
 use tdfalcon::rules::{InsertOptions, Rule, parse_rules};
 
+use crate::config::Config;
 use crate::progress::progress_bar;
 
 /// A rule-initialisation scheme.
@@ -188,6 +189,41 @@ pub fn field_seed(seed: u64, run: usize, trial: usize) -> u64 {
 }
 
 impl ExperimentSpec {
+    /// The experiment a configuration describes (`tdfalcon experiment --config`, and the
+    /// Python sweep's cells): its schemes by name, each at most once.
+    pub fn from_config(config: &Config) -> Result<Self> {
+        let e = &config.experiment;
+        let schemes = e
+            .schemes
+            .iter()
+            .map(|s| Scheme::from_name(s.trim()))
+            .collect::<Result<Vec<_>>>()?;
+        if schemes.is_empty() {
+            bail!("--schemes is empty");
+        }
+        if let Some((i, s)) = schemes
+            .iter()
+            .enumerate()
+            .find(|(i, s)| schemes[..*i].contains(s))
+        {
+            bail!(
+                "scheme {} is given twice in the schemes ({}); give each once",
+                s.name(),
+                e.schemes[..=i].join(",")
+            );
+        }
+        Ok(Self {
+            agent: config.agent.clone(),
+            insert: config.rules.clone(),
+            minefield: config.minefield.clone(),
+            schemes,
+            runs: e.runs,
+            trials: e.trials,
+            checkpoint: e.checkpoint,
+            seed: e.seed,
+        })
+    }
+
     /// Check the settings before spending time on them.
     pub fn check(&self) -> Result<()> {
         if self.schemes.is_empty() {

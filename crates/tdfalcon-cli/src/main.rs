@@ -17,7 +17,7 @@ use std::process::ExitCode;
 
 use anyhow::{Result, bail};
 use clap::{Args, Parser, Subcommand};
-use tdfalcon_cli::experiment::{ExperimentSpec, Scheme};
+use tdfalcon_cli::experiment::ExperimentSpec;
 use tdfalcon_cli::report::{ReportContext, write_all};
 
 #[derive(Parser)]
@@ -99,39 +99,11 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     if let Some(s) = args.seed {
         e.seed = s;
     }
-    let schemes = e
-        .schemes
-        .iter()
-        .map(|s| Scheme::from_name(s.trim()))
-        .collect::<Result<Vec<_>>>()?;
-    if schemes.is_empty() {
-        bail!("--schemes is empty");
-    }
-    if let Some((i, s)) = schemes
-        .iter()
-        .enumerate()
-        .find(|(i, s)| schemes[..*i].contains(s))
-    {
-        bail!(
-            "scheme {} is given twice in the schemes ({}); give each once",
-            s.name(),
-            e.schemes[..=i].join(",")
-        );
-    }
     limits::runs("--runs", e.runs)?;
     limits::trials("--trials", e.trials)?;
     limits::threads(args.threads)?;
     prepare_out(&args.out, args.force)?;
-    let spec = ExperimentSpec {
-        agent: config.agent.clone(),
-        insert: config.rules,
-        minefield: config.minefield.clone(),
-        schemes,
-        runs: e.runs,
-        trials: e.trials,
-        checkpoint: e.checkpoint,
-        seed: e.seed,
-    };
+    let spec = ExperimentSpec::from_config(&config)?;
     let threads = if args.threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {

@@ -6,6 +6,8 @@
 //!   Python).
 //! - [`convert`]: numpy arrays and parameter dicts to Rust values, with their checks.
 //! - [`errors`]: Rust errors as Python exceptions.
+//! - [`experiment`]: one run of the minefield experiment of `tdfalcon experiment`, and its
+//!   report, for the Ray sweep (`tdfalcon.sweep`).
 //! - [`gym`]: any Gymnasium environment as a Rust environment, for the library's agent loop.
 //! - [`schema`]: `Schema`, the attributes of any task, for rules and state vectors.
 
@@ -17,6 +19,7 @@ pub mod art;
 pub mod convert;
 pub mod env;
 pub mod errors;
+pub mod experiment;
 pub mod gym;
 pub mod schema;
 
@@ -79,6 +82,12 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rules_text, m)?)?;
     m.add_function(wrap_pyfunction!(complement_code, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::minefield_run, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::minefield_config_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::minefield_experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::minefield_curves_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::minefield_summary_csv, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::minefield_report, m)?)?;
     m.add("RulesError", py.get_type::<errors::RulesError>())?;
     m.add("AgentFileError", py.get_type::<errors::AgentFileError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
