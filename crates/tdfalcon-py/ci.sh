@@ -15,15 +15,20 @@ echo "== tdfalcon-py: virtual environment in $venv ($("$python" --version))"
 "$python" -m venv "$venv"
 export PATH="$venv/bin:$PATH"   # maturin, for the build without isolation below
 "$venv/bin/python" -m pip install --quiet --upgrade pip
-# tqdm: the training driver's progress bar; pandas: the history test. Never torch (the
+# tqdm: the training driver's progress bar; pandas: the history test; Ray (the [ray] extra,
+# below): the sweep tests, in local mode and on a loopback cluster (tests/test_sweep.py). Never torch (the
 # comparison with Stable-Baselines3 has its own requirements, scripts/requirements-compare.txt).
 "$venv/bin/python" -m pip install --quiet "maturin>=1,<2" gymnasium numpy pytest tqdm pandas
 
-echo "== tdfalcon-py: pip install ./crates/tdfalcon-py"
+echo "== tdfalcon-py: the tdfalcon command (the sweep tests compare with it)"
+cargo build --quiet --release -p tdfalcon-cli --bin tdfalcon --target-dir "$root/target"
+export TDFALCON_BIN="$root/target/release/tdfalcon"
+
+echo "== tdfalcon-py: pip install ./crates/tdfalcon-py[ray]"
 # Keep the Rust build out of the source tree, and reuse it between runs when CARGO_TARGET_DIR
 # is set by the caller.
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target/tdfalcon-py}"
-"$venv/bin/python" -m pip install --quiet --no-build-isolation ./crates/tdfalcon-py
+"$venv/bin/python" -m pip install --quiet --no-build-isolation "./crates/tdfalcon-py[ray]"
 
 echo "== tdfalcon-py: pytest"
 cd "$here"
