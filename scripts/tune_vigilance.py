@@ -77,7 +77,7 @@ def main():
             tune.report({"success": mean, "trials": trials})
 
     if a.address is None:
-        ray.init(include_dashboard=False, log_to_driver=False)
+        ray.init(address="local", include_dashboard=False, log_to_driver=False)
     else:
         ray.init(address=a.address, log_to_driver=False)
     space = {

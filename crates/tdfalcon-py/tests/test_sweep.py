@@ -53,7 +53,7 @@ def cli_report(tmp_path_factory):
 def local_ray():
     """Ray in local mode with this machine's 2 CPUs, as `sweep` starts it by default."""
     ray.shutdown()
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
 
@@ -187,3 +187,18 @@ def test_loopback_cluster_gives_the_same_runs(cli_report, tmp_path):
         if worker is not None:
             stop(worker)
         stop(head)
+        forget_cluster(port)
+
+
+def forget_cluster(port):
+    """Stopping the nodes by their process group (not `ray stop`, which stops every Ray of
+    this machine) leaves the head's address in Ray's "current cluster" file, which a later
+    bare `ray.init()` would try to join: remove it when it still names our head."""
+    from ray._common.utils import get_default_ray_temp_dir
+
+    path = Path(get_default_ray_temp_dir()) / "ray_current_cluster"
+    try:
+        if path.read_text().strip().endswith(f":{port}"):
+            path.unlink()
+    except FileNotFoundError:
+        pass

@@ -236,7 +236,10 @@ def sweep(
                 )
     if not ray.is_initialized():
         if address is None:
-            ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+            # "local": a new Ray on this machine, never a cluster that someone else started
+            # here (which a bare ray.init() would join).
+            ray.init(address="local", num_cpus=num_cpus, include_dashboard=False,
+                     log_to_driver=False)
         else:
             ray.init(address=address, log_to_driver=False)
     task = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(_run)
