@@ -214,7 +214,7 @@ impl ExperimentSpec {
         }
         Ok(Self {
             agent: config.agent.clone(),
-            insert: config.rules.clone(),
+            insert: config.rules,
             minefield: config.minefield.clone(),
             schemes,
             runs: e.runs,
