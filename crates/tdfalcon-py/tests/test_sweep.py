@@ -146,10 +146,12 @@ def ray_node(*args):
 
 
 def stop(node):
+    """SIGTERM to the node's process group, SIGKILL after 5 s (a head node with `--block`
+    often takes 30 s or more to wind down on SIGTERM)."""
     if node.poll() is None:
         os.killpg(node.pid, signal.SIGTERM)
         try:
-            node.wait(timeout=30)
+            node.wait(timeout=5)
         except subprocess.TimeoutExpired:
             os.killpg(node.pid, signal.SIGKILL)
             node.wait()
