@@ -30,7 +30,9 @@ fn curves(preset: Preset, selection: Option<Selection>) -> String {
         checkpoint: 200,
         seed: 1,
     };
-    spec.run(1, false).expect("the experiment runs").curves_csv()
+    spec.run(1, false)
+        .expect("the experiment runs")
+        .curves_csv()
 }
 
 fn check(preset: Preset, selection: Option<Selection>, expected: u64) {
@@ -59,6 +61,14 @@ fn java_lineage_preset_curves_are_pinned() {
 
 #[test]
 fn per_action_evaluation_curves_are_pinned() {
-    check(Preset::Default, Some(Selection::PerActionEvaluation), 0x343e_369e_dfd7_2637);
-    check(Preset::Paper, Some(Selection::PerActionEvaluation), 0x8e29_c9b8_eb1b_6ada);
+    check(
+        Preset::Default,
+        Some(Selection::PerActionEvaluation),
+        0x343e_369e_dfd7_2637,
+    );
+    check(
+        Preset::Paper,
+        Some(Selection::PerActionEvaluation),
+        0x8e29_c9b8_eb1b_6ada,
+    );
 }

@@ -170,6 +170,68 @@ pub struct TdFalcon {
     state: TdFalconData,
     /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
     one_hot: Vec<f32>,
+    /// Inputs every query of a step uses, built once: `A = (1,…,1)` of direct code access and
+    /// the one-hot action vectors (row `a` of an identity, for up to [`ONE_HOT_ROWS`] actions).
+    inputs: FixedInputs,
+    /// What [`TdFalcon::act`] last found for a state, for `max Q(s')` of the same state.
+    greedy_cache: GreedyCache,
+}
+
+/// Up to this many actions, the one-hot vectors are kept (so `Q(s, a)` allocates nothing).
+const ONE_HOT_ROWS: usize = 64;
+
+#[derive(Debug, Clone, Default)]
+struct FixedInputs {
+    ones: Vec<f32>,
+    identity: Vec<f32>,
+}
+
+impl FixedInputs {
+    fn new(actions: usize) -> Self {
+        let identity = if actions <= ONE_HOT_ROWS {
+            (0..actions * actions)
+                .map(|i| if i / actions == i % actions { 1.0 } else { 0.0 })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Self {
+            ones: vec![1.0; actions],
+            identity,
+        }
+    }
+
+    /// The one-hot vector of `action` among `actions`, if kept.
+    fn one_hot(&self, actions: usize, action: usize) -> Option<&[f32]> {
+        self.identity.get(action * actions..(action + 1) * actions)
+    }
+}
+
+/// The selection query's result for one state, under the network as it was: the loop chooses
+/// the action in `s'` (with [`TdFalcon::act`]) before it learns the transition into `s'`, and
+/// nothing changes the network in between, so `max Q(s')` reads the same query's result
+/// instead of repeating it. Any change of the network clears it.
+#[derive(Debug, Clone, Default)]
+struct GreedyCache {
+    valid: bool,
+    state: Vec<f32>,
+    /// Direct code access: the node that answered.
+    direct: Option<usize>,
+    /// Per-action evaluation: per action, the deciding node and its Q.
+    values: Vec<Option<(usize, f32)>>,
+}
+
+impl GreedyCache {
+    /// Whether it holds the result for `state` (compared bit for bit).
+    fn holds(&self, state: &[f32]) -> bool {
+        self.valid
+            && self.state.len() == state.len()
+            && self
+                .state
+                .iter()
+                .zip(state)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 /// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
@@ -227,9 +289,12 @@ impl TdFalcon {
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
     pub(super) fn from_data(state: TdFalconData) -> Self {
+        let actions = state.network.params().channels()[ACTION].width;
         Self {
             state,
             one_hot: Vec::new(),
+            inputs: FixedInputs::new(actions),
+            greedy_cache: GreedyCache::default(),
         }
     }
 
@@ -245,6 +310,7 @@ impl TdFalcon {
 
     /// The network, to insert rules into it.
     pub fn network_mut(&mut self) -> &mut FusionArt {
+        self.greedy_cache.valid = false;
         &mut self.state.network
     }
 
@@ -349,7 +415,14 @@ impl TdFalcon {
     /// test; the initial Q when the network is empty.
     pub fn q_value(&self, state: &[f32], action: usize) -> Result<f32, AgentError> {
         self.check_action(action)?;
-        let a = one_hot(self.action_count(), action);
+        let built;
+        let a = match self.inputs.one_hot(self.action_count(), action) {
+            Some(a) => a,
+            None => {
+                built = one_hot(self.action_count(), action);
+                &built[..]
+            }
+        };
         let zero = [0.0; 3];
         let options = SearchOptions {
             vigilance: Some(&zero),
@@ -358,7 +431,7 @@ impl TdFalcon {
         match self
             .state
             .network
-            .best_match(&[Some(state), Some(&a), None], &options)?
+            .best_match(&[Some(state), Some(a), None], &options)?
         {
             Some(w) => self.node_q(w.node),
             None => Ok(self.state.params.initial_q),
@@ -369,6 +442,17 @@ impl TdFalcon {
     /// deciding node and its Q, or `None` when no node answers (an empty network, or none
     /// covering the state under `performance_coverage`).
     pub fn q_values(&self, state: &[f32]) -> Result<Vec<Option<(usize, f32)>>, AgentError> {
+        let mut out = Vec::new();
+        self.fill_q_values(state, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`TdFalcon::q_values`] into `out` (its buffer reused).
+    fn fill_q_values(
+        &self,
+        state: &[f32],
+        out: &mut Vec<Option<(usize, f32)>>,
+    ) -> Result<(), AgentError> {
         let zero = [0.0; 3];
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
@@ -376,17 +460,21 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        let winners =
-            self.state
-                .network
-                .evaluate_one_hot(&[Some(state), None, None], ACTION, &options)?;
-        winners
-            .into_iter()
-            .map(|w| {
-                w.map(|w| self.node_q(w.node).map(|q| (w.node, q)))
-                    .transpose()
-            })
-            .collect()
+        out.clear();
+        self.state.network.evaluate_one_hot_with(
+            &[Some(state), None, None],
+            ACTION,
+            &options,
+            |winners| -> Result<(), AgentError> {
+                for w in winners {
+                    out.push(match w {
+                        Some(w) => Some((w.node, self.node_q(w.node)?)),
+                        None => None,
+                    });
+                }
+                Ok(())
+            },
+        )?
     }
 
     /// Direct code access: the winner for `S`, `A = (1,…,1)`, `R = (1, 0)` under the
@@ -395,7 +483,7 @@ impl TdFalcon {
     /// [`Selection::DirectCodeAccessMatchTracking`] the full resonance search of SPEC 1.6
     /// (match tracking on the state channel, ending at a perfect mismatch).
     pub fn direct_access(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
-        let ones = vec![1.0; self.action_count()];
+        let ones = &self.inputs.ones[..];
         let reward = [1.0, 0.0];
         let vigilance = self.state.params.performance_vigilance();
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
@@ -404,7 +492,7 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
+        let input = [Some(state), Some(ones), Some(&reward[..])];
         Ok(match self.state.params.selection {
             Selection::DirectCodeAccessMatchTracking => self
                 .state
@@ -428,45 +516,107 @@ impl TdFalcon {
         mask: &[bool],
     ) -> Result<Option<GreedyAction>, AgentError> {
         self.check_mask(mask)?;
-        let feasible = || mask.iter().enumerate().filter(|(_, m)| **m).map(|(a, _)| a);
         match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
-                let Some(node) = self.direct_access(state)? else {
-                    return Ok(None);
-                };
-                // Read-out x ∧ w with x = (1,…,1) is w itself: the arg-max of the node's
-                // action weights among feasible actions, ties to the lowest index.
-                let weights = self.state.network.weights(node, ACTION)?;
-                Ok(arg_max(feasible().map(|a| (a, weights[a])))
-                    .map(|(action, _)| GreedyAction { action, node }))
+                let node = self.direct_access(state)?;
+                self.greedy_of_node(node, mask)
             }
             Selection::PerActionEvaluation => {
-                let values = self.q_values(state)?;
-                let answered = feasible().filter_map(|a| values[a].map(|(node, q)| ((a, node), q)));
-                Ok(arg_max(answered).map(|((action, node), _)| GreedyAction { action, node }))
+                let mut values = Vec::new();
+                self.fill_q_values(state, &mut values)?;
+                Ok(Self::greedy_of_values(&values, mask))
             }
         }
+    }
+
+    /// [`TdFalcon::greedy_action`], keeping the selection query's result for `max Q` of the
+    /// same state ([`GreedyCache`]).
+    fn greedy_action_cached(
+        &mut self,
+        state: &[f32],
+        mask: &[bool],
+    ) -> Result<Option<GreedyAction>, AgentError> {
+        let mut cache = std::mem::take(&mut self.greedy_cache);
+        cache.valid = false;
+        let greedy = match self.state.params.selection {
+            Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
+                cache.direct = self.direct_access(state)?;
+                self.greedy_of_node(cache.direct, mask)?
+            }
+            Selection::PerActionEvaluation => {
+                self.fill_q_values(state, &mut cache.values)?;
+                Self::greedy_of_values(&cache.values, mask)
+            }
+        };
+        cache.state.clear();
+        cache.state.extend_from_slice(state);
+        cache.valid = true;
+        self.greedy_cache = cache;
+        Ok(greedy)
+    }
+
+    /// Direct code access's action: the read-out `x ∧ w` with `x = (1,…,1)` is `w` itself, so
+    /// the arg-max of the node's action weights among feasible actions, ties to the lowest.
+    fn greedy_of_node(
+        &self,
+        node: Option<usize>,
+        mask: &[bool],
+    ) -> Result<Option<GreedyAction>, AgentError> {
+        let Some(node) = node else {
+            return Ok(None);
+        };
+        let mut best: Option<(usize, f32)> = None;
+        for a in (0..mask.len()).filter(|&a| mask[a]) {
+            let w = self.state.network.weight(node, ACTION, a)?;
+            if best.is_none_or(|(_, b)| w > b) {
+                best = Some((a, w));
+            }
+        }
+        Ok(best.map(|(action, _)| GreedyAction { action, node }))
+    }
+
+    /// Per-action evaluation's action: the feasible action of largest Q among those a node
+    /// answers (ties to the lowest).
+    fn greedy_of_values(values: &[Option<(usize, f32)>], mask: &[bool]) -> Option<GreedyAction> {
+        let answered = (0..mask.len())
+            .filter(|&a| mask[a])
+            .filter_map(|a| values[a].map(|(node, q)| ((a, node), q)));
+        arg_max(answered).map(|((action, node), _)| GreedyAction { action, node })
     }
 
     /// `max_a' Q(s', a')` as the selection variant computes it; the initial Q when no node
     /// answers.
     pub fn max_q(&self, state: &[f32], mask: &[bool]) -> Result<f32, AgentError> {
         self.check_mask(mask)?;
+        let cached = self.greedy_cache.holds(state);
         match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
-                match self.direct_access(state)? {
+                let node = if cached {
+                    self.greedy_cache.direct
+                } else {
+                    self.direct_access(state)?
+                };
+                match node {
                     Some(node) => self.node_q(node),
                     None => Ok(self.state.params.initial_q),
                 }
             }
             Selection::PerActionEvaluation => {
-                let values = self.q_values(state)?;
-                Ok(values
-                    .iter()
-                    .zip(mask)
-                    .filter(|(_, m)| **m)
-                    .map(|(v, _)| v.map_or(self.state.params.initial_q, |(_, q)| q))
-                    .fold(f32::NEG_INFINITY, f32::max))
+                let max = |values: &[Option<(usize, f32)>]| {
+                    values
+                        .iter()
+                        .zip(mask)
+                        .filter(|(_, m)| **m)
+                        .map(|(v, _)| v.map_or(self.state.params.initial_q, |(_, q)| q))
+                        .fold(f32::NEG_INFINITY, f32::max)
+                };
+                if cached {
+                    Ok(max(&self.greedy_cache.values))
+                } else {
+                    let mut values = Vec::new();
+                    self.fill_q_values(state, &mut values)?;
+                    Ok(max(&values))
+                }
             }
         }
     }
@@ -500,7 +650,7 @@ impl TdFalcon {
                 choice: Choice::Explored,
             });
         }
-        match self.greedy_action(state, mask)? {
+        match self.greedy_action_cached(state, mask)? {
             Some(GreedyAction { action, node }) => {
                 if self.state.selections.len() <= node {
                     self.state.selections.resize(node + 1, 0);
@@ -587,6 +737,7 @@ impl TdFalcon {
         let target = self.td_target(t)?;
         let learned = self.learn_value(t.state, t.action, target.q_new)?;
         self.credit_decision(t, target.q_new, learned.node)?;
+        self.greedy_cache.valid = false;
         Ok(LearnReport {
             q_old: target.q_old,
             q_new: target.q_new,
@@ -638,6 +789,7 @@ impl TdFalcon {
         q: f32,
     ) -> Result<Learned, AgentError> {
         self.check_action(action)?;
+        self.greedy_cache.valid = false;
         let mut a = std::mem::take(&mut self.one_hot);
         a.clear();
         a.resize(self.action_count(), 0.0);
@@ -655,14 +807,14 @@ impl TdFalcon {
             in_choice: Some(&in_choice),
             ..SearchOptions::default()
         };
-        let search = self.state.network.search(&input, &options)?;
-        let perfect_mismatch = search.perfect_mismatch;
+        let (resonance, perfect_mismatch) =
+            self.state.network.search_with(&input, &options, |_| {})?;
         let learned = |node, committed, perfect_mismatch| Learned {
             node,
             committed,
             perfect_mismatch,
         };
-        if let Some(w) = search.resonance {
+        if let Some(w) = resonance {
             match self.state.params.reward_learning {
                 RewardLearning::FuzzyAnd => self.state.network.learn(w.node, &input)?,
                 RewardLearning::Overwrite => {

@@ -266,12 +266,56 @@ fn match_value(overlap: f32, input_norm: f32) -> f32 {
 }
 
 /// What a search or query needs of its input and options, worked out once: per channel the
-/// choice weight (γ or 0), the vigilance, the coverage and the input's norm `|x|`.
+/// choice weight (γ or 0), the vigilance, the coverage and the input's norm `|x|`; and the
+/// buffers of the query's work. Queries come from a per-thread pool ([`PooledQuery`]), so a
+/// warm query allocates nothing.
+#[derive(Default)]
 struct Query {
     gammas: Vec<f32>,
     vigilance: Vec<f32>,
     coverage: Vec<f32>,
     input_norms: Vec<f32>,
+    /// Choice values of every node (a resonance search).
+    choices: Vec<f32>,
+    /// The candidates of a resonance search after its first reset.
+    heap: Vec<Candidate>,
+    /// Per channel, choice terms of one block (per-action evaluation).
+    terms: Vec<[f32; LANES]>,
+    /// Per action, the best node (per-action evaluation).
+    winners: Vec<Option<Winner>>,
+}
+
+thread_local! {
+    static QUERY_POOL: std::cell::RefCell<Vec<Query>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A [`Query`] taken from this thread's pool and given back when dropped.
+struct PooledQuery(Query);
+
+impl PooledQuery {
+    fn take() -> Self {
+        PooledQuery(QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default())
+    }
+}
+
+impl Drop for PooledQuery {
+    fn drop(&mut self) {
+        let q = std::mem::take(&mut self.0);
+        QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+    }
+}
+
+impl std::ops::Deref for PooledQuery {
+    type Target = Query;
+    fn deref(&self) -> &Query {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for PooledQuery {
+    fn deref_mut(&mut self) -> &mut Query {
+        &mut self.0
+    }
 }
 
 /// The lanes of a block whose nodes meet the vigilance and the coverage of every present
@@ -487,27 +531,38 @@ impl FusionArt {
 
     /// Per channel: the weight of its choice term (γ, or 0 when left out of the choice).
     fn choice_weights(&self, input: &Input<'_>, in_choice: Option<&[bool]>) -> Vec<f32> {
-        self.params
-            .channels()
-            .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                let used = input[k].is_some() && in_choice.is_none_or(|m| m[k]);
-                if used { c.gamma } else { 0.0 }
-            })
-            .collect()
+        let mut out = Vec::new();
+        self.fill_choice_weights(input, in_choice, &mut out);
+        out
+    }
+
+    fn fill_choice_weights(
+        &self,
+        input: &Input<'_>,
+        in_choice: Option<&[bool]>,
+        out: &mut Vec<f32>,
+    ) {
+        out.clear();
+        out.extend(self.params.channels().iter().enumerate().map(|(k, c)| {
+            let used = input[k].is_some() && in_choice.is_none_or(|m| m[k]);
+            if used { c.gamma } else { 0.0 }
+        }));
     }
 
     /// Choice values `T_j` of every node (every present channel in the choice).
     pub fn choice_values(&self, input: &Input<'_>) -> Result<Vec<f32>, ArtError> {
         self.check_input(input)?;
         let gammas = self.choice_weights(input, None);
-        Ok(self.all_choices(input, &gammas))
+        let mut out = Vec::new();
+        self.all_choices(input, &gammas, &mut out);
+        Ok(out)
     }
 
-    fn all_choices(&self, input: &Input<'_>, gammas: &[f32]) -> Vec<f32> {
+    /// Choice values of every node into `out` (its buffer reused).
+    fn all_choices(&self, input: &Input<'_>, gammas: &[f32], out: &mut Vec<f32>) {
         let n = self.node_count();
-        let mut out = Vec::with_capacity(n.div_ceil(LANES) * LANES);
+        out.clear();
+        out.reserve(n.div_ceil(LANES) * LANES);
         let channels = self.params.channels();
         scan(
             &self.store,
@@ -529,7 +584,6 @@ impl FusionArt {
             },
         );
         out.truncate(n);
-        out
     }
 
     /// Match values `m_node^k` per channel (`None` for channels left out of the input).
@@ -576,12 +630,14 @@ impl FusionArt {
     ) -> Result<Option<Winner>, ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
+        let q = self.query(input, options);
         let Query {
             gammas,
             vigilance,
             coverage,
             input_norms,
-        } = self.query(input, options);
+            ..
+        } = &*q;
         let channels = self.params.channels();
         let n = self.node_count();
         let mut best: Option<Winner> = None;
@@ -592,7 +648,7 @@ impl FusionArt {
             |view| {
                 // Vigilance and coverage first: a block where no node qualifies needs no
                 // choice values (and their divisions) at all.
-                let ok = qualifying_lanes(view, input, &input_norms, &vigilance, &coverage);
+                let ok = qualifying_lanes(view, input, input_norms, vigilance, coverage);
                 let first = view.block * LANES;
                 if !any_lane(&ok, n - first) {
                     return;
@@ -631,31 +687,57 @@ impl FusionArt {
         channel: usize,
         options: &SearchOptions<'_>,
     ) -> Result<Vec<Option<Winner>>, ArtError> {
+        self.evaluate_one_hot_with(input, channel, options, <[Option<Winner>]>::to_vec)
+    }
+
+    /// [`FusionArt::evaluate_one_hot`], handing the winners to `read` instead of returning
+    /// them, from buffers this thread reuses: no allocation once warm (when
+    /// `input[channel]` is already `None`).
+    pub fn evaluate_one_hot_with<R>(
+        &self,
+        input: &Input<'_>,
+        channel: usize,
+        options: &SearchOptions<'_>,
+        read: impl FnOnce(&[Option<Winner>]) -> R,
+    ) -> Result<R, ArtError> {
         self.check_channel_index(channel)?;
-        let mut rest: Vec<Option<&[f32]>> = input.to_vec();
-        if let Some(slot) = rest.get_mut(channel) {
-            *slot = None;
-        }
-        self.check_input(&rest)?;
+        let owned: Vec<Option<&[f32]>>;
+        let rest: &Input<'_> = if input.get(channel).is_some_and(Option::is_some) {
+            owned = input
+                .iter()
+                .enumerate()
+                .map(|(k, x)| if k == channel { None } else { *x })
+                .collect();
+            &owned
+        } else {
+            input
+        };
+        self.check_input(rest)?;
         self.check_options(options)?;
         let width = self.params.channels()[channel].width;
         let use_one_hot = options.in_choice.is_none_or(|m| m[channel]);
+        let mut q = self.query(rest, options);
         let Query {
             gammas,
             vigilance,
             coverage,
             input_norms,
-        } = self.query(&rest, options);
+            terms,
+            winners: best,
+            ..
+        } = &mut *q;
         let channels = self.params.channels();
         let n = self.node_count();
-        let mut best: Vec<Option<Winner>> = vec![None; width];
-        let mut terms = vec![[0.0f32; LANES]; channels.len()];
+        best.clear();
+        best.resize(width, None);
+        terms.clear();
+        terms.resize(channels.len(), [0.0f32; LANES]);
         scan(
             &self.store,
-            &rest,
+            rest,
             #[inline(always)]
             |view| {
-                let ok = qualifying_lanes(view, &rest, &input_norms, &vigilance, &coverage);
+                let ok = qualifying_lanes(view, rest, input_norms, vigilance, coverage);
                 if !any_lane(&ok, n - view.block * LANES) {
                     return;
                 }
@@ -669,7 +751,7 @@ impl FusionArt {
                 // Sum in channel order, as the generic choice does: channels before `channel`,
                 // then its term, then the channels after it.
                 let mut before = [0.0f32; LANES];
-                add_terms(&mut before, &terms, &gammas, 0..channel);
+                add_terms(&mut before, terms, gammas, 0..channel);
                 let c = &channels[channel];
                 let norms = view.norms(channel);
                 let first = view.block * LANES;
@@ -679,7 +761,7 @@ impl FusionArt {
                     if use_one_hot {
                         add_choice_term(&mut t, c.gamma, c.alpha, row, norms);
                     }
-                    add_terms(&mut t, &terms, &gammas, channel + 1..channels.len());
+                    add_terms(&mut t, terms, gammas, channel + 1..channels.len());
                     // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
                     let mut ok_a = ok;
                     require_match(&mut ok_a, row, 1.0, vigilance[channel]);
@@ -695,26 +777,33 @@ impl FusionArt {
                 }
             },
         );
-        Ok(best)
+        Ok(read(best))
     }
 
     /// The [`Query`] of an input under options (both checked by the caller).
-    fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> Query {
-        Query {
-            gammas: self.choice_weights(input, options.in_choice),
-            vigilance: match options.vigilance {
-                Some(v) => v.to_vec(),
-                None => self.params.channels().iter().map(|c| c.vigilance).collect(),
-            },
-            coverage: match options.coverage {
-                Some(c) => c.to_vec(),
-                None => vec![0.0; self.channel_count()],
-            },
-            input_norms: input
-                .iter()
-                .map(|x| x.map_or(0.0, |x| x.iter().sum()))
-                .collect(),
+    fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
+        let mut pooled = PooledQuery::take();
+        let q = &mut *pooled;
+        self.fill_choice_weights(input, options.in_choice, &mut q.gammas);
+        q.vigilance.clear();
+        match options.vigilance {
+            Some(v) => q.vigilance.extend_from_slice(v),
+            None => q
+                .vigilance
+                .extend(self.params.channels().iter().map(|c| c.vigilance)),
         }
+        q.coverage.clear();
+        match options.coverage {
+            Some(c) => q.coverage.extend_from_slice(c),
+            None => q.coverage.resize(self.channel_count(), 0.0),
+        }
+        q.input_norms.clear();
+        q.input_norms.extend(
+            input
+                .iter()
+                .map(|x| x.map_or(0.0, |x| x.iter().sum::<f32>())),
+        );
+        pooled
     }
 
     /// Every present channel on which `node` fails the vigilance or the coverage.
@@ -745,32 +834,73 @@ impl FusionArt {
         input: &Input<'_>,
         options: &SearchOptions<'_>,
     ) -> Result<SearchResult, ArtError> {
+        let mut resets = Vec::new();
+        let (resonance, perfect_mismatch) =
+            self.search_with(input, options, |event| resets.push(event))?;
+        Ok(SearchResult {
+            resonance,
+            perfect_mismatch,
+            resets,
+        })
+    }
+
+    /// [`FusionArt::search`], telling each reset to `on_reset` instead of recording it: with
+    /// a warm thread it allocates nothing. Returns the resonance and the perfect mismatch.
+    pub fn search_with(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+        mut on_reset: impl FnMut(ResetEvent),
+    ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        let mut q = self.query(input, options);
+        let mut pooled = self.query(input, options);
+        let q = &mut *pooled;
         let tracked = self.params.tracked_channel();
         let tracked_input = match options.match_tracking {
             MatchTracking::On => input[tracked],
             MatchTracking::Off => None,
         };
         let epsilon = self.params.match_tracking_epsilon();
-        let choices = self.all_choices(input, &q.gammas);
-        let mut result = SearchResult {
-            resonance: None,
-            perfect_mismatch: None,
-            resets: Vec::new(),
-        };
+        let mut choices = std::mem::take(&mut q.choices);
+        self.all_choices(input, &q.gammas, &mut choices);
+        let outcome = self.search_choices(
+            input,
+            q,
+            &choices,
+            tracked,
+            tracked_input,
+            epsilon,
+            &mut on_reset,
+        );
+        q.choices = choices;
+        Ok(outcome)
+    }
+
+    /// The search proper over precomputed choice values.
+    #[allow(clippy::too_many_arguments)]
+    fn search_choices(
+        &self,
+        input: &Input<'_>,
+        q: &mut Query,
+        choices: &[f32],
+        tracked: usize,
+        tracked_input: Option<&[f32]>,
+        epsilon: f32,
+        on_reset: &mut impl FnMut(ResetEvent),
+    ) -> (Option<Winner>, Option<PerfectMismatch>) {
         // The first candidate usually resonates, so build the heap only after a reset.
         let Some((first, first_t)) = arg_max(choices.iter().copied().enumerate()) else {
-            return Ok(result);
+            return (None, None);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
         let mut next = Some(Candidate(first_t, first));
+        let mut outcome = (None, None);
         while let Some(Candidate(choice, node)) = next {
-            let failed = self.failed_channels(node, input, &q);
+            let failed = self.failed_channels(node, input, q);
             if failed.is_empty() {
-                result.resonance = Some(Winner { node, choice });
-                return Ok(result);
+                outcome.0 = Some(Winner { node, choice });
+                break;
             }
             let mut perfect = false;
             if let Some(x) = tracked_input {
@@ -780,29 +910,38 @@ impl FusionArt {
                     q.vigilance[tracked] = q.vigilance[tracked].max(m + epsilon);
                 }
             }
-            result.resets.push(ResetEvent {
+            on_reset(ResetEvent {
                 node,
                 failed,
                 vigilance: q.vigilance[tracked],
             });
             if perfect {
-                result.perfect_mismatch = Some(PerfectMismatch { node, failed });
-                return Ok(result);
+                outcome.1 = Some(PerfectMismatch { node, failed });
+                break;
             }
             if q.vigilance[tracked] > 1.0 {
-                return Ok(result);
+                break;
             }
             let heap = heap.get_or_insert_with(|| {
-                choices
-                    .iter()
-                    .enumerate()
-                    .filter(|&(j, _)| j != first)
-                    .map(|(j, &t)| Candidate(t, j))
-                    .collect()
+                // Every candidate has its own index, so the order of the pops is the same
+                // however the heap is built (here in the buffer of the last search).
+                let mut buffer = std::mem::take(&mut q.heap);
+                buffer.clear();
+                buffer.extend(
+                    choices
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != first)
+                        .map(|(j, &t)| Candidate(t, j)),
+                );
+                BinaryHeap::from(buffer)
             });
             next = heap.pop();
         }
-        Ok(result)
+        if let Some(heap) = heap {
+            q.heap = heap.into_vec();
+        }
+        outcome
     }
 
     fn check_learning_input(&self, input: &Input<'_>) -> Result<(), ArtError> {
@@ -821,15 +960,7 @@ impl FusionArt {
         for (k, x) in input.iter().enumerate() {
             if let Some(x) = x {
                 let beta = self.params.channels()[k].beta;
-                let w: Vec<f32> = x
-                    .iter()
-                    .enumerate()
-                    .map(|(d, &xd)| {
-                        let old = self.store.get(k, node, d);
-                        (1.0 - beta) * old + beta * min(xd, old)
-                    })
-                    .collect();
-                self.store.set(k, node, &w);
+                self.store.learn_template(k, node, x, beta);
             }
         }
         Ok(())
@@ -840,18 +971,7 @@ impl FusionArt {
     /// Returns its index.
     pub fn commit(&mut self, input: &Input<'_>) -> Result<usize, ArtError> {
         self.check_learning_input(input)?;
-        let ones: Vec<Vec<f32>> = self
-            .params
-            .channels()
-            .iter()
-            .map(|c| vec![1.0; c.width])
-            .collect();
-        let weights: Vec<&[f32]> = input
-            .iter()
-            .zip(&ones)
-            .map(|(x, ones)| x.unwrap_or(ones))
-            .collect();
-        Ok(self.store.push(&weights))
+        Ok(self.store.push_or_ones(input))
     }
 
     /// Replace a node's template on one channel (used by the perfect-mismatch options and by

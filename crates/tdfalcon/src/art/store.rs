@@ -106,6 +106,53 @@ impl WeightStore {
         node
     }
 
+    /// Append a node whose template is `weights[k]` on channel k, or all ones where that is
+    /// `None` (an uncommitted node's value), without building the ones.
+    pub fn push_or_ones(&mut self, weights: &[Option<&[f32]>]) -> usize {
+        let node = self.nodes;
+        if node.is_multiple_of(LANES) {
+            for (k, &w) in self.widths.iter().enumerate() {
+                grow_zeroed(&mut self.data[k], w * LANES);
+                grow_zeroed(&mut self.norms[k], LANES);
+            }
+        }
+        self.nodes += 1;
+        for (k, w) in weights.iter().enumerate() {
+            match w {
+                Some(w) => self.set(k, node, w),
+                None => self.fill_ones(k, node),
+            }
+        }
+        node
+    }
+
+    /// Set a node's template on one channel to all ones (the norm summed as [`Self::set`]
+    /// sums it).
+    fn fill_ones(&mut self, channel: usize, node: usize) {
+        let mut norm = 0.0f32;
+        for d in 0..self.widths[channel] {
+            let i = self.index(channel, node, d);
+            self.data[channel][i] = 1.0;
+            norm += 1.0;
+        }
+        self.norms[channel][node] = norm;
+    }
+
+    /// Template learning in place, `w ← (1 − β) w + β (x ∧ w)`, and the norm refreshed in the
+    /// order [`Self::set`] sums it (so the result is the bits of computing `w` apart and
+    /// setting it).
+    pub fn learn_template(&mut self, channel: usize, node: usize, x: &[f32], beta: f32) {
+        let mut norm = 0.0f32;
+        for (d, &xd) in x.iter().enumerate() {
+            let i = self.index(channel, node, d);
+            let old = self.data[channel][i];
+            let new = (1.0 - beta) * old + beta * min(xd, old);
+            self.data[channel][i] = new;
+            norm += new;
+        }
+        self.norms[channel][node] = norm;
+    }
+
     /// Replace a node's template on one channel and refresh its norm.
     pub fn set(&mut self, channel: usize, node: usize, weights: &[f32]) {
         let mut norm = 0.0f32;
@@ -144,6 +191,8 @@ const GROUP: usize = 8;
 /// The non-zero elements of an input, `(dimension, value)`: a zero element adds
 /// `min(0, w) = 0` to every sum, so skipping it changes no bit of the result (one-hot parts of
 /// an input, like the minefield's bearing, then cost one element instead of eight).
+/// [`scan`] builds the same list in its reused buffers.
+#[cfg(test)]
 fn nonzero(x: &[f32]) -> Vec<(usize, f32)> {
     x.iter()
         .copied()
@@ -340,6 +389,49 @@ pub fn best_lane(
     masked.iter().position(|&v| v == top).map(|l| (l, top))
 }
 
+/// The per-call buffers of a [`scan`], kept per thread so that a warm scan allocates nothing.
+#[derive(Default)]
+struct ScanScratch {
+    /// Per channel: whether its input is all ones.
+    ones: Vec<bool>,
+    /// Per channel: its input's non-zero elements.
+    sparse: Vec<Vec<(usize, f32)>>,
+    /// Per channel: the overlaps of the current group of blocks.
+    groups: Vec<[[f32; LANES]; GROUP]>,
+    /// Per channel: the overlaps of the current block.
+    overlaps: Vec<[f32; LANES]>,
+}
+
+thread_local! {
+    static SCAN_SCRATCH: std::cell::Cell<ScanScratch> = std::cell::Cell::new(ScanScratch::default());
+}
+
+impl ScanScratch {
+    /// The buffers, sized and filled for `inputs`.
+    fn prepare(&mut self, inputs: &[Option<&[f32]>]) {
+        let n = inputs.len();
+        self.ones.clear();
+        self.ones.extend(
+            inputs
+                .iter()
+                .map(|x| x.is_some_and(|x| x.iter().all(|&v| v == 1.0))),
+        );
+        if self.sparse.len() < n {
+            self.sparse.resize_with(n, Vec::new);
+        }
+        for (sparse, x) in self.sparse.iter_mut().zip(inputs) {
+            sparse.clear();
+            if let Some(x) = x {
+                sparse.extend(x.iter().copied().enumerate().filter(|&(_, v)| v != 0.0));
+            }
+        }
+        self.groups.clear();
+        self.groups.resize(n, [[0.0; LANES]; GROUP]);
+        self.overlaps.clear();
+        self.overlaps.resize(n, [0.0; LANES]);
+    }
+}
+
 // `g` walks the blocks of a group across every channel's overlaps: an index reads clearest.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
@@ -349,17 +441,16 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     visit: &mut F,
     kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)]) -> [[f32; LANES]; GROUP],
 ) {
+    // A visitor that scans again (none does) would find the buffers taken and use fresh ones.
+    let mut scratch = SCAN_SCRATCH.take();
+    scratch.prepare(inputs);
+    let ScanScratch {
+        ones,
+        sparse,
+        groups,
+        overlaps,
+    } = &mut scratch;
     let blocks = store.blocks();
-    let ones: Vec<bool> = inputs
-        .iter()
-        .map(|x| x.is_some_and(|x| x.iter().all(|&v| v == 1.0)))
-        .collect();
-    let sparse: Vec<Vec<(usize, f32)>> = inputs
-        .iter()
-        .map(|x| x.map_or_else(Vec::new, nonzero))
-        .collect();
-    let mut groups = vec![[[0.0f32; LANES]; GROUP]; inputs.len()];
-    let mut overlaps = vec![[0.0f32; LANES]; inputs.len()];
     for first in (0..blocks).step_by(GROUP) {
         let count = GROUP.min(blocks - first);
         for (k, x) in inputs.iter().enumerate() {
@@ -379,11 +470,12 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
             }
             visit(&BlockView {
                 block: first + g,
-                overlaps: &overlaps,
+                overlaps,
                 store,
             });
         }
     }
+    SCAN_SCRATCH.set(scratch);
 }
 
 #[cfg(target_arch = "x86_64")]
