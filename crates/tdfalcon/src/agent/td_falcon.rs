@@ -453,6 +453,24 @@ impl TdFalcon {
         state: &[f32],
         out: &mut Vec<Option<(usize, f32)>>,
     ) -> Result<(), AgentError> {
+        out.clear();
+        self.with_q_values(state, |values| {
+            for v in values {
+                out.push(v?);
+            }
+            Ok(())
+        })
+    }
+
+    /// Hand `read` the per-action values of [`TdFalcon::q_values`], computed as it reads them,
+    /// without a buffer of their own.
+    fn with_q_values<R>(
+        &self,
+        state: &[f32],
+        read: impl FnOnce(
+            &mut dyn Iterator<Item = Result<Option<(usize, f32)>, AgentError>>,
+        ) -> Result<R, AgentError>,
+    ) -> Result<R, AgentError> {
         let zero = [0.0; 3];
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
@@ -460,19 +478,15 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        out.clear();
         self.state.network.evaluate_one_hot_with(
             &[Some(state), None, None],
             ACTION,
             &options,
-            |winners| -> Result<(), AgentError> {
-                for w in winners {
-                    out.push(match w {
-                        Some(w) => Some((w.node, self.node_q(w.node)?)),
-                        None => None,
-                    });
-                }
-                Ok(())
+            |winners| {
+                read(&mut winners.iter().map(|w| {
+                    w.map(|w| self.node_q(w.node).map(|q| (w.node, q)))
+                        .transpose()
+                }))
             },
         )?
     }
@@ -521,11 +535,17 @@ impl TdFalcon {
                 let node = self.direct_access(state)?;
                 self.greedy_of_node(node, mask)
             }
-            Selection::PerActionEvaluation => {
-                let mut values = Vec::new();
-                self.fill_q_values(state, &mut values)?;
-                Ok(Self::greedy_of_values(&values, mask))
-            }
+            Selection::PerActionEvaluation => self.with_q_values(state, |values| {
+                let mut best: Option<((usize, usize), f32)> = None;
+                for (a, v) in values.enumerate() {
+                    if let (true, Some((node, q))) = (mask[a], v?)
+                        && best.is_none_or(|(_, b)| q > b)
+                    {
+                        best = Some(((a, node), q));
+                    }
+                }
+                Ok(best.map(|((action, node), _)| GreedyAction { action, node }))
+            }),
         }
     }
 
@@ -602,20 +622,28 @@ impl TdFalcon {
                 }
             }
             Selection::PerActionEvaluation => {
-                let max = |values: &[Option<(usize, f32)>]| {
-                    values
+                let initial = self.state.params.initial_q;
+                let value = |v: Option<(usize, f32)>| v.map_or(initial, |(_, q)| q);
+                if cached {
+                    Ok(self
+                        .greedy_cache
+                        .values
                         .iter()
                         .zip(mask)
                         .filter(|(_, m)| **m)
-                        .map(|(v, _)| v.map_or(self.state.params.initial_q, |(_, q)| q))
-                        .fold(f32::NEG_INFINITY, f32::max)
-                };
-                if cached {
-                    Ok(max(&self.greedy_cache.values))
+                        .map(|(v, _)| value(*v))
+                        .fold(f32::NEG_INFINITY, f32::max))
                 } else {
-                    let mut values = Vec::new();
-                    self.fill_q_values(state, &mut values)?;
-                    Ok(max(&values))
+                    self.with_q_values(state, |values| {
+                        let mut max = f32::NEG_INFINITY;
+                        for (v, &m) in values.zip(mask) {
+                            let v = v?;
+                            if m {
+                                max = max.max(value(v));
+                            }
+                        }
+                        Ok(max)
+                    })
                 }
             }
         }
@@ -838,11 +866,14 @@ impl TdFalcon {
                 self.state.network.overwrite(pm.node, REWARD, r)?;
                 Ok(learned(pm.node, false, perfect_mismatch))
             }
-            _ => Ok(learned(
-                self.state.network.commit(&input)?,
-                true,
-                perfect_mismatch,
-            )),
+            _ => {
+                let node = self.state.network.commit(&input)?;
+                // Room for the new node's selection count, so that `act` never allocates.
+                let nodes = self.state.network.node_count();
+                let selections = &mut self.state.selections;
+                selections.reserve(nodes.saturating_sub(selections.len()));
+                Ok(learned(node, true, perfect_mismatch))
+            }
         }
     }
 }

@@ -971,7 +971,14 @@ impl FusionArt {
     /// Returns its index.
     pub fn commit(&mut self, input: &Input<'_>) -> Result<usize, ArtError> {
         self.check_learning_input(input)?;
-        Ok(self.store.push_or_ones(input))
+        let node = self.store.push_or_ones(input);
+        // Make room for the new size in this thread's query buffers now, so that the queries
+        // and searches that follow allocate nothing.
+        let mut q = PooledQuery::take();
+        let room = self.store.blocks() * LANES;
+        q.choices.reserve(room);
+        q.heap.reserve(room);
+        Ok(node)
     }
 
     /// Replace a node's template on one channel (used by the perfect-mismatch options and by

@@ -1,0 +1,136 @@
+//! A warm agent's `act` and `learn` allocate nothing: a counting global allocator (this test
+//! binary's own, since a `#[global_allocator]` is per binary) watches steps of the agent loop
+//! (act in `s'`, then learn the transition into it) for both selection modes and both presets.
+//! A step that commits a node may grow the weight store, so only steps that commit none are
+//! held to zero; most steps are of that kind once the network has its usual size.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use tdfalcon::agent::{Selection, TdFalconParams, Transition};
+use tdfalcon::synthetic::Shape;
+
+struct Counting;
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn note() {
+    // `try_with`: the thread-locals may be gone while a thread shuts down.
+    let _ = COUNTING.try_with(|on| {
+        if on.get() {
+            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+        }
+    });
+}
+
+// SAFETY: every call is passed on to the system allocator unchanged.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations<T>(f: impl FnOnce() -> T) -> (T, u64) {
+    ALLOCATIONS.with(|n| n.set(0));
+    COUNTING.with(|on| on.set(true));
+    let out = f();
+    COUNTING.with(|on| on.set(false));
+    (out, ALLOCATIONS.with(Cell::get))
+}
+
+const SHAPE: Shape = Shape {
+    readings: 5,
+    categories: 8,
+    actions: 5,
+};
+
+/// Runs the loop for `steps` steps and returns (steps checked, allocations in them).
+fn check(params: TdFalconParams, nodes: usize) -> (usize, u64) {
+    let mut agent = SHAPE.random_agent(params, nodes, 7).unwrap();
+    let mut rng = Pcg64Mcg::seed_from_u64(9);
+    let states: Vec<Vec<f32>> = (0..48).map(|_| SHAPE.random_state(&mut rng)).collect();
+    let mask = [true, true, false, true, true];
+    let mut state = 0usize;
+    let mut decision = agent.act(&states[state], &mask).unwrap();
+    let (mut checked, mut allocated) = (0, 0);
+    for step in 0..3000 {
+        let next = rng.random_range(0..states.len());
+        let reward = [0.0, 0.5, 1.0][rng.random_range(0..3)];
+        let terminated = rng.random_range(0..8) == 0;
+        let before = agent.node_count();
+        let ((), count) = allocations(|| {
+            let next_decision = agent.act(&states[next], &mask).unwrap();
+            agent
+                .learn(&Transition {
+                    state: &states[state],
+                    action: decision.action,
+                    reward,
+                    next_state: &states[next],
+                    next_mask: &mask,
+                    terminated,
+                    next_action: Some(next_decision.action),
+                    decided_by: decision.deciding_node(),
+                })
+                .unwrap();
+            decision = next_decision;
+        });
+        agent.end_step();
+        if terminated {
+            agent.end_trial();
+        }
+        state = next;
+        // The first steps warm the per-thread buffers.
+        if step >= 10 && agent.node_count() == before {
+            checked += 1;
+            allocated += count;
+        }
+    }
+    (checked, allocated)
+}
+
+#[test]
+fn a_warm_agent_allocates_nothing_in_act_or_learn() {
+    for (name, preset) in [
+        ("default", TdFalconParams::default()),
+        ("paper", TdFalconParams::paper()),
+    ] {
+        for selection in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
+            let mut params = preset.clone();
+            params.selection = selection;
+            // Explore half the time so that both the exploiting and the exploring act run.
+            params.epsilon_start = 0.5;
+            params.epsilon_decay = 0.0;
+            params.epsilon_floor = 0.5;
+            let (checked, allocated) = check(params, 32);
+            assert!(
+                checked >= 500,
+                "{name} {selection:?}: only {checked} steps checked"
+            );
+            assert_eq!(
+                allocated, 0,
+                "{name} {selection:?}: {allocated} allocations in {checked} warm steps"
+            );
+        }
+    }
+}
