@@ -13,13 +13,25 @@ use anyhow::{Result, bail};
 use clap::Args;
 use minefield::{Minefield, MinefieldConfig, Move, synthetic_shape};
 use serde::Serialize;
-use tdfalcon::agent::{Mode, Selection, TdFalcon, TdFalconParams, run_episode};
+use tdfalcon::agent::{Mode, Selection, TdFalcon, TdFalconParams, run_episode, train};
 use tdfalcon::env::Environment;
+use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
 
 use crate::common::{load_config, print};
 
 /// Every benchmark, in output order.
-pub const NAMES: [&str; 5] = ["select", "select_per_action", "learn", "env_step", "trial"];
+pub const NAMES: [&str; 6] = [
+    "select",
+    "select_per_action",
+    "learn",
+    "env_step",
+    "trial",
+    "workload",
+];
+
+/// Trials the `workload` agent trains before it is timed: the experiment's length, which
+/// brings an AV agent to its usual size (about 30 nodes with the default preset).
+const WORKLOAD_TRAINING_TRIALS: usize = 3000;
 
 /// Options of `tdfalcon bench`.
 #[derive(Args, Debug)]
@@ -37,7 +49,9 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
     /// Only these benchmarks (comma-separated: select, select_per_action, learn, env_step,
-    /// trial, memory).
+    /// trial, workload, memory). `workload` is the real one: an agent trained on the minefield
+    /// as in the experiment (AV, 3000 trials), then timed per step (act + learn + environment
+    /// step) and per trial as it goes on learning; its `nodes` is the trained agent's size.
     #[arg(long, value_delimiter = ',')]
     pub only: Option<Vec<String>>,
     /// Parameter preset of the agents: paper, java-lineage or default.
@@ -259,6 +273,78 @@ fn trial(bench: &Bench, agent: &TdFalcon) -> Result<(f64, u64, f64)> {
     Ok((result.0, result.1, steps as f64 / trials.max(1) as f64))
 }
 
+/// What the real workload measured.
+struct Workload {
+    nodes: usize,
+    ns_per_step: f64,
+    ns_per_trial: f64,
+    steps_per_trial: f64,
+    steps: u64,
+    trials: u64,
+}
+
+/// The experiment's workload: an AV agent trained [`WORKLOAD_TRAINING_TRIALS`] trials (run 0
+/// of experiment seed 1), then timed on the following trials, learning as it goes (it is
+/// trained, so it hardly grows). A step is the agent loop's step: act, learn, environment.
+fn workload(bench: &Bench, params: &TdFalconParams) -> Result<Workload> {
+    let mut agent = minefield_agent(params.clone(), agent_seed(1, 0))?;
+    let mut env = Minefield::new(MinefieldConfig::default())?;
+    train(
+        &mut agent,
+        &mut env,
+        WORKLOAD_TRAINING_TRIALS,
+        |t| field_seed(1, 0, t),
+        |_, _, _| {},
+    )?;
+    let nodes = agent.node_count();
+    let mut trial = WORKLOAD_TRAINING_TRIALS;
+    let mut error = None;
+    let (mut steps, mut trials) = (0u64, 0u64);
+    let mut runs: Vec<(Duration, u64)> = Vec::new();
+    let (ns_per_trial, iterations) = bench.measure(|n| {
+        let mut batch_steps = 0u64;
+        let start = Instant::now();
+        for _ in 0..n {
+            match run_episode(
+                &mut agent,
+                &mut env,
+                field_seed(1, 0, trial),
+                Mode::Learn,
+                |_| {},
+            ) {
+                Ok(e) => batch_steps += e.steps as u64,
+                Err(e) => error = Some(e),
+            }
+            trial += 1;
+        }
+        let elapsed = start.elapsed();
+        steps += batch_steps;
+        trials += n;
+        runs.push((elapsed, batch_steps));
+        elapsed
+    });
+    if let Some(e) = error {
+        return Err(e.into());
+    }
+    // Per step: the median over the timed batches (the last `repeats`) of time / steps.
+    let mut per_step: Vec<f64> = runs
+        .iter()
+        .rev()
+        .take(bench.repeats)
+        .map(|(t, s)| t.as_nanos() as f64 / (*s).max(1) as f64)
+        .collect();
+    per_step.sort_by(f64::total_cmp);
+    let timed_steps: u64 = runs.iter().rev().take(bench.repeats).map(|r| r.1).sum();
+    Ok(Workload {
+        nodes,
+        ns_per_step: per_step[per_step.len() / 2],
+        ns_per_trial,
+        steps_per_trial: steps as f64 / trials.max(1) as f64,
+        steps: timed_steps / bench.repeats as u64,
+        trials: iterations,
+    })
+}
+
 /// Run `tdfalcon bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     if args.nodes.is_empty() {
@@ -312,6 +398,17 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     if want("env_step") {
         results.timing("env_step", None, env_step(&bench)?, None)?;
+    }
+    if want("workload") {
+        let w = workload(&bench, &params)?;
+        let nodes = Some(w.nodes);
+        results.timing("workload_step", nodes, (w.ns_per_step, w.steps), None)?;
+        results.timing(
+            "workload_trial",
+            nodes,
+            (w.ns_per_trial, w.trials),
+            Some(w.steps_per_trial),
+        )?;
     }
     if args.json {
         return Ok(());
