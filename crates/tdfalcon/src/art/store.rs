@@ -425,10 +425,20 @@ impl ScanScratch {
                 sparse.extend(x.iter().copied().enumerate().filter(|&(_, v)| v != 0.0));
             }
         }
-        self.groups.clear();
-        self.groups.resize(n, [[0.0; LANES]; GROUP]);
-        self.overlaps.clear();
-        self.overlaps.resize(n, [0.0; LANES]);
+        // Present channels' overlaps are overwritten block by block; only the absent ones
+        // need their zeros back (a scan with the same channel count reuses the buffers).
+        if self.groups.len() == n {
+            for (group, x) in self.groups.iter_mut().zip(inputs) {
+                if x.is_none() {
+                    *group = [[0.0; LANES]; GROUP];
+                }
+            }
+        } else {
+            self.groups.clear();
+            self.groups.resize(n, [[0.0; LANES]; GROUP]);
+            self.overlaps.clear();
+            self.overlaps.resize(n, [0.0; LANES]);
+        }
     }
 }
 
