@@ -603,11 +603,22 @@ fn bench_json_lines_parse_with_the_expected_names() {
             "memory",
             "select",
             "select_per_action",
-            "trial"
+            "trial",
+            "workload_step",
+            "workload_trial"
         ]
     );
     for l in &lines {
         match l["name"].as_str().unwrap() {
+            // The trained agent's size, not one of --nodes.
+            name @ ("workload_step" | "workload_trial") => {
+                let nodes = l["nodes"].as_u64().unwrap();
+                assert!((10..200).contains(&nodes), "{name}: {nodes} nodes");
+                assert!(l["ns_per_op"].as_f64().unwrap() > 0.0);
+                if name == "workload_trial" {
+                    assert!(l["steps_per_trial"].as_f64().unwrap() >= 1.0);
+                }
+            }
             "memory" => {
                 assert!(l["ratio"].as_f64().unwrap() >= 1.0);
                 assert!(l["raw_weight_bytes"].as_u64().unwrap() > 0);

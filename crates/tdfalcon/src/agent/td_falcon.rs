@@ -10,6 +10,7 @@ use super::params::{
     AgentParamError, Credit, DecayUnit, Exploration, MismatchLearning, QUpdate, RewardLearning,
     Selection, TdAlgorithm, TdFalconParams, TerminalUpdate, ValidTdFalconParams,
 };
+use crate::art::store::LANES;
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max};
 use crate::channels::one_hot;
 pub use crate::channels::{ACTION, REWARD, STATE};
@@ -175,6 +176,8 @@ pub struct TdFalcon {
     inputs: FixedInputs,
     /// What [`TdFalcon::act`] last found for a state, for `max Q(s')` of the same state.
     greedy_cache: GreedyCache,
+    /// The choice values of `(S, a)` of the last learning step, kept to avoid reallocating.
+    sa_choices: Vec<f32>,
 }
 
 /// Up to this many actions, the one-hot vectors are kept (so `Q(s, a)` allocates nothing).
@@ -295,6 +298,7 @@ impl TdFalcon {
             one_hot: Vec::new(),
             inputs: FixedInputs::new(actions),
             greedy_cache: GreedyCache::default(),
+            sa_choices: Vec::new(),
         }
     }
 
@@ -718,13 +722,23 @@ impl TdFalcon {
 
     /// The TD target `Q_new` for a transition (SPEC 2.3 and the options of 2.4).
     pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
+        self.check_transition(t)?;
+        let q = self.q_value(t.state, t.action)?;
+        self.td_target_from(t, q)
+    }
+
+    fn check_transition(&self, t: &Transition<'_>) -> Result<(), AgentError> {
         self.check_action(t.action)?;
         if !(0.0..=1.0).contains(&t.reward) {
             return Err(AgentError::Reward(t.reward));
         }
         self.state.network.check_channel(STATE, t.state)?;
         self.state.network.check_channel(STATE, t.next_state)?;
-        let q = self.q_value(t.state, t.action)?;
+        Ok(())
+    }
+
+    /// The TD target of a checked transition whose `Q(s, a)` is `q`.
+    fn td_target_from(&self, t: &Transition<'_>, q: f32) -> Result<TdTarget, AgentError> {
         if t.terminated && self.state.params.terminal_update == TerminalUpdate::Direct {
             return Ok(TdTarget {
                 q_old: q,
@@ -761,9 +775,45 @@ impl TdFalcon {
 
     /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
     /// then, with `credit_deciding_node`, credit [`Transition::decided_by`].
+    ///
+    /// `Q(s, a)` and the learning search present the same `(S, a)`, so one pass over the
+    /// nodes serves both: its choice values give `Q(s, a)` (their arg-max) and, with the
+    /// reward term added once the target is known, the search's candidates.
     pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
-        let target = self.td_target(t)?;
-        let learned = self.learn_value(t.state, t.action, target.q_new)?;
+        self.check_transition(t)?;
+        let mut a = std::mem::take(&mut self.one_hot);
+        a.clear();
+        a.resize(self.action_count(), 0.0);
+        a[t.action] = 1.0;
+        let mut choices = std::mem::take(&mut self.sa_choices);
+        let result = self.learn_sharing(t, &a, &mut choices);
+        // Room for the network's size now (it grows only when this step committed a node),
+        // so the next step's pass allocates nothing.
+        let room = self.node_count().div_ceil(LANES) * LANES;
+        choices.reserve(room.saturating_sub(choices.len()));
+        self.one_hot = a;
+        self.sa_choices = choices;
+        result
+    }
+
+    fn learn_sharing(
+        &mut self,
+        t: &Transition<'_>,
+        a: &[f32],
+        choices: &mut Vec<f32>,
+    ) -> Result<LearnReport, AgentError> {
+        // Q(s, a): the winner for (S, a) with no vigilance is the first arg-max of T_j.
+        self.state
+            .network
+            .choice_values_into(&[Some(t.state), Some(a), None], choices)?;
+        let q_old = match arg_max(choices.iter().copied().enumerate()) {
+            Some((node, _)) => self.node_q(node)?,
+            None => self.state.params.initial_q,
+        };
+        let target = self.td_target_from(t, q_old)?;
+        self.greedy_cache.valid = false;
+        let r = [target.q_new, 1.0 - target.q_new];
+        let learned = self.present(t.state, a, &r, Some(choices))?;
         self.credit_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;
         Ok(LearnReport {
@@ -823,20 +873,34 @@ impl TdFalcon {
         a.resize(self.action_count(), 0.0);
         a[action] = 1.0;
         let r = [q, 1.0 - q];
-        let result = self.present(state, &a, &r);
+        let result = self.present(state, &a, &r, None);
         self.one_hot = a;
         result
     }
 
-    fn present(&mut self, state: &[f32], a: &[f32], r: &[f32; 2]) -> Result<Learned, AgentError> {
+    /// The learning presentation; `sa_choices`, when given, holds the choice values of
+    /// `(S, a)` alone (from the pass that gave `Q(s, a)`), which the search completes with
+    /// the reward term instead of another pass.
+    fn present(
+        &mut self,
+        state: &[f32],
+        a: &[f32],
+        r: &[f32; 2],
+        sa_choices: Option<&mut Vec<f32>>,
+    ) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
         let in_choice = [true, true, self.state.params.reward_in_learning_choice];
         let options = SearchOptions {
             in_choice: Some(&in_choice),
             ..SearchOptions::default()
         };
-        let (resonance, perfect_mismatch) =
-            self.state.network.search_with(&input, &options, |_| {})?;
+        let network = &self.state.network;
+        let (resonance, perfect_mismatch) = match sa_choices {
+            Some(choices) => {
+                network.search_after_prefix(&input, &options, REWARD, choices, |_| {})?
+            }
+            None => network.search_with(&input, &options, |_| {})?,
+        };
         let learned = |node, committed, perfect_mismatch| Learned {
             node,
             committed,

@@ -877,6 +877,75 @@ impl FusionArt {
         Ok(outcome)
     }
 
+    /// Choice values `T_j` of every node into `out` (its buffer reused), every present
+    /// channel in the choice: [`FusionArt::choice_values`] without a new vector.
+    pub fn choice_values_into(
+        &self,
+        input: &Input<'_>,
+        out: &mut Vec<f32>,
+    ) -> Result<(), ArtError> {
+        self.check_input(input)?;
+        let mut q = PooledQuery::take();
+        self.fill_choice_weights(input, None, &mut q.gammas);
+        self.all_choices(input, &q.gammas, out);
+        Ok(())
+    }
+
+    /// [`FusionArt::search_with`] when the choice values of the first `prefix` channels are
+    /// already known: `choices` holds, per node, [`FusionArt::choice_values_into`] of the
+    /// same input with channels `prefix..` left out (and every channel below `prefix` that
+    /// is present in the choice here). The terms of the later channels are added in channel
+    /// order, so the choice values are the bits a full pass gives, at the cost of the later
+    /// channels alone. `choices` is used up (it ends holding the search's choice values).
+    pub fn search_after_prefix(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+        prefix: usize,
+        choices: &mut [f32],
+        mut on_reset: impl FnMut(ResetEvent),
+    ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
+        self.check_input(input)?;
+        self.check_options(options)?;
+        if choices.len() != self.node_count() || prefix > self.channel_count() {
+            return Err(ArtError::Data(format!(
+                "{} prefix choice values for {} nodes",
+                choices.len(),
+                self.node_count()
+            )));
+        }
+        let mut pooled = self.query(input, options);
+        let q = &mut *pooled;
+        let channels = self.params.channels();
+        for (k, x) in input.iter().enumerate().skip(prefix) {
+            let (Some(x), gamma) = (x, q.gammas[k]) else {
+                continue;
+            };
+            if gamma == 0.0 {
+                continue;
+            }
+            let alpha = channels[k].alpha;
+            for (j, t) in choices.iter_mut().enumerate() {
+                *t += gamma * self.store.overlap(k, j, x) / (alpha + self.store.norm(k, j));
+            }
+        }
+        let tracked = self.params.tracked_channel();
+        let tracked_input = match options.match_tracking {
+            MatchTracking::On => input[tracked],
+            MatchTracking::Off => None,
+        };
+        let epsilon = self.params.match_tracking_epsilon();
+        Ok(self.search_choices(
+            input,
+            q,
+            choices,
+            tracked,
+            tracked_input,
+            epsilon,
+            &mut on_reset,
+        ))
+    }
+
     /// The search proper over precomputed choice values.
     #[allow(clippy::too_many_arguments)]
     fn search_choices(
