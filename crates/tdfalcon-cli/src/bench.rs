@@ -54,7 +54,7 @@ pub struct BenchArgs {
     /// step) and per trial as it goes on learning; its `nodes` is the trained agent's size.
     #[arg(long, value_delimiter = ',')]
     pub only: Option<Vec<String>>,
-    /// Parameter preset of the agents: paper, java-lineage or default.
+    /// Parameter preset of the agents: paper, java-lineage, default or knowledge.
     #[arg(long)]
     pub preset: Option<String>,
 }
@@ -376,7 +376,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     };
     let want = |name: &str| wanted.iter().any(|w| w == name);
     if cfg!(debug_assertions) {
-        eprintln!(
+        say!(
             "warning: this is a debug build; timings are not representative (build with --release)"
         );
     }

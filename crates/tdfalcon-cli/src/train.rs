@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use crate::common::{
@@ -26,7 +26,7 @@ pub struct TrainArgs {
     /// Save the agent here: JSON for a `.json` path, the compact binary form otherwise.
     #[arg(long, value_name = "PATH")]
     pub save: Option<PathBuf>,
-    /// Parameter preset: paper, java-lineage or default.
+    /// Parameter preset: paper, java-lineage, default or knowledge.
     #[arg(long)]
     pub preset: Option<String>,
     /// TOML file with any parameter (see docs/cli.md, "Configuration").
@@ -84,12 +84,18 @@ impl TrainArgs {
                 )
             }
         };
+        let trials = self.trials.unwrap_or(defaults.trials);
+        crate::limits::trials("--trials", trials)?;
+        if let Some(path) = &self.save {
+            tdfalcon::persist::check_writable(path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
         let spec = TrainSpec {
             params,
             minefield,
             rules,
             insert: insert_options(insert, self.later_wins),
-            trials: self.trials.unwrap_or(defaults.trials),
+            trials,
             seed: self.seed.unwrap_or(defaults.seed),
             window: self.window,
             progress: !self.quiet,

@@ -185,7 +185,7 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
     }
     let file = json_file(&dir.path().join("p1.json"));
     assert_eq!(file["format"], "falcon-agent");
-    assert_eq!(file["version"], 1);
+    assert_eq!(file["version"], 2);
     assert_eq!(file["metadata"]["environment"], "minefield");
     assert_eq!(file["agent"]["network"]["nodes"], 8);
     assert_eq!(
@@ -214,11 +214,11 @@ fn train_save_eval_extract_and_reinsert_give_the_same_network() {
     assert_eq!(report["trials"], 20);
     assert!(report["success_rate"].as_f64().unwrap() <= 1.0);
 
-    // Extract to stdout and to a file: the same text, in the rule language.
-    let text = ok(tdfalcon().args(["rules", "extract"]).arg(&agent));
+    // Extract (the exact form) to stdout and to a file: the same text, in the rule language.
+    let text = ok(tdfalcon().args(["rules", "extract", "--exact"]).arg(&agent));
     let rules = dir.path().join("extracted.rules");
     ok(tdfalcon()
-        .args(["rules", "extract"])
+        .args(["rules", "extract", "--exact"])
         .arg(&agent)
         .arg("-o")
         .arg(&rules));
@@ -292,13 +292,13 @@ fn bad_agent_files_are_clean_errors() {
     let middle = flipped.len() / 2;
     flipped[middle] ^= 0x40;
     cases.push(("flipped.falcon".into(), flipped, "corrupt"));
-    let mut v2 = binary_bytes.clone();
-    v2[8] = 2;
-    cases.push(("v2.falcon".into(), v2, "version 2"));
+    let mut v1 = binary_bytes.clone();
+    v1[8] = 1;
+    cases.push(("v1.falcon".into(), v1, "version 1"));
     let text = String::from_utf8(json_bytes.clone()).unwrap();
     cases.push((
         "v9.json".into(),
-        text.replacen("\"version\": 1", "\"version\": 9", 1)
+        text.replacen("\"version\": 2", "\"version\": 9", 1)
             .into_bytes(),
         "version 9",
     ));
@@ -446,7 +446,7 @@ fn rules_extract_of_inserted_rules_round_trips() {
         .arg(&agent));
     let rules = dir.path().join("out.rules");
     ok(tdfalcon()
-        .args(["rules", "extract"])
+        .args(["rules", "extract", "--exact"])
         .arg(&agent)
         .arg("--out")
         .arg(&rules));
@@ -747,4 +747,60 @@ fn a_good_config_file_is_used() {
     // Replay uses the agent's own field size.
     let replay = ok(tdfalcon().arg("replay").arg(&agent));
     assert!(replay.contains("(8 x 8, 3 mines"), "{replay}");
+}
+
+#[test]
+fn readable_extraction_reports_fidelity_and_simplifies() {
+    let dir = TempDir::new().unwrap();
+    let agent = trained(&dir, "a.json", 120);
+    let out = tdfalcon()
+        .args(["rules", "extract", "--states", "2000", "--prune"])
+        .arg(&agent)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let (text, report) = (
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    );
+    assert!(report.starts_with("fidelity: "), "{report}");
+    assert!(report.contains(" of 2000 states"), "{report}");
+    // Every rule kept decided at least once, and the decisions are ranked.
+    let decided: Vec<u64> = text
+        .lines()
+        .filter_map(|l| l.split("# decided ").nth(1))
+        .map(|d| d.split(';').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        !decided.is_empty() && decided.iter().all(|&d| d > 0),
+        "{text}"
+    );
+    assert!(decided.windows(2).all(|w| w[0] >= w[1]), "{text}");
+    // No number with more than 2 decimals in the rules.
+    for line in text.lines().filter(|l| l.starts_with('N')) {
+        let rule = line.split("  #").next().unwrap();
+        for word in rule.split(|c: char| !(c.is_ascii_digit() || c == '.')) {
+            if let Some((_, d)) = word.split_once('.') {
+                assert!(d.len() <= 2, "{rule}");
+            }
+        }
+    }
+    let rules = dir.path().join("r.rules");
+    std::fs::write(&rules, &text).unwrap();
+    let check = ok(tdfalcon()
+        .args(["rules", "check", "--later-wins"])
+        .arg(&rules));
+    assert!(check.contains("OK"), "{check}");
+    let err = fails(
+        tdfalcon()
+            .args(["rules", "extract", "--states", "0", "--merge"])
+            .arg(&agent),
+    );
+    assert!(err.contains("--states"), "{err}");
+    let err = fails(
+        tdfalcon()
+            .args(["rules", "extract", "--dont-care-tolerance", "0.6"])
+            .arg(&agent),
+    );
+    assert!(err.contains("dont_care_tolerance"), "{err}");
 }

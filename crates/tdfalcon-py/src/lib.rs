@@ -7,6 +7,7 @@
 //! - [`convert`]: numpy arrays and parameter dicts to Rust values, with their checks.
 //! - [`errors`]: Rust errors as Python exceptions.
 //! - [`gym`]: any Gymnasium environment as a Rust environment, for the library's agent loop.
+//! - [`schema`]: `Schema`, the attributes of any task, for rules and state vectors.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -17,6 +18,7 @@ pub mod convert;
 pub mod env;
 pub mod errors;
 pub mod gym;
+pub mod schema;
 
 /// The text of a rule set shipped with the project: `"p1"` (Table IV of the paper, the best
 /// action per bearing), `"n"` (Table III, the moves into an adjacent obstacle) or `"p2"` (our
@@ -73,6 +75,7 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<art::PyFusionArt>()?;
     m.add_class::<agent::PyTdFalcon>()?;
     m.add_class::<env::PyMinefield>()?;
+    m.add_class::<schema::PySchema>()?;
     m.add_function(wrap_pyfunction!(rules_text, m)?)?;
     m.add_function(wrap_pyfunction!(complement_code, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;

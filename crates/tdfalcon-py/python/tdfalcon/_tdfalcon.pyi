@@ -12,7 +12,12 @@ ArrayLike = npt.ArrayLike
 Channel = Union[int, Literal["state", "action", "reward"]]
 Inputs = Sequence[Optional[ArrayLike]]
 
-class RulesError(ValueError): ...
+class RulesError(ValueError):
+    # Set when rule text does not parse (not for contradictions at insertion).
+    errors: List[Dict[str, Any]]
+    file: str
+    line: Optional[int]
+    column: Optional[int]
 class AgentFileError(ValueError): ...
 
 def rules_text(name: str) -> str: ...
@@ -117,11 +122,52 @@ class TDFalcon:
         not_equal_margin: Optional[float] = None,
         later_wins: bool = False,
         name: Optional[str] = None,
+        schema: Optional["Schema"] = None,
     ) -> Dict[str, Any]: ...
     @overload
-    def extract_rules(self, as_list: Literal[False] = False) -> str: ...
+    def extract_rules(
+        self,
+        as_list: Literal[False] = False,
+        *,
+        exact: bool = False,
+        decimals: Optional[int] = None,
+        dont_care_tolerance: float = 0.05,
+        category_threshold: float = 0.5,
+        zero_below: float = 0.001,
+        widen_bounds: bool = False,
+        states: Optional[Sequence[ArrayLike]] = None,
+        action_masks: Optional[Sequence[ArrayLike]] = None,
+        prune: bool = False,
+        merge: bool = False,
+        merge_reward_tolerance: float = 0.1,
+        top: Optional[int] = None,
+        schema: Optional["Schema"] = None,
+    ) -> str: ...
     @overload
-    def extract_rules(self, as_list: Literal[True]) -> List[Dict[str, Any]]: ...
+    def extract_rules(
+        self,
+        as_list: Literal[True],
+        *,
+        exact: bool = False,
+        decimals: Optional[int] = None,
+        dont_care_tolerance: float = 0.05,
+        category_threshold: float = 0.5,
+        zero_below: float = 0.001,
+        widen_bounds: bool = False,
+        states: Optional[Sequence[ArrayLike]] = None,
+        action_masks: Optional[Sequence[ArrayLike]] = None,
+        prune: bool = False,
+        merge: bool = False,
+        merge_reward_tolerance: float = 0.1,
+        top: Optional[int] = None,
+        schema: Optional["Schema"] = None,
+    ) -> List[Dict[str, Any]]: ...
+    def rule_fidelity(
+        self,
+        rules: Union[str, "PathLike[str]"],
+        states: Sequence[ArrayLike],
+        action_masks: Optional[Sequence[ArrayLike]] = None,
+    ) -> Dict[str, Any]: ...
     @overload
     def refinement_report(self, as_text: Literal[False] = False) -> List[Dict[str, Any]]: ...
     @overload
@@ -169,3 +215,28 @@ class Minefield:
     @property
     def heading(self) -> str: ...
     def render(self) -> str: ...
+
+StateAttribute = Tuple[str, Union[None, Tuple[float, float], Sequence[str]]]
+
+class Schema:
+    def __init__(self, state: Sequence[StateAttribute], actions: Sequence[str], *, action_name: str = "Action") -> None: ...
+    @property
+    def state_width(self) -> int: ...
+    @property
+    def action_count(self) -> int: ...
+    @property
+    def action_name(self) -> str: ...
+    @property
+    def actions(self) -> List[str]: ...
+    @property
+    def names(self) -> List[str]: ...
+    @property
+    def state_attributes(self) -> List[Dict[str, Any]]: ...
+    def encode(self, values: Sequence[Union[float, int, str]]) -> npt.NDArray[np.float32]: ...
+    def parse_rules(
+        self, rules: Union[str, "PathLike[str]"], *, name: Optional[str] = None, not_equal_margin: float = 1.0
+    ) -> List[Dict[str, Any]]: ...
+    def check_rules(self, rules: Union[str, "PathLike[str]"], *, name: Optional[str] = None) -> int: ...
+    def to_json(self) -> str: ...
+    @staticmethod
+    def from_json(text: str) -> "Schema": ...

@@ -23,14 +23,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! # Format (version 1)
+//! # Format (version 2)
 //!
 //! **JSON** (chosen by a `.json` extension, [`Format::Json`]): one object,
 //!
 //! ```text
 //! {
 //!   "format": "falcon-agent",
-//!   "version": 1,
+//!   "version": 2,
 //!   "falcon": "0.1.0",              // the library version that wrote it (information only)
 //!   "metadata": { "key": "value", ... },
 //!   "agent": {
@@ -81,8 +81,14 @@ use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon, TdFalconData};
 /// The format name written in JSON files.
 pub const FORMAT_NAME: &str = "falcon-agent";
 
-/// The format version this library writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this library writes and reads. Version 2 added the knowledge options
+/// and node provenance of docs/knowledge.md to the agent; the binary form (postcard, not
+/// self-describing) changed with them, so only version-2 binary files are read. A version-1
+/// JSON file is still read: the fields added in version 2 take their defaults.
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The JSON format versions this library reads (see [`FORMAT_VERSION`]).
+pub const JSON_VERSIONS_READ: [u64; 2] = [1, 2];
 
 /// The first eight bytes of a binary agent file.
 pub const MAGIC: [u8; 8] = *b"\x89FALCON\n";
@@ -144,7 +150,7 @@ pub enum FileProblem {
     },
     /// Another format version.
     #[error(
-        "format version {found} is not supported: this build of tdfalcon reads version {FORMAT_VERSION}"
+        "format version {found} is not supported: this build of tdfalcon reads version {FORMAT_VERSION} and version 1 in JSON form (a version-1 binary file can be saved as JSON by the build that wrote it)"
     )]
     UnsupportedVersion {
         /// The file's version.
@@ -172,6 +178,54 @@ pub enum FileProblem {
     /// The agent could not be encoded.
     #[error("cannot encode the agent: {0}")]
     Encode(String),
+    /// The file is larger than the reader accepts.
+    #[error("the file is larger than the limit of {limit} bytes")]
+    TooLarge {
+        /// The limit, in bytes.
+        limit: u64,
+    },
+}
+
+/// The largest agent file [`AgentFile::load`] reads: 256 MiB (a network of about two million
+/// minefield nodes in the binary form). [`AgentFile::load_limited`] takes another limit.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Read at most `limit` bytes of a file (a device such as `/dev/zero` or a pipe included).
+fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, FileProblem> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(FileProblem::Read)?;
+    let known = file.metadata().map_err(FileProblem::Read)?;
+    if known.is_file() && known.len() > limit {
+        return Err(FileProblem::TooLarge { limit });
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(FileProblem::Read)?;
+    if bytes.len() as u64 > limit {
+        return Err(FileProblem::TooLarge { limit });
+    }
+    Ok(bytes)
+}
+
+/// Deserialize the random generator's state, refusing states it cannot have: a PCG-64 MCG
+/// state is odd (it starts odd and is multiplied by an odd number), and an even one, 0 above
+/// all, would draw the same numbers for ever.
+pub(crate) fn deserialize_rng<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<rand_pcg::Pcg64Mcg, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct RngState {
+        state: u128,
+    }
+    let RngState { state } = RngState::deserialize(deserializer)?;
+    if state % 2 == 0 {
+        return Err(serde::de::Error::custom(format!(
+            "random generator state {state} is even; a PCG-64 MCG state is always odd"
+        )));
+    }
+    Ok(rand_pcg::Pcg64Mcg::new(state))
 }
 
 /// Loading or saving an agent file failed: the file and the problem.
@@ -304,11 +358,16 @@ impl AgentFile {
         save(path.as_ref(), &self.agent, &self.metadata, format)
     }
 
-    /// Load a file in either form and check it (see the [module docs](self)).
+    /// Load a file in either form and check it (see the [module docs](self)); a file over
+    /// [`DEFAULT_MAX_FILE_BYTES`] is refused.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, AgentFileError> {
+        Self::load_limited(path, DEFAULT_MAX_FILE_BYTES)
+    }
+
+    /// [`AgentFile::load`], refusing a file of more than `max_bytes` bytes (read no further).
+    pub fn load_limited(path: impl AsRef<Path>, max_bytes: u64) -> Result<Self, AgentFileError> {
         let path = path.as_ref();
-        let bytes =
-            std::fs::read(path).map_err(|e| AgentFileError::new(path, FileProblem::Read(e)))?;
+        let bytes = read_bounded(path, max_bytes).map_err(|p| AgentFileError::new(path, p))?;
         Self::from_bytes(&bytes).map_err(|p| AgentFileError::new(path, p))
     }
 }
@@ -456,7 +515,7 @@ fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FilePro
         }
     }
     match &header.version {
-        Some(v) if v.as_u64() == Some(u64::from(FORMAT_VERSION)) => {}
+        Some(v) if v.as_u64().is_some_and(|v| JSON_VERSIONS_READ.contains(&v)) => {}
         Some(v) => match v.as_u64() {
             Some(found) => return Err(FileProblem::UnsupportedVersion { found }),
             None => {
@@ -539,7 +598,58 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
             e.node
         ));
     }
+    for e in agent.rule_base().entries() {
+        check_rule_record(e, channels[STATE].width, channels[ACTION].width)
+            .map_err(|problem| format!("rule {}: {problem}", e.rule.reference()))?;
+    }
     Ok(())
+}
+
+/// A recorded rule holds what insertion records: vectors of the channels' widths and, like
+/// every number of the rule language, values in [0, 1] (so that it also saves and loads
+/// again: JSON has no NaN).
+fn check_rule_record(
+    e: &crate::rules::InsertedRule,
+    state_width: usize,
+    action_width: usize,
+) -> Result<(), String> {
+    use crate::rules::{Test, Value};
+    let t = &e.translated;
+    if t.state.len() != state_width || t.action.len() != action_width {
+        return Err(format!(
+            "its vectors have {} and {} elements, the network's channels {state_width} and {action_width}",
+            t.state.len(),
+            t.action.len()
+        ));
+    }
+    let unit = |v: f32| (0.0..=1.0).contains(&v);
+    if !t
+        .state
+        .iter()
+        .chain(&t.action)
+        .chain(&t.reward)
+        .all(|&v| unit(v))
+    {
+        return Err("its vectors hold a value outside [0, 1]".into());
+    }
+    let mut numbers = vec![e.rule.reward];
+    let value = |v: &Value| match v {
+        Value::Number(x) => Some(*x),
+        Value::Category(_) => None,
+    };
+    for c in &e.rule.conditions {
+        match &c.test {
+            Test::Is(v) | Test::IsNot(v) => numbers.extend(value(v)),
+            Test::Within { low, high } => numbers.extend([*low, *high]),
+            Test::AtMost(x) | Test::AtLeast(x) => numbers.push(*x),
+            Test::OneOf(_) => {}
+        }
+    }
+    numbers.extend(e.rule.consequents.iter().filter_map(|c| value(&c.value)));
+    match numbers.iter().find(|&&x| !unit(x)) {
+        Some(x) => Err(format!("its number {x} is outside [0, 1]")),
+        None => Ok(()),
+    }
 }
 
 fn is_number(item: &str) -> bool {
@@ -710,14 +820,14 @@ mod tests {
     #[test]
     fn other_versions_are_refused() {
         let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
-        bytes[8] = 2;
+        bytes[8] = 1;
         assert!(matches!(
             AgentFile::from_bytes(&bytes),
-            Err(FileProblem::UnsupportedVersion { found: 2 })
+            Err(FileProblem::UnsupportedVersion { found: 1 })
         ));
         let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
             .unwrap()
-            .replace("\"version\": 1", "\"version\": 7");
+            .replace("\"version\": 2", "\"version\": 7");
         assert!(matches!(
             AgentFile::from_bytes(json.as_bytes()),
             Err(FileProblem::UnsupportedVersion { found: 7 })

@@ -1,17 +1,20 @@
 //! TD-FALCON: reinforcement learning over a three-channel fusion ART network (SPEC section 2).
 
 pub mod episode;
+mod explore;
+pub mod fidelity;
 pub mod file;
 mod knowledge;
 pub mod params;
 pub mod td_falcon;
 
 pub use episode::{Episode, Mode, StepRecord, TrialError, run_episode, train};
+pub use explore::{Origin, Provenance};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
-    AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, MismatchLearning, Preset,
-    QReadout, QUpdate, RewardLearning, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
-    UnknownPreset, ValidTdFalconParams,
+    AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice,
+    MismatchLearning, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm,
+    TdFalconParams, TerminalUpdate, UnknownPreset, ValidTdFalconParams,
 };
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,

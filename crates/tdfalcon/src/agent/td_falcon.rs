@@ -178,6 +178,9 @@ pub struct TdFalcon {
     greedy_cache: GreedyCache,
     /// The choice values of `(S, a)` of the last learning step, kept to avoid reallocating.
     sa_choices: Vec<f32>,
+    /// Nodes whose creation trial has been settled (recorded, or unknown because they came
+    /// with a file saved before provenance was recorded); later nodes are recorded when noted.
+    noted_nodes: usize,
 }
 
 /// Up to this many actions, the one-hot vectors are kept (so `Q(s, a)` allocates nothing).
@@ -240,9 +243,11 @@ impl GreedyCache {
 /// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
 /// agent file loader checks it, `TryFrom<TdFalconData> for TdFalcon`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TdFalconData {
     params: ValidTdFalconParams,
     network: FusionArt,
+    #[serde(deserialize_with = "super::file::deserialize_rng")]
     rng: Pcg64Mcg,
     epsilon: f32,
     trials: u64,
@@ -251,6 +256,10 @@ pub struct TdFalconData {
     /// The rules inserted so far and their nodes (for the refinement report).
     #[serde(default)]
     rule_base: RuleBase,
+    /// Per node, the trials finished when it was created (its provenance, with the rule
+    /// base); `None` for nodes of an agent saved before this was recorded.
+    #[serde(default)]
+    node_since: Vec<Option<u64>>,
 }
 
 impl Serialize for TdFalcon {
@@ -287,6 +296,7 @@ impl TdFalcon {
             trials: 0,
             selections: Vec::new(),
             rule_base: RuleBase::default(),
+            node_since: Vec::new(),
         }))
     }
 
@@ -294,12 +304,37 @@ impl TdFalcon {
     pub(super) fn from_data(state: TdFalconData) -> Self {
         let actions = state.network.params().channels()[ACTION].width;
         Self {
+            noted_nodes: state.network.node_count(),
             state,
             one_hot: Vec::new(),
             inputs: FixedInputs::new(actions),
             greedy_cache: GreedyCache::default(),
             sa_choices: Vec::new(),
         }
+    }
+
+    /// The trials finished when node `node` was created, if recorded.
+    pub fn node_since(&self, node: usize) -> Option<u64> {
+        self.state.node_since.get(node).copied().flatten()
+    }
+
+    /// Record the creation trial of nodes committed since the last call.
+    pub(super) fn note_new_nodes(&mut self) {
+        let nodes = self.state.network.node_count();
+        if nodes > self.noted_nodes {
+            // Nodes present before (a file saved without provenance): creation trial unknown.
+            if self.state.node_since.len() < self.noted_nodes {
+                self.state.node_since.resize(self.noted_nodes, None);
+            }
+            self.state.node_since.resize(nodes, Some(self.state.trials));
+            self.noted_nodes = nodes;
+        }
+    }
+
+    /// Draw a uniform index into `candidates` (not empty) from the agent's generator.
+    pub(super) fn pick_uniform(&mut self, candidates: &[usize]) -> usize {
+        let pick = self.state.rng.random_range(0..candidates.len());
+        candidates[pick]
     }
 
     /// The parameters.
@@ -325,6 +360,8 @@ impl TdFalcon {
 
     /// The record of inserted rules, to change it (e.g. to clear it).
     pub fn rule_base_mut(&mut self) -> &mut RuleBase {
+        // Which nodes are rules changes direct code access (`rule_match = constrained`).
+        self.greedy_cache.valid = false;
         &mut self.state.rule_base
     }
 
@@ -427,9 +464,9 @@ impl TdFalcon {
                 &built[..]
             }
         };
-        let zero = [0.0; 3];
+        let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
         let options = SearchOptions {
-            vigilance: Some(&zero),
+            vigilance: Some(&vigilance),
             ..SearchOptions::default()
         };
         match self
@@ -475,10 +512,10 @@ impl TdFalcon {
             &mut dyn Iterator<Item = Result<Option<(usize, f32)>, AgentError>>,
         ) -> Result<R, AgentError>,
     ) -> Result<R, AgentError> {
-        let zero = [0.0; 3];
+        let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
-            vigilance: Some(&zero),
+            vigilance: Some(&vigilance),
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
@@ -511,19 +548,13 @@ impl TdFalcon {
             ..SearchOptions::default()
         };
         let input = [Some(state), Some(ones), Some(&reward[..])];
-        Ok(match self.state.params.selection {
-            Selection::DirectCodeAccessMatchTracking => self
-                .state
-                .network
-                .search(&input, &options)?
-                .resonance
-                .map(|w| w.node),
-            _ => self
-                .state
-                .network
-                .best_match(&input, &options)?
-                .map(|w| w.node),
-        })
+        let winner = match self.state.params.selection {
+            Selection::DirectCodeAccessMatchTracking => {
+                self.state.network.search_with(&input, &options, |_| {})?.0
+            }
+            _ => self.state.network.best_match(&input, &options)?,
+        };
+        Ok(self.adapt_rule_match(state, winner)?.map(|w| w.node))
     }
 
     /// The greedy action among the feasible ones, with its deciding node; `None` when no node
@@ -653,7 +684,7 @@ impl TdFalcon {
         }
     }
 
-    fn random_feasible(&mut self, mask: &[bool]) -> usize {
+    pub(super) fn random_feasible(&mut self, mask: &[bool]) -> usize {
         let count = mask.iter().filter(|&&m| m).count();
         let pick = self.state.rng.random_range(0..count);
         mask.iter()
@@ -668,6 +699,9 @@ impl TdFalcon {
     pub fn act(&mut self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
         self.state.network.check_channel(STATE, state)?;
+        if let Some(greedy) = self.greedy_rule_decision(state, mask)? {
+            return Ok(self.exploited(greedy));
+        }
         let explore_probability = match self.state.params.exploration {
             Exploration::Epsilon => self.state.epsilon,
             Exploration::EpsilonOverActions => {
@@ -676,27 +710,30 @@ impl TdFalcon {
         };
         let u: f32 = self.state.rng.random();
         if u < explore_probability {
-            let action = self.random_feasible(mask);
+            let action = self.explore_action(state, mask)?;
             return Ok(Decision {
                 action,
                 choice: Choice::Explored,
             });
         }
         match self.greedy_action_cached(state, mask)? {
-            Some(GreedyAction { action, node }) => {
-                if self.state.selections.len() <= node {
-                    self.state.selections.resize(node + 1, 0);
-                }
-                self.state.selections[node] += 1;
-                Ok(Decision {
-                    action,
-                    choice: Choice::Exploited { node },
-                })
-            }
+            Some(greedy) => Ok(self.exploited(greedy)),
             None => Ok(Decision {
-                action: self.random_feasible(mask),
+                action: self.explore_action(state, mask)?,
                 choice: Choice::NoNode,
             }),
+        }
+    }
+
+    /// The exploited decision of `greedy`, its selection counted.
+    fn exploited(&mut self, GreedyAction { action, node }: GreedyAction) -> Decision {
+        if self.state.selections.len() <= node {
+            self.state.selections.resize(node + 1, 0);
+        }
+        self.state.selections[node] += 1;
+        Decision {
+            action,
+            choice: Choice::Exploited { node },
         }
     }
 
@@ -802,18 +839,25 @@ impl TdFalcon {
         a: &[f32],
         choices: &mut Vec<f32>,
     ) -> Result<LearnReport, AgentError> {
-        // Q(s, a): the winner for (S, a) with no vigilance is the first arg-max of T_j.
         self.state
             .network
             .choice_values_into(&[Some(t.state), Some(a), None], choices)?;
-        let q_old = match arg_max(choices.iter().copied().enumerate()) {
-            Some((node, _)) => self.node_q(node)?,
-            None => self.state.params.initial_q,
+        // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
+        // action vigilance (`per_action_action_vigilance`) can pass over it, so then the
+        // plain query.
+        let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
+            self.q_value(t.state, t.action)?
+        } else {
+            match arg_max(choices.iter().copied().enumerate()) {
+                Some((node, _)) => self.node_q(node)?,
+                None => self.state.params.initial_q,
+            }
         };
         let target = self.td_target_from(t, q_old)?;
         self.greedy_cache.valid = false;
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(choices))?;
+        self.note_new_nodes();
         self.credit_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;
         Ok(LearnReport {
@@ -875,6 +919,7 @@ impl TdFalcon {
         let r = [q, 1.0 - q];
         let result = self.present(state, &a, &r, None);
         self.one_hot = a;
+        self.note_new_nodes();
         result
     }
 

@@ -138,15 +138,15 @@ impl WeightStore {
         self.norms[channel][node] = norm;
     }
 
-    /// Template learning in place, `w ← (1 − β) w + β (x ∧ w)`, and the norm refreshed in the
-    /// order [`Self::set`] sums it (so the result is the bits of computing `w` apart and
-    /// setting it).
+    /// Template learning in place, `w ← (1 − β) w + β (x ∧ w)` with subnormal results set to 0
+    /// ([`flush_subnormal`]), and the norm refreshed in the order [`Self::set`] sums it (so the
+    /// result is the bits of computing `w` apart and setting it).
     pub fn learn_template(&mut self, channel: usize, node: usize, x: &[f32], beta: f32) {
         let mut norm = 0.0f32;
         for (d, &xd) in x.iter().enumerate() {
             let i = self.index(channel, node, d);
             let old = self.data[channel][i];
-            let new = (1.0 - beta) * old + beta * min(xd, old);
+            let new = flush_subnormal((1.0 - beta) * old + beta * min(xd, old));
             self.data[channel][i] = new;
             norm += new;
         }
@@ -174,6 +174,12 @@ impl WeightStore {
             .sum();
         floats * std::mem::size_of::<f32>()
     }
+}
+
+/// `w` with a subnormal value (and −0) read as 0: learning never leaves subnormal weights.
+#[inline]
+pub fn flush_subnormal(w: f32) -> f32 {
+    if w.abs() < f32::MIN_POSITIVE { 0.0 } else { w }
 }
 
 /// `min` written as a compare-and-select, which maps to one vector instruction (inputs are
