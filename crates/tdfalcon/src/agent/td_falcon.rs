@@ -10,6 +10,7 @@ use super::params::{
     AgentParamError, Credit, DecayUnit, Exploration, MismatchLearning, QUpdate, RewardLearning,
     Selection, TdAlgorithm, TdFalconParams, TerminalUpdate, ValidTdFalconParams,
 };
+use crate::art::store::LANES;
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max};
 use crate::channels::one_hot;
 pub use crate::channels::{ACTION, REWARD, STATE};
@@ -170,9 +171,73 @@ pub struct TdFalcon {
     state: TdFalconData,
     /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
     one_hot: Vec<f32>,
+    /// Inputs every query of a step uses, built once: `A = (1,…,1)` of direct code access and
+    /// the one-hot action vectors (row `a` of an identity, for up to [`ONE_HOT_ROWS`] actions).
+    inputs: FixedInputs,
+    /// What [`TdFalcon::act`] last found for a state, for `max Q(s')` of the same state.
+    greedy_cache: GreedyCache,
+    /// The choice values of `(S, a)` of the last learning step, kept to avoid reallocating.
+    sa_choices: Vec<f32>,
     /// Nodes whose creation trial has been settled (recorded, or unknown because they came
     /// with a file saved before provenance was recorded); later nodes are recorded when noted.
     noted_nodes: usize,
+}
+
+/// Up to this many actions, the one-hot vectors are kept (so `Q(s, a)` allocates nothing).
+const ONE_HOT_ROWS: usize = 64;
+
+#[derive(Debug, Clone, Default)]
+struct FixedInputs {
+    ones: Vec<f32>,
+    identity: Vec<f32>,
+}
+
+impl FixedInputs {
+    fn new(actions: usize) -> Self {
+        let identity = if actions <= ONE_HOT_ROWS {
+            (0..actions * actions)
+                .map(|i| if i / actions == i % actions { 1.0 } else { 0.0 })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Self {
+            ones: vec![1.0; actions],
+            identity,
+        }
+    }
+
+    /// The one-hot vector of `action` among `actions`, if kept.
+    fn one_hot(&self, actions: usize, action: usize) -> Option<&[f32]> {
+        self.identity.get(action * actions..(action + 1) * actions)
+    }
+}
+
+/// The selection query's result for one state, under the network as it was: the loop chooses
+/// the action in `s'` (with [`TdFalcon::act`]) before it learns the transition into `s'`, and
+/// nothing changes the network in between, so `max Q(s')` reads the same query's result
+/// instead of repeating it. Any change of the network clears it.
+#[derive(Debug, Clone, Default)]
+struct GreedyCache {
+    valid: bool,
+    state: Vec<f32>,
+    /// Direct code access: the node that answered.
+    direct: Option<usize>,
+    /// Per-action evaluation: per action, the deciding node and its Q.
+    values: Vec<Option<(usize, f32)>>,
+}
+
+impl GreedyCache {
+    /// Whether it holds the result for `state` (compared bit for bit).
+    fn holds(&self, state: &[f32]) -> bool {
+        self.valid
+            && self.state.len() == state.len()
+            && self
+                .state
+                .iter()
+                .zip(state)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 /// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
@@ -237,10 +302,14 @@ impl TdFalcon {
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
     pub(super) fn from_data(state: TdFalconData) -> Self {
+        let actions = state.network.params().channels()[ACTION].width;
         Self {
             noted_nodes: state.network.node_count(),
             state,
             one_hot: Vec::new(),
+            inputs: FixedInputs::new(actions),
+            greedy_cache: GreedyCache::default(),
+            sa_choices: Vec::new(),
         }
     }
 
@@ -280,6 +349,7 @@ impl TdFalcon {
 
     /// The network, to insert rules into it.
     pub fn network_mut(&mut self) -> &mut FusionArt {
+        self.greedy_cache.valid = false;
         &mut self.state.network
     }
 
@@ -290,6 +360,8 @@ impl TdFalcon {
 
     /// The record of inserted rules, to change it (e.g. to clear it).
     pub fn rule_base_mut(&mut self) -> &mut RuleBase {
+        // Which nodes are rules changes direct code access (`rule_match = constrained`).
+        self.greedy_cache.valid = false;
         &mut self.state.rule_base
     }
 
@@ -384,7 +456,14 @@ impl TdFalcon {
     /// test; the initial Q when the network is empty.
     pub fn q_value(&self, state: &[f32], action: usize) -> Result<f32, AgentError> {
         self.check_action(action)?;
-        let a = one_hot(self.action_count(), action);
+        let built;
+        let a = match self.inputs.one_hot(self.action_count(), action) {
+            Some(a) => a,
+            None => {
+                built = one_hot(self.action_count(), action);
+                &built[..]
+            }
+        };
         let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
@@ -393,7 +472,7 @@ impl TdFalcon {
         match self
             .state
             .network
-            .best_match(&[Some(state), Some(&a), None], &options)?
+            .best_match(&[Some(state), Some(a), None], &options)?
         {
             Some(w) => self.node_q(w.node),
             None => Ok(self.state.params.initial_q),
@@ -404,6 +483,35 @@ impl TdFalcon {
     /// deciding node and its Q, or `None` when no node answers (an empty network, or none
     /// covering the state under `performance_coverage`).
     pub fn q_values(&self, state: &[f32]) -> Result<Vec<Option<(usize, f32)>>, AgentError> {
+        let mut out = Vec::new();
+        self.fill_q_values(state, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`TdFalcon::q_values`] into `out` (its buffer reused).
+    fn fill_q_values(
+        &self,
+        state: &[f32],
+        out: &mut Vec<Option<(usize, f32)>>,
+    ) -> Result<(), AgentError> {
+        out.clear();
+        self.with_q_values(state, |values| {
+            for v in values {
+                out.push(v?);
+            }
+            Ok(())
+        })
+    }
+
+    /// Hand `read` the per-action values of [`TdFalcon::q_values`], computed as it reads them,
+    /// without a buffer of their own.
+    fn with_q_values<R>(
+        &self,
+        state: &[f32],
+        read: impl FnOnce(
+            &mut dyn Iterator<Item = Result<Option<(usize, f32)>, AgentError>>,
+        ) -> Result<R, AgentError>,
+    ) -> Result<R, AgentError> {
         let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
         let options = SearchOptions {
@@ -411,17 +519,17 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        let winners =
-            self.state
-                .network
-                .evaluate_one_hot(&[Some(state), None, None], ACTION, &options)?;
-        winners
-            .into_iter()
-            .map(|w| {
-                w.map(|w| self.node_q(w.node).map(|q| (w.node, q)))
-                    .transpose()
-            })
-            .collect()
+        self.state.network.evaluate_one_hot_with(
+            &[Some(state), None, None],
+            ACTION,
+            &options,
+            |winners| {
+                read(&mut winners.iter().map(|w| {
+                    w.map(|w| self.node_q(w.node).map(|q| (w.node, q)))
+                        .transpose()
+                }))
+            },
+        )?
     }
 
     /// Direct code access: the winner for `S`, `A = (1,…,1)`, `R = (1, 0)` under the
@@ -430,7 +538,7 @@ impl TdFalcon {
     /// [`Selection::DirectCodeAccessMatchTracking`] the full resonance search of SPEC 1.6
     /// (match tracking on the state channel, ending at a perfect mismatch).
     pub fn direct_access(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
-        let ones = vec![1.0; self.action_count()];
+        let ones = &self.inputs.ones[..];
         let reward = [1.0, 0.0];
         let vigilance = self.state.params.performance_vigilance();
         let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
@@ -439,10 +547,10 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
+        let input = [Some(state), Some(ones), Some(&reward[..])];
         let winner = match self.state.params.selection {
             Selection::DirectCodeAccessMatchTracking => {
-                self.state.network.search(&input, &options)?.resonance
+                self.state.network.search_with(&input, &options, |_| {})?.0
             }
             _ => self.state.network.best_match(&input, &options)?,
         };
@@ -457,45 +565,121 @@ impl TdFalcon {
         mask: &[bool],
     ) -> Result<Option<GreedyAction>, AgentError> {
         self.check_mask(mask)?;
-        let feasible = || mask.iter().enumerate().filter(|(_, m)| **m).map(|(a, _)| a);
         match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
-                let Some(node) = self.direct_access(state)? else {
-                    return Ok(None);
-                };
-                // Read-out x ∧ w with x = (1,…,1) is w itself: the arg-max of the node's
-                // action weights among feasible actions, ties to the lowest index.
-                let weights = self.state.network.weights(node, ACTION)?;
-                Ok(arg_max(feasible().map(|a| (a, weights[a])))
-                    .map(|(action, _)| GreedyAction { action, node }))
+                let node = self.direct_access(state)?;
+                self.greedy_of_node(node, mask)
+            }
+            Selection::PerActionEvaluation => self.with_q_values(state, |values| {
+                let mut best: Option<((usize, usize), f32)> = None;
+                for (a, v) in values.enumerate() {
+                    if let (true, Some((node, q))) = (mask[a], v?)
+                        && best.is_none_or(|(_, b)| q > b)
+                    {
+                        best = Some(((a, node), q));
+                    }
+                }
+                Ok(best.map(|((action, node), _)| GreedyAction { action, node }))
+            }),
+        }
+    }
+
+    /// [`TdFalcon::greedy_action`], keeping the selection query's result for `max Q` of the
+    /// same state ([`GreedyCache`]).
+    fn greedy_action_cached(
+        &mut self,
+        state: &[f32],
+        mask: &[bool],
+    ) -> Result<Option<GreedyAction>, AgentError> {
+        let mut cache = std::mem::take(&mut self.greedy_cache);
+        cache.valid = false;
+        let greedy = match self.state.params.selection {
+            Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
+                cache.direct = self.direct_access(state)?;
+                self.greedy_of_node(cache.direct, mask)?
             }
             Selection::PerActionEvaluation => {
-                let values = self.q_values(state)?;
-                let answered = feasible().filter_map(|a| values[a].map(|(node, q)| ((a, node), q)));
-                Ok(arg_max(answered).map(|((action, node), _)| GreedyAction { action, node }))
+                self.fill_q_values(state, &mut cache.values)?;
+                Self::greedy_of_values(&cache.values, mask)
+            }
+        };
+        cache.state.clear();
+        cache.state.extend_from_slice(state);
+        cache.valid = true;
+        self.greedy_cache = cache;
+        Ok(greedy)
+    }
+
+    /// Direct code access's action: the read-out `x ∧ w` with `x = (1,…,1)` is `w` itself, so
+    /// the arg-max of the node's action weights among feasible actions, ties to the lowest.
+    fn greedy_of_node(
+        &self,
+        node: Option<usize>,
+        mask: &[bool],
+    ) -> Result<Option<GreedyAction>, AgentError> {
+        let Some(node) = node else {
+            return Ok(None);
+        };
+        let mut best: Option<(usize, f32)> = None;
+        for a in (0..mask.len()).filter(|&a| mask[a]) {
+            let w = self.state.network.weight(node, ACTION, a)?;
+            if best.is_none_or(|(_, b)| w > b) {
+                best = Some((a, w));
             }
         }
+        Ok(best.map(|(action, _)| GreedyAction { action, node }))
+    }
+
+    /// Per-action evaluation's action: the feasible action of largest Q among those a node
+    /// answers (ties to the lowest).
+    fn greedy_of_values(values: &[Option<(usize, f32)>], mask: &[bool]) -> Option<GreedyAction> {
+        let answered = (0..mask.len())
+            .filter(|&a| mask[a])
+            .filter_map(|a| values[a].map(|(node, q)| ((a, node), q)));
+        arg_max(answered).map(|((action, node), _)| GreedyAction { action, node })
     }
 
     /// `max_a' Q(s', a')` as the selection variant computes it; the initial Q when no node
     /// answers.
     pub fn max_q(&self, state: &[f32], mask: &[bool]) -> Result<f32, AgentError> {
         self.check_mask(mask)?;
+        let cached = self.greedy_cache.holds(state);
         match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
-                match self.direct_access(state)? {
+                let node = if cached {
+                    self.greedy_cache.direct
+                } else {
+                    self.direct_access(state)?
+                };
+                match node {
                     Some(node) => self.node_q(node),
                     None => Ok(self.state.params.initial_q),
                 }
             }
             Selection::PerActionEvaluation => {
-                let values = self.q_values(state)?;
-                Ok(values
-                    .iter()
-                    .zip(mask)
-                    .filter(|(_, m)| **m)
-                    .map(|(v, _)| v.map_or(self.state.params.initial_q, |(_, q)| q))
-                    .fold(f32::NEG_INFINITY, f32::max))
+                let initial = self.state.params.initial_q;
+                let value = |v: Option<(usize, f32)>| v.map_or(initial, |(_, q)| q);
+                if cached {
+                    Ok(self
+                        .greedy_cache
+                        .values
+                        .iter()
+                        .zip(mask)
+                        .filter(|(_, m)| **m)
+                        .map(|(v, _)| value(*v))
+                        .fold(f32::NEG_INFINITY, f32::max))
+                } else {
+                    self.with_q_values(state, |values| {
+                        let mut max = f32::NEG_INFINITY;
+                        for (v, &m) in values.zip(mask) {
+                            let v = v?;
+                            if m {
+                                max = max.max(value(v));
+                            }
+                        }
+                        Ok(max)
+                    })
+                }
             }
         }
     }
@@ -532,7 +716,7 @@ impl TdFalcon {
                 choice: Choice::Explored,
             });
         }
-        match self.greedy_action(state, mask)? {
+        match self.greedy_action_cached(state, mask)? {
             Some(greedy) => Ok(self.exploited(greedy)),
             None => Ok(Decision {
                 action: self.explore_action(state, mask)?,
@@ -575,13 +759,23 @@ impl TdFalcon {
 
     /// The TD target `Q_new` for a transition (SPEC 2.3 and the options of 2.4).
     pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
+        self.check_transition(t)?;
+        let q = self.q_value(t.state, t.action)?;
+        self.td_target_from(t, q)
+    }
+
+    fn check_transition(&self, t: &Transition<'_>) -> Result<(), AgentError> {
         self.check_action(t.action)?;
         if !(0.0..=1.0).contains(&t.reward) {
             return Err(AgentError::Reward(t.reward));
         }
         self.state.network.check_channel(STATE, t.state)?;
         self.state.network.check_channel(STATE, t.next_state)?;
-        let q = self.q_value(t.state, t.action)?;
+        Ok(())
+    }
+
+    /// The TD target of a checked transition whose `Q(s, a)` is `q`.
+    fn td_target_from(&self, t: &Transition<'_>, q: f32) -> Result<TdTarget, AgentError> {
         if t.terminated && self.state.params.terminal_update == TerminalUpdate::Direct {
             return Ok(TdTarget {
                 q_old: q,
@@ -618,10 +812,54 @@ impl TdFalcon {
 
     /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
     /// then, with `credit_deciding_node`, credit [`Transition::decided_by`].
+    ///
+    /// `Q(s, a)` and the learning search present the same `(S, a)`, so one pass over the
+    /// nodes serves both: its choice values give `Q(s, a)` (their arg-max) and, with the
+    /// reward term added once the target is known, the search's candidates.
     pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
-        let target = self.td_target(t)?;
-        let learned = self.learn_value(t.state, t.action, target.q_new)?;
+        self.check_transition(t)?;
+        let mut a = std::mem::take(&mut self.one_hot);
+        a.clear();
+        a.resize(self.action_count(), 0.0);
+        a[t.action] = 1.0;
+        let mut choices = std::mem::take(&mut self.sa_choices);
+        let result = self.learn_sharing(t, &a, &mut choices);
+        // Room for the network's size now (it grows only when this step committed a node),
+        // so the next step's pass allocates nothing.
+        let room = self.node_count().div_ceil(LANES) * LANES;
+        choices.reserve(room.saturating_sub(choices.len()));
+        self.one_hot = a;
+        self.sa_choices = choices;
+        result
+    }
+
+    fn learn_sharing(
+        &mut self,
+        t: &Transition<'_>,
+        a: &[f32],
+        choices: &mut Vec<f32>,
+    ) -> Result<LearnReport, AgentError> {
+        self.state
+            .network
+            .choice_values_into(&[Some(t.state), Some(a), None], choices)?;
+        // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
+        // action vigilance (`per_action_action_vigilance`) can pass over it, so then the
+        // plain query.
+        let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
+            self.q_value(t.state, t.action)?
+        } else {
+            match arg_max(choices.iter().copied().enumerate()) {
+                Some((node, _)) => self.node_q(node)?,
+                None => self.state.params.initial_q,
+            }
+        };
+        let target = self.td_target_from(t, q_old)?;
+        self.greedy_cache.valid = false;
+        let r = [target.q_new, 1.0 - target.q_new];
+        let learned = self.present(t.state, a, &r, Some(choices))?;
+        self.note_new_nodes();
         self.credit_decision(t, target.q_new, learned.node)?;
+        self.greedy_cache.valid = false;
         Ok(LearnReport {
             q_old: target.q_old,
             q_new: target.q_new,
@@ -673,32 +911,47 @@ impl TdFalcon {
         q: f32,
     ) -> Result<Learned, AgentError> {
         self.check_action(action)?;
+        self.greedy_cache.valid = false;
         let mut a = std::mem::take(&mut self.one_hot);
         a.clear();
         a.resize(self.action_count(), 0.0);
         a[action] = 1.0;
         let r = [q, 1.0 - q];
-        let result = self.present(state, &a, &r);
+        let result = self.present(state, &a, &r, None);
         self.one_hot = a;
         self.note_new_nodes();
         result
     }
 
-    fn present(&mut self, state: &[f32], a: &[f32], r: &[f32; 2]) -> Result<Learned, AgentError> {
+    /// The learning presentation; `sa_choices`, when given, holds the choice values of
+    /// `(S, a)` alone (from the pass that gave `Q(s, a)`), which the search completes with
+    /// the reward term instead of another pass.
+    fn present(
+        &mut self,
+        state: &[f32],
+        a: &[f32],
+        r: &[f32; 2],
+        sa_choices: Option<&mut Vec<f32>>,
+    ) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
         let in_choice = [true, true, self.state.params.reward_in_learning_choice];
         let options = SearchOptions {
             in_choice: Some(&in_choice),
             ..SearchOptions::default()
         };
-        let search = self.state.network.search(&input, &options)?;
-        let perfect_mismatch = search.perfect_mismatch;
+        let network = &self.state.network;
+        let (resonance, perfect_mismatch) = match sa_choices {
+            Some(choices) => {
+                network.search_after_prefix(&input, &options, REWARD, choices, |_| {})?
+            }
+            None => network.search_with(&input, &options, |_| {})?,
+        };
         let learned = |node, committed, perfect_mismatch| Learned {
             node,
             committed,
             perfect_mismatch,
         };
-        if let Some(w) = search.resonance {
+        if let Some(w) = resonance {
             match self.state.params.reward_learning {
                 RewardLearning::FuzzyAnd => self.state.network.learn(w.node, &input)?,
                 RewardLearning::Overwrite => {
@@ -722,11 +975,14 @@ impl TdFalcon {
                 self.state.network.overwrite(pm.node, REWARD, r)?;
                 Ok(learned(pm.node, false, perfect_mismatch))
             }
-            _ => Ok(learned(
-                self.state.network.commit(&input)?,
-                true,
-                perfect_mismatch,
-            )),
+            _ => {
+                let node = self.state.network.commit(&input)?;
+                // Room for the new node's selection count, so that `act` never allocates.
+                let nodes = self.state.network.node_count();
+                let selections = &mut self.state.selections;
+                selections.reserve(nodes.saturating_sub(selections.len()));
+                Ok(learned(node, true, perfect_mismatch))
+            }
         }
     }
 }
