@@ -158,26 +158,14 @@ impl TdFalcon {
         Ok(best)
     }
 
-    /// Greedy exploitation: the greedy decision when it comes from a rule node with
-    /// `Q ≥ greedy_exploitation_q`, to be followed without ε exploration; `None` otherwise
-    /// (or when the option is off).
-    pub(super) fn greedy_rule_decision(
-        &self,
-        state: &[f32],
-        mask: &[bool],
-    ) -> Result<Option<GreedyAction>, AgentError> {
-        if !self.params().greedy_exploitation {
-            return Ok(None);
-        }
-        let Some(greedy) = self.greedy_action(state, mask)? else {
-            return Ok(None);
-        };
-        if self.is_rule_node(greedy.node)
-            && self.node_q(greedy.node)? >= self.params().greedy_exploitation_q
-        {
-            Ok(Some(greedy))
-        } else {
-            Ok(None)
+    /// Greedy exploitation: whether the greedy decision comes from a rule node with
+    /// `Q ≥ greedy_exploitation_q`, to be followed without ε exploration.
+    pub(super) fn follows_rule(&self, greedy: Option<GreedyAction>) -> Result<bool, AgentError> {
+        match greedy {
+            Some(g) if self.is_rule_node(g.node) => {
+                Ok(self.node_q(g.node)? >= self.params().greedy_exploitation_q)
+            }
+            _ => Ok(false),
         }
     }
 

@@ -699,8 +699,15 @@ impl TdFalcon {
     pub fn act(&mut self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
         self.state.network.check_channel(STATE, state)?;
-        if let Some(greedy) = self.greedy_rule_decision(state, mask)? {
-            return Ok(self.exploited(greedy));
+        // With greedy exploitation the greedy query comes before the ε draw (a rule node may
+        // override it); its result is then reused, not asked again, after the draw.
+        let mut asked = None;
+        if self.state.params.greedy_exploitation {
+            let greedy = self.greedy_action_cached(state, mask)?;
+            if let (true, Some(g)) = (self.follows_rule(greedy)?, greedy) {
+                return Ok(self.exploited(g));
+            }
+            asked = Some(greedy);
         }
         let explore_probability = match self.state.params.exploration {
             Exploration::Epsilon => self.state.epsilon,
@@ -716,7 +723,11 @@ impl TdFalcon {
                 choice: Choice::Explored,
             });
         }
-        match self.greedy_action_cached(state, mask)? {
+        let greedy = match asked {
+            Some(greedy) => greedy,
+            None => self.greedy_action_cached(state, mask)?,
+        };
+        match greedy {
             Some(greedy) => Ok(self.exploited(greedy)),
             None => Ok(Decision {
                 action: self.explore_action(state, mask)?,

@@ -90,8 +90,8 @@ impl WeightStore {
         acc
     }
 
-    /// Append a node; `weights[k]` is its template on channel k.
-    pub fn push(&mut self, weights: &[&[f32]]) -> usize {
+    /// Make room for one more node (a new block of zeros every `LANES` nodes); its index.
+    fn add_node(&mut self) -> usize {
         let node = self.nodes;
         if node.is_multiple_of(LANES) {
             for (k, &w) in self.widths.iter().enumerate() {
@@ -100,6 +100,12 @@ impl WeightStore {
             }
         }
         self.nodes += 1;
+        node
+    }
+
+    /// Append a node; `weights[k]` is its template on channel k.
+    pub fn push(&mut self, weights: &[&[f32]]) -> usize {
+        let node = self.add_node();
         for (k, w) in weights.iter().enumerate() {
             self.set(k, node, w);
         }
@@ -109,14 +115,7 @@ impl WeightStore {
     /// Append a node whose template is `weights[k]` on channel k, or all ones where that is
     /// `None` (an uncommitted node's value), without building the ones.
     pub fn push_or_ones(&mut self, weights: &[Option<&[f32]>]) -> usize {
-        let node = self.nodes;
-        if node.is_multiple_of(LANES) {
-            for (k, &w) in self.widths.iter().enumerate() {
-                grow_zeroed(&mut self.data[k], w * LANES);
-                grow_zeroed(&mut self.norms[k], LANES);
-            }
-        }
-        self.nodes += 1;
+        let node = self.add_node();
         for (k, w) in weights.iter().enumerate() {
             match w {
                 Some(w) => self.set(k, node, w),
