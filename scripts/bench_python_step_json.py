@@ -1,14 +1,29 @@
 """The Python step of `tdfalcon bench`: `act` + `learn` through the bindings, as JSON lines.
 
-    python scripts/bench_python_step_json.py [--trials 3000] [--repeats 5]
+    python scripts/bench_python_step_json.py [--trials 3000] [--repeats 5] [--only NAME,...]
 
 An agent (default preset, seed 0) first trains on the minefield with `run_episode` (the
 library's loop) to its usual size; then the script replays, from Python, the transitions of
-recorded minefield episodes: each step is one `act` in the state and one `learn` of the
-transition (numpy arrays and int8 masks, as a Gymnasium user passes them). It prints one JSON
-object per line in the format of `tdfalcon bench --json`: `python_act_learn` (the median over
-`--repeats` passes of time per step) and `python_run_episode_step` (a step of `run_episode`,
-the loop in Rust, for comparison). Timings depend on the machine's load: say what it was.
+recorded minefield episodes (numpy float32 observations and int8 masks, as a Gymnasium user
+passes them). Every pass starts from a copy of the trained agent, so each pass does the same
+work. It prints one JSON object per line in the format of `tdfalcon bench --json`, the
+median over `--repeats` passes of the time per step:
+
+- `python_act_learn`: `act(obs, mask)` then `learn(obs, action, reward, next_obs,
+  terminated, next_action_mask=...)` of the same transition (the order of earlier versions
+  of this script; `learn` cannot reuse the selection of `act(next_obs)` here).
+- `python_loop_act_learn`: the loop of `tdfalcon.train` and of the library: `act(next_obs,
+  next_mask)` first, then `learn(..., next_action_mask=..., next_action=...)`.
+- `python_step`: the fused loop, `begin_episode(obs, mask)` once an episode and then one
+  `step(reward, next_obs, terminated, truncated, next_mask)` a step (the library's loop, one
+  call a step).
+- `python_run_episode_step`: a step of `run_episode` (the loop and the environment in Rust),
+  for comparison.
+
+The actions the agent picks are not the recorded ones, so the replayed transitions only
+stand for the work of a step; the tests check that the loops give identical results on real
+episodes. Timings depend on the machine's load: say what it was (`uptime`). `--profile N`
+runs only the named variant N passes (for `perf` or callgrind) and prints nothing.
 """
 
 import argparse
@@ -21,52 +36,114 @@ import numpy as np
 import tdfalcon
 
 
-def recorded_transitions(env, seeds):
-    """(obs, mask, reward, next_obs, terminated, next_mask) of greedy-ish minefield episodes."""
-    out = []
+def recorded_episodes(env, seeds):
+    """Per seed: (obs, mask, [(reward, next_obs, terminated, truncated, next_mask), ...])."""
+    episodes = []
+    steps = 0
     for seed in seeds:
         obs, mask, _ = env.reset(seed)
+        first = (obs, mask)
+        transitions = []
         while True:
-            action = int(np.flatnonzero(mask)[len(out) % int(mask.sum())])
+            action = int(np.flatnonzero(mask)[steps % int(mask.sum())])
             nxt, reward, terminated, truncated, next_mask, _ = env.step(action)
-            out.append((obs, mask, float(reward), nxt, bool(terminated), next_mask))
+            steps += 1
+            transitions.append((float(reward), nxt, bool(terminated), bool(truncated), next_mask))
             if terminated or truncated:
                 break
+            mask = next_mask
+        episodes.append((*first, transitions))
+    return episodes
+
+
+def act_learn(agent, episodes):
+    """`act` in a state, then `learn` of the transition out of it."""
+    for obs, mask, transitions in episodes:
+        for reward, nxt, terminated, _, next_mask in transitions:
+            action = agent.act(obs, mask)
+            agent.learn(obs, action, reward, nxt, terminated, next_action_mask=next_mask)
             obs, mask = nxt, next_mask
-    return out
+
+
+def loop_act_learn(agent, episodes):
+    """`act` in the next state, then `learn` of the transition into it (as `train`)."""
+    for obs, mask, transitions in episodes:
+        action = agent.act(obs, mask)
+        for reward, nxt, terminated, truncated, next_mask in transitions:
+            done = terminated or truncated
+            next_action = None if done else agent.act(nxt, next_mask)
+            agent.learn(obs, action, reward, nxt, terminated, next_action_mask=next_mask,
+                        next_action=next_action)
+            obs, action = nxt, next_action
+
+
+def fused_step(agent, episodes):
+    """`begin_episode`, then one `step` a transition."""
+    for obs, mask, transitions in episodes:
+        agent.begin_episode(obs, mask)
+        for reward, nxt, terminated, truncated, next_mask in transitions:
+            agent.step(reward, nxt, terminated, truncated, next_mask)
+
+
+VARIANTS = {
+    "python_act_learn": act_learn,
+    "python_loop_act_learn": loop_act_learn,
+    "python_step": fused_step,
+}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=3000)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--only", default=None, help="comma-separated names (default: all)")
+    parser.add_argument("--profile", type=int, default=None, metavar="PASSES")
     args = parser.parse_args()
+    names = list(VARIANTS) + ["python_run_episode_step"]
+    if args.only:
+        names = [n for n in args.only.split(",") if n]
+        unknown = sorted(set(names) - set(VARIANTS) - {"python_run_episode_step"})
+        if unknown:
+            parser.error(f"unknown names {unknown} (expected {sorted(VARIANTS)} or python_run_episode_step)")
     env = tdfalcon.Minefield()
-    agent = tdfalcon.TDFalcon(seed=0)
+    trained = tdfalcon.TDFalcon(seed=0)
     for s in range(args.trials):
-        agent.run_episode(env, seed=s)
-    nodes = agent.node_count
-    transitions = recorded_transitions(env, range(10_000, 10_200))
+        trained.run_episode(env, seed=s)
+    nodes = trained.node_count
+    episodes = recorded_episodes(env, range(10_000, 10_200))
+    steps = sum(len(t) for _, _, t in episodes)
 
-    def act_learn_pass():
-        start = time.perf_counter()
-        for obs, mask, reward, nxt, terminated, next_mask in transitions:
-            action = agent.act(obs, mask)
-            agent.learn(obs, action, reward, nxt, terminated, next_action_mask=next_mask)
-        return (time.perf_counter() - start) / len(transitions), len(transitions)
+    def timed(variant):
+        def one_pass():
+            agent = trained.copy()
+            start = time.perf_counter()
+            variant(agent, episodes)
+            return (time.perf_counter() - start) / steps, steps
+        return one_pass
 
     def run_episode_pass():
-        steps = 0
+        agent = trained.copy()
+        done = 0
         start = time.perf_counter()
         for s in range(20_000, 20_200):
-            steps += agent.run_episode(env, seed=s)["steps"]
-        return (time.perf_counter() - start) / steps, steps
+            done += agent.run_episode(env, seed=s)["steps"]
+        return (time.perf_counter() - start) / done, done
 
-    for name, one_pass in [("python_act_learn", act_learn_pass), ("python_run_episode_step", run_episode_pass)]:
+    if args.profile is not None:
+        if len(names) != 1 or names[0] not in VARIANTS:
+            parser.error("--profile needs --only with one of " + ", ".join(VARIANTS))
+        for _ in range(args.profile):
+            VARIANTS[names[0]](trained, episodes)
+        return
+
+    for name in names:
+        if name == "python_step" and not hasattr(trained, "step"):
+            continue  # an older build, without the fused step
+        one_pass = run_episode_pass if name == "python_run_episode_step" else timed(VARIANTS[name])
         samples = [one_pass() for _ in range(args.repeats)]
         ns = statistics.median(t for t, _ in samples) * 1e9
         print(json.dumps({"name": name, "nodes": nodes, "ns_per_op": ns, "ns_per_node": ns / nodes,
-                          "iterations": samples[0][1], "repeats": args.repeats}))
+                          "iterations": samples[0][1], "repeats": args.repeats}), flush=True)
 
 
 if __name__ == "__main__":

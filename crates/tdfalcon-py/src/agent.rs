@@ -3,8 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::intern;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 use tdfalcon::agent::fidelity::{SampledState, fidelity, node_decisions};
 use tdfalcon::agent::{
@@ -17,7 +18,9 @@ use tdfalcon::rules::{
 };
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
-use crate::convert::{json_to_py, mask, py_to_json, shortest_f32, unit_vector};
+use crate::convert::{
+    json_to_py, mask, mask_into, py_to_json, shortest_f32, unit_vector, unit_vector_into,
+};
 use crate::env::{PyMinefield, outcome_name};
 use crate::errors::{agent_file_error, io_error, located_rules_error, rules_error, value_error};
 use crate::gym::PyEnv;
@@ -141,6 +144,34 @@ pub fn int_arg<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, range: &str
         })
 }
 
+/// A reward as the agent takes it: finite, in [0, 1].
+fn unit_reward(reward: f64) -> PyResult<f32> {
+    if reward.is_finite() && (0.0..=1.0).contains(&reward) {
+        Ok(reward as f32)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "reward {reward} is not in [0, 1]"
+        )))
+    }
+}
+
+/// The feasibility in the next state, into `out`: every action at a terminal state, where it
+/// is not used (an all-false mask, as environments return there, is fine).
+fn next_mask_into(
+    next_action_mask: Option<&Bound<'_, PyAny>>,
+    terminated: bool,
+    count: usize,
+    out: &mut Vec<bool>,
+) -> PyResult<()> {
+    if terminated {
+        out.clear();
+        out.resize(count, true);
+        Ok(())
+    } else {
+        mask_into(next_action_mask, count, "next_action_mask", out)
+    }
+}
+
 fn action_index(action: i64, count: usize) -> PyResult<usize> {
     usize::try_from(action)
         .ok()
@@ -209,6 +240,32 @@ pub(crate) fn rule_source(
 pub struct PyTdFalcon {
     agent: TdFalcon,
     metadata: Metadata,
+    /// Where the per-step methods copy their arguments (not part of the agent).
+    inputs: StepInputs,
+    /// The transition `step` will learn (not part of the agent: not saved or pickled).
+    episode: OpenEpisode,
+}
+
+/// Buffers `act`, `greedy`, `learn`, `begin_episode` and `step` copy their arrays into, kept
+/// with the agent so that a warm step allocates nothing for its inputs.
+#[derive(Clone, Default)]
+struct StepInputs {
+    state: Vec<f32>,
+    next_state: Vec<f32>,
+    mask: Vec<bool>,
+    next_mask: Vec<bool>,
+}
+
+/// The state and action of the last decision of `begin_episode` / `step`: the start of the
+/// transition the next `step` learns.
+#[derive(Clone, Default)]
+struct OpenEpisode {
+    /// `false` before `begin_episode` and once an episode has ended.
+    open: bool,
+    state: Vec<f32>,
+    action: usize,
+    /// The node whose exploited decision chose `action`, credited as `learn(decided_by=...)`.
+    decided_by: Option<usize>,
 }
 
 /// The preset an agent's metadata names, if any.
@@ -225,9 +282,15 @@ impl PyTdFalcon {
     }
 
     fn from_file(file: AgentFile) -> Self {
+        Self::with_agent(file.agent, file.metadata)
+    }
+
+    fn with_agent(agent: TdFalcon, metadata: Metadata) -> Self {
         Self {
-            agent: file.agent,
-            metadata: file.metadata,
+            agent,
+            metadata,
+            inputs: StepInputs::default(),
+            episode: OpenEpisode::default(),
         }
     }
 
@@ -303,7 +366,7 @@ impl PyTdFalcon {
         let agent = TdFalcon::new(params, state_width, actions, seed).map_err(agent_error)?;
         let mut metadata = Metadata::new();
         metadata.insert(META_PRESET.into(), p.name().into());
-        Ok(Self { agent, metadata })
+        Ok(Self::with_agent(agent, metadata))
     }
 
     /// The parameters of a preset as a dict (the starting point of the keyword overrides).
@@ -381,9 +444,18 @@ impl PyTdFalcon {
         action_mask: Option<&Bound<'py, PyAny>>,
         return_info: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let state = unit_vector(obs, "obs")?;
-        let mask = mask(action_mask, self.agent.action_count(), "action_mask")?;
-        let d = self.agent.act(&state, &mask).map_err(agent_error)?;
+        let inputs = &mut self.inputs;
+        unit_vector_into(obs, "obs", &mut inputs.state)?;
+        mask_into(
+            action_mask,
+            self.agent.action_count(),
+            "action_mask",
+            &mut inputs.mask,
+        )?;
+        let d = self
+            .agent
+            .act(&inputs.state, &inputs.mask)
+            .map_err(agent_error)?;
         if return_info {
             Ok((d.action, choice_dict(py, d.choice)?)
                 .into_pyobject(py)?
@@ -455,20 +527,12 @@ impl PyTdFalcon {
         decided_by: Option<isize>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let count = self.agent.action_count();
-        let state = unit_vector(obs, "obs")?;
-        let next_state = unit_vector(next_obs, "next_obs")?;
+        let inputs = &mut self.inputs;
+        unit_vector_into(obs, "obs", &mut inputs.state)?;
+        unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
         let action = action_index(action, count)?;
-        if !(reward.is_finite() && (0.0..=1.0).contains(&reward)) {
-            return Err(PyValueError::new_err(format!(
-                "reward {reward} is not in [0, 1]"
-            )));
-        }
-        let next_mask = if terminated {
-            // Not used at a terminal state; an all-false mask (as environments return) is fine.
-            vec![true; count]
-        } else {
-            mask(next_action_mask, count, "next_action_mask")?
-        };
+        let reward = unit_reward(reward)?;
+        next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
         let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
         let decided_by = decided_by
             .map(|n| py_index(n, self.agent.node_count(), "decided_by"))
@@ -476,11 +540,11 @@ impl PyTdFalcon {
         let report = self
             .agent
             .learn(&Transition {
-                state: &state,
+                state: &inputs.state,
                 action,
-                reward: reward as f32,
-                next_state: &next_state,
-                next_mask: &next_mask,
+                reward,
+                next_state: &inputs.next_state,
+                next_mask: &inputs.next_mask,
                 terminated,
                 next_action,
                 decided_by,
@@ -488,12 +552,121 @@ impl PyTdFalcon {
             .map_err(agent_error)?;
         self.agent.end_step();
         let d = PyDict::new(py);
-        d.set_item("q_old", report.q_old)?;
-        d.set_item("q_new", report.q_new)?;
-        d.set_item("td_error", report.td_error)?;
-        d.set_item("node", report.node)?;
-        d.set_item("committed", report.committed)?;
+        d.set_item(intern!(py, "q_old"), report.q_old)?;
+        d.set_item(intern!(py, "q_new"), report.q_new)?;
+        d.set_item(intern!(py, "td_error"), report.td_error)?;
+        d.set_item(intern!(py, "node"), report.node)?;
+        d.set_item(intern!(py, "committed"), report.committed)?;
         Ok(d)
+    }
+
+    /// Start an episode of the fused step: `act(obs, action_mask)`, remembering the state,
+    /// the action and the node that decided it for the `step` that follows. Returns the
+    /// action. An episode still open is dropped (its last transition is not learned).
+    ///
+    /// ```python
+    /// action = agent.begin_episode(obs, info.get("action_mask"))
+    /// while action is not None:
+    ///     obs, reward, terminated, truncated, info = env.step(action)
+    ///     action = agent.step(reward, obs, terminated, truncated, info.get("action_mask"))
+    /// agent.end_trial()
+    /// ```
+    ///
+    /// This is the agent loop of `run_episode` (the library's) and of `train`, one call a
+    /// step: the same actions, Q values and nodes as `act` in the next state followed by
+    /// `learn(..., next_action_mask=..., decided_by=...)` of the transition into it, for
+    /// less than half their cost (each array is read once, nothing is returned but an int).
+    #[pyo3(signature = (obs, action_mask=None))]
+    fn begin_episode(
+        &mut self,
+        obs: &Bound<'_, PyAny>,
+        action_mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<usize> {
+        let count = self.agent.action_count();
+        let episode = &mut self.episode;
+        episode.open = false;
+        unit_vector_into(obs, "obs", &mut episode.state)?;
+        mask_into(action_mask, count, "action_mask", &mut self.inputs.mask)?;
+        let d = self
+            .agent
+            .act(&episode.state, &self.inputs.mask)
+            .map_err(agent_error)?;
+        episode.open = true;
+        episode.action = d.action;
+        episode.decided_by = d.deciding_node();
+        Ok(d.action)
+    }
+
+    /// One step of the fused loop (see `begin_episode`): the transition from the episode's
+    /// last state and action, with `reward`, into `next_obs`. Unless the episode ends here
+    /// (`terminated` or `truncated`), first the ε-greedy action in `next_obs` among
+    /// `next_action_mask` (`None`: all feasible; not read when `terminated`); then the
+    /// transition is learned (not bootstrapped when `terminated`; with that action as the
+    /// next one, for SARSA, and the node that decided the last action) and the step ended, as
+    /// `learn` does. Returns the action to take next, or `None` when the episode has ended
+    /// (call `end_trial` then). A bad argument is an error that changes nothing; `step`
+    /// without an open episode is a `RuntimeError`.
+    #[pyo3(signature = (reward, next_obs, terminated, truncated=false, next_action_mask=None))]
+    fn step(
+        &mut self,
+        reward: f64,
+        next_obs: &Bound<'_, PyAny>,
+        terminated: bool,
+        truncated: bool,
+        next_action_mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Option<usize>> {
+        if !self.episode.open {
+            return Err(PyRuntimeError::new_err(
+                "step: no episode is open: call begin_episode(obs, action_mask) first \
+                 (an episode ends when step returns None)",
+            ));
+        }
+        let count = self.agent.action_count();
+        let reward = unit_reward(reward)?;
+        let inputs = &mut self.inputs;
+        unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
+        next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
+        // Checked before `act` draws a random number, so that a bad width changes nothing
+        // whether or not the episode ends here.
+        self.agent
+            .network()
+            .check_channel(STATE, &inputs.next_state)
+            .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
+        let next = if terminated || truncated {
+            None
+        } else {
+            Some(
+                self.agent
+                    .act(&inputs.next_state, &inputs.next_mask)
+                    .map_err(agent_error)?,
+            )
+        };
+        let episode = &mut self.episode;
+        self.agent
+            .learn(&Transition {
+                state: &episode.state,
+                action: episode.action,
+                reward,
+                next_state: &inputs.next_state,
+                next_mask: &inputs.next_mask,
+                terminated,
+                next_action: next.map(|d| d.action),
+                decided_by: episode.decided_by,
+            })
+            .map_err(agent_error)?;
+        self.agent.end_step();
+        Ok(match next {
+            Some(d) => {
+                std::mem::swap(&mut episode.state, &mut inputs.next_state);
+                episode.action = d.action;
+                episode.decided_by = d.deciding_node();
+                Some(d.action)
+            }
+            None => {
+                episode.open = false;
+                None
+            }
+        })
     }
 
     /// Decrease ε by `epsilon_decay`, never below `epsilon_floor`.
@@ -927,11 +1100,14 @@ impl PyTdFalcon {
             .map_err(|p| crate::errors::AgentFileError::new_err(p.to_string()))
     }
 
-    /// A copy of the agent (its random generator included: both go on identically).
+    /// A copy of the agent (its random generator included: both go on identically, an
+    /// episode of `begin_episode` / `step` included).
     fn copy(&self) -> Self {
         Self {
             agent: self.agent.clone(),
             metadata: self.metadata.clone(),
+            inputs: StepInputs::default(),
+            episode: self.episode.clone(),
         }
     }
 

@@ -9,7 +9,7 @@
 //! before rounding, so `1.0000001` in float64 is refused rather than rounded to 1.
 
 use numpy::prelude::*;
-use numpy::{PyArrayDyn, PyUntypedArray};
+use numpy::{Element, PyArray1, PyArrayDyn, PyUntypedArray};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyString, PyTuple};
@@ -141,59 +141,141 @@ pub fn unit_array(obj: &Bound<'_, PyAny>, what: &str, max_ndim: usize) -> PyResu
 
 /// A 1-D vector of values in [0, 1] (an observation).
 pub fn unit_vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f32>> {
-    unit_array(obj, what, 1).map(|m| m.data)
+    let mut out = Vec::new();
+    unit_vector_into(obj, what, &mut out)?;
+    Ok(out)
+}
+
+/// The values of a contiguous 1-D array, read in place (`None` for a strided or misaligned
+/// one, which the general path reads).
+fn in_place<'a, T: Element>(array: &'a Bound<'_, PyArray1<T>>) -> Option<&'a [T]> {
+    // SAFETY: the slice is only read, and copied out before control returns to Python, with
+    // the GIL held throughout and no Python call in between, so nothing can write to the
+    // array meanwhile: what numpy's own safe `to_vec` relies on. This skips numpy's dynamic
+    // borrow tracking (a hash-map insert and remove per array), which cost more than the rest
+    // of reading an 18-wide observation.
+    unsafe { array.as_slice() }.ok()
+}
+
+/// [`unit_vector`] into `out`, whose capacity is reused (a caller that keeps `out` allocates
+/// nothing once it is warm). float32 and float64 arrays, 1-D and contiguous, are read in
+/// place; anything else takes the general path of [`unit_array`], with the same checks and
+/// messages. `out` holds garbage after an error.
+pub fn unit_vector_into(obj: &Bound<'_, PyAny>, what: &str, out: &mut Vec<f32>) -> PyResult<()> {
+    out.clear();
+    if let Ok(array) = obj.cast::<PyArray1<f32>>()
+        && let Some(values) = in_place(array)
+    {
+        let shape = [values.len()];
+        for (i, &v) in values.iter().enumerate() {
+            check_unit(f64::from(v), i, &shape, what)?;
+        }
+        out.extend_from_slice(values);
+        return Ok(());
+    }
+    if let Ok(array) = obj.cast::<PyArray1<f64>>()
+        && let Some(values) = in_place(array)
+    {
+        let shape = [values.len()];
+        for (i, &v) in values.iter().enumerate() {
+            check_unit(v, i, &shape, what)?;
+            out.push(v as f32);
+        }
+        return Ok(());
+    }
+    let matrix = unit_array(obj, what, 1)?;
+    out.extend_from_slice(&matrix.data);
+    Ok(())
 }
 
 /// An action mask: `None` means every action is feasible; otherwise a 1-D array of `count`
 /// booleans (bool, or integers / floats that are 0 or 1).
 pub fn mask(obj: Option<&Bound<'_, PyAny>>, count: usize, what: &str) -> PyResult<Vec<bool>> {
+    let mut out = Vec::new();
+    mask_into(obj, count, what, &mut out)?;
+    Ok(out)
+}
+
+fn mask_shape_error(what: &str, count: usize, shape: &[usize]) -> PyErr {
+    PyValueError::new_err(format!(
+        "{what}: expected a 1-D array of {count} entries (one per action), got shape {shape:?}"
+    ))
+}
+
+fn not_boolean(what: &str, i: usize, v: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("{what}[{i}]: value {v} is not a boolean (0 or 1)"))
+}
+
+/// The bytes of a contiguous 1-D array of one-byte elements (bool, int8), read in place.
+fn bytes_in_place<'a, T: Element>(array: &'a Bound<'_, PyArray1<T>>) -> Option<&'a [u8]> {
+    debug_assert_eq!(std::mem::size_of::<T>(), 1);
+    let len = array.len();
+    if len == 0 {
+        return Some(&[]);
+    }
+    if !array.is_contiguous() {
+        return None;
+    }
+    // SAFETY: a contiguous array of `len` one-byte elements, non-empty so its data pointer is
+    // valid; read as bytes (not as `bool`, which a bool array viewed from other bytes could
+    // make invalid) and copied out under the GIL with no Python call in between (see
+    // `in_place`).
+    Some(unsafe { std::slice::from_raw_parts(array.data().cast::<u8>(), len) })
+}
+
+/// [`mask`] into `out`, whose capacity is reused. bool and int8 arrays (Gymnasium's masks),
+/// 1-D and contiguous, are read in place (`astype` costs more than the rest of an `act`);
+/// anything else is converted to float64 first. `out` holds garbage after an error.
+pub fn mask_into(
+    obj: Option<&Bound<'_, PyAny>>,
+    count: usize,
+    what: &str,
+    out: &mut Vec<bool>,
+) -> PyResult<()> {
+    out.clear();
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok(vec![true; count]);
+        out.resize(count, true);
+        return Ok(());
     };
+    let bytes = if let Ok(a) = obj.cast::<PyArray1<bool>>() {
+        bytes_in_place(a).map(|b| (b, false))
+    } else if let Ok(a) = obj.cast::<PyArray1<i8>>() {
+        bytes_in_place(a).map(|b| (b, true))
+    } else {
+        None
+    };
+    if let Some((bytes, signed)) = bytes {
+        if bytes.len() != count {
+            return Err(mask_shape_error(what, count, &[bytes.len()]));
+        }
+        for (i, &v) in bytes.iter().enumerate() {
+            match v {
+                0 | 1 => out.push(v == 1),
+                _ if signed => return Err(not_boolean(what, i, v as i8)),
+                // A bool array holding another byte (a view of other data): read as numpy does.
+                _ => out.push(true),
+            }
+        }
+        return Ok(());
+    }
     let array = real_array(obj, what)?;
     let shape = array.shape().to_vec();
     if shape != [count] {
-        return Err(PyValueError::new_err(format!(
-            "{what}: expected a 1-D array of {count} entries (one per action), got shape {shape:?}"
-        )));
-    }
-    // The dtypes environments use (bool, and int8 as Gymnasium's masks), read in place:
-    // `astype` costs more than the rest of an `act`.
-    if let Ok(a) = array.cast::<PyArrayDyn<bool>>() {
-        return Ok(a.readonly().as_array().iter().copied().collect());
-    }
-    if let Ok(a) = array.cast::<PyArrayDyn<i8>>() {
-        return a
-            .readonly()
-            .as_array()
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| match v {
-                0 | 1 => Ok(v == 1),
-                _ => Err(PyValueError::new_err(format!(
-                    "{what}[{i}]: value {v} is not a boolean (0 or 1)"
-                ))),
-            })
-            .collect();
+        return Err(mask_shape_error(what, count, &shape));
     }
     let as64 = array
         .call_method1("astype", ("float64",))?
         .cast_into::<PyArrayDyn<f64>>()
         .map_err(|_| PyTypeError::new_err(format!("{what}: cannot convert to float64")))?;
     let ro = as64.readonly();
-    ro.as_array()
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            if v == 0.0 || v == 1.0 {
-                Ok(v == 1.0)
-            } else {
-                Err(PyValueError::new_err(format!(
-                    "{what}[{i}]: value {v} is not a boolean (0 or 1)"
-                )))
-            }
-        })
-        .collect()
+    for (i, &v) in ro.as_array().iter().enumerate() {
+        if v == 0.0 || v == 1.0 {
+            out.push(v == 1.0);
+        } else {
+            return Err(not_boolean(what, i, v));
+        }
+    }
+    Ok(())
 }
 
 /// A Python value as JSON (None, bool, int, float, str, dict with str keys, list, tuple, and
