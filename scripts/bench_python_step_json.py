@@ -23,7 +23,9 @@ median over `--repeats` passes of the time per step:
 The actions the agent picks are not the recorded ones, so the replayed transitions only
 stand for the work of a step; the tests check that the loops give identical results on real
 episodes. Timings depend on the machine's load: say what it was (`uptime`). `--profile N`
-runs only the named variant N passes (for `perf` or callgrind) and prints nothing.
+runs only the named variant N passes, untimed, on the trained agent itself (for `perf` or
+callgrind: the instructions of N passes less those of 0, over N times the steps of a pass it
+prints, are the instructions of a step).
 """
 
 import argparse
@@ -121,19 +123,24 @@ def main() -> None:
             return (time.perf_counter() - start) / steps, steps
         return one_pass
 
+    def run_episodes(agent):
+        return sum(agent.run_episode(env, seed=s)["steps"] for s in range(20_000, 20_200))
+
     def run_episode_pass():
         agent = trained.copy()
-        done = 0
         start = time.perf_counter()
-        for s in range(20_000, 20_200):
-            done += agent.run_episode(env, seed=s)["steps"]
+        done = run_episodes(agent)
         return (time.perf_counter() - start) / done, done
 
     if args.profile is not None:
-        if len(names) != 1 or names[0] not in VARIANTS:
-            parser.error("--profile needs --only with one of " + ", ".join(VARIANTS))
+        if len(names) != 1:
+            parser.error("--profile needs --only with one name")
         for _ in range(args.profile):
-            VARIANTS[names[0]](trained, episodes)
+            if names[0] == "python_run_episode_step":
+                steps = run_episodes(trained)
+            else:
+                VARIANTS[names[0]](trained, episodes)
+        print(json.dumps({"name": names[0], "passes": args.profile, "steps_per_pass": steps}))
         return
 
     for name in names:

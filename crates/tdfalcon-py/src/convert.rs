@@ -146,15 +146,74 @@ pub fn unit_vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f32>> {
     Ok(out)
 }
 
-/// The values of a contiguous 1-D array, read in place (`None` for a strided or misaligned
-/// one, which the general path reads).
-fn in_place<'a, T: Element>(array: &'a Bound<'_, PyArray1<T>>) -> Option<&'a [T]> {
-    // SAFETY: the slice is only read, and copied out before control returns to Python, with
-    // the GIL held throughout and no Python call in between, so nothing can write to the
-    // array meanwhile: what numpy's own safe `to_vec` relies on. This skips numpy's dynamic
-    // borrow tracking (a hash-map insert and remove per array), which cost more than the rest
-    // of reading an 18-wide observation.
-    unsafe { array.as_slice() }.ok()
+/// The element types the per-step fast paths read in place.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum FastDtype {
+    F32,
+    F64,
+    Bool,
+    I8,
+}
+
+/// `obj` as a 1-D numpy array of native byte order with one of the [`FastDtype`]s, or
+/// `None` (anything else goes the general way). Cheaper than trying `cast::<PyArray1<T>>()`
+/// for each type in turn: one array check, then the dtype's number.
+fn fast_array<'a, 'py>(
+    obj: &'a Bound<'py, PyAny>,
+) -> Option<(&'a Bound<'py, PyUntypedArray>, FastDtype)> {
+    use numpy::npyffi::NPY_TYPES;
+    let array = obj.cast::<PyUntypedArray>().ok()?;
+    if array.ndim() != 1 {
+        return None;
+    }
+    let dtype = array.dtype();
+    if dtype.is_native_byteorder() == Some(false) {
+        return None;
+    }
+    let num = dtype.num();
+    let kind = [
+        (NPY_TYPES::NPY_FLOAT, FastDtype::F32),
+        (NPY_TYPES::NPY_DOUBLE, FastDtype::F64),
+        (NPY_TYPES::NPY_BOOL, FastDtype::Bool),
+        (NPY_TYPES::NPY_BYTE, FastDtype::I8),
+    ]
+    .into_iter()
+    .find(|&(n, _)| n as i32 == num)?
+    .1;
+    Some((array, kind))
+}
+
+/// The values of a contiguous 1-D array that [`fast_array`] found to hold `T`s, read in place
+/// (`None` for a strided or misaligned one, which the general path reads).
+fn in_place<'a, T: Element>(array: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [T]> {
+    // SAFETY: `fast_array` checked that this is a 1-D array whose elements are `T`s: its
+    // dtype is `T`'s (number and native byte order, what numpy's own typed cast checks), or
+    // bool read as `i8` (same size, and any byte is a valid `i8`). The slice is only read,
+    // and copied out before control returns to Python, with the GIL held throughout and no
+    // Python call in between, so nothing can write to the array meanwhile: what numpy's own
+    // safe `to_vec` relies on. This skips numpy's dynamic borrow tracking (a hash-map insert
+    // and remove per array), which cost more than the rest of reading an 18-wide observation.
+    unsafe { array.cast_unchecked::<PyArray1<T>>().as_slice() }.ok()
+}
+
+/// Whether every value is finite and in [0, 1] (one pass without branches to mispredict;
+/// the caller finds and names a bad value with [`check_unit`]).
+#[inline]
+fn all_unit<T: Copy + Into<f64>>(values: &[T]) -> bool {
+    values
+        .iter()
+        .fold(true, |ok, &v| ok & (0.0..=1.0).contains(&v.into()))
+}
+
+/// The error [`check_unit`] gives for the first bad value (there is one).
+#[cold]
+fn first_non_unit<T: Copy + Into<f64>>(values: &[T], what: &str) -> PyErr {
+    let shape = [values.len()];
+    values
+        .iter()
+        .enumerate()
+        .find_map(|(i, &v)| check_unit(v.into(), i, &shape, what).err())
+        .unwrap_or_else(|| PyValueError::new_err(format!("{what}: a value is not in [0, 1]")))
 }
 
 /// [`unit_vector`] into `out`, whose capacity is reused (a caller that keeps `out` allocates
@@ -163,25 +222,26 @@ fn in_place<'a, T: Element>(array: &'a Bound<'_, PyArray1<T>>) -> Option<&'a [T]
 /// messages. `out` holds garbage after an error.
 pub fn unit_vector_into(obj: &Bound<'_, PyAny>, what: &str, out: &mut Vec<f32>) -> PyResult<()> {
     out.clear();
-    if let Ok(array) = obj.cast::<PyArray1<f32>>()
-        && let Some(values) = in_place(array)
-    {
-        let shape = [values.len()];
-        for (i, &v) in values.iter().enumerate() {
-            check_unit(f64::from(v), i, &shape, what)?;
+    match fast_array(obj) {
+        Some((array, FastDtype::F32)) => {
+            if let Some(values) = in_place::<f32>(array) {
+                if !all_unit(values) {
+                    return Err(first_non_unit(values, what));
+                }
+                out.extend_from_slice(values);
+                return Ok(());
+            }
         }
-        out.extend_from_slice(values);
-        return Ok(());
-    }
-    if let Ok(array) = obj.cast::<PyArray1<f64>>()
-        && let Some(values) = in_place(array)
-    {
-        let shape = [values.len()];
-        for (i, &v) in values.iter().enumerate() {
-            check_unit(v, i, &shape, what)?;
-            out.push(v as f32);
+        Some((array, FastDtype::F64)) => {
+            if let Some(values) = in_place::<f64>(array) {
+                if !all_unit(values) {
+                    return Err(first_non_unit(values, what));
+                }
+                out.extend(values.iter().map(|&v| v as f32));
+                return Ok(());
+            }
         }
-        return Ok(());
+        _ => {}
     }
     let matrix = unit_array(obj, what, 1)?;
     out.extend_from_slice(&matrix.data);
@@ -206,21 +266,14 @@ fn not_boolean(what: &str, i: usize, v: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(format!("{what}[{i}]: value {v} is not a boolean (0 or 1)"))
 }
 
-/// The bytes of a contiguous 1-D array of one-byte elements (bool, int8), read in place.
-fn bytes_in_place<'a, T: Element>(array: &'a Bound<'_, PyArray1<T>>) -> Option<&'a [u8]> {
-    debug_assert_eq!(std::mem::size_of::<T>(), 1);
-    let len = array.len();
-    if len == 0 {
-        return Some(&[]);
-    }
-    if !array.is_contiguous() {
-        return None;
-    }
-    // SAFETY: a contiguous array of `len` one-byte elements, non-empty so its data pointer is
-    // valid; read as bytes (not as `bool`, which a bool array viewed from other bytes could
-    // make invalid) and copied out under the GIL with no Python call in between (see
-    // `in_place`).
-    Some(unsafe { std::slice::from_raw_parts(array.data().cast::<u8>(), len) })
+/// The bytes of a contiguous 1-D array that [`fast_array`] found to hold one-byte elements
+/// (bool, int8), read in place.
+fn bytes_in_place<'a>(array: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [u8]> {
+    // Read as `i8` (any byte is one), not as `bool`, which a bool array viewed from other
+    // bytes could make invalid; see `in_place` for why reading in place is sound.
+    let signed = in_place::<i8>(array)?;
+    // SAFETY: `i8` and `u8` have the same size, alignment and validity.
+    Some(unsafe { std::slice::from_raw_parts(signed.as_ptr().cast::<u8>(), signed.len()) })
 }
 
 /// [`mask`] into `out`, whose capacity is reused. bool and int8 arrays (Gymnasium's masks),
@@ -237,12 +290,10 @@ pub fn mask_into(
         out.resize(count, true);
         return Ok(());
     };
-    let bytes = if let Ok(a) = obj.cast::<PyArray1<bool>>() {
-        bytes_in_place(a).map(|b| (b, false))
-    } else if let Ok(a) = obj.cast::<PyArray1<i8>>() {
-        bytes_in_place(a).map(|b| (b, true))
-    } else {
-        None
+    let bytes = match fast_array(obj) {
+        Some((array, FastDtype::I8)) => bytes_in_place(array).map(|b| (b, true)),
+        Some((array, FastDtype::Bool)) => bytes_in_place(array).map(|b| (b, false)),
+        _ => None,
     };
     if let Some((bytes, signed)) = bytes {
         if bytes.len() != count {
