@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Python package's CI: a fresh virtual environment, the package built and installed with
 # pip (maturin, in release mode), then its tests. Run from anywhere; needs only Rust (cargo)
-# and Python >= 3.9 with venv and pip. Called by the repository's .ci/run.
+# and Python >= 3.10 with venv and pip. Called by the repository's .ci/run.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
