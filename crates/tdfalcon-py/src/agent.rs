@@ -4,8 +4,8 @@ use std::path::{Path, PathBuf};
 
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
-use pyo3::prelude::*;
 use pyo3::intern;
+use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 use tdfalcon::agent::fidelity::{SampledState, fidelity, node_decisions};
 use tdfalcon::agent::{
@@ -574,8 +574,9 @@ impl PyTdFalcon {
     ///
     /// This is the agent loop of `run_episode` (the library's) and of `train`, one call a
     /// step: the same actions, Q values and nodes as `act` in the next state followed by
-    /// `learn(..., next_action_mask=..., decided_by=...)` of the transition into it, for
-    /// less than half their cost (each array is read once, nothing is returned but an int).
+    /// `learn(..., next_action_mask=..., next_action=..., decided_by=...)` of the transition
+    /// into it, for less than half the binding work (each array is read once, and only the
+    /// action is returned).
     #[pyo3(signature = (obs, action_mask=None))]
     fn begin_episode(
         &mut self,
