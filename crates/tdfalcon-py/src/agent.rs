@@ -76,12 +76,12 @@ fn channel_index(channel: &Bound<'_, PyAny>) -> PyResult<usize> {
 fn choice_dict<'py>(py: Python<'py>, choice: Choice) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let (how, node) = match choice {
-        Choice::Explored => ("explored", None),
-        Choice::Exploited { node } => ("exploited", Some(node)),
-        Choice::NoNode => ("no-node", None),
+        Choice::Explored => (intern!(py, "explored"), None),
+        Choice::Exploited { node } => (intern!(py, "exploited"), Some(node)),
+        Choice::NoNode => (intern!(py, "no-node"), None),
     };
-    d.set_item("choice", how)?;
-    d.set_item("node", node)?;
+    d.set_item(intern!(py, "choice"), how)?;
+    d.set_item(intern!(py, "node"), node)?;
     Ok(d)
 }
 
