@@ -6,8 +6,9 @@ An agent (default preset, seed 0) first trains on the minefield with `run_episod
 library's loop) to its usual size; then the script replays, from Python, the transitions of
 recorded minefield episodes (numpy float32 observations and int8 masks, as a Gymnasium user
 passes them). Every pass starts from a copy of the trained agent, so each pass does the same
-work. It prints one JSON object per line in the format of `tdfalcon bench --json`, the
-median over `--repeats` passes of the time per step:
+work; the variants take turns, one pass each per round, so that the machine's load falls on
+all alike. It prints one JSON object per line in the format of `tdfalcon bench --json`, the
+median over `--repeats` rounds of the time per step:
 
 - `python_act_learn`: `act(obs, mask)` then `learn(obs, action, reward, next_obs,
   terminated, next_action_mask=...)` of the same transition (the order of earlier versions
@@ -143,14 +144,18 @@ def main() -> None:
         print(json.dumps({"name": names[0], "passes": args.profile, "steps_per_pass": steps}))
         return
 
+    if not hasattr(trained, "step"):
+        names = [n for n in names if n != "python_step"]  # an older build, without the fused step
+    passes = {n: run_episode_pass if n == "python_run_episode_step" else timed(VARIANTS[n]) for n in names}
+    # Round-robin, so that a change of the machine's load falls on every variant alike.
+    samples = {n: [] for n in names}
+    for _ in range(args.repeats):
+        for name in names:
+            samples[name].append(passes[name]())
     for name in names:
-        if name == "python_step" and not hasattr(trained, "step"):
-            continue  # an older build, without the fused step
-        one_pass = run_episode_pass if name == "python_run_episode_step" else timed(VARIANTS[name])
-        samples = [one_pass() for _ in range(args.repeats)]
-        ns = statistics.median(t for t, _ in samples) * 1e9
+        ns = statistics.median(t for t, _ in samples[name]) * 1e9
         print(json.dumps({"name": name, "nodes": nodes, "ns_per_op": ns, "ns_per_node": ns / nodes,
-                          "iterations": samples[0][1], "repeats": args.repeats}), flush=True)
+                          "iterations": samples[name][0][1], "repeats": args.repeats}), flush=True)
 
 
 if __name__ == "__main__":
