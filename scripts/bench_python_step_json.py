@@ -1,14 +1,16 @@
 """The Python step of `tdfalcon bench`: `act` + `learn` through the bindings, as JSON lines.
 
-    python scripts/bench_python_step_json.py [--trials 3000] [--repeats 5] [--only NAME,...]
+    python scripts/bench_python_step_json.py [--trials 3000] [--episodes 1000] [--repeats 5]
+        [--only NAME,...]
 
 An agent (default preset, seed 0) first trains on the minefield with `run_episode` (the
 library's loop) to its usual size; then the script replays, from Python, the transitions of
-recorded minefield episodes (numpy float32 observations and int8 masks, as a Gymnasium user
+`--episodes` recorded minefield episodes (about 16 steps each; numpy float32 observations and int8 masks, as a Gymnasium user
 passes them). Every pass starts from a copy of the trained agent, so each pass does the same
 work; the variants take turns, one pass each per round, so that the machine's load falls on
 all alike. It prints one JSON object per line in the format of `tdfalcon bench --json`, the
-median over `--repeats` rounds of the time per step:
+median over `--repeats` rounds of the time per step (and, as `min_ns_per_op`, the fastest
+round, the one least disturbed by other work on a loaded machine):
 
 - `python_act_learn`: `act(obs, mask)` then `learn(obs, action, reward, next_obs,
   terminated, next_action_mask=...)` of the same transition (the order of earlier versions
@@ -98,6 +100,7 @@ VARIANTS = {
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=3000)
+    parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--only", default=None, help="comma-separated names (default: all)")
     parser.add_argument("--profile", type=int, default=None, metavar="PASSES")
@@ -113,7 +116,7 @@ def main() -> None:
     for s in range(args.trials):
         trained.run_episode(env, seed=s)
     nodes = trained.node_count
-    episodes = recorded_episodes(env, range(10_000, 10_200))
+    episodes = recorded_episodes(env, range(10_000, 10_000 + args.episodes))
     steps = sum(len(t) for _, _, t in episodes)
 
     def timed(variant):
@@ -125,7 +128,7 @@ def main() -> None:
         return one_pass
 
     def run_episodes(agent):
-        return sum(agent.run_episode(env, seed=s)["steps"] for s in range(20_000, 20_200))
+        return sum(agent.run_episode(env, seed=s)["steps"] for s in range(20_000, 20_000 + args.episodes))
 
     def run_episode_pass():
         agent = trained.copy()
@@ -154,8 +157,10 @@ def main() -> None:
             samples[name].append(passes[name]())
     for name in names:
         ns = statistics.median(t for t, _ in samples[name]) * 1e9
+        fastest = min(t for t, _ in samples[name]) * 1e9
         print(json.dumps({"name": name, "nodes": nodes, "ns_per_op": ns, "ns_per_node": ns / nodes,
-                          "iterations": samples[name][0][1], "repeats": args.repeats}), flush=True)
+                          "min_ns_per_op": fastest, "iterations": samples[name][0][1],
+                          "repeats": args.repeats}), flush=True)
 
 
 if __name__ == "__main__":
