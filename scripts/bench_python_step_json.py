@@ -1,14 +1,16 @@
 """The Python step of `tdfalcon bench`: `act` + `learn` through the bindings, as JSON lines.
 
-    python scripts/bench_python_step_json.py [--trials 3000] [--episodes 1000] [--repeats 5]
-        [--only NAME,...]
+    python scripts/bench_python_step_json.py [--trials 3000] [--episodes 200] [--chunks 5]
+        [--repeats 5] [--only NAME,...]
 
 An agent (default preset, seed 0) first trains on the minefield with `run_episode` (the
 library's loop) to its usual size; then the script replays, from Python, the transitions of
-`--episodes` recorded minefield episodes (about 16 steps each; numpy float32 observations and int8 masks, as a Gymnasium user
-passes them). Every pass starts from a copy of the trained agent, so each pass does the same
-work; the variants take turns, one pass each per round, so that the machine's load falls on
-all alike. It prints one JSON object per line in the format of `tdfalcon bench --json`, the
+`--episodes` recorded minefield episodes (about 16 steps each; numpy float32 observations
+and int8 masks, as a Gymnasium user passes them). A pass is `--chunks` replays, each from a fresh copy of the trained agent (the
+copy is not timed), so every pass does the same work on a network of the usual size (the
+replayed transitions, whose actions are not the agent's, grow it: 35 nodes become about 50
+in 200 episodes, 70 in 1000); the variants take turns, one pass each per round, so that the
+machine's load falls on all alike. It prints one JSON object per line in the format of `tdfalcon bench --json`, the
 median over `--repeats` rounds of the time per step (and, as `min_ns_per_op`, the fastest
 round, the one least disturbed by other work on a loaded machine):
 
@@ -26,7 +28,7 @@ round, the one least disturbed by other work on a loaded machine):
 The actions the agent picks are not the recorded ones, so the replayed transitions only
 stand for the work of a step; the tests check that the loops give identical results on real
 episodes. Timings depend on the machine's load: say what it was (`uptime`). `--profile N`
-runs only the named variant N passes, untimed, on the trained agent itself (for `perf` or
+runs only the named variant N passes of one replay, untimed, on the trained agent itself (for `perf` or
 callgrind: the instructions of N passes less those of 0, over N times the steps of a pass it
 prints, are the instructions of a step).
 """
@@ -100,7 +102,8 @@ VARIANTS = {
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--trials", type=int, default=3000)
-    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--chunks", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--only", default=None, help="comma-separated names (default: all)")
     parser.add_argument("--profile", type=int, default=None, metavar="PASSES")
@@ -119,29 +122,28 @@ def main() -> None:
     episodes = recorded_episodes(env, range(10_000, 10_000 + args.episodes))
     steps = sum(len(t) for _, _, t in episodes)
 
-    def timed(variant):
-        def one_pass():
-            agent = trained.copy()
-            start = time.perf_counter()
-            variant(agent, episodes)
-            return (time.perf_counter() - start) / steps, steps
-        return one_pass
-
-    def run_episodes(agent):
+    def run_episodes(agent, _episodes):
         return sum(agent.run_episode(env, seed=s)["steps"] for s in range(20_000, 20_000 + args.episodes))
 
-    def run_episode_pass():
-        agent = trained.copy()
-        start = time.perf_counter()
-        done = run_episodes(agent)
-        return (time.perf_counter() - start) / done, done
+    def timed(variant):
+        """A pass: `--chunks` replays, each from a fresh (untimed) copy; time per step."""
+        def one_pass():
+            seconds, done = 0.0, 0
+            for _ in range(args.chunks):
+                agent = trained.copy()
+                start = time.perf_counter()
+                ran = variant(agent, episodes)
+                seconds += time.perf_counter() - start
+                done += steps if ran is None else ran
+            return seconds / done, done
+        return one_pass
 
     if args.profile is not None:
         if len(names) != 1:
             parser.error("--profile needs --only with one name")
         for _ in range(args.profile):
             if names[0] == "python_run_episode_step":
-                steps = run_episodes(trained)
+                steps = run_episodes(trained, episodes)
             else:
                 VARIANTS[names[0]](trained, episodes)
         print(json.dumps({"name": names[0], "passes": args.profile, "steps_per_pass": steps}))
@@ -149,7 +151,7 @@ def main() -> None:
 
     if not hasattr(trained, "step"):
         names = [n for n in names if n != "python_step"]  # an older build, without the fused step
-    passes = {n: run_episode_pass if n == "python_run_episode_step" else timed(VARIANTS[n]) for n in names}
+    passes = {n: timed(run_episodes if n == "python_run_episode_step" else VARIANTS[n]) for n in names}
     # Round-robin, so that a change of the machine's load falls on every variant alike.
     samples = {n: [] for n in names}
     for _ in range(args.repeats):
