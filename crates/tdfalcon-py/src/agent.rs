@@ -246,9 +246,9 @@ pub struct PyTdFalcon {
     episode: OpenEpisode,
 }
 
-/// Buffers `act`, `greedy`, `learn`, `begin_episode` and `step` copy their arrays into, kept
-/// with the agent so that a warm step allocates nothing for its inputs.
-#[derive(Clone, Default)]
+/// Buffers `act`, `learn`, `begin_episode` and `step` copy their arrays into, kept with the
+/// agent so that a warm step allocates nothing for its inputs.
+#[derive(Default)]
 struct StepInputs {
     state: Vec<f32>,
     next_state: Vec<f32>,
@@ -562,7 +562,9 @@ impl PyTdFalcon {
 
     /// Start an episode of the fused step: `act(obs, action_mask)`, remembering the state,
     /// the action and the node that decided it for the `step` that follows. Returns the
-    /// action. An episode still open is dropped (its last transition is not learned).
+    /// action. An episode still open is dropped (its last transition is not learned). The
+    /// open episode is not part of the agent: `copy` keeps it, but a saved, pickled or loaded
+    /// agent has none.
     ///
     /// ```python
     /// action = agent.begin_episode(obs, info.get("action_mask"))
