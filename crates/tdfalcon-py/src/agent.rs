@@ -630,11 +630,14 @@ impl PyTdFalcon {
         unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
         next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
         // Checked before `act` draws a random number, so that a bad width changes nothing
-        // whether or not the episode ends here.
-        self.agent
-            .network()
-            .check_channel(STATE, &inputs.next_state)
-            .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
+        // whether or not the episode ends here (the values were checked in reading; the
+        // library's check, and message, only on a mismatch).
+        if inputs.next_state.len() != self.agent.state_width() {
+            self.agent
+                .network()
+                .check_channel(STATE, &inputs.next_state)
+                .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
+        }
         let next = if terminated || truncated {
             None
         } else {
