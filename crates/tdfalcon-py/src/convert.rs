@@ -9,7 +9,7 @@
 //! before rounding, so `1.0000001` in float64 is refused rather than rounded to 1.
 
 use numpy::prelude::*;
-use numpy::{PyArrayDyn, PyUntypedArray};
+use numpy::{Element, PyArray1, PyArrayDyn, PyUntypedArray};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyInt, PyList, PyString, PyTuple};
@@ -141,59 +141,192 @@ pub fn unit_array(obj: &Bound<'_, PyAny>, what: &str, max_ndim: usize) -> PyResu
 
 /// A 1-D vector of values in [0, 1] (an observation).
 pub fn unit_vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f32>> {
-    unit_array(obj, what, 1).map(|m| m.data)
+    let mut out = Vec::new();
+    unit_vector_into(obj, what, &mut out)?;
+    Ok(out)
+}
+
+/// The element types the per-step fast paths read in place.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum FastDtype {
+    F32,
+    F64,
+    Bool,
+    I8,
+}
+
+/// `obj` as a 1-D numpy array of native byte order with one of the [`FastDtype`]s, or
+/// `None` (anything else goes the general way). Cheaper than trying `cast::<PyArray1<T>>()`
+/// for each type in turn: one array check, then the dtype's number.
+fn fast_array<'a, 'py>(
+    obj: &'a Bound<'py, PyAny>,
+) -> Option<(&'a Bound<'py, PyUntypedArray>, FastDtype)> {
+    use numpy::npyffi::NPY_TYPES;
+    let array = obj.cast::<PyUntypedArray>().ok()?;
+    if array.ndim() != 1 {
+        return None;
+    }
+    let dtype = array.dtype();
+    if dtype.is_native_byteorder() == Some(false) {
+        return None;
+    }
+    let num = dtype.num();
+    let kind = [
+        (NPY_TYPES::NPY_FLOAT, FastDtype::F32),
+        (NPY_TYPES::NPY_DOUBLE, FastDtype::F64),
+        (NPY_TYPES::NPY_BOOL, FastDtype::Bool),
+        (NPY_TYPES::NPY_BYTE, FastDtype::I8),
+    ]
+    .into_iter()
+    .find(|&(n, _)| n as i32 == num)?
+    .1;
+    Some((array, kind))
+}
+
+/// The values of a contiguous 1-D array that [`fast_array`] found to hold `T`s, read in place
+/// (`None` for a strided or misaligned one, which the general path reads).
+fn in_place<'a, T: Element>(array: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [T]> {
+    // SAFETY: `fast_array` checked that this is a 1-D array whose elements are `T`s: its
+    // dtype is `T`'s (number and native byte order, what numpy's own typed cast checks), or
+    // bool read as `i8` (same size, and any byte is a valid `i8`). The slice is only read,
+    // and copied out before control returns to Python, with the GIL held throughout and no
+    // Python call in between, so nothing can write to the array meanwhile: what numpy's own
+    // safe `to_vec` relies on. This skips numpy's dynamic borrow tracking (a hash-map insert
+    // and remove per array), which cost more than the rest of reading an 18-wide observation.
+    unsafe { array.cast_unchecked::<PyArray1<T>>().as_slice() }.ok()
+}
+
+/// Whether every value is finite and in [0, 1] (one pass without branches to mispredict;
+/// the caller finds and names a bad value with [`check_unit`]).
+#[inline]
+fn all_unit<T: Copy + Into<f64>>(values: &[T]) -> bool {
+    values
+        .iter()
+        .fold(true, |ok, &v| ok & (0.0..=1.0).contains(&v.into()))
+}
+
+/// The error [`check_unit`] gives for the first bad value (there is one).
+#[cold]
+fn first_non_unit<T: Copy + Into<f64>>(values: &[T], what: &str) -> PyErr {
+    let shape = [values.len()];
+    values
+        .iter()
+        .enumerate()
+        .find_map(|(i, &v)| check_unit(v.into(), i, &shape, what).err())
+        .unwrap_or_else(|| PyValueError::new_err(format!("{what}: a value is not in [0, 1]")))
+}
+
+/// [`unit_vector`] into `out`, whose capacity is reused (a caller that keeps `out` allocates
+/// nothing once it is warm). float32 and float64 arrays, 1-D and contiguous, are read in
+/// place; anything else takes the general path of [`unit_array`], with the same checks and
+/// messages. `out` holds garbage after an error.
+pub fn unit_vector_into(obj: &Bound<'_, PyAny>, what: &str, out: &mut Vec<f32>) -> PyResult<()> {
+    out.clear();
+    match fast_array(obj) {
+        Some((array, FastDtype::F32)) => {
+            if let Some(values) = in_place::<f32>(array) {
+                if !all_unit(values) {
+                    return Err(first_non_unit(values, what));
+                }
+                out.extend_from_slice(values);
+                return Ok(());
+            }
+        }
+        Some((array, FastDtype::F64)) => {
+            if let Some(values) = in_place::<f64>(array) {
+                if !all_unit(values) {
+                    return Err(first_non_unit(values, what));
+                }
+                out.extend(values.iter().map(|&v| v as f32));
+                return Ok(());
+            }
+        }
+        _ => {}
+    }
+    let matrix = unit_array(obj, what, 1)?;
+    out.extend_from_slice(&matrix.data);
+    Ok(())
 }
 
 /// An action mask: `None` means every action is feasible; otherwise a 1-D array of `count`
 /// booleans (bool, or integers / floats that are 0 or 1).
 pub fn mask(obj: Option<&Bound<'_, PyAny>>, count: usize, what: &str) -> PyResult<Vec<bool>> {
+    let mut out = Vec::new();
+    mask_into(obj, count, what, &mut out)?;
+    Ok(out)
+}
+
+fn mask_shape_error(what: &str, count: usize, shape: &[usize]) -> PyErr {
+    PyValueError::new_err(format!(
+        "{what}: expected a 1-D array of {count} entries (one per action), got shape {shape:?}"
+    ))
+}
+
+fn not_boolean(what: &str, i: usize, v: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("{what}[{i}]: value {v} is not a boolean (0 or 1)"))
+}
+
+/// The bytes of a contiguous 1-D array that [`fast_array`] found to hold one-byte elements
+/// (bool, int8), read in place.
+fn bytes_in_place<'a>(array: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [u8]> {
+    // Read as `i8` (any byte is one), not as `bool`, which a bool array viewed from other
+    // bytes could make invalid; see `in_place` for why reading in place is sound.
+    let signed = in_place::<i8>(array)?;
+    // SAFETY: `i8` and `u8` have the same size, alignment and validity.
+    Some(unsafe { std::slice::from_raw_parts(signed.as_ptr().cast::<u8>(), signed.len()) })
+}
+
+/// [`mask`] into `out`, whose capacity is reused. bool and int8 arrays (Gymnasium's masks),
+/// 1-D and contiguous, are read in place (`astype` costs more than the rest of an `act`);
+/// anything else is converted to float64 first. `out` holds garbage after an error.
+pub fn mask_into(
+    obj: Option<&Bound<'_, PyAny>>,
+    count: usize,
+    what: &str,
+    out: &mut Vec<bool>,
+) -> PyResult<()> {
+    out.clear();
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok(vec![true; count]);
+        out.resize(count, true);
+        return Ok(());
     };
+    let bytes = match fast_array(obj) {
+        Some((array, FastDtype::I8)) => bytes_in_place(array).map(|b| (b, true)),
+        Some((array, FastDtype::Bool)) => bytes_in_place(array).map(|b| (b, false)),
+        _ => None,
+    };
+    if let Some((bytes, signed)) = bytes {
+        if bytes.len() != count {
+            return Err(mask_shape_error(what, count, &[bytes.len()]));
+        }
+        for (i, &v) in bytes.iter().enumerate() {
+            match v {
+                0 | 1 => out.push(v == 1),
+                _ if signed => return Err(not_boolean(what, i, v as i8)),
+                // A bool array holding another byte (a view of other data): read as numpy does.
+                _ => out.push(true),
+            }
+        }
+        return Ok(());
+    }
     let array = real_array(obj, what)?;
     let shape = array.shape().to_vec();
     if shape != [count] {
-        return Err(PyValueError::new_err(format!(
-            "{what}: expected a 1-D array of {count} entries (one per action), got shape {shape:?}"
-        )));
-    }
-    // The dtypes environments use (bool, and int8 as Gymnasium's masks), read in place:
-    // `astype` costs more than the rest of an `act`.
-    if let Ok(a) = array.cast::<PyArrayDyn<bool>>() {
-        return Ok(a.readonly().as_array().iter().copied().collect());
-    }
-    if let Ok(a) = array.cast::<PyArrayDyn<i8>>() {
-        return a
-            .readonly()
-            .as_array()
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| match v {
-                0 | 1 => Ok(v == 1),
-                _ => Err(PyValueError::new_err(format!(
-                    "{what}[{i}]: value {v} is not a boolean (0 or 1)"
-                ))),
-            })
-            .collect();
+        return Err(mask_shape_error(what, count, &shape));
     }
     let as64 = array
         .call_method1("astype", ("float64",))?
         .cast_into::<PyArrayDyn<f64>>()
         .map_err(|_| PyTypeError::new_err(format!("{what}: cannot convert to float64")))?;
     let ro = as64.readonly();
-    ro.as_array()
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| {
-            if v == 0.0 || v == 1.0 {
-                Ok(v == 1.0)
-            } else {
-                Err(PyValueError::new_err(format!(
-                    "{what}[{i}]: value {v} is not a boolean (0 or 1)"
-                )))
-            }
-        })
-        .collect()
+    for (i, &v) in ro.as_array().iter().enumerate() {
+        if v == 0.0 || v == 1.0 {
+            out.push(v == 1.0);
+        } else {
+            return Err(not_boolean(what, i, v));
+        }
+    }
+    Ok(())
 }
 
 /// A Python value as JSON (None, bool, int, float, str, dict with str keys, list, tuple, and
