@@ -174,3 +174,27 @@ def test_agents_and_wrapped_envs_save_load_and_pickle(tmp_path):
     again_env, again_agent = pickle.loads(pickle.dumps((env, agent)))
     assert again_env.schema == env.schema
     assert again_agent.extract_rules(schema=again_env.schema) == agent.extract_rules(schema=env.schema)
+
+
+def test_train_is_the_library_loop_with_the_deciding_node_credited():
+    # `train` must learn what the act + learn(..., decided_by=...) loop learns: the default
+    # preset credits the node that decided a step ending the episode (credit_deciding_node),
+    # which a loop that leaves out `decided_by` silently skips.
+    trained = tdfalcon.TDFalcon(seed=3)
+    tdfalcon.train(trained, tdfalcon.MinefieldEnv(), 200, seed=11, progress=False)
+
+    reference, env = tdfalcon.TDFalcon(seed=3), tdfalcon.MinefieldEnv()
+    for episode in range(200):
+        obs, info = env.reset(seed=11 if episode == 0 else None)
+        action, how = reference.act(obs, info.get("action_mask"), return_info=True)
+        while True:
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            nxt = None if terminated or truncated else reference.act(next_obs, info.get("action_mask"), return_info=True)
+            reference.learn(obs, action, float(reward), next_obs, terminated, next_action_mask=info.get("action_mask"),
+                            next_action=None if nxt is None else nxt[0], decided_by=how["node"])
+            if nxt is None:
+                break
+            obs, (action, how) = next_obs, nxt
+        reference.end_trial()
+    assert trained.trials == reference.trials == 200
+    assert trained.to_bytes() == reference.to_bytes()

@@ -233,8 +233,10 @@ def train(
     try:
         for episode in range(int(episodes)):
             obs, info = env.reset(seed=int(seed) if episode == 0 else None)
-            mask = info.get("action_mask")
-            action = agent.act(obs, mask)
+            # The library's loop, one call a step (`begin_episode`/`step`): act in s', then
+            # learn the transition into s' with the next action and the node that decided
+            # the last one (credited under `credit_deciding_node`), as `run_episode` does.
+            action = agent.begin_episode(obs, info.get("action_mask"))
             total, steps, clipped = 0.0, 0, int(info.get("clipped", 0))
             terminated = truncated = False
             while True:
@@ -245,21 +247,16 @@ def train(
                 clipped += int(info.get("clipped", 0))
                 if max_env_steps is not None and env_steps >= max_env_steps:
                     truncated = True
-                done = bool(terminated or truncated)
-                next_mask = info.get("action_mask")
-                next_action = None if done else agent.act(next_obs, next_mask)
-                agent.learn(
-                    obs,
-                    action,
+                next_action = agent.step(
                     scale(float(reward), bool(terminated)),
                     next_obs,
                     bool(terminated),
-                    next_action_mask=None if terminated else next_mask,
-                    next_action=next_action,
+                    bool(truncated),
+                    info.get("action_mask"),
                 )
-                if done:
+                if next_action is None:
                     break
-                obs, action = next_obs, next_action
+                action = next_action
             agent.end_trial()
             record = {
                 "kind": "episode",
