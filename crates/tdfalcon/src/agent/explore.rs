@@ -158,6 +158,142 @@ impl TdFalcon {
         Ok(best)
     }
 
+    /// The choice value `T_j = Σ_k γ_k |x_k ∧ w_k| / (α_k + |w_k|)` of one node, over the
+    /// present channels that `in_choice` counts (`None`: every present channel).
+    fn node_choice(
+        &self,
+        node: usize,
+        input: &[Option<&[f32]>],
+        in_choice: Option<&[bool]>,
+    ) -> Result<f32, AgentError> {
+        let channels = self.network().params().channels();
+        let mut choice = 0.0f32;
+        for (k, x) in input.iter().enumerate() {
+            let Some(x) = x else { continue };
+            if in_choice.is_some_and(|m| !m[k]) {
+                continue;
+            }
+            let w = self.network().weights(node, k)?;
+            let overlap: f32 = x.iter().zip(&w).map(|(x, w)| x.min(*w)).sum();
+            let norm: f32 = w.iter().sum();
+            choice += channels[k].gamma * overlap / (channels[k].alpha + norm);
+        }
+        Ok(choice)
+    }
+
+    /// Rule refinement in learning (`rule_learning_match = "constrained"`): the rule node that
+    /// claims the learning presentation `(S, a, R)`, if any. A rule node claims it when `S`
+    /// satisfies its antecedent (in place of the state vigilance) and it meets the action and
+    /// reward vigilances; among several, the largest choice value (with the reward channel
+    /// as `in_choice` says). `None` with the option off.
+    pub(super) fn rule_claim(
+        &self,
+        input: &[Option<&[f32]>; 3],
+        in_choice: &[bool],
+    ) -> Result<Option<Winner>, AgentError> {
+        if self.params().rule_learning_match == RuleMatch::Input {
+            return Ok(None);
+        }
+        let (Some(state), Some(a), Some(r)) = (input[STATE], input[ACTION], input[REWARD]) else {
+            return Ok(None);
+        };
+        let vigilance = [
+            self.params().action.vigilance,
+            self.params().reward.vigilance,
+        ];
+        let mut best: Option<Winner> = None;
+        for node in self.rule_nodes() {
+            if !self.satisfies_rule(state, node)? {
+                continue;
+            }
+            let matches = self.network().match_values(node, &[None, Some(a), Some(r)])?;
+            let passes = [ACTION, REWARD]
+                .iter()
+                .zip(vigilance)
+                .all(|(&k, v)| matches[k].is_some_and(|m| m >= v));
+            if !passes {
+                continue;
+            }
+            let choice = self.node_choice(node, input, Some(in_choice))?;
+            if best.is_none_or(|b| choice > b.choice) {
+                best = Some(Winner { node, choice });
+            }
+        }
+        Ok(best)
+    }
+
+    /// The rule claim against the learning search's resonance: the claiming rule node learns
+    /// when the search found none, or one of smaller choice value.
+    pub(super) fn refine_rule(
+        &self,
+        input: &[Option<&[f32]>; 3],
+        in_choice: &[bool],
+        resonance: Option<Winner>,
+    ) -> Result<Option<Winner>, AgentError> {
+        Ok(match self.rule_claim(input, in_choice)? {
+            Some(claim) if resonance.is_none_or(|w| claim.choice > w.choice) => Some(claim),
+            _ => resonance,
+        })
+    }
+
+    /// The rule nodes' separate state learning rate (`rule_state_learning_rate`): the rate
+    /// override [`FusionArt::learn_at_rate`](crate::art::FusionArt::learn_at_rate) takes for
+    /// node `node`, `None` for a learned node or with the option off.
+    pub(super) fn state_rate_of(&self, node: usize) -> Option<(usize, f32)> {
+        let rate = self.params().rule_state_learning_rate?;
+        self.is_rule_node(node).then_some((STATE, rate))
+    }
+
+    /// The rule choice bonus in direct code access (`rule_choice_bonus`): every rule node that
+    /// answers for `state` (it meets the performance vigilances and coverage, its state match
+    /// as `rule_match` says) competes with `winner` with its choice value raised by the
+    /// bonus; the largest wins.
+    pub(super) fn favour_rules(
+        &self,
+        state: &[f32],
+        winner: Option<Winner>,
+    ) -> Result<Option<Winner>, AgentError> {
+        let bonus = self.params().rule_choice_bonus;
+        if bonus <= 0.0 {
+            return Ok(winner);
+        }
+        let p = self.params();
+        let vigilance = p.performance_vigilance();
+        let ones = vec![1.0; self.action_count()];
+        let reward = [1.0, 0.0];
+        let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
+        let rule_bonus = |node: usize| if self.is_rule_node(node) { bonus } else { 0.0 };
+        let mut best = winner.map(|w| Winner {
+            node: w.node,
+            choice: w.choice + rule_bonus(w.node),
+        });
+        for node in self.rule_nodes() {
+            if Some(node) == winner.map(|w| w.node) {
+                continue;
+            }
+            let matches = self.network().match_values(node, &input)?;
+            let state_passes = match p.rule_match {
+                RuleMatch::Constrained => self.satisfies_rule(state, node)?,
+                RuleMatch::Input => {
+                    matches[STATE].is_some_and(|m| m >= vigilance[STATE])
+                        && self.state_coverage(state, node)? >= p.performance_coverage
+                }
+            };
+            let passes = state_passes
+                && [ACTION, REWARD]
+                    .iter()
+                    .all(|&k| matches[k].is_some_and(|m| m >= vigilance[k]));
+            if !passes {
+                continue;
+            }
+            let choice = self.node_choice(node, &input, None)? + bonus;
+            if best.is_none_or(|b| choice > b.choice) {
+                best = Some(Winner { node, choice });
+            }
+        }
+        Ok(best)
+    }
+
     /// Greedy exploitation: whether the greedy decision comes from a rule node with
     /// `Q ≥ greedy_exploitation_q`, to be followed without ε exploration.
     pub(super) fn follows_rule(&self, greedy: Option<GreedyAction>) -> Result<bool, AgentError> {

@@ -279,6 +279,27 @@ pub struct TdFalconParams {
     /// winner for `(S, e_a)` a node holding action `a`; 0 is the paper (no vigilance test).
     #[serde(default)]
     pub per_action_action_vigilance: f32,
+    /// How a rule node's state match is computed in learning presentations (rule refinement,
+    /// our design; docs/knowledge.md). With [`RuleMatch::Constrained`] a rule node whose
+    /// antecedent the state satisfies passes the state vigilance of learning, so a transition
+    /// inside a rule's region that takes the rule's action refines the rule (when its reward
+    /// passes the reward vigilance) instead of committing a learned node beside it. Without it
+    /// a rule leaving attributes open (match `|S ∧ w| / |S|` below the state vigilance) never
+    /// learns at all.
+    #[serde(default)]
+    pub rule_learning_match: RuleMatch,
+    /// The learning rate β of rule nodes' state templates (`None`: the state channel's β, as
+    /// every node). 0 keeps a rule's box as inserted while its reward (its Q) is refined.
+    #[serde(default)]
+    pub rule_state_learning_rate: Option<f32>,
+    /// Added to an answering rule node's choice value in direct code access (action selection
+    /// and `max Q(s')`): a prior for inserted knowledge against the small, specific templates
+    /// that learning commits, which the choice function favours. 0 is the paper; 1 or more
+    /// gives any answering rule node precedence over every learned node (choice values are at
+    /// most 1). A rule node whose Q fell below the reward performance vigilance no longer
+    /// answers and gets no bonus.
+    #[serde(default)]
+    pub rule_choice_bonus: f32,
 }
 
 /// Named parameter sets.
@@ -426,6 +447,9 @@ impl TdFalconParams {
             rule_match: RuleMatch::Input,
             rule_coverage: default_rule_coverage(),
             per_action_action_vigilance: 0.0,
+            rule_learning_match: RuleMatch::Input,
+            rule_state_learning_rate: None,
+            rule_choice_bonus: 0.0,
         }
     }
 
@@ -554,6 +578,7 @@ impl TdFalconParams {
                 self.performance_vigilance_state,
             ),
             ("exploration_favourable_q", self.exploration_favourable_q),
+            ("rule_state_learning_rate", self.rule_state_learning_rate),
         ];
         for (name, value) in optional {
             if let Some(value) = value
@@ -561,6 +586,12 @@ impl TdFalconParams {
             {
                 return Err(AgentParamError::OutOfRange { name, value });
             }
+        }
+        if !(self.rule_choice_bonus.is_finite() && self.rule_choice_bonus >= 0.0) {
+            return Err(AgentParamError::NotNonNegative {
+                name: "rule_choice_bonus",
+                value: self.rule_choice_bonus,
+            });
         }
         if self.epsilon_floor > self.epsilon_start {
             return Err(AgentParamError::EpsilonFloor {
@@ -617,6 +648,14 @@ pub enum AgentParamError {
     /// A value that must be in [0, 1].
     #[error("{name} = {value} must be in [0, 1]")]
     OutOfRange {
+        /// The parameter's name (as in config files).
+        name: &'static str,
+        /// The value given.
+        value: f32,
+    },
+    /// A value that must be finite and at least 0.
+    #[error("{name} = {value} must be a finite number at least 0")]
+    NotNonNegative {
         /// The parameter's name (as in config files).
         name: &'static str,
         /// The value given.

@@ -554,7 +554,8 @@ impl TdFalcon {
             }
             _ => self.state.network.best_match(&input, &options)?,
         };
-        Ok(self.adapt_rule_match(state, winner)?.map(|w| w.node))
+        let winner = self.adapt_rule_match(state, winner)?;
+        Ok(self.favour_rules(state, winner)?.map(|w| w.node))
     }
 
     /// The greedy action among the feasible ones, with its deciding node; `None` when no node
@@ -957,18 +958,20 @@ impl TdFalcon {
             }
             None => network.search_with(&input, &options, |_| {})?,
         };
+        let resonance = self.refine_rule(&input, &in_choice, resonance)?;
         let learned = |node, committed, perfect_mismatch| Learned {
             node,
             committed,
             perfect_mismatch,
         };
         if let Some(w) = resonance {
+            let rate = self.state_rate_of(w.node);
             match self.state.params.reward_learning {
-                RewardLearning::FuzzyAnd => self.state.network.learn(w.node, &input)?,
+                RewardLearning::FuzzyAnd => self.state.network.learn_at_rate(w.node, &input, rate)?,
                 RewardLearning::Overwrite => {
                     self.state
                         .network
-                        .learn(w.node, &[Some(state), Some(a), None])?;
+                        .learn_at_rate(w.node, &[Some(state), Some(a), None], rate)?;
                     self.state.network.overwrite(w.node, REWARD, r)?;
                 }
             }

@@ -1124,11 +1124,33 @@ impl FusionArt {
     /// learning shrinking a weight towards 0 step after step) is set to 0, so the network never
     /// holds subnormal weights: they are slow on x86 and unreadable as rules.
     pub fn learn(&mut self, node: usize, input: &Input<'_>) -> Result<(), ArtError> {
+        self.learn_at_rate(node, input, None)
+    }
+
+    /// [`FusionArt::learn`] with channel `rate.0` learning at β = `rate.1` instead of its own
+    /// (the agent's separate learning rate for rule nodes' state templates).
+    pub fn learn_at_rate(
+        &mut self,
+        node: usize,
+        input: &Input<'_>,
+        rate: Option<(usize, f32)>,
+    ) -> Result<(), ArtError> {
         self.check_learning_input(input)?;
         self.check_node(node)?;
+        if let Some((channel, beta)) = rate
+            && (channel >= self.channel_count() || !(0.0..=1.0).contains(&beta))
+        {
+            return Err(ArtError::Data(format!(
+                "learning rate {beta} for channel {channel}: needs a channel below {} and a rate in [0, 1]",
+                self.channel_count()
+            )));
+        }
         for (k, x) in input.iter().enumerate() {
             if let Some(x) = x {
-                let beta = self.params.channels()[k].beta;
+                let beta = match rate {
+                    Some((channel, beta)) if channel == k => beta,
+                    _ => self.params.channels()[k].beta,
+                };
                 self.store.learn_template(k, node, x, beta);
             }
         }
