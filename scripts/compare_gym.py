@@ -47,7 +47,15 @@ import gym_tasks  # noqa: E402
 import tdfalcon  # noqa: E402
 from tdfalcon.training import EVAL_SEED_OFFSET  # noqa: E402
 
-ALGOS = ["falcon", "falcon-rules", "qlearning", "dqn"]
+ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "falcon-rules-refine", "qlearning", "dqn"]
+
+#: FALCON's variants: (rules inserted, settings on top of the task's).
+FALCON_VARIANTS: Dict[str, Any] = {
+    "falcon": (False, {}),
+    "falcon-rules": (True, {}),
+    "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
+    "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
+}
 
 #: rl-baselines3-zoo hyperparams/dqn.yml (policy MlpPolicy).
 ZOO_DQN: Dict[str, Dict[str, Any]] = {
@@ -94,10 +102,10 @@ class Schedule:
         return False
 
 
-def run_falcon(task, seed, budget, points, eval_episodes, final_episodes, rules: bool):
+def run_falcon(task, seed, budget, points, eval_episodes, final_episodes, rules: bool, extra=None):
     env = task.make()
     eval_env = task.make()
-    agent = task.make_agent(env, seed, rules)
+    agent = task.make_agent(env, seed, rules, extra)
     curve: List[List[float]] = []
     schedule = Schedule(budget, points)
     if rules:
@@ -216,8 +224,9 @@ def main() -> None:
             for seed in range(args.seeds):
                 if (name, algo, seed, budget) in done:
                     continue
-                if algo.startswith("falcon"):
-                    result = run_falcon(task, seed, budget, args.points, args.eval_episodes, args.final_episodes, algo == "falcon-rules")
+                if algo in FALCON_VARIANTS:
+                    rules, extra = FALCON_VARIANTS[algo]
+                    result = run_falcon(task, seed, budget, args.points, args.eval_episodes, args.final_episodes, rules, extra)
                 elif algo == "qlearning":
                     result = run_qlearning(task, seed, budget, args.points, args.eval_episodes, args.final_episodes)
                 elif algo == "dqn":

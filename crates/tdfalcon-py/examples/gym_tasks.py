@@ -42,8 +42,10 @@ class Task:
     def make(self) -> tdfalcon.FalconObservation:
         return tdfalcon.FalconObservation(gym.make(self.env_id, **self.make_kwargs), **self.wrap)
 
-    def make_agent(self, env, seed: int, rules: bool):
-        settings = self.rules_agent if rules else self.agent
+    def make_agent(self, env, seed: int, rules: bool, extra: Optional[Dict[str, Any]] = None):
+        """The task's agent (with its rule set when ``rules``); ``extra`` overrides settings
+        on top of the task's (e.g. :data:`RULES_KEEP`)."""
+        settings = dict(self.rules_agent if rules else self.agent, **(extra or {}))
         agent = tdfalcon.agent_for(env, seed=seed, **settings)
         if rules:
             agent.insert_rules(RULES / self.rules, schema=env.schema)
@@ -56,6 +58,17 @@ class Task:
 # answer at the baseline vigilance (it still answers only where its box covers the state).
 CONTINUOUS = dict(state={"vigilance": 0.85}, discount=0.9, epsilon_decay=0.0001)
 CONTINUOUS_RULES = dict(CONTINUOUS, performance_vigilance_state=0.0)
+
+
+# Keeping inserted rules while learning (docs/gymnasium.md, "Keeping the rules"). Without
+# these, the small specific nodes that learning commits out-compete the broad rule boxes in
+# direct code access (every Q is near 1, so the choice function's preference for specific
+# templates decides), and on CartPole and MountainCar learning destroys what the rules knew.
+#: A rule node that answers for the state decides over every learned node.
+RULES_KEEP = dict(rule_choice_bonus=1.0)
+#: RULES_KEEP, and a rule node whose antecedent holds also learns the transitions of its
+#: action (its Q is refined) with its box kept as inserted.
+RULES_REFINE = dict(RULES_KEEP, rule_learning_match="constrained", rule_state_learning_rate=0.0)
 
 
 def tabular(steps: int) -> Dict[str, Any]:
@@ -151,10 +164,10 @@ TASKS: Dict[str, Task] = {
 }
 
 
-def run(task: Task, seed: int, rules: bool, steps: Optional[int] = None, eval_every: int = 20, eval_episodes: int = 20, progress: bool = True, episodes: int = 10**9):
+def run(task: Task, seed: int, rules: bool, steps: Optional[int] = None, eval_every: int = 20, eval_episodes: int = 20, progress: bool = True, episodes: int = 10**9, extra: Optional[Dict[str, Any]] = None):
     """Train one agent; returns (agent, history, seconds)."""
     env = task.make()
-    agent = task.make_agent(env, seed, rules)
+    agent = task.make_agent(env, seed, rules, extra)
     start = time.perf_counter()
     history = tdfalcon.train(
         agent,
@@ -174,6 +187,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("task", choices=sorted(TASKS))
     parser.add_argument("--rules", action="store_true", help="insert the task's rule set first")
+    parser.add_argument("--keep", choices=["keep", "refine"], help="with --rules: keep the rules while learning (RULES_KEEP) or keep and refine them (RULES_REFINE)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, help="training env steps (default: the task's budget)")
     parser.add_argument("--episodes", type=int, default=10**9, help="at most this many training episodes")
@@ -181,12 +195,13 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=20)
     args = parser.parse_args()
     task = TASKS[args.task]
+    extra = {"keep": RULES_KEEP, "refine": RULES_REFINE}.get(args.keep) if args.rules else None
     env = task.make()
     print(env.schema)
     if args.rules:
-        probe = task.make_agent(env, args.seed, True)
+        probe = task.make_agent(env, args.seed, True, extra)
         print(f"rules inserted: {probe.node_count} nodes; greedy before training:", tdfalcon.evaluate(probe, env, args.eval_episodes, seed=args.seed)["mean_return"])
-    agent, history, seconds = run(task, args.seed, args.rules, args.steps, args.eval_every, args.eval_episodes, episodes=args.episodes)
+    agent, history, seconds = run(task, args.seed, args.rules, args.steps, args.eval_every, args.eval_episodes, episodes=args.episodes, extra=extra)
     for e in history.evaluations[-5:]:
         print(f"after {e['env_steps']:>7} steps ({e['episode']} episodes): greedy return {e['mean_return']:.3f}, {e['nodes']} nodes")
     print(f"{history.env_steps} steps in {seconds:.1f} s; {agent.node_count} nodes; threshold {task.threshold}")
