@@ -163,3 +163,156 @@ fn favourable_actions_are_explored_with_the_untried_ones() {
     assert!(picks(Some(0.5)).contains(&Move::Front.index()));
     assert!(!picks(None).contains(&Move::Front.index()));
 }
+
+/// Rule refinement and the rule choice bonus (docs/gymnasium.md, "Keeping the rules"): a
+/// CartPole-like task of four attributes in [0, 1] and two actions, a rule on two of them, and
+/// the fine state vigilance of the continuous Gymnasium tasks (0.85), above the rule's match
+/// `|S ∧ w| / |S|` = 1/4 wherever it holds.
+mod keeping_rules {
+    use tdfalcon::agent::{AgentParamError, REWARD, RuleMatch, STATE, TdFalcon, TdFalconParams};
+    use tdfalcon::rules::{InsertOptions, Role, Schema, parse_rules};
+
+    const RIGHT: usize = 1;
+    const LEFT: usize = 0;
+    const ALL: [bool; 2] = [true, true];
+
+    fn pole(change: impl FnOnce(&mut TdFalconParams)) -> TdFalcon {
+        let schema = Schema::builder()
+            .numeric("A", Role::State)
+            .numeric("B", Role::State)
+            .numeric("C", Role::State)
+            .numeric("D", Role::State)
+            .categorical("Push", Role::Action, &["Left", "Right"])
+            .build()
+            .unwrap();
+        let mut params = TdFalconParams::project_default();
+        params.state.vigilance = 0.85;
+        params.performance_vigilance_state = Some(0.0);
+        change(&mut params);
+        let mut agent = TdFalcon::new(params, schema.state_width(), 2, 7).unwrap();
+        let rules = parse_rules(
+            &schema,
+            "pole.rules",
+            "IF C >= 0.5 AND D >= 0.5 THEN Push Right\n",
+        )
+        .unwrap();
+        agent
+            .insert_rules(&schema, &rules, &InsertOptions::default())
+            .unwrap();
+        agent
+    }
+
+    /// Complement-coded `(a, b, c, d)`.
+    fn state(x: [f32; 4]) -> Vec<f32> {
+        x.iter().flat_map(|&v| [v, 1.0 - v]).collect()
+    }
+
+    #[test]
+    fn a_rule_leaving_attributes_open_learns_only_when_refined() {
+        let inside = state([0.3, 0.6, 0.7, 0.8]);
+        // The paper's match: the rule fails the state vigilance, a learned node is committed
+        // beside it and the rule never changes.
+        let mut plain = pole(|_| {});
+        let learned = plain.learn_value(&inside, RIGHT, 0.9).unwrap();
+        assert!(learned.committed);
+        assert!(!plain.is_rule_node(learned.node));
+        assert_eq!(plain.node_q(0).unwrap(), 1.0);
+        // Refined: the rule node itself learns the value (fuzzy-AND reward learning: its Q
+        // falls to 0.9), no node is committed, and its box is the one inserted.
+        let mut refined = pole(|p| p.rule_learning_match = RuleMatch::Constrained);
+        let box_before = refined.network().weights(0, STATE).unwrap();
+        let learned = refined.learn_value(&inside, RIGHT, 0.9).unwrap();
+        assert_eq!((learned.node, learned.committed), (0, false));
+        assert_eq!(refined.node_count(), 1);
+        assert!((refined.node_q(0).unwrap() - 0.9).abs() < 1e-6);
+        assert_eq!(refined.network().weights(0, STATE).unwrap(), box_before);
+        // The other action, or a value the reward vigilance (0.7) refuses, is not the rule's.
+        for (action, q) in [(LEFT, 0.9), (RIGHT, 0.1)] {
+            let learned = refined.learn_value(&inside, action, q).unwrap();
+            assert!(learned.committed, "action {action}, Q {q}");
+        }
+        // Outside its box the rule does not learn.
+        let outside = state([0.3, 0.6, 0.2, 0.8]);
+        assert!(refined.learn_value(&outside, RIGHT, 0.9).unwrap().committed);
+    }
+
+    #[test]
+    fn a_rule_state_learning_rate_of_zero_keeps_the_rules_box() {
+        // With a coverage below 1 the rule also learns from states partly outside its box,
+        // which fuzzy-AND learning (β = 0.5) widens towards them; at rate 0 it stays.
+        let partly = state([0.3, 0.6, 0.45, 0.8]);
+        let refine = |rate: Option<f32>| {
+            let mut agent = pole(|p| {
+                p.rule_learning_match = RuleMatch::Constrained;
+                p.rule_coverage = 0.9;
+                p.rule_state_learning_rate = rate;
+            });
+            let before = agent.network().weights(0, STATE).unwrap();
+            let learned = agent.learn_value(&partly, RIGHT, 0.95).unwrap();
+            assert_eq!((learned.node, learned.committed), (0, false));
+            (before, agent.network().weights(0, STATE).unwrap())
+        };
+        let (before, kept) = refine(Some(0.0));
+        assert_eq!(kept, before);
+        let (before, widened) = refine(None);
+        // C's lower bound 0.5 moves half-way to 0.45 (β = 0.5).
+        assert!((widened[4] - 0.475).abs() < 1e-6, "{widened:?}");
+        assert_eq!(widened[5], before[5]);
+    }
+
+    #[test]
+    fn the_rule_choice_bonus_lets_an_answering_rule_decide_over_a_learned_node() {
+        let s = state([0.3, 0.6, 0.7, 0.8]);
+        let decide = |bonus: f32, rule_q: f32| {
+            let mut agent = pole(|p| p.rule_choice_bonus = bonus);
+            agent
+                .network_mut()
+                .overwrite(0, REWARD, &[rule_q, 1.0 - rule_q])
+                .unwrap();
+            // A learned node at this very state holding the other action, Q = 1: its point
+            // template beats the rule's open box in the choice function.
+            let learned = agent.learn_value(&s, LEFT, 1.0).unwrap();
+            assert!(learned.committed);
+            let g = agent.greedy_action(&s, &ALL).unwrap().unwrap();
+            (agent.is_rule_node(g.node), g.action)
+        };
+        assert_eq!(decide(0.0, 1.0), (false, LEFT));
+        assert_eq!(decide(1.0, 1.0), (true, RIGHT));
+        // A rule whose Q fell below the reward performance vigilance (0.5) does not answer,
+        // bonus or not.
+        assert_eq!(decide(1.0, 0.3), (false, LEFT));
+        // max Q(s') reads the same decision: the rule's Q.
+        let agent = {
+            let mut agent = pole(|p| p.rule_choice_bonus = 1.0);
+            agent
+                .network_mut()
+                .overwrite(0, REWARD, &[0.8, 0.2])
+                .unwrap();
+            agent.learn_value(&s, LEFT, 1.0).unwrap();
+            agent
+        };
+        assert!((agent.max_q(&s, &ALL).unwrap() - 0.8).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_rule_options_are_checked() {
+        let mut p = TdFalconParams::project_default();
+        p.rule_choice_bonus = -0.1;
+        assert!(matches!(
+            p.check(),
+            Err(AgentParamError::NotNonNegative {
+                name: "rule_choice_bonus",
+                ..
+            })
+        ));
+        let mut p = TdFalconParams::project_default();
+        p.rule_state_learning_rate = Some(1.5);
+        assert!(matches!(
+            p.check(),
+            Err(AgentParamError::OutOfRange {
+                name: "rule_state_learning_rate",
+                ..
+            })
+        ));
+    }
+}

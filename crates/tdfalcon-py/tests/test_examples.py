@@ -28,3 +28,55 @@ def test_deterministic_rule_sets_alone_reach_the_threshold(name, episodes):
     result = tdfalcon.evaluate(agent, env, episodes, seed=0)
     assert result["no_node_steps"] == 0
     assert result["mean_return"] >= task.threshold
+
+
+def _cartpole_after_learning(extra, steps=3000):
+    task = gym_tasks.TASKS["cartpole"]
+    env = task.make()
+    agent = task.make_agent(env, seed=0, rules=True, extra=extra)
+    tdfalcon.train(agent, env, 10**9, eval_episodes=0, reward_scaling=task.scaling(), seed=0, max_env_steps=steps, progress=False)
+    rule_nodes = [n for n in range(agent.node_count) if agent.provenance(n)[0] == "rule"]
+    return agent, env, rule_nodes
+
+
+def test_learning_keeps_the_cartpole_rules_only_with_rule_keep():
+    """Without the rule options the small nodes that learning commits out-compete the rule
+    boxes and the greedy return falls from 500 within a few thousand steps; with the rule
+    choice bonus (RULES_KEEP) the rules keep deciding and the return stays at 500."""
+    plain, env, _ = _cartpole_after_learning(None)
+    assert tdfalcon.evaluate(plain, env, 5, seed=0)["mean_return"] < 200
+    kept, env, rules = _cartpole_after_learning(gym_tasks.RULES_KEEP)
+    result = tdfalcon.evaluate(kept, env, 5, seed=0)
+    assert result["mean_return"] >= 475
+    assert len(rules) == 4 and kept.node_count > 4  # learning still committed nodes
+
+
+def _rule_learning_steps(extra, steps=1000):
+    """Transitions of a CartPole run with rules whose learning presentation a rule node took."""
+    task = gym_tasks.TASKS["cartpole"]
+    env = task.make()
+    agent = task.make_agent(env, seed=0, rules=True, extra=extra)
+    scale = tdfalcon.rewards.scaling_for(task.scaling(), agent.params["discount"])
+    obs, _ = env.reset(seed=0)
+    taken = 0
+    for _ in range(steps):
+        action = agent.act(obs)
+        nxt, reward, terminated, truncated, _ = env.step(action)
+        report = agent.learn(obs, action, scale(reward, terminated), nxt, terminated)
+        taken += agent.provenance(report["node"])[0] == "rule"
+        obs = env.reset()[0] if terminated or truncated else nxt
+    return agent, taken
+
+
+def test_refined_rules_learn_and_keep_their_boxes():
+    """At CartPole's state vigilance (0.85) a rule on two of four attributes never wins a
+    learning presentation; with RULES_REFINE (rule_learning_match = "constrained") rule nodes
+    learn the transitions of their action inside their box, their state templates unchanged."""
+    _, plain = _rule_learning_steps(gym_tasks.RULES_KEEP)
+    assert plain == 0
+    refined, taken = _rule_learning_steps(gym_tasks.RULES_REFINE)
+    assert taken > 100
+    fresh = gym_tasks.TASKS["cartpole"].make_agent(gym_tasks.TASKS["cartpole"].make(), seed=0, rules=True)
+    for n in range(4):
+        assert refined.provenance(n)[0] == "rule"
+        assert list(refined.weights(n, 0)) == list(fresh.weights(n, 0))

@@ -206,7 +206,9 @@ impl TdFalcon {
             if !self.satisfies_rule(state, node)? {
                 continue;
             }
-            let matches = self.network().match_values(node, &[None, Some(a), Some(r)])?;
+            let matches = self
+                .network()
+                .match_values(node, &[None, Some(a), Some(r)])?;
             let passes = [ACTION, REWARD]
                 .iter()
                 .zip(vigilance)

@@ -967,11 +967,15 @@ impl TdFalcon {
         if let Some(w) = resonance {
             let rate = self.state_rate_of(w.node);
             match self.state.params.reward_learning {
-                RewardLearning::FuzzyAnd => self.state.network.learn_at_rate(w.node, &input, rate)?,
+                RewardLearning::FuzzyAnd => {
+                    self.state.network.learn_at_rate(w.node, &input, rate)?
+                }
                 RewardLearning::Overwrite => {
-                    self.state
-                        .network
-                        .learn_at_rate(w.node, &[Some(state), Some(a), None], rate)?;
+                    self.state.network.learn_at_rate(
+                        w.node,
+                        &[Some(state), Some(a), None],
+                        rate,
+                    )?;
                     self.state.network.overwrite(w.node, REWARD, r)?;
                 }
             }
