@@ -225,15 +225,24 @@ impl TdFalcon {
     }
 
     /// The rule claim against the learning search's resonance: the claiming rule node learns
-    /// when the search found none, or one of smaller choice value.
+    /// when the search found none, or one whose choice value is below the claim's raised by
+    /// `rule_choice_bonus` (the same prior as in direct code access: with a bonus of 1 a rule
+    /// learns every transition of its action inside its box that its value admits, instead of
+    /// the learned nodes beside it).
     pub(super) fn refine_rule(
         &self,
         input: &[Option<&[f32]>; 3],
         in_choice: &[bool],
         resonance: Option<Winner>,
     ) -> Result<Option<Winner>, AgentError> {
+        let bonus = self.params().rule_choice_bonus;
         Ok(match self.rule_claim(input, in_choice)? {
-            Some(claim) if resonance.is_none_or(|w| claim.choice > w.choice) => Some(claim),
+            Some(claim)
+                if resonance
+                    .is_none_or(|w| w.node == claim.node || claim.choice + bonus > w.choice) =>
+            {
+                Some(claim)
+            }
             _ => resonance,
         })
     }

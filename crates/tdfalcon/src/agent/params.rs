@@ -297,7 +297,8 @@ pub struct TdFalconParams {
     /// that learning commits, which the choice function favours. 0 is the paper; 1 or more
     /// gives any answering rule node precedence over every learned node (choice values are at
     /// most 1). A rule node whose Q fell below the reward performance vigilance no longer
-    /// answers and gets no bonus.
+    /// answers and gets no bonus. Under `rule_learning_match = "constrained"` the rule node
+    /// claiming a learning presentation gets it too against the learning search's winner.
     #[serde(default)]
     pub rule_choice_bonus: f32,
 }
