@@ -179,11 +179,14 @@ def test_agents_and_wrapped_envs_save_load_and_pickle(tmp_path):
 def test_train_is_the_library_loop_with_the_deciding_node_credited():
     # `train` must learn what the act + learn(..., decided_by=...) loop learns: the default
     # preset credits the node that decided a step ending the episode (credit_deciding_node),
-    # which a loop that leaves out `decided_by` silently skips.
-    trained = tdfalcon.TDFalcon(seed=3)
+    # which a loop that leaves out `decided_by` silently skips. (Under per-action evaluation
+    # the credit changes this run's agent; under direct code access on the minefield the
+    # deciding node is the one that learns, and leaving it out would change nothing here.)
+    config = dict(seed=3, selection="per-action-evaluation")
+    trained = tdfalcon.TDFalcon(**config)
     tdfalcon.train(trained, tdfalcon.MinefieldEnv(), 200, seed=11, progress=False)
 
-    reference, env = tdfalcon.TDFalcon(seed=3), tdfalcon.MinefieldEnv()
+    reference, env = tdfalcon.TDFalcon(**config), tdfalcon.MinefieldEnv()
     for episode in range(200):
         obs, info = env.reset(seed=11 if episode == 0 else None)
         action, how = reference.act(obs, info.get("action_mask"), return_info=True)
