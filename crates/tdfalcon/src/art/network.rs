@@ -475,10 +475,14 @@ impl FusionArt {
                 got: x.len(),
             });
         }
-        if let Some((index, &value)) = x
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !(0.0..=1.0).contains(*v))
+        // One branch-free pass (it runs on every query); the element is looked up only when
+        // something is out of range. NaN fails both comparisons.
+        let in_range = x.iter().fold(true, |ok, &v| ok & (v >= 0.0) & (v <= 1.0));
+        if !in_range
+            && let Some((index, &value)) = x
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(0.0..=1.0).contains(*v))
         {
             return Err(ArtError::Value {
                 channel,
@@ -932,10 +936,8 @@ impl FusionArt {
             if gamma == 0.0 {
                 continue;
             }
-            let alpha = channels[k].alpha;
-            for (j, t) in choices.iter_mut().enumerate() {
-                *t += gamma * self.store.overlap(k, j, x) / (alpha + self.store.norm(k, j));
-            }
+            self.store
+                .add_choice_terms(k, x, gamma, channels[k].alpha, choices);
         }
         let tracked = self.params.tracked_channel();
         let tracked_input = match options.match_tracking {

@@ -90,6 +90,31 @@ impl WeightStore {
         acc
     }
 
+    /// Add `γ·|x ∧ w_j| / (α + |w_j|)` of one channel to `choices[j]` for every node, block by
+    /// block: each node's overlap is summed over every element in order, as
+    /// [`Self::overlap`] sums it, so the bits are those of the node-by-node loop at a fraction
+    /// of its cost (no index arithmetic per element, eight lanes at a time).
+    pub fn add_choice_terms(
+        &self,
+        channel: usize,
+        x: &[f32],
+        gamma: f32,
+        alpha: f32,
+        choices: &mut [f32],
+    ) {
+        let width = self.widths[channel];
+        let rows = self.data[channel].as_chunks::<LANES>().0;
+        let norms = self.norms[channel].as_chunks::<LANES>().0;
+        for (b, out) in choices.chunks_mut(LANES).enumerate() {
+            let acc = dense_overlaps(&rows[b * width..(b + 1) * width], x);
+            let mut terms = [0.0f32; LANES];
+            add_choice_term(&mut terms, gamma, alpha, &acc, &norms[b]);
+            for (t, term) in out.iter_mut().zip(terms) {
+                *t += term;
+            }
+        }
+    }
+
     /// Make room for one more node (a new block of zeros every `LANES` nodes); its index.
     fn add_node(&mut self) -> usize {
         let node = self.nodes;
@@ -204,6 +229,21 @@ fn nonzero(x: &[f32]) -> Vec<(usize, f32)> {
         .enumerate()
         .filter(|&(_, v)| v != 0.0)
         .collect()
+}
+
+/// Overlaps `|x ∧ w|` of one block's lanes over every element of `x`, in order (`rows` is the
+/// block's `[dim][lane]` weights). A zero element adds `min(0, w) = 0`, so this gives the
+/// bits of the sparse kernels; it is the cheaper one for small networks, where building the
+/// list of non-zero elements would cost more than it saves.
+#[inline(always)]
+fn dense_overlaps(rows: &[[f32; LANES]], x: &[f32]) -> [f32; LANES] {
+    let mut acc = [0.0f32; LANES];
+    for (row, &xd) in rows.iter().zip(x) {
+        for l in 0..LANES {
+            acc[l] += min(xd, row[l]);
+        }
+    }
+    acc
 }
 
 /// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (`GROUP * LANES` = 64 nodes) of one channel, starting
@@ -447,6 +487,90 @@ impl ScanScratch {
     }
 }
 
+/// Channels a [`scan_small`] handles (FALCON has three).
+const SMALL_CHANNELS: usize = 4;
+
+/// [`scan`] of a network of at most one group of blocks (`GROUP * LANES` = 64 nodes), the
+/// size of the paper's networks: every block's overlaps at once with the dense kernel, on the
+/// stack, with none of the per-call set-up of the sparse path (which costs more than the
+/// zeros it skips at this size). The same sums in the same order, so the same bits.
+#[inline(always)]
+fn scan_small<F: FnMut(&BlockView<'_>)>(
+    store: &WeightStore,
+    inputs: &[Option<&[f32]>],
+    visit: &mut F,
+) {
+    let blocks = store.blocks();
+    let mut groups = [[[0.0f32; LANES]; GROUP]; SMALL_CHANNELS];
+    for (k, x) in inputs.iter().enumerate() {
+        let Some(x) = x else { continue };
+        let norms = store.norms[k].as_chunks::<LANES>().0;
+        if x.iter().all(|&v| v == 1.0) {
+            // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
+            groups[k][..blocks].copy_from_slice(&norms[..blocks]);
+        } else {
+            let rows = store.data[k].as_chunks::<LANES>().0;
+            groups[k] = dense_group(rows, store.widths[k], blocks, x);
+        }
+    }
+    let mut overlaps = [[0.0f32; LANES]; SMALL_CHANNELS];
+    for block in 0..blocks {
+        for (o, group) in overlaps.iter_mut().zip(&groups) {
+            *o = group[block];
+        }
+        visit(&BlockView {
+            block,
+            overlaps: &overlaps[..inputs.len()],
+            store,
+        });
+    }
+}
+
+/// [`dense_overlaps`] of the first `blocks` (≤ `GROUP`) blocks, interleaved so that their
+/// running sums hide each other's latency: dispatched to a copy per block count, whose
+/// accumulators stay in registers.
+#[inline(always)]
+fn dense_group(
+    rows: &[[f32; LANES]],
+    width: usize,
+    blocks: usize,
+    x: &[f32],
+) -> [[f32; LANES]; GROUP] {
+    match blocks {
+        0 => [[0.0; LANES]; GROUP],
+        1 => dense_group_of::<1>(rows, width, x),
+        2 => dense_group_of::<2>(rows, width, x),
+        3 => dense_group_of::<3>(rows, width, x),
+        4 => dense_group_of::<4>(rows, width, x),
+        5 => dense_group_of::<5>(rows, width, x),
+        6 => dense_group_of::<6>(rows, width, x),
+        7 => dense_group_of::<7>(rows, width, x),
+        // `scan_small` takes at most `GROUP` blocks.
+        _ => dense_group_of::<GROUP>(rows, width, x),
+    }
+}
+
+#[inline(always)]
+fn dense_group_of<const N: usize>(
+    rows: &[[f32; LANES]],
+    width: usize,
+    x: &[f32],
+) -> [[f32; LANES]; GROUP] {
+    let block: [&[[f32; LANES]]; N] = std::array::from_fn(|g| &rows[g * width..(g + 1) * width]);
+    let mut acc = [[0.0f32; LANES]; N];
+    for (d, &xd) in x.iter().enumerate().take(width) {
+        for g in 0..N {
+            let row = &block[g][d];
+            for l in 0..LANES {
+                acc[g][l] += min(xd, row[l]);
+            }
+        }
+    }
+    let mut out = [[0.0f32; LANES]; GROUP];
+    out[..N].copy_from_slice(&acc);
+    out
+}
+
 // `g` walks the blocks of a group across every channel's overlaps: an index reads clearest.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
@@ -456,6 +580,10 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     visit: &mut F,
     kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)]) -> [[f32; LANES]; GROUP],
 ) {
+    let blocks = store.blocks();
+    if blocks <= GROUP && inputs.len() <= SMALL_CHANNELS {
+        return scan_small(store, inputs, visit);
+    }
     // A visitor that scans again (none does) would find the buffers taken and use fresh ones.
     let mut scratch = SCAN_SCRATCH.take();
     scratch.prepare(inputs);
@@ -465,7 +593,6 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
         groups,
         overlaps,
     } = &mut scratch;
-    let blocks = store.blocks();
     for first in (0..blocks).step_by(GROUP) {
         let count = GROUP.min(blocks - first);
         for (k, x) in inputs.iter().enumerate() {
@@ -573,7 +700,7 @@ mod tests {
     #[test]
     fn the_dispatched_scan_matches_the_portable_kernel_and_the_scalar_overlap() {
         let mut rng = Pcg64Mcg::seed_from_u64(11);
-        for nodes in [64, 65, 71, 128, 129, 200, 256, 333, 512] {
+        for nodes in [1, 7, 8, 9, 31, 57, 64, 65, 71, 128, 129, 200, 256, 333, 512] {
             let s = store(nodes, &mut rng);
             for _ in 0..4 {
                 let x: Vec<Vec<f32>> = [18, 5, 2].iter().map(|&n| vector(n, &mut rng)).collect();
