@@ -284,35 +284,39 @@ struct Query {
 }
 
 thread_local! {
-    static QUERY_POOL: std::cell::RefCell<Vec<Query>> = const { std::cell::RefCell::new(Vec::new()) };
+    static QUERY_POOL: std::cell::RefCell<Vec<Box<Query>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// A [`Query`] taken from this thread's pool and given back when dropped.
-struct PooledQuery(Query);
+/// A [`Query`] taken from this thread's pool and given back when dropped (boxed, so that
+/// taking and giving back move a pointer, not the buffers' headers).
+struct PooledQuery(Option<Box<Query>>);
 
 impl PooledQuery {
     fn take() -> Self {
-        PooledQuery(QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default())
+        PooledQuery(Some(QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default()))
     }
 }
 
 impl Drop for PooledQuery {
     fn drop(&mut self) {
-        let q = std::mem::take(&mut self.0);
-        QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+        if let Some(q) = self.0.take() {
+            QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+        }
     }
 }
 
 impl std::ops::Deref for PooledQuery {
     type Target = Query;
     fn deref(&self) -> &Query {
-        &self.0
+        self.0.as_deref().expect("a pooled query is present until dropped")
     }
 }
 
 impl std::ops::DerefMut for PooledQuery {
     fn deref_mut(&mut self) -> &mut Query {
-        &mut self.0
+        self.0
+            .as_deref_mut()
+            .expect("a pooled query is present until dropped")
     }
 }
 

@@ -61,6 +61,21 @@ impl WeightStore {
         (node / LANES) * self.widths[channel] * LANES + dim * LANES + node % LANES
     }
 
+    /// A node's weights on one channel, element by element: every `LANES`-th float of its
+    /// block, starting at its lane (one slice and a stride instead of an index per element).
+    #[inline]
+    fn lane(&self, channel: usize, node: usize) -> impl Iterator<Item = &f32> {
+        let start = self.index(channel, node, 0);
+        self.data[channel][start..].iter().step_by(LANES)
+    }
+
+    /// [`Self::lane`], mutable.
+    #[inline]
+    fn lane_mut(&mut self, channel: usize, node: usize) -> impl Iterator<Item = &mut f32> {
+        let start = self.index(channel, node, 0);
+        self.data[channel][start..].iter_mut().step_by(LANES)
+    }
+
     /// One weight.
     #[inline]
     pub fn get(&self, channel: usize, node: usize, dim: usize) -> f32 {
@@ -84,8 +99,8 @@ impl WeightStore {
     #[inline]
     pub fn overlap(&self, channel: usize, node: usize, x: &[f32]) -> f32 {
         let mut acc = 0.0f32;
-        for (d, &xd) in x.iter().enumerate() {
-            acc += min(xd, self.get(channel, node, d));
+        for (&xd, &w) in x.iter().zip(self.lane(channel, node)) {
+            acc += min(xd, w);
         }
         acc
     }
@@ -154,9 +169,9 @@ impl WeightStore {
     /// sums it).
     fn fill_ones(&mut self, channel: usize, node: usize) {
         let mut norm = 0.0f32;
-        for d in 0..self.widths[channel] {
-            let i = self.index(channel, node, d);
-            self.data[channel][i] = 1.0;
+        let width = self.widths[channel];
+        for w in self.lane_mut(channel, node).take(width) {
+            *w = 1.0;
             norm += 1.0;
         }
         self.norms[channel][node] = norm;
@@ -167,12 +182,9 @@ impl WeightStore {
     /// result is the bits of computing `w` apart and setting it).
     pub fn learn_template(&mut self, channel: usize, node: usize, x: &[f32], beta: f32) {
         let mut norm = 0.0f32;
-        for (d, &xd) in x.iter().enumerate() {
-            let i = self.index(channel, node, d);
-            let old = self.data[channel][i];
-            let new = flush_subnormal((1.0 - beta) * old + beta * min(xd, old));
-            self.data[channel][i] = new;
-            norm += new;
+        for (&xd, w) in x.iter().zip(self.lane_mut(channel, node)) {
+            *w = flush_subnormal((1.0 - beta) * *w + beta * min(xd, *w));
+            norm += *w;
         }
         self.norms[channel][node] = norm;
     }
@@ -180,9 +192,8 @@ impl WeightStore {
     /// Replace a node's template on one channel and refresh its norm.
     pub fn set(&mut self, channel: usize, node: usize, weights: &[f32]) {
         let mut norm = 0.0f32;
-        for (d, &w) in weights.iter().enumerate() {
-            let i = self.index(channel, node, d);
-            self.data[channel][i] = w;
+        for (&w, slot) in weights.iter().zip(self.lane_mut(channel, node)) {
+            *slot = w;
             norm += w;
         }
         self.norms[channel][node] = norm;
