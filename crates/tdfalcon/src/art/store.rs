@@ -61,19 +61,21 @@ impl WeightStore {
         (node / LANES) * self.widths[channel] * LANES + dim * LANES + node % LANES
     }
 
-    /// A node's weights on one channel, element by element: every `LANES`-th float of its
-    /// block, starting at its lane (one slice and a stride instead of an index per element).
+    /// The rows (`[dim][lane]`) of a node's block on one channel, and the node's lane: its
+    /// weights are `rows[d][lane]`, reached without index arithmetic per element.
     #[inline]
-    fn lane(&self, channel: usize, node: usize) -> impl Iterator<Item = &f32> {
-        let start = self.index(channel, node, 0);
-        self.data[channel][start..].iter().step_by(LANES)
+    fn block_rows(&self, channel: usize, node: usize) -> (&[[f32; LANES]], usize) {
+        let w = self.widths[channel];
+        let b = node / LANES;
+        (&self.data[channel].as_chunks::<LANES>().0[b * w..(b + 1) * w], node % LANES)
     }
 
-    /// [`Self::lane`], mutable.
+    /// [`Self::block_rows`], mutable.
     #[inline]
-    fn lane_mut(&mut self, channel: usize, node: usize) -> impl Iterator<Item = &mut f32> {
-        let start = self.index(channel, node, 0);
-        self.data[channel][start..].iter_mut().step_by(LANES)
+    fn block_rows_mut(&mut self, channel: usize, node: usize) -> (&mut [[f32; LANES]], usize) {
+        let w = self.widths[channel];
+        let b = node / LANES;
+        (&mut self.data[channel].as_chunks_mut::<LANES>().0[b * w..(b + 1) * w], node % LANES)
     }
 
     /// One weight.
@@ -98,9 +100,10 @@ impl WeightStore {
     /// `|x ∧ w_node^channel|`, summed in the same order as [`scan`].
     #[inline]
     pub fn overlap(&self, channel: usize, node: usize, x: &[f32]) -> f32 {
+        let (rows, lane) = self.block_rows(channel, node);
         let mut acc = 0.0f32;
-        for (&xd, &w) in x.iter().zip(self.lane(channel, node)) {
-            acc += min(xd, w);
+        for (&xd, row) in x.iter().zip(rows) {
+            acc += min(xd, row[lane]);
         }
         acc
     }
@@ -169,9 +172,9 @@ impl WeightStore {
     /// sums it).
     fn fill_ones(&mut self, channel: usize, node: usize) {
         let mut norm = 0.0f32;
-        let width = self.widths[channel];
-        for w in self.lane_mut(channel, node).take(width) {
-            *w = 1.0;
+        let (rows, lane) = self.block_rows_mut(channel, node);
+        for row in rows {
+            row[lane] = 1.0;
             norm += 1.0;
         }
         self.norms[channel][node] = norm;
@@ -182,9 +185,12 @@ impl WeightStore {
     /// result is the bits of computing `w` apart and setting it).
     pub fn learn_template(&mut self, channel: usize, node: usize, x: &[f32], beta: f32) {
         let mut norm = 0.0f32;
-        for (&xd, w) in x.iter().zip(self.lane_mut(channel, node)) {
-            *w = flush_subnormal((1.0 - beta) * *w + beta * min(xd, *w));
-            norm += *w;
+        let (rows, lane) = self.block_rows_mut(channel, node);
+        for (&xd, row) in x.iter().zip(rows) {
+            let old = row[lane];
+            let new = flush_subnormal((1.0 - beta) * old + beta * min(xd, old));
+            row[lane] = new;
+            norm += new;
         }
         self.norms[channel][node] = norm;
     }
@@ -192,8 +198,9 @@ impl WeightStore {
     /// Replace a node's template on one channel and refresh its norm.
     pub fn set(&mut self, channel: usize, node: usize, weights: &[f32]) {
         let mut norm = 0.0f32;
-        for (&w, slot) in weights.iter().zip(self.lane_mut(channel, node)) {
-            *slot = w;
+        let (rows, lane) = self.block_rows_mut(channel, node);
+        for (&w, row) in weights.iter().zip(rows) {
+            row[lane] = w;
             norm += w;
         }
         self.norms[channel][node] = norm;
