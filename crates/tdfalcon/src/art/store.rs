@@ -67,7 +67,10 @@ impl WeightStore {
     fn block_rows(&self, channel: usize, node: usize) -> (&[[f32; LANES]], usize) {
         let w = self.widths[channel];
         let b = node / LANES;
-        (&self.data[channel].as_chunks::<LANES>().0[b * w..(b + 1) * w], node % LANES)
+        (
+            &self.data[channel].as_chunks::<LANES>().0[b * w..(b + 1) * w],
+            node % LANES,
+        )
     }
 
     /// [`Self::block_rows`], mutable.
@@ -75,7 +78,10 @@ impl WeightStore {
     fn block_rows_mut(&mut self, channel: usize, node: usize) -> (&mut [[f32; LANES]], usize) {
         let w = self.widths[channel];
         let b = node / LANES;
-        (&mut self.data[channel].as_chunks_mut::<LANES>().0[b * w..(b + 1) * w], node % LANES)
+        (
+            &mut self.data[channel].as_chunks_mut::<LANES>().0[b * w..(b + 1) * w],
+            node % LANES,
+        )
     }
 
     /// One weight.
