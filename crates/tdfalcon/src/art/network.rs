@@ -1153,6 +1153,8 @@ impl FusionArt {
         let room = self.store.blocks() * LANES;
         q.choices.reserve(room);
         q.heap.reserve(room);
+        // Past the size of one group, scans take the path with per-thread buffers.
+        self.store.reserve_scan_buffers();
         Ok(node)
     }
 

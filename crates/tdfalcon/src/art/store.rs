@@ -475,6 +475,32 @@ thread_local! {
     static SCAN_SCRATCH: std::cell::Cell<ScanScratch> = std::cell::Cell::new(ScanScratch::default());
 }
 
+impl WeightStore {
+    /// Size this thread's scan buffers for this store's channels when its scans use them (more
+    /// than one group of blocks), so that the first such scan allocates nothing.
+    pub fn reserve_scan_buffers(&self) {
+        if self.blocks() <= GROUP {
+            return;
+        }
+        let mut scratch = SCAN_SCRATCH.take();
+        let n = self.widths.len();
+        scratch.ones.reserve(n);
+        if scratch.sparse.len() < n {
+            scratch.sparse.resize_with(n, Vec::new);
+        }
+        for (sparse, &w) in scratch.sparse.iter_mut().zip(&self.widths) {
+            sparse.reserve(w);
+        }
+        if scratch.groups.len() != n {
+            scratch.groups.clear();
+            scratch.groups.resize(n, [[0.0; LANES]; GROUP]);
+            scratch.overlaps.clear();
+            scratch.overlaps.resize(n, [0.0; LANES]);
+        }
+        SCAN_SCRATCH.set(scratch);
+    }
+}
+
 impl ScanScratch {
     /// The buffers, sized and filled for `inputs`.
     fn prepare(&mut self, inputs: &[Option<&[f32]>]) {
