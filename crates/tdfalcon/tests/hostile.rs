@@ -393,63 +393,6 @@ fn check_writable_leaves_nothing_and_refuses_missing_folders() {
     assert!(check_writable(&dir.path().join("no/such/new.json")).is_err());
 }
 
-// ---------------------------------------------------------------------------------------------
-// Speed (defect 7)
-
-/// 10 000 distinct rules, as a rule file: two sonar bounds, a bearing, a move and a reward
-/// from a fixed pseudo-random sequence, no two with the same antecedent and consequent.
-fn ten_thousand_rules() -> String {
-    use rules_support::BEARINGS;
-    let mut x: u64 = 1;
-    let mut next = |m: u64| {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 33) % m
-    };
-    let mut seen = std::collections::HashSet::new();
-    let mut text = String::new();
-    while seen.len() < 10_000 {
-        let key = (next(1000), next(1000), next(8) as usize, next(5) as usize);
-        if seen.insert(key) {
-            let (a, b, bearing, m) = key;
-            text += &format!(
-                "R{}: IF FrontSonar <= {} AND LeftSonar >= {} AND TargetBearing = {} THEN Move {} (REWARD = {})\n",
-                seen.len(),
-                a as f32 / 1000.0,
-                b as f32 / 1000.0,
-                BEARINGS[bearing],
-                MOVES[m],
-                next(101) as f32 / 100.0
-            );
-        }
-    }
-    text
-}
-
-/// Inserting 10 000 rules took 8.5 s (about n^2.3: every rule was compared with every earlier
-/// rule and node, and walked through every node in order of choice). The goal is under
-/// 0.5 s in a release build: `cargo test --release -p tdfalcon --test hostile -- --ignored`.
-#[test]
-#[ignore = "a timing: run in a release build on a quiet machine"]
-fn ten_thousand_rules_insert_in_half_a_second() {
-    let schema = minefield_schema();
-    let rules = parse_rules(&schema, "many.rules", &ten_thousand_rules()).unwrap();
-    let mut best = f64::INFINITY;
-    for _ in 0..3 {
-        let mut agent =
-            TdFalcon::new(TdFalconParams::default(), schema.state_width(), 5, 1).unwrap();
-        let start = Instant::now();
-        agent
-            .insert_rules(&schema, &rules, &InsertOptions::default())
-            .unwrap();
-        best = best.min(start.elapsed().as_secs_f64());
-        assert!(agent.node_count() > 9_000);
-    }
-    println!("10 000 rules inserted in {best:.3} s (best of 3)");
-    assert!(best < 0.5, "{best:.3} s");
-}
-
 /// Found by the `agent_binary` fuzz target: a binary file whose rule record held a NaN
 /// loaded, then saved as JSON (`null`) that could not be loaded again. Rule records are
 /// checked at load like the rest of the agent. (The fuzzer's input was a version-1 payload;

@@ -284,6 +284,8 @@ struct Query {
 }
 
 thread_local! {
+    // Boxed: taking a query from the pool and giving it back then moves a pointer.
+    #[allow(clippy::vec_box)]
     static QUERY_POOL: std::cell::RefCell<Vec<Box<Query>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
@@ -293,7 +295,9 @@ struct PooledQuery(Option<Box<Query>>);
 
 impl PooledQuery {
     fn take() -> Self {
-        PooledQuery(Some(QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default()))
+        PooledQuery(Some(
+            QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default(),
+        ))
     }
 }
 
@@ -308,7 +312,9 @@ impl Drop for PooledQuery {
 impl std::ops::Deref for PooledQuery {
     type Target = Query;
     fn deref(&self) -> &Query {
-        self.0.as_deref().expect("a pooled query is present until dropped")
+        self.0
+            .as_deref()
+            .expect("a pooled query is present until dropped")
     }
 }
 
@@ -481,7 +487,7 @@ impl FusionArt {
         }
         // One branch-free pass (it runs on every query); the element is looked up only when
         // something is out of range. NaN fails both comparisons.
-        let in_range = x.iter().fold(true, |ok, &v| ok & (v >= 0.0) & (v <= 1.0));
+        let in_range = x.iter().fold(true, |ok, v| ok & (0.0..=1.0).contains(v));
         if !in_range
             && let Some((index, &value)) = x
                 .iter()
