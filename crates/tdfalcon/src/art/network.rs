@@ -284,35 +284,45 @@ struct Query {
 }
 
 thread_local! {
-    static QUERY_POOL: std::cell::RefCell<Vec<Query>> = const { std::cell::RefCell::new(Vec::new()) };
+    // Boxed: taking a query from the pool and giving it back then moves a pointer.
+    #[allow(clippy::vec_box)]
+    static QUERY_POOL: std::cell::RefCell<Vec<Box<Query>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// A [`Query`] taken from this thread's pool and given back when dropped.
-struct PooledQuery(Query);
+/// A [`Query`] taken from this thread's pool and given back when dropped (boxed, so that
+/// taking and giving back move a pointer, not the buffers' headers).
+struct PooledQuery(Option<Box<Query>>);
 
 impl PooledQuery {
     fn take() -> Self {
-        PooledQuery(QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default())
+        PooledQuery(Some(
+            QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default(),
+        ))
     }
 }
 
 impl Drop for PooledQuery {
     fn drop(&mut self) {
-        let q = std::mem::take(&mut self.0);
-        QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+        if let Some(q) = self.0.take() {
+            QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+        }
     }
 }
 
 impl std::ops::Deref for PooledQuery {
     type Target = Query;
     fn deref(&self) -> &Query {
-        &self.0
+        self.0
+            .as_deref()
+            .expect("a pooled query is present until dropped")
     }
 }
 
 impl std::ops::DerefMut for PooledQuery {
     fn deref_mut(&mut self) -> &mut Query {
-        &mut self.0
+        self.0
+            .as_deref_mut()
+            .expect("a pooled query is present until dropped")
     }
 }
 
@@ -475,10 +485,14 @@ impl FusionArt {
                 got: x.len(),
             });
         }
-        if let Some((index, &value)) = x
-            .iter()
-            .enumerate()
-            .find(|(_, v)| !(0.0..=1.0).contains(*v))
+        // One branch-free pass (it runs on every query); the element is looked up only when
+        // something is out of range. NaN fails both comparisons.
+        let in_range = x.iter().fold(true, |ok, v| ok & (0.0..=1.0).contains(v));
+        if !in_range
+            && let Some((index, &value)) = x
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(0.0..=1.0).contains(*v))
         {
             return Err(ArtError::Value {
                 channel,
@@ -932,10 +946,8 @@ impl FusionArt {
             if gamma == 0.0 {
                 continue;
             }
-            let alpha = channels[k].alpha;
-            for (j, t) in choices.iter_mut().enumerate() {
-                *t += gamma * self.store.overlap(k, j, x) / (alpha + self.store.norm(k, j));
-            }
+            self.store
+                .add_choice_terms(k, x, gamma, channels[k].alpha, choices);
         }
         let tracked = self.params.tracked_channel();
         let tracked_input = match options.match_tracking {
@@ -1169,6 +1181,8 @@ impl FusionArt {
         let room = self.store.blocks() * LANES;
         q.choices.reserve(room);
         q.heap.reserve(room);
+        // Past the size of one group, scans take the path with per-thread buffers.
+        self.store.reserve_scan_buffers();
         Ok(node)
     }
 
