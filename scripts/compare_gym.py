@@ -201,6 +201,7 @@ def main() -> None:
     p.add_argument("--tasks", default=",".join(gym_tasks.TASKS))
     p.add_argument("--algos", default=",".join(ALGOS))
     p.add_argument("--seeds", type=int, default=10)
+    p.add_argument("--seed-list", help="comma-separated seeds to run instead of 0..seeds-1 (to split a task's seeds between processes)")
     p.add_argument("--scale", type=float, default=1.0, help="fraction of each budget (smoke tests)")
     p.add_argument("--points", type=int, default=20, help="evaluations per run")
     p.add_argument("--eval-episodes", type=int, default=20)
@@ -215,13 +216,14 @@ def main() -> None:
         for line in runs_path.read_text().splitlines():
             r = json.loads(line)
             done.add((r["task"], r["algo"], r["seed"], r["budget"]))
+    seeds = [int(s) for s in args.seed_list.split(",")] if args.seed_list else list(range(args.seeds))
     for name in args.tasks.split(","):
         task = gym_tasks.TASKS[name]
         budget = max(1, int(task.steps * args.scale))
         for algo in args.algos.split(","):
             if algo == "qlearning" and not task.discrete:
                 continue
-            for seed in range(args.seeds):
+            for seed in seeds:
                 if (name, algo, seed, budget) in done:
                     continue
                 if algo in FALCON_VARIANTS:
