@@ -67,8 +67,7 @@ CONTINUOUS_RULES = dict(CONTINUOUS, performance_vigilance_state=0.0)
 #: A rule node that answers for the state decides over every learned node. No credit of the
 #: deciding node: with it, the first failure a broad rule decides (every box that covers half
 #: of CartPole's states holds states past saving) sets the rule's Q to the terminal target and
-#: silences it for good (``tdfalcon.train`` passes no ``decided_by``, so this changes nothing
-#: there; it keeps the setting right for a loop that does).
+#: silences it for good.
 RULES_KEEP = dict(rule_choice_bonus=1.0, credit_deciding_node="never")
 #: RULES_KEEP, and a rule node whose antecedent holds also learns the transitions of its
 #: action (its Q is refined) with its box kept as inserted.
