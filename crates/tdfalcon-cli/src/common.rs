@@ -12,7 +12,7 @@ use tdfalcon::agent::{
 use tdfalcon::rules::{
     Contradictions, InsertOptions, Rule, RuleErrors, parse_rules_limited, rule_text,
 };
-use tdfalcon_cli::config::Config;
+use tdfalcon_cli::config::{Config, read_text_file};
 use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
 use tdfalcon_cli::progress::progress_bar;
 
@@ -59,7 +59,7 @@ pub fn print(text: &str) -> Result<()> {
 pub fn load_config(preset: Option<&str>, config: Option<&Path>) -> Result<Config> {
     let preset = preset.map(str::parse::<Preset>).transpose()?;
     Ok(match config {
-        Some(path) => Config::load(path, preset)?,
+        Some(path) => Config::load_limited(path, preset, crate::limits::get().max_text_file)?,
         None => Config::from_preset(preset.unwrap_or(Preset::Default)),
     })
 }
@@ -83,8 +83,7 @@ pub fn parse_rule_file(
     schema: &tdfalcon::rules::Schema,
     path: &Path,
 ) -> Result<std::result::Result<Vec<Rule>, RuleErrors>> {
-    let bytes =
-        std::fs::read(path).with_context(|| format!("cannot read rule file {}", path.display()))?;
+    let bytes = read_text_file("rule file", path, crate::limits::get().max_text_file)?;
     let name = path.display().to_string();
     Ok(rule_text(&name, &bytes)
         .and_then(|text| parse_rules_limited(schema, &name, text, &crate::limits::parse_limits())))

@@ -93,8 +93,14 @@ impl Config {
 
     /// Read a TOML file; `preset` (from the command line) wins over the file's own `preset`.
     pub fn load(path: &Path, preset: Option<Preset>) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config file {}", path.display()))?;
+        Self::load_limited(path, preset, MAX_TEXT_FILE_BYTES)
+    }
+
+    /// [`Config::load`], refusing a file of more than `max_bytes` bytes (read no further).
+    pub fn load_limited(path: &Path, preset: Option<Preset>, max_bytes: u64) -> Result<Self> {
+        let bytes = read_text_file("config file", path, max_bytes)?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| anyhow!("config file {} is not UTF-8: {e}", path.display()))?;
         Self::parse(&text, preset).with_context(|| format!("in config file {}", path.display()))
     }
 
@@ -170,4 +176,22 @@ fn merged<T: Serialize + DeserializeOwned>(
 ) -> Result<T> {
     let over = serde_json::to_value(over)?;
     with_overrides(base, over).map_err(|e| anyhow!("[{section}]: {e}"))
+}
+
+/// Default largest rule or configuration file read: 256 MiB (`--max-text-file`).
+pub const MAX_TEXT_FILE_BYTES: u64 = 256 << 20;
+
+/// Read a rule or configuration file (`what` names it), refusing one of more than `max_bytes`
+/// bytes without reading past the limit: a huge file, or a device that never ends
+/// (`/dev/zero`), is an error, not exhausted memory.
+pub fn read_text_file(what: &str, path: &Path, max_bytes: u64) -> Result<Vec<u8>> {
+    tdfalcon::persist::read_bounded(path, max_bytes)
+        .with_context(|| format!("cannot read {what} {}", path.display()))?
+        .ok_or_else(|| {
+            anyhow!(
+                "{what} {} is larger than the limit of {max_bytes} bytes (raise it with \
+                 --max-text-file BYTES)",
+                path.display()
+            )
+        })
 }

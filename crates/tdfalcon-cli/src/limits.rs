@@ -9,6 +9,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 use tdfalcon::agent::file::DEFAULT_MAX_FILE_BYTES;
 use tdfalcon::rules::ParseLimits;
+use tdfalcon_cli::config::MAX_TEXT_FILE_BYTES;
 
 /// The limits, set once from the command line (the defaults until then).
 static LIMITS: OnceLock<Limits> = OnceLock::new();
@@ -35,6 +36,9 @@ pub struct Limits {
     /// Largest agent file read, in bytes.
     #[arg(long, global = true, value_name = "BYTES", default_value_t = DEFAULT_MAX_FILE_BYTES)]
     pub max_agent_bytes: u64,
+    /// Largest rule or configuration file read, in bytes.
+    #[arg(long, global = true, value_name = "BYTES", default_value_t = MAX_TEXT_FILE_BYTES)]
+    pub max_text_file: u64,
 }
 
 impl Limits {
@@ -55,6 +59,7 @@ impl Default for Limits {
             max_rule_line: ParseLimits::DEFAULT_LINE_BYTES,
             max_rules: ParseLimits::DEFAULT_RULES,
             max_agent_bytes: DEFAULT_MAX_FILE_BYTES,
+            max_text_file: MAX_TEXT_FILE_BYTES,
         }
     }
 }

@@ -511,3 +511,47 @@ fn a_closed_standard_error_is_not_a_panic() {
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(1), "{status}");
 }
+
+/// A rule or configuration file was read whole, whatever its size: a file of comments, or a
+/// device that never ends, exhausted memory. Both are read no further than `--max-text-file`.
+#[test]
+fn text_files_over_the_size_limit_are_refused_naming_the_flag() {
+    let dir = TempDir::new().unwrap();
+    let commented = write(
+        &dir,
+        "commented.rules",
+        format!(
+            "{}IF FrontSonar = 1 THEN Move Left\n",
+            "# a comment\n".repeat(1000)
+        ),
+    );
+    let err = fails(
+        tdfalcon()
+            .args(["rules", "check", "--max-text-file", "5000"])
+            .arg(&commented),
+    );
+    assert!(
+        err.contains("rule file") && err.contains("larger than the limit of 5000 bytes"),
+        "{err}"
+    );
+    assert!(err.contains("--max-text-file"), "{err}");
+    ok(tdfalcon().args(["rules", "check"]).arg(&commented));
+    if Path::new("/dev/zero").exists() {
+        let err = fails(
+            tdfalcon()
+                .args([
+                    "experiment",
+                    "--config",
+                    "/dev/zero",
+                    "--max-text-file",
+                    "1000000",
+                    "--out",
+                ])
+                .arg(dir.path().join("out")),
+        );
+        assert!(
+            err.contains("config file /dev/zero is larger than the limit of 1000000 bytes"),
+            "{err}"
+        );
+    }
+}

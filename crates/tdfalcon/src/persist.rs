@@ -195,6 +195,21 @@ fn remove_stale_temporaries(dir: &Path, name: &str) {
     }
 }
 
+/// Read a whole file, but no more than `limit` bytes of it: `Ok(None)` when it holds more (a
+/// regular file is judged by its size before reading; a device such as `/dev/zero` or a pipe is
+/// read no further than the limit). Every file the project reads goes through here.
+pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Option<Vec<u8>>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)?;
+    let known = file.metadata()?;
+    if known.is_file() && known.len() > limit {
+        return Ok(None);
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
+    Ok((bytes.len() as u64 <= limit).then_some(bytes))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -190,24 +190,6 @@ pub enum FileProblem {
 /// minefield nodes in the binary form). [`AgentFile::load_limited`] takes another limit.
 pub const DEFAULT_MAX_FILE_BYTES: u64 = 256 << 20;
 
-/// Read at most `limit` bytes of a file (a device such as `/dev/zero` or a pipe included).
-fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, FileProblem> {
-    use std::io::Read;
-    let file = std::fs::File::open(path).map_err(FileProblem::Read)?;
-    let known = file.metadata().map_err(FileProblem::Read)?;
-    if known.is_file() && known.len() > limit {
-        return Err(FileProblem::TooLarge { limit });
-    }
-    let mut bytes = Vec::new();
-    file.take(limit.saturating_add(1))
-        .read_to_end(&mut bytes)
-        .map_err(FileProblem::Read)?;
-    if bytes.len() as u64 > limit {
-        return Err(FileProblem::TooLarge { limit });
-    }
-    Ok(bytes)
-}
-
 /// Deserialize the random generator's state, refusing states it cannot have: a PCG-64 MCG
 /// state is odd (it starts odd and is multiplied by an odd number), and an even one, 0 above
 /// all, would draw the same numbers for ever.
@@ -367,7 +349,10 @@ impl AgentFile {
     /// [`AgentFile::load`], refusing a file of more than `max_bytes` bytes (read no further).
     pub fn load_limited(path: impl AsRef<Path>, max_bytes: u64) -> Result<Self, AgentFileError> {
         let path = path.as_ref();
-        let bytes = read_bounded(path, max_bytes).map_err(|p| AgentFileError::new(path, p))?;
+        let bytes = crate::persist::read_bounded(path, max_bytes)
+            .map_err(FileProblem::Read)
+            .and_then(|b| b.ok_or(FileProblem::TooLarge { limit: max_bytes }))
+            .map_err(|p| AgentFileError::new(path, p))?;
         Self::from_bytes(&bytes).map_err(|p| AgentFileError::new(path, p))
     }
 }
