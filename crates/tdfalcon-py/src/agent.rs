@@ -190,8 +190,22 @@ pub(crate) fn rule_source(
     name: Option<String>,
 ) -> PyResult<(String, String)> {
     let read = |path: &Path| -> PyResult<(String, String)> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| io_error(&e, format!("cannot read rule file {}: {e}", path.display())))?;
+        let limit = tdfalcon_cli::config::MAX_TEXT_FILE_BYTES;
+        let cannot = |e: std::io::Error| {
+            io_error(&e, format!("cannot read rule file {}: {e}", path.display()))
+        };
+        // Read no further than the limit (a file of comments, or `/dev/zero`, would exhaust
+        // memory), as the command line does.
+        let bytes = tdfalcon::persist::read_bounded(path, limit)
+            .map_err(cannot)?
+            .ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "rule file {} is larger than the limit of {limit} bytes",
+                    path.display()
+                ))
+            })?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| cannot(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
         Ok((
             name.clone().unwrap_or_else(|| path.display().to_string()),
             text,
