@@ -336,7 +336,11 @@ impl Minefield {
 
     /// [`Minefield::is_feasible`] for every move, in action order.
     pub fn action_mask(&self) -> [bool; Move::COUNT] {
-        Move::ALL.map(|m| self.is_feasible(m))
+        let mut mask = [false; Move::COUNT];
+        for (feasible, m) in mask.iter_mut().zip(Move::ALL) {
+            *feasible = self.is_feasible(m);
+        }
+        mask
     }
 
     /// The sonar reading in the direction of `direction` (relative to the heading): `1 / d`,
@@ -359,7 +363,11 @@ impl Minefield {
     /// The five sonar readings, in move order (left, diagonal left, front, diagonal right,
     /// right); each in (0, 1].
     pub fn sonar(&self) -> [f32; SONAR_COUNT] {
-        Move::ALL.map(|m| self.sonar_towards(m))
+        let mut sonar = [0.0; SONAR_COUNT];
+        for (reading, m) in sonar.iter_mut().zip(Move::ALL) {
+            *reading = self.sonar_towards(m);
+        }
+        sonar
     }
 
     /// The target's bearing relative to the heading (see [`Bearing::between`]).
