@@ -483,37 +483,41 @@ impl WeightStore {
             return;
         }
         let mut scratch = SCAN_SCRATCH.take();
-        let n = self.widths.len();
-        scratch.ones.reserve(n);
-        if scratch.sparse.len() < n {
-            scratch.sparse.resize_with(n, Vec::new);
-        }
+        scratch.fit(self.widths.len());
+        scratch.ones.reserve(self.widths.len());
         for (sparse, &w) in scratch.sparse.iter_mut().zip(&self.widths) {
             sparse.reserve(w);
-        }
-        if scratch.groups.len() != n {
-            scratch.groups.clear();
-            scratch.groups.resize(n, [[0.0; LANES]; GROUP]);
-            scratch.overlaps.clear();
-            scratch.overlaps.resize(n, [0.0; LANES]);
         }
         SCAN_SCRATCH.set(scratch);
     }
 }
 
 impl ScanScratch {
+    /// One non-zero list per channel, and the overlap buffers sized for `n` channels: `true`
+    /// when those were (re)made, so they hold zeros.
+    fn fit(&mut self, n: usize) -> bool {
+        if self.sparse.len() < n {
+            self.sparse.resize_with(n, Vec::new);
+        }
+        if self.groups.len() == n {
+            return false;
+        }
+        self.groups.clear();
+        self.groups.resize(n, [[0.0; LANES]; GROUP]);
+        self.overlaps.clear();
+        self.overlaps.resize(n, [0.0; LANES]);
+        true
+    }
+
     /// The buffers, sized and filled for `inputs`.
     fn prepare(&mut self, inputs: &[Option<&[f32]>]) {
-        let n = inputs.len();
+        let fresh = self.fit(inputs.len());
         self.ones.clear();
         self.ones.extend(
             inputs
                 .iter()
                 .map(|x| x.is_some_and(|x| x.iter().all(|&v| v == 1.0))),
         );
-        if self.sparse.len() < n {
-            self.sparse.resize_with(n, Vec::new);
-        }
         for (sparse, x) in self.sparse.iter_mut().zip(inputs) {
             sparse.clear();
             if let Some(x) = x {
@@ -522,17 +526,12 @@ impl ScanScratch {
         }
         // Present channels' overlaps are overwritten block by block; only the absent ones
         // need their zeros back (a scan with the same channel count reuses the buffers).
-        if self.groups.len() == n {
+        if !fresh {
             for (group, x) in self.groups.iter_mut().zip(inputs) {
                 if x.is_none() {
                     *group = [[0.0; LANES]; GROUP];
                 }
             }
-        } else {
-            self.groups.clear();
-            self.groups.resize(n, [[0.0; LANES]; GROUP]);
-            self.overlaps.clear();
-            self.overlaps.resize(n, [0.0; LANES]);
         }
     }
 }
