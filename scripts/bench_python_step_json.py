@@ -73,7 +73,8 @@ def act_learn(agent, episodes):
 
 
 def loop_act_learn(agent, episodes):
-    """`act` in the next state, then `learn` of the transition into it (as `train`)."""
+    """`act` in the next state, then `learn` of the transition into it: the order of `train`'s
+    loop before it made the fused call (without `decided_by`, as it then was)."""
     for obs, mask, transitions in episodes:
         action = agent.act(obs, mask)
         for reward, nxt, terminated, truncated, next_mask in transitions:

@@ -4,7 +4,8 @@
     python scripts/diagnose_cartpole_rules.py --seeds 3 --set '{"rule_choice_bonus": 1.0}'
 
 Trains the CartPole-v1 agent of ``crates/tdfalcon-py/examples/gym_tasks.py`` with its rule set
-(and the settings of ``--set`` on top), the same act/learn loop as ``tdfalcon.train``, and at
+(and the settings of ``--set`` on top), by the loop ``tdfalcon.train`` runs (act in the next
+state, then learn the transition with the node that decided it, as ``learn`` reports), and at
 each checkpoint runs 10 greedy episodes on a copy of the agent (epsilon 0, so the copy's random
 draws never touch the trained agent), recording for every greedy step which node decided
 (rule or learned, by ``provenance``), whether a learned node's action agrees with what the rules
@@ -88,20 +89,21 @@ def run(seed, steps, settings, checkpoints):
         marks.pop(0)
     obs, _ = env.reset(seed=seed)
     while env_steps < steps:
-        action = agent.act(obs)
+        action, how = agent.act(obs, return_info=True)
         while True:
             nxt, r, term, trunc, _ = env.step(action)
             env_steps += 1
             done = term or trunc or env_steps >= steps
-            nxt_action = None if done else agent.act(nxt)
-            rep = agent.learn(obs, action, scale(float(r), bool(term)), nxt, bool(term), next_action=nxt_action)
+            nxt_action, nxt_how = (None, None) if done else agent.act(nxt, return_info=True)
+            rep = agent.learn(obs, action, scale(float(r), bool(term)), nxt, bool(term), next_action=nxt_action,
+                              decided_by=how["node"])
             took[agent.provenance(rep["node"])[0] + (" (committed)" if rep["committed"] else "")] += 1
             while marks and env_steps >= marks[0]:
                 marks.pop(0)
                 report()
             if done:
                 break
-            obs, action = nxt, nxt_action
+            obs, action, how = nxt, nxt_action, nxt_how
         agent.end_trial()
         obs, _ = env.reset()
 

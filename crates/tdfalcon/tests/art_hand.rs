@@ -215,8 +215,6 @@ fn an_absent_tracked_channel_is_not_a_perfect_mismatch() {
 
 #[test]
 fn without_match_tracking_a_reset_only_excludes_the_node() {
-    // Same network as match_tracking_raises_vigilance_by_hand: with tracking, B's reset
-    // raises ρ⁰ to 0.667667 and A (m⁰ = 0.833) is still tried; without it ρ⁰ stays 0.2.
     let mut net = network([0.5, 0.5]);
     let input = [Some(&X0[..]), Some(&X1[..])];
     // With tracking this is the perfect mismatch of perfect_mismatch_by_hand (node 2).

@@ -106,3 +106,27 @@ fn rules_are_written_in_the_attribute_units() {
         assert_eq!(a.translate(&schema).unwrap(), b.translate(&schema).unwrap());
     }
 }
+
+/// Rules in a bounded attribute's own units (here negative numbers) are recorded with the
+/// agent: it must save and load again, in both formats, with the rules as inserted.
+#[test]
+fn an_agent_with_rules_in_bounded_units_saves_and_loads() {
+    use tdfalcon::agent::{AgentFile, Format};
+    let schema = pole_schema();
+    let rules = parse_rules(
+        &schema,
+        "pole.rules",
+        "IF PoleAngle in [-0.25, -0.1] THEN Push Left",
+    )
+    .unwrap();
+    let mut agent = TdFalcon::new(Preset::Default.params(), 4, 2, 0).unwrap();
+    agent
+        .insert_rules(&schema, &rules, &InsertOptions::default())
+        .unwrap();
+    for format in [Format::Json, Format::Binary] {
+        let bytes = AgentFile::new(agent.clone()).to_bytes(format).unwrap();
+        let loaded = AgentFile::from_bytes(&bytes).unwrap().agent;
+        assert_eq!(loaded.rule_base().entries().len(), 1, "{format:?}");
+        assert_eq!(loaded.rule_base().entries()[0].rule, rules[0], "{format:?}");
+    }
+}

@@ -590,9 +590,10 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
     Ok(())
 }
 
-/// A recorded rule holds what insertion records: vectors of the channels' widths and, like
-/// every number of the rule language, values in [0, 1] (so that it also saves and loads
-/// again: JSON has no NaN).
+/// A recorded rule holds what insertion records: vectors of the channels' widths with values
+/// in [0, 1], a reward in [0, 1], and finite numbers in its conditions and consequents (in
+/// the attributes' own units, which bounds may put outside [0, 1]), so that it also saves and
+/// loads again (JSON has no NaN).
 fn check_rule_record(
     e: &crate::rules::InsertedRule,
     state_width: usize,
@@ -617,7 +618,10 @@ fn check_rule_record(
     {
         return Err("its vectors hold a value outside [0, 1]".into());
     }
-    let mut numbers = vec![e.rule.reward];
+    if !unit(e.rule.reward) {
+        return Err(format!("its reward {} is outside [0, 1]", e.rule.reward));
+    }
+    let mut numbers = Vec::new();
     let value = |v: &Value| match v {
         Value::Number(x) => Some(*x),
         Value::Category(_) => None,
@@ -631,8 +635,8 @@ fn check_rule_record(
         }
     }
     numbers.extend(e.rule.consequents.iter().filter_map(|c| value(&c.value)));
-    match numbers.iter().find(|&&x| !unit(x)) {
-        Some(x) => Err(format!("its number {x} is outside [0, 1]")),
+    match numbers.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(format!("its number {x} is not finite")),
         None => Ok(()),
     }
 }

@@ -302,7 +302,13 @@ impl TdFalcon {
 
     /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
     pub(super) fn from_data(state: TdFalconData) -> Self {
-        let actions = state.network.params().channels()[ACTION].width;
+        // Unchecked data may lack an action channel: the check that follows refuses it.
+        let actions = state
+            .network
+            .params()
+            .channels()
+            .get(ACTION)
+            .map_or(0, |c| c.width);
         Self {
             noted_nodes: state.network.node_count(),
             state,
@@ -866,7 +872,6 @@ impl TdFalcon {
             }
         };
         let target = self.td_target_from(t, q_old)?;
-        self.greedy_cache.valid = false;
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(choices))?;
         self.note_new_nodes();

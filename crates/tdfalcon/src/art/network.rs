@@ -1179,8 +1179,9 @@ impl FusionArt {
         // and searches that follow allocate nothing.
         let mut q = PooledQuery::take();
         let room = self.store.blocks() * LANES;
-        q.choices.reserve(room);
-        q.heap.reserve(room);
+        let (choices, heap) = (q.choices.len(), q.heap.len());
+        q.choices.reserve(room.saturating_sub(choices));
+        q.heap.reserve(room.saturating_sub(heap));
         // Past the size of one group, scans take the path with per-thread buffers.
         self.store.reserve_scan_buffers();
         Ok(node)
