@@ -109,14 +109,16 @@ fn extents(rule: &Rule, schema: &Schema) -> Vec<Extent> {
                 .map(|c| &c.test);
             match &attr.kind {
                 Kind::Numeric => {
+                    // In the attribute's own units: its range, [0, 1] unless bounds are declared.
+                    let r = attr.range();
                     let (lo, hi) = match test {
                         Some(Test::Is(Value::Number(v))) => (*v, *v),
-                        Some(Test::IsNot(Value::Number(v))) if *v == 1.0 => (0.0, 0.0),
-                        Some(Test::IsNot(Value::Number(v))) if *v == 0.0 => (1.0, 1.0),
+                        Some(Test::IsNot(Value::Number(v))) if *v == r.high => (r.low, r.low),
+                        Some(Test::IsNot(Value::Number(v))) if *v == r.low => (r.high, r.high),
                         Some(Test::Within { low, high }) => (*low, *high),
-                        Some(Test::AtMost(b)) => (0.0, *b),
-                        Some(Test::AtLeast(a)) => (*a, 1.0),
-                        _ => (0.0, 1.0),
+                        Some(Test::AtMost(b)) => (r.low, *b),
+                        Some(Test::AtLeast(a)) => (*a, r.high),
+                        _ => (r.low, r.high),
                     };
                     Extent::Interval(lo, hi)
                 }
@@ -183,13 +185,16 @@ fn conditions(extents: &[Extent], schema: &Schema) -> Vec<Condition> {
         .zip(extents)
         .filter_map(|(attr, e)| {
             let test = match (e, &attr.kind) {
-                (Extent::Interval(lo, hi), Kind::Numeric) => match (*lo, *hi) {
-                    (lo, hi) if lo <= 0.0 && hi >= 1.0 => return None,
-                    (lo, hi) if lo == hi => Test::Is(Value::Number(lo)),
-                    (lo, hi) if lo <= 0.0 => Test::AtMost(hi),
-                    (lo, hi) if hi >= 1.0 => Test::AtLeast(lo),
-                    (low, high) => Test::Within { low, high },
-                },
+                (Extent::Interval(lo, hi), Kind::Numeric) => {
+                    let r = attr.range();
+                    match (*lo, *hi) {
+                        (lo, hi) if lo <= r.low && hi >= r.high => return None,
+                        (lo, hi) if lo == hi => Test::Is(Value::Number(lo)),
+                        (lo, hi) if lo <= r.low => Test::AtMost(hi),
+                        (lo, hi) if hi >= r.high => Test::AtLeast(lo),
+                        (low, high) => Test::Within { low, high },
+                    }
+                }
                 (Extent::Values(set), Kind::Categorical(values)) => {
                     let mut ones: Vec<String> = values
                         .iter()
@@ -373,6 +378,48 @@ mod tests {
         // C has another bearing (no overlap), D another move: both stay. Ranked by decisions.
         let order: Vec<&str> = out.iter().map(|r| r.rule.label.as_str()).collect();
         assert_eq!(order, ["C", "B", "D"]);
+    }
+
+    #[test]
+    fn bounded_attributes_merge_in_their_own_range() {
+        let schema = Schema::builder()
+            .numeric_within("Angle", Role::State, -0.25, 0.25)
+            .categorical("Move", Role::Action, &["L", "R"])
+            .build()
+            .unwrap();
+        let rules: Vec<ExtractedRule> = parse_rules(
+            &schema,
+            "t",
+            "A: IF Angle <= -0.15 THEN Move L (REWARD 0.5)\n\
+             B: IF Angle in [-0.15, -0.1] THEN Move L (REWARD 0.5)\n\
+             C: IF Angle >= 0.1 THEN Move R (REWARD 0.5)\n\
+             D: IF Angle in [0, 0.1] THEN Move R (REWARD 0.5)\n",
+        )
+        .unwrap()
+        .into_iter()
+        .enumerate()
+        .map(|(node, rule)| ExtractedRule {
+            node,
+            rule,
+            exact: true,
+            notes: vec![],
+        })
+        .collect();
+        let options = SimplifyOptions {
+            merge: true,
+            ..SimplifyOptions::default()
+        };
+        // A reaches down to the range's low end (-0.25), not to 0: merged with B it is still
+        // an upper bound; C and D merge into a lower bound at 0 (the range's high end is 0.25).
+        let out = simplify(&rules, &[2, 1, 2, 1], &schema, &options).unwrap();
+        let text: Vec<String> = out.iter().map(|r| r.rule.to_string()).collect();
+        assert_eq!(
+            text,
+            [
+                "A: IF Angle <= -0.1 THEN Move L (REWARD = 0.5)",
+                "C: IF Angle >= 0 THEN Move R (REWARD = 0.5)",
+            ]
+        );
     }
 
     #[test]
