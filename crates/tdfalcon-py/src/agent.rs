@@ -947,18 +947,19 @@ impl PyTdFalcon {
     /// inserted into a fresh agent with this agent's parameters (the later of two
     /// contradicting rules wins) and its greedy action is compared with this agent's.
     /// Returns `{"states", "agreed", "agreement", "undecided", "network_undecided", "rules":
-    /// [{"label", "decided", "agreed"}, ...]}`.
-    #[pyo3(signature = (rules, states, action_masks=None))]
+    /// [{"label", "decided", "agreed"}, ...]}`. `schema` as for `insert_rules`.
+    #[pyo3(signature = (rules, states, action_masks=None, *, schema=None))]
     fn rule_fidelity<'py>(
         &self,
         py: Python<'py>,
         rules: &Bound<'py, PyAny>,
         states: &Bound<'py, PyAny>,
         action_masks: Option<&Bound<'py, PyAny>>,
+        schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (file, text) = rule_source(rules, None)?;
-        let schema = self.schema(None);
-        let parsed = parse_rules(&schema, &file, &text).map_err(rules_error)?;
+        let schema = self.schema(schema.as_deref());
+        let parsed = parse_rules(&schema, &file, &text).map_err(|e| located_rules_error(py, &e))?;
         let sampled = self.sampled_states(states, action_masks)?;
         let base =
             preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);

@@ -186,18 +186,37 @@ def test_train_is_the_library_loop_with_the_deciding_node_credited():
     trained = tdfalcon.TDFalcon(**config)
     tdfalcon.train(trained, tdfalcon.MinefieldEnv(), 200, seed=11, progress=False)
 
-    reference, env = tdfalcon.TDFalcon(**config), tdfalcon.MinefieldEnv()
-    for episode in range(200):
-        obs, info = env.reset(seed=11 if episode == 0 else None)
-        action, how = reference.act(obs, info.get("action_mask"), return_info=True)
-        while True:
-            next_obs, reward, terminated, truncated, info = env.step(action)
-            nxt = None if terminated or truncated else reference.act(next_obs, info.get("action_mask"), return_info=True)
-            reference.learn(obs, action, float(reward), next_obs, terminated, next_action_mask=info.get("action_mask"),
-                            next_action=None if nxt is None else nxt[0], decided_by=how["node"])
-            if nxt is None:
-                break
-            obs, (action, how) = next_obs, nxt
-        reference.end_trial()
-    assert trained.trials == reference.trials == 200
-    assert trained.to_bytes() == reference.to_bytes()
+    def reference(credit):
+        agent, env = tdfalcon.TDFalcon(**config), tdfalcon.MinefieldEnv()
+        for episode in range(200):
+            obs, info = env.reset(seed=11 if episode == 0 else None)
+            action, how = agent.act(obs, info.get("action_mask"), return_info=True)
+            while True:
+                next_obs, reward, terminated, truncated, info = env.step(action)
+                nxt = None if terminated or truncated else agent.act(next_obs, info.get("action_mask"), return_info=True)
+                agent.learn(obs, action, float(reward), next_obs, terminated, next_action_mask=info.get("action_mask"),
+                            next_action=None if nxt is None else nxt[0], decided_by=how["node"] if credit else None)
+                if nxt is None:
+                    break
+                obs, (action, how) = next_obs, nxt
+            agent.end_trial()
+        return agent
+
+    credited = reference(credit=True)
+    assert trained.trials == credited.trials == 200
+    assert trained.to_bytes() == credited.to_bytes()
+    # The run exercises the credit: without `decided_by` the agent would differ.
+    assert reference(credit=False).to_bytes() != trained.to_bytes()
+
+
+def test_rule_fidelity_reads_rules_against_the_task_schema():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=0, **RULE_AGENT)
+    agent.insert_rules(RULES, schema=env.schema)
+    states = [env.schema.encode([0.0, 0.0, 0.1, 0.5]), env.schema.encode([0.0, 0.0, -0.1, -0.5])]
+    report = agent.rule_fidelity(RULES, states, schema=env.schema)
+    # The same rules decide the same actions on the states they cover.
+    assert (report["states"], report["agreed"], report["undecided"]) == (2, 2, 0)
+    with pytest.raises(tdfalcon.RulesError) as caught:
+        agent.rule_fidelity("IF PoleAngle >= 0 THEN Push Right\nIF PoleAngle >= 9 THEN Push Left", states, schema=env.schema)
+    assert (caught.value.line, caught.value.errors[0]["line"]) == (2, 2)

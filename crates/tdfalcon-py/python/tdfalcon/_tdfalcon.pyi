@@ -192,6 +192,8 @@ class TDFalcon:
         rules: Union[str, "PathLike[str]"],
         states: Sequence[ArrayLike],
         action_masks: Optional[Sequence[ArrayLike]] = None,
+        *,
+        schema: Optional["Schema"] = None,
     ) -> Dict[str, Any]: ...
     @overload
     def refinement_report(self, as_text: Literal[False] = False) -> List[Dict[str, Any]]: ...
