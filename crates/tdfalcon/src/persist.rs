@@ -197,7 +197,7 @@ fn remove_stale_temporaries(dir: &Path, name: &str) {
 
 /// Read a whole file, but no more than `limit` bytes of it: `Ok(None)` when it holds more (a
 /// regular file is judged by its size before reading; a device such as `/dev/zero` or a pipe is
-/// read no further than the limit). Every file the project reads goes through here.
+/// read no further than the limit). Agent, rule and configuration files are read through here.
 pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Option<Vec<u8>>> {
     use std::io::Read;
     let file = std::fs::File::open(path)?;

@@ -1,6 +1,9 @@
 //! A warm agent's `act` and `learn` allocate nothing: a counting global allocator (this test
 //! binary's own, since a `#[global_allocator]` is per binary) watches steps of the agent loop
-//! (act in `s'`, then learn the transition into it) for both selection modes and both presets.
+//! (act in `s'`, then learn the transition into it) under the default and paper presets, each
+//! with direct code access and per-action evaluation. Not covered: direct code access with
+//! match tracking, and the knowledge mechanisms (`--preset knowledge`), whose exploring steps
+//! allocate.
 //! A step that commits a node may grow the weight store, so only steps that commit none are
 //! held to zero; most steps are of that kind once the network has its usual size.
 

@@ -108,7 +108,10 @@ def evaluate(
 
     Returns ``{"mean_return", "std_return", "mean_length", "success_rate", "returns",
     "lengths", "no_node_steps"}`` (``success_rate`` is ``None`` when the environment reports no
-    success).
+    success). Where no node answers, the action is uniform among the feasible ones (module
+    docs); ``run_episode(..., learn=False)``, the library's evaluation, takes the lowest
+    feasible action instead, so the two can differ on states no node covers
+    (``no_node_steps`` counts them here).
     """
     n = agent.action_count
     returns: List[float] = []

@@ -929,7 +929,13 @@ impl FusionArt {
     ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        if choices.len() != self.node_count() || prefix > self.channel_count() {
+        if prefix > self.channel_count() {
+            return Err(ArtError::Data(format!(
+                "a prefix of {prefix} channels for {} channels",
+                self.channel_count()
+            )));
+        }
+        if choices.len() != self.node_count() {
             return Err(ArtError::Data(format!(
                 "{} prefix choice values for {} nodes",
                 choices.len(),
