@@ -126,15 +126,70 @@ impl WeightStore {
         alpha: f32,
         choices: &mut [f32],
     ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { self.add_choice_terms_avx2(channel, x, gamma, alpha, choices) };
+            }
+        }
+        self.add_choice_terms_body(channel, x, gamma, alpha, choices);
+    }
+
+    /// [`Self::add_choice_terms`] compiled for AVX2 (the same code, so the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn add_choice_terms_avx2(
+        &self,
+        channel: usize,
+        x: &[f32],
+        gamma: f32,
+        alpha: f32,
+        choices: &mut [f32],
+    ) {
+        self.add_choice_terms_body(channel, x, gamma, alpha, choices);
+    }
+
+    #[inline(always)]
+    fn add_choice_terms_body(
+        &self,
+        channel: usize,
+        x: &[f32],
+        gamma: f32,
+        alpha: f32,
+        choices: &mut [f32],
+    ) {
         let width = self.widths[channel];
         let rows = self.data[channel].as_chunks::<LANES>().0;
         let norms = self.norms[channel].as_chunks::<LANES>().0;
-        for (b, out) in choices.chunks_mut(LANES).enumerate() {
-            let acc = dense_overlaps(&rows[b * width..(b + 1) * width], x);
-            let mut terms = [0.0f32; LANES];
-            add_choice_term(&mut terms, gamma, alpha, &acc, &norms[b]);
-            for (t, term) in out.iter_mut().zip(terms) {
-                *t += term;
+        #[inline(always)]
+        fn add_block(
+            out: &mut [f32; LANES],
+            rows: &[[f32; LANES]],
+            x: &[f32],
+            term: (f32, f32),
+            norms: &[f32; LANES],
+        ) {
+            let acc = dense_overlaps(rows, x);
+            add_choice_term(out, term.0, term.1, &acc, norms);
+        }
+        let term = (gamma, alpha);
+        let block_rows = |b: usize| &rows[b * width..(b + 1) * width];
+        // Whole blocks in place, so the lanes stay in vectors; the last, partial block
+        // through a copy (lanes past the last node add nothing to it).
+        let (whole, rest) = choices.as_chunks_mut::<LANES>();
+        for (b, out) in whole.iter_mut().enumerate() {
+            add_block(out, block_rows(b), x, term, &norms[b]);
+        }
+        if !rest.is_empty() {
+            let b = whole.len();
+            let mut out = [0.0f32; LANES];
+            for l in 0..rest.len() {
+                out[l] = rest[l];
+            }
+            add_block(&mut out, block_rows(b), x, term, &norms[b]);
+            for l in 0..rest.len() {
+                rest[l] = out[l];
             }
         }
     }
