@@ -424,3 +424,53 @@ fn a_rule_record_with_a_value_outside_the_unit_interval_is_refused() {
         Ok(_) => panic!("the out-of-range rule record was accepted"),
     }
 }
+
+/// The agent checks a state's values once per call and hands its own inputs on unchecked
+/// (issue 12); a network swapped in through `network_mut` with another shape, or a learning
+/// value out of range, must still give errors, not panics or a changed network.
+#[test]
+fn unchecked_inner_queries_still_refuse_a_mismatched_network_and_bad_values() {
+    use tdfalcon::agent::Transition;
+    use tdfalcon::art::{ChannelParams, FusionArtParams};
+    let mut agent = TdFalcon::new(TdFalconParams::default(), 4, 2, 3).unwrap();
+    let state = [0.2, 0.8, 1.0, 0.0];
+    let mask = [true, true];
+    for action in 0..2 {
+        agent.learn_value(&state, action, 0.6).unwrap();
+    }
+    let nodes = agent.node_count();
+    assert!(agent.learn_value(&state, 0, f32::NAN).is_err());
+    assert!(agent.learn_value(&state, 0, 1.5).is_err());
+    assert_eq!(agent.node_count(), nodes, "a refused value learned nothing");
+
+    // The same state width, but a reward channel of 3 elements and an action channel of 4.
+    let channel = |width| ChannelParams {
+        width,
+        gamma: 1.0 / 3.0,
+        alpha: 0.1,
+        beta: 1.0,
+        vigilance: 0.0,
+    };
+    let other = FusionArtParams {
+        channels: vec![channel(4), channel(4), channel(3)],
+        ..FusionArtParams::default()
+    };
+    let mut net = tdfalcon::art::FusionArt::new(other.check().unwrap());
+    net.commit(&[Some(&state), Some(&[1.0; 4]), Some(&[1.0, 0.0, 0.0])])
+        .unwrap();
+    *agent.network_mut() = net;
+    assert!(agent.act(&state, &mask).is_err());
+    assert!(agent.direct_access(&state).is_err());
+    let t = Transition {
+        state: &state,
+        action: 0,
+        reward: 0.5,
+        next_state: &state,
+        next_mask: &mask,
+        terminated: false,
+        next_action: None,
+        decided_by: None,
+    };
+    assert!(agent.learn(&t).is_err());
+    assert_eq!(agent.node_count(), 1);
+}

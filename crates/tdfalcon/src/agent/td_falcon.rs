@@ -544,6 +544,13 @@ impl TdFalcon {
     /// [`Selection::DirectCodeAccessMatchTracking`] the full resonance search of SPEC 1.6
     /// (match tracking on the state channel, ending at a perfect mismatch).
     pub fn direct_access(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
+        self.state.network.check_channel(STATE, state)?;
+        self.direct_access_of(state)
+    }
+
+    /// [`TdFalcon::direct_access`] of a state already checked: the agent's own inputs (`A`,
+    /// `R`) and options are valid by construction, so nothing is checked twice.
+    fn direct_access_of(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
         let ones = &self.inputs.ones[..];
         let reward = [1.0, 0.0];
         let vigilance = self.state.params.performance_vigilance();
@@ -558,7 +565,7 @@ impl TdFalcon {
             Selection::DirectCodeAccessMatchTracking => {
                 self.state.network.search_with(&input, &options, |_| {})?.0
             }
-            _ => self.state.network.best_match(&input, &options)?,
+            _ => self.state.network.best_match_unchecked(&input, &options)?,
         };
         let winner = self.adapt_rule_match(state, winner)?;
         Ok(self.favour_rules(state, winner)?.map(|w| w.node))
@@ -602,7 +609,7 @@ impl TdFalcon {
         cache.valid = false;
         let greedy = match self.state.params.selection {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
-                cache.direct = self.direct_access(state)?;
+                cache.direct = self.direct_access_of(state)?;
                 self.greedy_of_node(cache.direct, mask)?
             }
             Selection::PerActionEvaluation => {
@@ -857,9 +864,10 @@ impl TdFalcon {
         a: &[f32],
         choices: &mut Vec<f32>,
     ) -> Result<LearnReport, AgentError> {
+        // The transition was checked (`learn`); the one-hot `a` is valid by construction.
         self.state
             .network
-            .choice_values_into(&[Some(t.state), Some(a), None], choices)?;
+            .choice_values_into_unchecked(&[Some(t.state), Some(a), None], choices)?;
         // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
         // action vigilance (`per_action_action_vigilance`) can pass over it, so then the
         // plain query.
@@ -934,13 +942,22 @@ impl TdFalcon {
         a.resize(self.action_count(), 0.0);
         a[action] = 1.0;
         let r = [q, 1.0 - q];
-        let result = self.present(state, &a, &r, None);
+        // `present` takes its input as checked.
+        let result = match self
+            .state
+            .network
+            .check_input(&[Some(state), Some(&a), Some(&r)])
+        {
+            Ok(()) => self.present(state, &a, &r, None),
+            Err(e) => Err(e.into()),
+        };
         self.one_hot = a;
         self.note_new_nodes();
         result
     }
 
-    /// The learning presentation; `sa_choices`, when given, holds the choice values of
+    /// The learning presentation of an input whose values are checked; `sa_choices`, when
+    /// given, holds the choice values of
     /// `(S, a)` alone (from the pass that gave `Q(s, a)`), which the search completes with
     /// the reward term instead of another pass.
     fn present(
@@ -959,7 +976,7 @@ impl TdFalcon {
         let network = &self.state.network;
         let (resonance, perfect_mismatch) = match sa_choices {
             Some(choices) => {
-                network.search_after_prefix(&input, &options, REWARD, choices, |_| {})?
+                network.search_after_prefix_unchecked(&input, &options, REWARD, choices, |_| {})?
             }
             None => network.search_with(&input, &options, |_| {})?,
         };
@@ -972,11 +989,12 @@ impl TdFalcon {
         if let Some(w) = resonance {
             let rate = self.state_rate_of(w.node);
             match self.state.params.reward_learning {
-                RewardLearning::FuzzyAnd => {
-                    self.state.network.learn_at_rate(w.node, &input, rate)?
-                }
+                RewardLearning::FuzzyAnd => self
+                    .state
+                    .network
+                    .learn_at_rate_unchecked(w.node, &input, rate)?,
                 RewardLearning::Overwrite => {
-                    self.state.network.learn_at_rate(
+                    self.state.network.learn_at_rate_unchecked(
                         w.node,
                         &[Some(state), Some(a), None],
                         rate,

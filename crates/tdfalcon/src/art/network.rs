@@ -505,15 +505,34 @@ impl FusionArt {
 
     /// Check a whole input.
     pub fn check_input(&self, input: &Input<'_>) -> Result<(), ArtError> {
+        self.check_shape(input)?;
+        for (k, x) in input.iter().enumerate() {
+            if let Some(x) = x {
+                self.check_channel(k, x)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The part of [`FusionArt::check_input`] that costs nothing per element: the channel
+    /// count and the widths. The `_unchecked` queries, for inputs whose values the caller
+    /// has checked, still check this, so a mismatched input is an error, never a panic.
+    fn check_shape(&self, input: &Input<'_>) -> Result<(), ArtError> {
         if input.len() != self.channel_count() {
             return Err(ArtError::ChannelCount {
                 expected: self.channel_count(),
                 got: input.len(),
             });
         }
-        for (k, x) in input.iter().enumerate() {
-            if let Some(x) = x {
-                self.check_channel(k, x)?;
+        for ((channel, x), c) in input.iter().enumerate().zip(self.params.channels()) {
+            if let Some(x) = x
+                && x.len() != c.width
+            {
+                return Err(ArtError::Width {
+                    channel,
+                    expected: c.width,
+                    got: x.len(),
+                });
             }
         }
         Ok(())
@@ -652,6 +671,18 @@ impl FusionArt {
     ) -> Result<Option<Winner>, ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
+        self.best_match_unchecked(input, options)
+    }
+
+    /// [`FusionArt::best_match`] of an input and options whose values the caller has checked
+    /// (in [0, 1]; the shape is checked here): a caller that asks several queries of one
+    /// checked state checks its values once.
+    pub(crate) fn best_match_unchecked(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+    ) -> Result<Option<Winner>, ArtError> {
+        self.check_shape(input)?;
         let q = self.query(input, options);
         let Query {
             gammas,
@@ -907,6 +938,16 @@ impl FusionArt {
         out: &mut Vec<f32>,
     ) -> Result<(), ArtError> {
         self.check_input(input)?;
+        self.choice_values_into_unchecked(input, out)
+    }
+
+    /// [`FusionArt::choice_values_into`] of an input whose values the caller has checked.
+    pub(crate) fn choice_values_into_unchecked(
+        &self,
+        input: &Input<'_>,
+        out: &mut Vec<f32>,
+    ) -> Result<(), ArtError> {
+        self.check_shape(input)?;
         let mut q = PooledQuery::take();
         self.fill_choice_weights(input, None, &mut q.gammas);
         self.all_choices(input, &q.gammas, out);
@@ -925,10 +966,24 @@ impl FusionArt {
         options: &SearchOptions<'_>,
         prefix: usize,
         choices: &mut [f32],
-        mut on_reset: impl FnMut(ResetEvent),
+        on_reset: impl FnMut(ResetEvent),
     ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
+        self.search_after_prefix_unchecked(input, options, prefix, choices, on_reset)
+    }
+
+    /// [`FusionArt::search_after_prefix`] of an input and options whose values the caller
+    /// has checked (the shape, the prefix and the length of `choices` are checked here).
+    pub(crate) fn search_after_prefix_unchecked(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+        prefix: usize,
+        choices: &mut [f32],
+        mut on_reset: impl FnMut(ResetEvent),
+    ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
+        self.check_shape(input)?;
         if prefix > self.channel_count() {
             return Err(ArtError::Data(format!(
                 "a prefix of {prefix} channels for {} channels",
@@ -1154,6 +1209,18 @@ impl FusionArt {
         rate: Option<(usize, f32)>,
     ) -> Result<(), ArtError> {
         self.check_learning_input(input)?;
+        self.learn_at_rate_unchecked(node, input, rate)
+    }
+
+    /// [`FusionArt::learn_at_rate`] of an input whose values the caller has checked (the
+    /// shape, the node and the rate are checked here).
+    pub(crate) fn learn_at_rate_unchecked(
+        &mut self,
+        node: usize,
+        input: &Input<'_>,
+        rate: Option<(usize, f32)>,
+    ) -> Result<(), ArtError> {
+        self.check_shape(input)?;
         self.check_node(node)?;
         if let Some((channel, beta)) = rate
             && (channel >= self.channel_count() || !(0.0..=1.0).contains(&beta))

@@ -605,23 +605,23 @@ fn scan_small<F: FnMut(&BlockView<'_>)>(
     visit: &mut F,
 ) {
     let blocks = store.blocks();
-    let mut groups = [[[0.0f32; LANES]; GROUP]; SMALL_CHANNELS];
+    // Block-major, so a block's view is a slice of it (no copy per block); absent channels
+    // keep their zeros.
+    let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; GROUP];
     for (k, x) in inputs.iter().enumerate() {
         let Some(x) = x else { continue };
-        let norms = store.norms[k].as_chunks::<LANES>().0;
         if x.iter().all(|&v| v == 1.0) {
             // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
-            groups[k][..blocks].copy_from_slice(&norms[..blocks]);
+            let norms = store.norms[k].as_chunks::<LANES>().0;
+            for (block, norms) in overlaps.iter_mut().zip(&norms[..blocks]) {
+                block[k] = *norms;
+            }
         } else {
             let rows = store.data[k].as_chunks::<LANES>().0;
-            groups[k] = dense_group(rows, store.widths[k], blocks, x);
+            dense_group(rows, store.widths[k], blocks, x, k, &mut overlaps);
         }
     }
-    let mut overlaps = [[0.0f32; LANES]; SMALL_CHANNELS];
-    for block in 0..blocks {
-        for (o, group) in overlaps.iter_mut().zip(&groups) {
-            *o = group[block];
-        }
+    for (block, overlaps) in overlaps.iter().enumerate().take(blocks) {
         visit(&BlockView {
             block,
             overlaps: &overlaps[..inputs.len()],
@@ -630,27 +630,29 @@ fn scan_small<F: FnMut(&BlockView<'_>)>(
     }
 }
 
-/// [`dense_overlaps`] of the first `blocks` (≤ `GROUP`) blocks, interleaved so that their
-/// running sums hide each other's latency: dispatched to a copy per block count, whose
-/// accumulators stay in registers.
+/// [`dense_overlaps`] of channel `k` for the first `blocks` (≤ `GROUP`) blocks, into
+/// `out[block][k]`, interleaved so that their running sums hide each other's latency:
+/// dispatched to a copy per block count, whose accumulators stay in registers.
 #[inline(always)]
 fn dense_group(
     rows: &[[f32; LANES]],
     width: usize,
     blocks: usize,
     x: &[f32],
-) -> [[f32; LANES]; GROUP] {
+    k: usize,
+    out: &mut [[[f32; LANES]; SMALL_CHANNELS]; GROUP],
+) {
     match blocks {
-        0 => [[0.0; LANES]; GROUP],
-        1 => dense_group_of::<1>(rows, width, x),
-        2 => dense_group_of::<2>(rows, width, x),
-        3 => dense_group_of::<3>(rows, width, x),
-        4 => dense_group_of::<4>(rows, width, x),
-        5 => dense_group_of::<5>(rows, width, x),
-        6 => dense_group_of::<6>(rows, width, x),
-        7 => dense_group_of::<7>(rows, width, x),
+        0 => {}
+        1 => dense_group_of::<1>(rows, width, x, k, out),
+        2 => dense_group_of::<2>(rows, width, x, k, out),
+        3 => dense_group_of::<3>(rows, width, x, k, out),
+        4 => dense_group_of::<4>(rows, width, x, k, out),
+        5 => dense_group_of::<5>(rows, width, x, k, out),
+        6 => dense_group_of::<6>(rows, width, x, k, out),
+        7 => dense_group_of::<7>(rows, width, x, k, out),
         // `scan_small` takes at most `GROUP` blocks.
-        _ => dense_group_of::<GROUP>(rows, width, x),
+        _ => dense_group_of::<GROUP>(rows, width, x, k, out),
     }
 }
 
@@ -659,7 +661,9 @@ fn dense_group_of<const N: usize>(
     rows: &[[f32; LANES]],
     width: usize,
     x: &[f32],
-) -> [[f32; LANES]; GROUP] {
+    k: usize,
+    out: &mut [[[f32; LANES]; SMALL_CHANNELS]; GROUP],
+) {
     let block: [&[[f32; LANES]]; N] = std::array::from_fn(|g| &rows[g * width..(g + 1) * width]);
     let mut acc = [[0.0f32; LANES]; N];
     for (d, &xd) in x.iter().enumerate().take(width) {
@@ -670,9 +674,9 @@ fn dense_group_of<const N: usize>(
             }
         }
     }
-    let mut out = [[0.0f32; LANES]; GROUP];
-    out[..N].copy_from_slice(&acc);
-    out
+    for (out, acc) in out.iter_mut().zip(acc) {
+        out[k] = acc;
+    }
 }
 
 // `g` walks the blocks of a group across every channel's overlaps: an index reads clearest.
