@@ -184,13 +184,9 @@ impl WeightStore {
         if !rest.is_empty() {
             let b = whole.len();
             let mut out = [0.0f32; LANES];
-            for l in 0..rest.len() {
-                out[l] = rest[l];
-            }
+            out[..rest.len()].copy_from_slice(rest);
             add_block(&mut out, block_rows(b), x, term, &norms[b]);
-            for l in 0..rest.len() {
-                rest[l] = out[l];
-            }
+            rest.copy_from_slice(&out[..rest.len()]);
         }
     }
 
