@@ -588,7 +588,7 @@ impl ScanScratch {
 }
 
 /// Channels a [`scan_small`] handles (FALCON has three).
-const SMALL_CHANNELS: usize = 4;
+const SMALL_CHANNELS: usize = 3;
 
 /// [`scan`] of a network of at most one group of blocks (`GROUP * LANES` = 64 nodes), the
 /// size of the paper's networks: every block's overlaps at once with the dense kernel, on the
