@@ -600,24 +600,44 @@ fn scan_small<F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    let blocks = store.blocks();
+    // A copy per block count, so the overlaps below are sized (and zeroed) for it.
+    match store.blocks() {
+        0 => {}
+        1 => scan_small_of::<1, F>(store, inputs, visit),
+        2 => scan_small_of::<2, F>(store, inputs, visit),
+        3 => scan_small_of::<3, F>(store, inputs, visit),
+        4 => scan_small_of::<4, F>(store, inputs, visit),
+        5 => scan_small_of::<5, F>(store, inputs, visit),
+        6 => scan_small_of::<6, F>(store, inputs, visit),
+        7 => scan_small_of::<7, F>(store, inputs, visit),
+        // `scan_body` sends at most `GROUP` blocks here.
+        _ => scan_small_of::<GROUP, F>(store, inputs, visit),
+    }
+}
+
+#[inline(always)]
+fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
+    store: &WeightStore,
+    inputs: &[Option<&[f32]>],
+    visit: &mut F,
+) {
     // Block-major, so a block's view is a slice of it (no copy per block); absent channels
     // keep their zeros.
-    let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; GROUP];
+    let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
     for (k, x) in inputs.iter().enumerate() {
         let Some(x) = x else { continue };
         if x.iter().all(|&v| v == 1.0) {
             // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
             let norms = store.norms[k].as_chunks::<LANES>().0;
-            for (block, norms) in overlaps.iter_mut().zip(&norms[..blocks]) {
+            for (block, norms) in overlaps.iter_mut().zip(&norms[..N]) {
                 block[k] = *norms;
             }
         } else {
             let rows = store.data[k].as_chunks::<LANES>().0;
-            dense_group(rows, store.widths[k], blocks, x, k, &mut overlaps);
+            dense_group_of::<N>(rows, store.widths[k], x, k, &mut overlaps);
         }
     }
-    for (block, overlaps) in overlaps.iter().enumerate().take(blocks) {
+    for (block, overlaps) in overlaps.iter().enumerate() {
         visit(&BlockView {
             block,
             overlaps: &overlaps[..inputs.len()],
@@ -626,39 +646,16 @@ fn scan_small<F: FnMut(&BlockView<'_>)>(
     }
 }
 
-/// [`dense_overlaps`] of channel `k` for the first `blocks` (≤ `GROUP`) blocks, into
-/// `out[block][k]`, interleaved so that their running sums hide each other's latency:
-/// dispatched to a copy per block count, whose accumulators stay in registers.
-#[inline(always)]
-fn dense_group(
-    rows: &[[f32; LANES]],
-    width: usize,
-    blocks: usize,
-    x: &[f32],
-    k: usize,
-    out: &mut [[[f32; LANES]; SMALL_CHANNELS]; GROUP],
-) {
-    match blocks {
-        0 => {}
-        1 => dense_group_of::<1>(rows, width, x, k, out),
-        2 => dense_group_of::<2>(rows, width, x, k, out),
-        3 => dense_group_of::<3>(rows, width, x, k, out),
-        4 => dense_group_of::<4>(rows, width, x, k, out),
-        5 => dense_group_of::<5>(rows, width, x, k, out),
-        6 => dense_group_of::<6>(rows, width, x, k, out),
-        7 => dense_group_of::<7>(rows, width, x, k, out),
-        // `scan_small` takes at most `GROUP` blocks.
-        _ => dense_group_of::<GROUP>(rows, width, x, k, out),
-    }
-}
-
+/// [`dense_overlaps`] of channel `k` for the first `N` (≤ `GROUP`) blocks, into
+/// `out[block][k]`, interleaved so that their running sums hide each other's latency (the
+/// accumulators stay in registers).
 #[inline(always)]
 fn dense_group_of<const N: usize>(
     rows: &[[f32; LANES]],
     width: usize,
     x: &[f32],
     k: usize,
-    out: &mut [[[f32; LANES]; SMALL_CHANNELS]; GROUP],
+    out: &mut [[[f32; LANES]; SMALL_CHANNELS]; N],
 ) {
     let block: [&[[f32; LANES]]; N] = std::array::from_fn(|g| &rows[g * width..(g + 1) * width]);
     let mut acc = [[0.0f32; LANES]; N];
