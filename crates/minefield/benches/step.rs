@@ -2,22 +2,23 @@
 
 use divan::Bencher;
 use minefield::{Minefield, MinefieldConfig, Move};
-use tdfalcon::env::Environment;
+use tdfalcon::env::{Environment, Observation};
 
 fn main() {
     divan::main();
 }
 
-/// A running field and a feasible action from its start state.
-fn fresh(seed: u64) -> (Minefield, usize) {
+/// A running field, its start observation and a feasible action from there.
+fn fresh(seed: u64) -> (Minefield, Observation, usize) {
     let mut env = Minefield::new(MinefieldConfig::default()).expect("default config is valid");
-    let start = env.reset(seed);
-    let action = start.action_mask.iter().position(|&ok| ok).unwrap_or(0);
-    (env, action)
+    let mut obs = Observation::for_env(&env);
+    env.reset(seed, &mut obs).expect("a minefield resets");
+    let action = obs.action_mask.iter().position(|&ok| ok).unwrap_or(0);
+    (env, obs, action)
 }
 
-/// One `Environment::step`: move, sense the five sonars and the bearing, encode the 18-value
-/// state and the mask into vectors.
+/// One `Environment::step`: move, sense the five sonars and the bearing, write the 18-value
+/// state and the mask into the caller's buffer.
 #[divan::bench]
 fn step(bencher: Bencher) {
     let mut seed = 0;
@@ -26,29 +27,26 @@ fn step(bencher: Bencher) {
             seed += 1;
             fresh(seed)
         })
-        .bench_local_refs(|(env, action)| env.step(*action));
+        .bench_local_refs(|(env, obs, action)| env.step(*action, obs).map(|s| s.reward));
 }
 
 /// Steady state: `Environment::step` with the first feasible move on one field kept hot in
 /// cache; when a trial ends the next iteration resets it (amortized over the trial).
 #[divan::bench]
 fn step_steady(bencher: Bencher) {
-    let (mut env, _) = fresh(1);
-    let mut mask = env.action_mask().to_vec();
+    let (mut env, mut obs, _) = fresh(1);
     let mut seed = 1;
     bencher.bench_local(|| {
         if !env.is_running() {
             seed += 1;
-            mask = env.reset(seed).action_mask;
+            let _ = env.reset(seed, &mut obs);
         }
-        let action = mask.iter().position(|&ok| ok).unwrap_or(0);
-        if let Ok(step) = env.step(action) {
-            mask = step.action_mask;
-        }
+        let action = obs.action_mask.iter().position(|&ok| ok).unwrap_or(0);
+        let _ = env.step(action, &mut obs);
     });
 }
 
-/// One allocation-free `Minefield::act` followed by reading the observation and mask.
+/// One `Minefield::act` (the move alone) followed by reading the observation and mask.
 #[divan::bench]
 fn act_and_observe(bencher: Bencher) {
     let mut seed = 0;
@@ -57,7 +55,7 @@ fn act_and_observe(bencher: Bencher) {
             seed += 1;
             fresh(seed)
         })
-        .bench_local_refs(|(env, action)| {
+        .bench_local_refs(|(env, _, action)| {
             let t = env.act(Move::ALL[*action]);
             (t, env.observation(), env.action_mask())
         });
@@ -66,7 +64,7 @@ fn act_and_observe(bencher: Bencher) {
 /// Sensing alone: sonars, bearing and encoding of the current state.
 #[divan::bench]
 fn observe(bencher: Bencher) {
-    let (env, _) = fresh(1);
+    let (env, _, _) = fresh(1);
     bencher.bench_local(|| divan::black_box(&env).observation());
 }
 
@@ -75,14 +73,15 @@ fn observe(bencher: Bencher) {
 #[divan::bench]
 fn trial(bencher: Bencher) {
     let mut env = Minefield::new(MinefieldConfig::default()).expect("default config is valid");
+    let mut obs = Observation::for_env(&env);
     let mut seed = 0;
     bencher.bench_local(|| {
         seed += 1;
-        let mut mask = env.reset(seed).action_mask;
+        let _ = env.reset(seed, &mut obs);
         let mut steps = 0;
-        while let Some(a) = mask.iter().position(|&ok| ok) {
-            match env.step(a) {
-                Ok(s) if !(s.terminated || s.truncated) => mask = s.action_mask,
+        while let Some(a) = obs.action_mask.iter().position(|&ok| ok) {
+            match env.step(a, &mut obs) {
+                Ok(s) if !(s.terminated || s.truncated) => {}
                 _ => break,
             }
             steps += 1;

@@ -3,7 +3,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
-use tdfalcon::env::{EnvError, Environment, Reset, Step};
+use tdfalcon::env::{EnvError, Environment, Observation, Step};
 
 use crate::config::{ConfigError, MinefieldConfig, RewardMode};
 use crate::encode::{SONAR_COUNT, STATE_WIDTH, encode_state};
@@ -389,8 +389,13 @@ impl Minefield {
         }
     }
 
-    /// Take one move without building the observation (the allocation-free core of
-    /// [`Environment::step`]); read the new state with the accessors.
+    /// Write the current state and [`Minefield::returned_mask`] into `obs`.
+    fn write_observation(&self, obs: &mut Observation) {
+        obs.set(&self.observation(), &self.returned_mask());
+    }
+
+    /// Take one move without sensing (the core of [`Environment::step`], which then writes
+    /// the observation); read the new state with the accessors.
     pub fn act(&mut self, action: Move) -> Result<Transition, EnvError> {
         if !self.running {
             return Err(EnvError::EpisodeOver);
@@ -450,18 +455,15 @@ impl Environment for Minefield {
         Move::COUNT
     }
 
-    fn reset(&mut self, seed: u64) -> Reset<TrialInfo> {
+    fn reset(&mut self, seed: u64, obs: &mut Observation) -> Result<TrialInfo, EnvError> {
         self.generate(seed);
         self.running = true;
         self.start();
-        Reset {
-            observation: self.observation().to_vec(),
-            action_mask: self.action_mask().to_vec(),
-            info: self.info(),
-        }
+        self.write_observation(obs);
+        Ok(self.info())
     }
 
-    fn step(&mut self, action: usize) -> Result<Step<TrialInfo>, EnvError> {
+    fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<TrialInfo>, EnvError> {
         if !self.running {
             return Err(EnvError::EpisodeOver);
         }
@@ -472,12 +474,11 @@ impl Environment for Minefield {
             });
         };
         let t = self.act(action)?;
+        self.write_observation(obs);
         Ok(Step {
-            observation: self.observation().to_vec(),
             reward: t.reward,
             terminated: t.terminated,
             truncated: t.truncated,
-            action_mask: self.returned_mask().to_vec(),
             info: self.info(),
         })
     }

@@ -5,14 +5,16 @@
 //! [`tdfalcon::env::Environment`]; [`schema`] gives the attribute names used by the rules.
 //!
 //! ```
-//! use tdfalcon::env::Environment;
+//! use tdfalcon::env::{Environment, Observation};
 //! use minefield::{Minefield, MinefieldConfig};
 //!
 //! let mut env = Minefield::new(MinefieldConfig::default())?;
-//! let first = env.reset(7);
-//! assert_eq!(first.observation.len(), 18);
-//! let action = first.action_mask.iter().position(|&ok| ok).unwrap_or(0);
-//! let step = env.step(action)?;
+//! // The caller owns the observation; reset and step overwrite it.
+//! let mut obs = Observation::for_env(&env);
+//! env.reset(7, &mut obs)?;
+//! assert_eq!(obs.state.len(), 18);
+//! let action = obs.action_mask.iter().position(|&ok| ok).unwrap_or(0);
+//! let step = env.step(action, &mut obs)?;
 //! println!("{env}\nreward {}, {:?}", step.reward, step.info);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

@@ -4,7 +4,10 @@ use minefield::{
     Bearing, ConfigError, Heading, Layout, LayoutError, Minefield, MinefieldConfig, Move, Outcome,
     Position, RewardMode, encode_state, schema, state_values,
 };
-use tdfalcon::env::{EnvError, Environment};
+mod common;
+
+use common::{reset, step};
+use tdfalcon::env::{EnvError, Environment, Observation};
 use tdfalcon::rules::{Kind, Role};
 
 fn config(reward: RewardMode, max_steps: u32) -> MinefieldConfig {
@@ -29,10 +32,10 @@ const TO_TARGET: &str = "
 fn success_with_delayed_reward() {
     let mut env = Minefield::parse(config(RewardMode::Delayed, 30), TO_TARGET).expect("ok");
     assert_eq!(env.info().start_distance, 2);
-    let s = env.step(Move::Front.index()).expect("ok");
+    let s = step(&mut env, Move::Front.index()).expect("ok");
     assert_eq!((s.reward, s.terminated, s.truncated), (0.0, false, false));
     assert_eq!(s.info.outcome, None);
-    let s = env.step(Move::Front.index()).expect("ok");
+    let s = step(&mut env, Move::Front.index()).expect("ok");
     assert_eq!((s.reward, s.terminated, s.truncated), (1.0, true, false));
     assert_eq!(s.info.outcome, Some(Outcome::Success));
     assert_eq!(s.info.steps, 2);
@@ -40,26 +43,29 @@ fn success_with_delayed_reward() {
     assert_eq!(s.action_mask, vec![false; 5]);
     assert_eq!(env.bearing(), Bearing::Front);
     assert!(!env.is_running());
-    assert_eq!(env.step(Move::Front.index()), Err(EnvError::EpisodeOver));
+    assert_eq!(
+        step(&mut env, Move::Front.index()),
+        Err(EnvError::EpisodeOver)
+    );
 }
 
 #[test]
 fn success_with_immediate_reward() {
     let mut env = Minefield::parse(config(RewardMode::Immediate, 30), TO_TARGET).expect("ok");
     // A detour north and back; every step is rewarded 1 / (1 + d).
-    let s = env.step(Move::DiagonalLeft.index()).expect("ok");
+    let s = step(&mut env, Move::DiagonalLeft.index()).expect("ok");
     assert_eq!(env.vehicle(), Position::new(1, 1));
     assert_eq!((s.reward, s.terminated), (0.5, false));
-    let s = env.step(Move::DiagonalLeft.index()).expect("ok");
+    let s = step(&mut env, Move::DiagonalLeft.index()).expect("ok");
     assert_eq!(env.vehicle(), Position::new(1, 0));
     assert_eq!((s.reward, s.terminated), (1.0 / 3.0, false));
-    let s = env.step(Move::Right.index()).expect("ok"); // N → E
+    let s = step(&mut env, Move::Right.index()).expect("ok"); // N → E
     assert_eq!(env.vehicle(), Position::new(2, 0));
     assert_eq!(s.reward, 1.0 / 3.0);
-    let s = env.step(Move::Right.index()).expect("ok"); // E → S
+    let s = step(&mut env, Move::Right.index()).expect("ok"); // E → S
     assert_eq!(env.vehicle(), Position::new(2, 1));
     assert_eq!(s.reward, 0.5);
-    let s = env.step(Move::Front.index()).expect("ok");
+    let s = step(&mut env, Move::Front.index()).expect("ok");
     assert_eq!((s.reward, s.terminated, s.truncated), (1.0, true, false));
     assert_eq!(s.info.outcome, Some(Outcome::Success));
     assert_eq!(s.info.steps, 5);
@@ -79,9 +85,7 @@ fn mine_in_both_reward_modes() {
     for mode in [RewardMode::Delayed, RewardMode::Immediate] {
         let mut env = Minefield::parse(config(mode, 30), INTO_MINE).expect("ok");
         assert_eq!(env.sonar()[2], 1.0, "the mine is adjacent in front");
-        let s = env
-            .step(Move::Front.index())
-            .expect("moving into a mine is feasible");
+        let s = step(&mut env, Move::Front.index()).expect("moving into a mine is feasible");
         assert_eq!(
             (s.reward, s.terminated, s.truncated),
             (0.0, true, false),
@@ -91,7 +95,10 @@ fn mine_in_both_reward_modes() {
         assert_eq!(s.info.normalized_step(), None);
         assert_eq!(s.action_mask, vec![false; 5]);
         assert_eq!(env.render().lines().nth(2), Some(". X . . T"));
-        assert_eq!(env.step(Move::Front.index()), Err(EnvError::EpisodeOver));
+        assert_eq!(
+            step(&mut env, Move::Front.index()),
+            Err(EnvError::EpisodeOver)
+        );
     }
 }
 
@@ -107,10 +114,10 @@ const FAR: &str = "
 fn timeout_with_delayed_reward() {
     let mut env = Minefield::parse(config(RewardMode::Delayed, 3), FAR).expect("ok");
     for _ in 0..2 {
-        let s = env.step(Move::Front.index()).expect("ok");
+        let s = step(&mut env, Move::Front.index()).expect("ok");
         assert_eq!((s.reward, s.terminated, s.truncated), (0.0, false, false));
     }
-    let s = env.step(Move::Front.index()).expect("ok");
+    let s = step(&mut env, Move::Front.index()).expect("ok");
     assert_eq!(env.vehicle(), Position::new(3, 0));
     assert_eq!((s.reward, s.terminated, s.truncated), (0.0, false, true));
     assert_eq!(s.info.outcome, Some(Outcome::Timeout));
@@ -118,17 +125,20 @@ fn timeout_with_delayed_reward() {
     assert_eq!(s.info.normalized_step(), None);
     // The state is not absorbing: its real mask comes back, for bootstrapping.
     assert_eq!(s.action_mask, vec![false, false, true, true, true]);
-    assert_eq!(env.step(Move::Front.index()), Err(EnvError::EpisodeOver));
+    assert_eq!(
+        step(&mut env, Move::Front.index()),
+        Err(EnvError::EpisodeOver)
+    );
 }
 
 #[test]
 fn timeout_with_immediate_reward() {
     let mut env = Minefield::parse(config(RewardMode::Immediate, 3), FAR).expect("ok");
-    let s = env.step(Move::DiagonalRight.index()).expect("ok"); // SE to (1,1), d = 3
+    let s = step(&mut env, Move::DiagonalRight.index()).expect("ok"); // SE to (1,1), d = 3
     assert_eq!((s.reward, s.truncated), (0.25, false));
-    let s = env.step(Move::DiagonalLeft.index()).expect("ok"); // E to (2,1), d = 3
+    let s = step(&mut env, Move::DiagonalLeft.index()).expect("ok"); // E to (2,1), d = 3
     assert_eq!((s.reward, s.truncated), (0.25, false));
-    let s = env.step(Move::Right.index()).expect("ok"); // S to (2,2), d = 2
+    let s = step(&mut env, Move::Right.index()).expect("ok"); // S to (2,2), d = 2
     assert_eq!(env.vehicle(), Position::new(2, 2));
     assert_eq!(
         (s.reward, s.terminated, s.truncated),
@@ -140,8 +150,8 @@ fn timeout_with_immediate_reward() {
 #[test]
 fn reaching_the_target_on_the_last_step_is_a_success() {
     let mut env = Minefield::parse(config(RewardMode::Delayed, 2), TO_TARGET).expect("ok");
-    env.step(Move::Front.index()).expect("ok");
-    let s = env.step(Move::Front.index()).expect("ok");
+    step(&mut env, Move::Front.index()).expect("ok");
+    let s = step(&mut env, Move::Front.index()).expect("ok");
     assert_eq!((s.reward, s.terminated, s.truncated), (1.0, true, false));
     assert_eq!(s.info.outcome, Some(Outcome::Success));
     assert_eq!(env.render().lines().nth(2), Some(". . @ . ."));
@@ -151,28 +161,28 @@ fn reaching_the_target_on_the_last_step_is_a_success() {
 fn step_errors_leave_the_state_alone() {
     let mut env = Minefield::new(MinefieldConfig::default()).expect("ok");
     assert_eq!(
-        env.step(0),
+        step(&mut env, 0),
         Err(EnvError::EpisodeOver),
         "before the first reset"
     );
     let mut env = Minefield::parse(MinefieldConfig::default(), FAR).expect("ok");
     let before = env.layout();
     assert_eq!(
-        env.step(5),
+        step(&mut env, 5),
         Err(EnvError::ActionOutOfRange {
             action: 5,
             count: 5
         })
     );
     assert_eq!(
-        env.step(usize::MAX),
+        step(&mut env, usize::MAX),
         Err(EnvError::ActionOutOfRange {
             action: usize::MAX,
             count: 5
         })
     );
     // Facing east in the top-left corner, Left (north) leaves the field.
-    assert_eq!(env.step(0), Err(EnvError::Infeasible { action: 0 }));
+    assert_eq!(step(&mut env, 0), Err(EnvError::Infeasible { action: 0 }));
     assert_eq!(
         env.act(Move::DiagonalLeft),
         Err(EnvError::Infeasible { action: 1 })
@@ -185,24 +195,51 @@ fn step_errors_leave_the_state_alone() {
 #[test]
 fn reset_starts_a_fresh_trial() {
     let mut env = Minefield::parse(config(RewardMode::Delayed, 1), FAR).expect("ok");
-    let s = env.step(Move::Front.index()).expect("ok");
+    let s = step(&mut env, Move::Front.index()).expect("ok");
     assert!(s.truncated);
-    let r = env.reset(3);
+    let (r, info) = reset(&mut env, 3);
     assert!(env.is_running());
-    assert_eq!(r.info.steps, 0);
-    assert_eq!(r.info.outcome, None);
-    assert_eq!(r.observation.len(), env.observation_width());
+    assert_eq!(info.steps, 0);
+    assert_eq!(info.outcome, None);
+    assert_eq!(r.state.len(), env.observation_width());
     assert_eq!(r.action_mask.len(), env.action_count());
     // from_layout took the layout's size and mine count: later fields have them too.
     assert_eq!((env.width(), env.height(), env.mines().len()), (5, 5, 0));
     assert_eq!(
-        r.info.start_distance as usize,
+        info.start_distance as usize,
         env.vehicle().chebyshev(env.target())
     );
     assert_eq!(env.heading(), {
         let (v, t) = (env.vehicle(), env.target());
         Heading::toward(t.x as i32 - v.x as i32, t.y as i32 - v.y as i32).expect("distinct")
     });
+}
+
+#[test]
+fn reset_and_step_overwrite_the_callers_buffer() {
+    let mut env = Minefield::parse(config(RewardMode::Delayed, 30), TO_TARGET).expect("ok");
+    // A buffer left with another task's width and values is overwritten whole.
+    let mut obs = Observation {
+        state: vec![0.5; 40],
+        action_mask: vec![true; 9],
+    };
+    let s = env.step(Move::Front.index(), &mut obs).expect("ok");
+    assert!(!s.terminated);
+    assert_eq!(obs.state, env.observation().to_vec());
+    assert_eq!(obs.action_mask, env.action_mask().to_vec());
+    // The terminal step writes into the same memory: the state sensed on the target and an
+    // all-false mask.
+    let state_at = obs.state.as_ptr();
+    let s = env.step(Move::Front.index(), &mut obs).expect("ok");
+    assert!(s.terminated);
+    assert_eq!(obs.state.as_ptr(), state_at);
+    assert_eq!(obs.state, env.observation().to_vec());
+    assert_eq!(obs.action_mask, vec![false; 5]);
+    let info = env.reset(9, &mut obs).expect("ok");
+    assert_eq!(info, env.info());
+    assert_eq!(obs.state.as_ptr(), state_at);
+    assert_eq!(obs.state, env.observation().to_vec());
+    assert_eq!(obs.action_mask, env.action_mask().to_vec());
 }
 
 // ----- configurations -----
@@ -287,7 +324,7 @@ fn full_field_is_valid() {
         ..MinefieldConfig::default()
     };
     let mut env = Minefield::new(c).expect("mines + 2 == cells is allowed");
-    env.reset(11);
+    reset(&mut env, 11);
     assert_eq!(env.mines().len(), 7);
 }
 
@@ -472,7 +509,7 @@ fn render_and_parse_round_trip() {
 
     // A random field round-trips too.
     let mut env = Minefield::new(MinefieldConfig::default()).expect("ok");
-    env.reset(42);
+    reset(&mut env, 42);
     let rendered = env.render();
     assert_eq!(rendered.lines().count(), 16);
     assert_eq!(rendered.matches('*').count(), 10);
@@ -559,7 +596,7 @@ fn encoder_equals_schema_encode() {
     // Along real trials.
     let mut env = Minefield::new(MinefieldConfig::default()).expect("ok");
     for seed in 0..50 {
-        let mut obs = env.reset(seed).observation;
+        let mut obs = reset(&mut env, seed).0.state;
         loop {
             let via = s
                 .encode(Role::State, &state_values(&env.sonar(), env.bearing()))
@@ -568,7 +605,7 @@ fn encoder_equals_schema_encode() {
             let Some(a) = env.action_mask().iter().position(|&ok| ok) else {
                 break;
             };
-            let step = env.step(a).expect("feasible");
+            let step = step(&mut env, a).expect("feasible");
             obs = step.observation;
             if step.terminated || step.truncated {
                 let via = s

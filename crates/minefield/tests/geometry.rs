@@ -1,5 +1,8 @@
 //! Sonars, bearings, moves, feasibility masks and the turn-around, on hand-made fields.
 
+mod common;
+
+use common::step as env_step;
 use minefield::{Bearing, Heading, Layout, Minefield, MinefieldConfig, Move, Position};
 
 fn field(text: &str) -> Minefield {
@@ -490,7 +493,7 @@ fn turn_around_after_a_move_into_a_corner() {
         ",
     );
     assert!(!env.info().turned_around);
-    let step = tdfalcon::env::Environment::step(&mut env, Move::Front.index()).expect("feasible");
+    let step = env_step(&mut env, Move::Front.index()).expect("feasible");
     assert_eq!(env.vehicle(), Position::new(0, 0));
     assert_eq!(env.heading(), Heading::SouthEast);
     assert!(step.info.turned_around);
@@ -504,7 +507,7 @@ fn turn_around_after_a_move_into_a_corner() {
     assert_eq!(env.bearing(), Bearing::Front);
     assert_eq!(step.observation, env.observation().to_vec());
     // The next move clears the flag.
-    let step = tdfalcon::env::Environment::step(&mut env, Move::DiagonalLeft.index()).expect("ok");
+    let step = env_step(&mut env, Move::DiagonalLeft.index()).expect("ok");
     assert!(!step.info.turned_around);
     assert_eq!(env.vehicle(), Position::new(1, 0));
 }
@@ -521,7 +524,7 @@ fn turn_around_in_the_smallest_field() {
     assert_eq!(env.heading(), Heading::SouthEast);
     assert!(env.info().turned_around);
     assert_eq!(env.action_mask(), [false, true, true, true, false]);
-    let step = tdfalcon::env::Environment::step(&mut env, Move::DiagonalLeft.index()).expect("ok");
+    let step = env_step(&mut env, Move::DiagonalLeft.index()).expect("ok");
     // Moved east to (1, 0), facing east: every move but Right (south, onto the target) leaves
     // the field, and one feasible move is enough: no turn-around.
     assert_eq!(env.vehicle(), Position::new(1, 0));

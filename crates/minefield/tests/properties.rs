@@ -6,7 +6,9 @@ use minefield::{
     Heading, Minefield, MinefieldConfig, Move, Outcome, Position, RewardMode, schema, state_values,
 };
 use proptest::prelude::*;
-use tdfalcon::env::Environment;
+mod common;
+
+use common::{reset, step};
 use tdfalcon::rules::Role;
 
 fn configs() -> impl Strategy<Value = MinefieldConfig> {
@@ -46,7 +48,7 @@ proptest! {
     #[test]
     fn generated_fields_have_distinct_cells(config in configs(), seed in any::<u64>()) {
         let mut env = Minefield::new(config.clone()).expect("valid");
-        env.reset(seed);
+        reset(&mut env, seed);
         let mut cells = HashSet::new();
         let inside = |p: Position| p.x < config.width && p.y < config.height;
         prop_assert!(inside(env.vehicle()) && inside(env.target()));
@@ -73,9 +75,9 @@ proptest! {
     fn same_seed_same_field(config in configs(), seed in any::<u64>(), other in any::<u64>()) {
         let mut a = Minefield::new(config.clone()).expect("valid");
         let mut b = Minefield::new(config).expect("valid");
-        let first = a.reset(seed);
-        b.reset(other);
-        let again = b.reset(seed);
+        let first = reset(&mut a, seed);
+        reset(&mut b, other);
+        let again = reset(&mut b, seed);
         prop_assert_eq!(first, again);
         prop_assert_eq!(a.layout(), b.layout());
         prop_assert_eq!(a.render(), b.render());
@@ -89,9 +91,9 @@ proptest! {
     ) {
         let schema = schema();
         let mut env = Minefield::new(config.clone()).expect("valid");
-        let reset = env.reset(seed);
-        let mut mask = reset.action_mask;
-        let mut observation = reset.observation;
+        let (start, _) = reset(&mut env, seed);
+        let mut mask = start.action_mask;
+        let mut observation = start.state;
         let mut ended = false;
         for choice in choices {
             // The state just returned.
@@ -112,7 +114,7 @@ proptest! {
             prop_assert_eq!(mask.clone(), env.action_mask().to_vec());
             let action = feasible[choice as usize % feasible.len()];
             let before = env.vehicle();
-            let step = env.step(action).expect("feasible");
+            let step = step(&mut env, action).expect("feasible");
             prop_assert_eq!(before.chebyshev(env.vehicle()), 1);
             prop_assert!(step.info.steps <= config.max_steps);
             prop_assert!((0.0..=1.0).contains(&step.reward));
@@ -160,7 +162,7 @@ fn start_cells_are_uniform() {
     let mut target = [0u32; 16];
     let mut mine = [0u32; 16];
     for seed in 0..16_000 {
-        env.reset(seed);
+        reset(&mut env, seed);
         vehicle[env.vehicle().y * 4 + env.vehicle().x] += 1;
         target[env.target().y * 4 + env.target().x] += 1;
         for m in env.mines() {

@@ -13,8 +13,8 @@ use anyhow::{Result, bail};
 use clap::Args;
 use minefield::{Minefield, MinefieldConfig, Move, synthetic_shape};
 use serde::Serialize;
-use tdfalcon::agent::{Mode, Selection, TdFalcon, TdFalconParams, run_episode, train};
-use tdfalcon::env::Environment;
+use tdfalcon::agent::{EpisodeRunner, Mode, Selection, TdFalcon, TdFalconParams, train};
+use tdfalcon::env::{Environment, Observation};
 use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
 
 use crate::common::{load_config, print};
@@ -144,26 +144,25 @@ fn clock_cost() -> Duration {
 /// Real minefield states (starts of trials and the states after a few moves).
 fn states(count: usize) -> Result<Vec<Vec<f32>>> {
     let mut env = Minefield::new(MinefieldConfig::default())?;
+    let mut obs = Observation::for_env(&env);
     let mut out = Vec::with_capacity(count);
     let mut seed = 0;
     while out.len() < count {
         seed += 1;
-        let reset = env.reset(seed);
-        out.push(reset.observation);
-        let mut mask = reset.action_mask;
+        env.reset(seed, &mut obs)?;
+        out.push(obs.state.clone());
         for k in 0..3 {
             let Some(a) = (0..Move::COUNT)
                 .map(|i| (i + k) % Move::COUNT)
-                .find(|&a| mask[a])
+                .find(|&a| obs.action_mask[a])
             else {
                 break;
             };
-            let step = env.step(a)?;
+            let step = env.step(a, &mut obs)?;
             if step.terminated || step.truncated {
                 break;
             }
-            out.push(step.observation);
-            mask = step.action_mask;
+            out.push(obs.state.clone());
         }
     }
     out.truncate(count);
@@ -221,25 +220,22 @@ fn learn(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, u
 
 fn env_step(bench: &Bench) -> Result<(f64, u64)> {
     let mut env = Minefield::new(MinefieldConfig::default())?;
+    let mut obs = Observation::for_env(&env);
     let mut seed = 1;
-    let mut mask = env.reset(seed).action_mask;
+    env.reset(seed, &mut obs)?;
     let mut running = true;
     Ok(bench.measure(|n| {
         let start = Instant::now();
         for _ in 0..n {
             if !running {
                 seed += 1;
-                mask = env.reset(seed).action_mask;
-                running = true;
+                running = env.reset(seed, &mut obs).is_ok();
             }
-            let action = mask.iter().position(|&ok| ok).unwrap_or(0);
-            match env.step(action) {
-                Ok(step) => {
-                    running = !(step.terminated || step.truncated);
-                    mask = step.action_mask;
-                }
-                Err(_) => running = false,
-            }
+            let action = obs.action_mask.iter().position(|&ok| ok).unwrap_or(0);
+            running = match env.step(action, &mut obs) {
+                Ok(step) => !(step.terminated || step.truncated),
+                Err(_) => false,
+            };
         }
         start.elapsed()
     }))
@@ -247,6 +243,8 @@ fn env_step(bench: &Bench) -> Result<(f64, u64)> {
 
 fn trial(bench: &Bench, agent: &TdFalcon) -> Result<(f64, u64, f64)> {
     let mut env = Minefield::new(MinefieldConfig::default())?;
+    // One runner for all trials, as `train` keeps one: its buffers are warm after the first.
+    let mut runner = EpisodeRunner::new();
     let mut seed = 0u64;
     let (mut steps, mut trials) = (0usize, 0usize);
     let mut error = None;
@@ -256,7 +254,7 @@ fn trial(bench: &Bench, agent: &TdFalcon) -> Result<(f64, u64, f64)> {
             let mut work = agent.clone();
             seed += 1;
             total += bench.time_one(|| {
-                match run_episode(&mut work, &mut env, seed, Mode::Learn, |_| {}) {
+                match runner.run(&mut work, &mut env, seed, Mode::Learn, |_| {}) {
                     Ok(e) => {
                         steps += e.steps;
                         trials += 1;
@@ -297,6 +295,7 @@ fn workload(bench: &Bench, params: &TdFalconParams) -> Result<Workload> {
         |_, _, _| {},
     )?;
     let nodes = agent.node_count();
+    let mut runner = EpisodeRunner::new();
     let mut trial = WORKLOAD_TRAINING_TRIALS;
     let mut error = None;
     let (mut steps, mut trials) = (0u64, 0u64);
@@ -305,7 +304,7 @@ fn workload(bench: &Bench, params: &TdFalconParams) -> Result<Workload> {
         let mut batch_steps = 0u64;
         let start = Instant::now();
         for _ in 0..n {
-            match run_episode(
+            match runner.run(
                 &mut agent,
                 &mut env,
                 field_seed(1, 0, trial),

@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use minefield::Minefield;
 use serde::Serialize;
-use tdfalcon::agent::{Mode, run_episode};
+use tdfalcon::agent::{EpisodeRunner, Mode};
 use tdfalcon_cli::experiment::derive_seed;
 
 use crate::common::{Tally, load_agent, percent, print};
@@ -54,15 +54,17 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let mut agent = loaded.agent;
     let mut env = Minefield::new(loaded.minefield)?;
     let mut tally = Tally::default();
+    let mut runner = EpisodeRunner::new();
     for t in 0..args.trials {
-        let episode = run_episode(
-            &mut agent,
-            &mut env,
-            derive_seed(args.seed, EVAL_STREAM, t as u64),
-            Mode::Evaluate,
-            |_| {},
-        )
-        .with_context(|| format!("evaluation trial {}", t + 1))?;
+        let episode = runner
+            .run(
+                &mut agent,
+                &mut env,
+                derive_seed(args.seed, EVAL_STREAM, t as u64),
+                Mode::Evaluate,
+                |_| {},
+            )
+            .with_context(|| format!("evaluation trial {}", t + 1))?;
         tally.add(&episode.last_info);
     }
     let report = Report {

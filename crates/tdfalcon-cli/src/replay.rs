@@ -8,7 +8,7 @@ use clap::Args;
 use minefield::{Minefield, Move, TrialInfo};
 use serde::Serialize;
 use tdfalcon::agent::{Choice, Mode, TdFalcon, run_episode};
-use tdfalcon::env::{EnvError, Environment, Reset, Step};
+use tdfalcon::env::{EnvError, Environment, Observation, Step};
 use tdfalcon::persist::write_atomically;
 
 use crate::common::{load_agent, print};
@@ -75,14 +75,14 @@ impl Environment for Recorder {
         self.env.action_count()
     }
 
-    fn reset(&mut self, seed: u64) -> Reset<TrialInfo> {
-        let r = self.env.reset(seed);
+    fn reset(&mut self, seed: u64, obs: &mut Observation) -> Result<TrialInfo, EnvError> {
+        let info = self.env.reset(seed, obs)?;
         self.snap();
-        r
+        Ok(info)
     }
 
-    fn step(&mut self, action: usize) -> Result<Step<TrialInfo>, EnvError> {
-        let s = self.env.step(action)?;
+    fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<TrialInfo>, EnvError> {
+        let s = self.env.step(action, obs)?;
         self.snap();
         Ok(s)
     }
@@ -148,9 +148,10 @@ fn record(agent: &mut TdFalcon, env: Minefield, seed: u64, name: String) -> Resu
         env,
         snapshots: Vec::new(),
     };
+    // What each step did (action, choice, reward); the states are in the snapshots.
     let mut steps = Vec::new();
     let episode = run_episode(agent, &mut recorder, seed, Mode::Evaluate, |s| {
-        steps.push(s)
+        steps.push((s.action, s.choice, s.reward))
     })
     .context("replaying the episode")?;
     let env = &recorder.env;
@@ -174,10 +175,10 @@ fn record(agent: &mut TdFalcon, env: Minefield, seed: u64, name: String) -> Resu
             mask: snap.mask,
             q,
             action: step
-                .and_then(|s| Move::from_index(s.action))
+                .and_then(|&(action, _, _)| Move::from_index(action))
                 .map(Move::name),
-            choice: step.map(|s| choice_text(agent, s.choice)),
-            reward: step.map(|s| s.reward),
+            choice: step.map(|&(_, choice, _)| choice_text(agent, choice)),
+            reward: step.map(|&(_, _, reward)| reward),
             turned_around: snap.info.turned_around,
             outcome: snap.info.outcome.map(|o| o.to_string()),
             grid: snap.grid.clone(),

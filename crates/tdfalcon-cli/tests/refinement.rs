@@ -3,7 +3,7 @@
 
 use minefield::{Minefield, MinefieldConfig};
 use tdfalcon::agent::{Credit, Mode, Preset, TdFalcon, TdFalconParams, Transition, run_episode};
-use tdfalcon::env::Environment;
+use tdfalcon::env::{Environment, Observation};
 use tdfalcon::rules::{Verdict, VerdictThresholds, parse_rules};
 use tdfalcon_cli::experiment::field_seed;
 
@@ -80,20 +80,21 @@ fn the_credit_works_in_a_hand_written_loop_too() {
         .insert_rules(&schema, &rules, &Preset::Default.insert_options())
         .unwrap();
     let mut env = Minefield::new(MinefieldConfig::default()).unwrap();
+    // The state acted in and the one the step writes, swapped after every step.
+    let (mut now, mut next) = (Observation::for_env(&env), Observation::for_env(&env));
     for trial in 0..600 {
-        let reset = env.reset(field_seed(5, 0, trial));
-        let (mut state, mut mask) = (reset.observation, reset.action_mask);
+        env.reset(field_seed(5, 0, trial), &mut now).unwrap();
         loop {
-            let decision = agent.act(&state, &mask).unwrap();
+            let decision = agent.act(&now.state, &now.action_mask).unwrap();
             let action = decision.action;
-            let step = env.step(action).unwrap();
+            let step = env.step(action, &mut next).unwrap();
             agent
                 .learn(&Transition {
-                    state: &state,
+                    state: &now.state,
                     action,
                     reward: step.reward,
-                    next_state: &step.observation,
-                    next_mask: &step.action_mask,
+                    next_state: &next.state,
+                    next_mask: &next.action_mask,
                     terminated: step.terminated,
                     next_action: None,
                     decided_by: decision.deciding_node(),
@@ -103,7 +104,7 @@ fn the_credit_works_in_a_hand_written_loop_too() {
             if step.terminated || step.truncated {
                 break;
             }
-            (state, mask) = (step.observation, step.action_mask);
+            std::mem::swap(&mut now, &mut next);
         }
         agent.end_trial();
     }

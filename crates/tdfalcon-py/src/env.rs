@@ -6,7 +6,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tdfalcon::env::{Environment, Step};
+use tdfalcon::env::{Environment, Observation, Step};
 
 use crate::errors::value_error;
 
@@ -64,18 +64,19 @@ pub fn reward_mode(name: &str) -> PyResult<RewardMode> {
 pub struct PyMinefield {
     /// The Rust environment.
     pub env: Minefield,
+    /// What `reset` and `step` write, copied into the returned arrays.
+    obs: Observation,
 }
 
 impl PyMinefield {
     fn observed<'py>(
-        &self,
         py: Python<'py>,
-        observation: Vec<f32>,
+        state: &[f32],
         mask: &[bool],
         info: &TrialInfo,
     ) -> PyResult<Observed<'py>> {
         Ok((
-            PyArray1::from_vec(py, observation),
+            PyArray1::from_slice(py, state),
             mask_array(py, mask),
             info_dict(py, info)?,
         ))
@@ -102,14 +103,15 @@ impl PyMinefield {
             reward: reward_mode(reward)?,
         };
         let env = Minefield::new(config).map_err(value_error)?;
-        Ok(Self { env })
+        let obs = Observation::for_env(&env);
+        Ok(Self { env, obs })
     }
 
     /// Start a trial on the field drawn from `seed` (the same seed gives the same field as in
     /// the Rust library and the `tdfalcon` command). Returns `(observation, mask, info)`.
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Observed<'py>> {
-        let r = self.env.reset(seed);
-        self.observed(py, r.observation, &r.action_mask, &r.info)
+        let info = self.env.reset(seed, &mut self.obs).map_err(value_error)?;
+        Self::observed(py, &self.obs.state, &self.obs.action_mask, &info)
     }
 
     /// Start a trial from a hand-drawn field (the text rendering's glyphs; see the `minefield`
@@ -118,10 +120,10 @@ impl PyMinefield {
     fn reset_layout<'py>(&mut self, py: Python<'py>, layout: &str) -> PyResult<Observed<'py>> {
         let config = self.env.config().clone();
         self.env = Minefield::parse(config, layout).map_err(value_error)?;
-        let observation = self.env.observation().to_vec();
+        let state = self.env.observation();
         let mask = self.env.action_mask();
         let info = self.env.info();
-        self.observed(py, observation, &mask, &info)
+        Self::observed(py, &state, &mask, &info)
     }
 
     /// Take `action` (0 Left, 1 DiagonalLeft, 2 Front, 3 DiagonalRight, 4 Right). Returns
@@ -146,20 +148,18 @@ impl PyMinefield {
             ))
         })?;
         let Step {
-            observation,
             reward,
             terminated,
             truncated,
-            action_mask,
             info,
-        } = self.env.step(action).map_err(value_error)?;
-        let (obs, mask, info) = self.observed(py, observation, &action_mask, &info)?;
+        } = self.env.step(action, &mut self.obs).map_err(value_error)?;
+        let (obs, mask, info) = Self::observed(py, &self.obs.state, &self.obs.action_mask, &info)?;
         Ok((obs, f64::from(reward), terminated, truncated, mask, info))
     }
 
     /// The current observation (18 float32 values).
     fn observation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f32>> {
-        PyArray1::from_vec(py, self.env.observation().to_vec())
+        PyArray1::from_slice(py, &self.env.observation())
     }
 
     /// The feasibility of each move from the current cell and heading (int8, 1 = feasible).

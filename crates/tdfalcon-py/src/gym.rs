@@ -11,9 +11,9 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use tdfalcon::env::{EnvError, Environment, Reset, Step};
+use tdfalcon::env::{EnvError, Environment, Observation, Step};
 
-use crate::convert::{mask, unit_vector};
+use crate::convert::{mask_into, unit_vector_into};
 
 /// A step's or a reset's `info` dict.
 #[derive(Clone)]
@@ -56,56 +56,66 @@ impl<'py> PyEnv<'py> {
         PyInfo(Arc::new(info.clone().unbind()))
     }
 
-    fn action_mask(&self, info: &Bound<'py, PyAny>) -> PyResult<Vec<bool>> {
+    /// `info["action_mask"]` (every action feasible without one) into `out`.
+    fn action_mask_into(&self, info: &Bound<'py, PyAny>, out: &mut Vec<bool>) -> PyResult<()> {
         let m = match info.cast::<PyDict>() {
             Ok(d) => d.get_item("action_mask")?,
             Err(_) => None,
         };
-        mask(m.as_ref(), self.actions, "info['action_mask']")
+        mask_into(m.as_ref(), self.actions, "info['action_mask']", out)
     }
 
-    fn try_reset(&self) -> PyResult<Reset<PyInfo>> {
+    fn try_reset(&self, obs: &mut Observation) -> PyResult<PyInfo> {
         let kwargs = PyDict::new(self.env.py());
         kwargs.set_item("seed", self.seed)?;
         let out = self.env.call_method("reset", (), Some(&kwargs))?;
-        let (obs, info): (Bound<'py, PyAny>, Bound<'py, PyAny>) = out.extract()?;
-        Ok(Reset {
-            observation: self.observation(&obs)?,
-            action_mask: self.action_mask(&info)?,
-            info: self.info_of(&info),
-        })
+        let (state, info): (Bound<'py, PyAny>, Bound<'py, PyAny>) = out.extract()?;
+        self.observe(&state, &info, obs)?;
+        Ok(self.info_of(&info))
     }
 
-    fn try_step(&self, action: usize) -> PyResult<Step<PyInfo>> {
+    fn try_step(&self, action: usize, obs: &mut Observation) -> PyResult<Step<PyInfo>> {
         let out = self.env.call_method1("step", (action,))?;
         let out = out.cast_into::<PyTuple>().map_err(PyErr::from)?;
-        let (obs, reward, terminated, truncated, info): (
+        let (state, reward, terminated, truncated, info): (
             Bound<'py, PyAny>,
             f64,
             bool,
             bool,
             Bound<'py, PyAny>,
         ) = out.extract()?;
+        self.observe(&state, &info, obs)?;
         Ok(Step {
-            observation: self.observation(&obs)?,
             reward: reward as f32,
             terminated,
             truncated,
-            action_mask: self.action_mask(&info)?,
             info: self.info_of(&info),
         })
     }
 
-    fn observation(&self, obs: &Bound<'py, PyAny>) -> PyResult<Vec<f32>> {
-        let v = unit_vector(obs, "observation")?;
-        if v.len() != self.width {
+    /// The observation `state` and the mask in `info`, checked, into `obs`.
+    fn observe(
+        &self,
+        state: &Bound<'py, PyAny>,
+        info: &Bound<'py, PyAny>,
+        obs: &mut Observation,
+    ) -> PyResult<()> {
+        unit_vector_into(state, "observation", &mut obs.state)?;
+        if obs.state.len() != self.width {
             return Err(pyo3::exceptions::PyValueError::new_err(format!(
                 "observation: {} elements, the agent's state has {}",
-                v.len(),
+                obs.state.len(),
                 self.width
             )));
         }
-        Ok(v)
+        self.action_mask_into(info, &mut obs.action_mask)
+    }
+
+    /// Keep `e` for [`PyEnv::take_error`]; the loop stops on the returned error.
+    fn fail(&mut self, e: PyErr) -> EnvError {
+        let failed = EnvError::Failed(e.to_string());
+        self.error = Some(e);
+        failed
     }
 }
 
@@ -120,25 +130,11 @@ impl Environment for PyEnv<'_> {
         self.actions
     }
 
-    fn reset(&mut self, _seed: u64) -> Reset<PyInfo> {
-        match self.try_reset() {
-            Ok(r) => r,
-            Err(e) => {
-                self.error = Some(e);
-                // An empty observation: the agent refuses it and the episode stops at once.
-                Reset {
-                    observation: Vec::new(),
-                    action_mask: vec![true; self.actions],
-                    info: PyInfo(Arc::new(self.env.py().None())),
-                }
-            }
-        }
+    fn reset(&mut self, _seed: u64, obs: &mut Observation) -> Result<PyInfo, EnvError> {
+        self.try_reset(obs).map_err(|e| self.fail(e))
     }
 
-    fn step(&mut self, action: usize) -> Result<Step<PyInfo>, EnvError> {
-        self.try_step(action).map_err(|e| {
-            self.error = Some(e);
-            EnvError::EpisodeOver
-        })
+    fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<PyInfo>, EnvError> {
+        self.try_step(action, obs).map_err(|e| self.fail(e))
     }
 }

@@ -280,6 +280,47 @@ def test_run_episode_raises_the_environments_own_error(agent):
         agent.run_episode(object(), seed=0)
 
 
+class Breaks:
+    """An environment that goes wrong at its second step (or at the reset): it raises, or
+    returns an observation of the wrong width or a bad mask."""
+
+    def __init__(self, how, at_step=2):
+        self.how, self.at_step, self.t = how, at_step, 0
+
+    def observed(self):
+        if self.t != self.at_step:
+            return np.full(18, 0.5), {}
+        if self.how == "raise":
+            raise RuntimeError("the simulator broke")
+        if self.how == "width":
+            return np.full(17, 0.5), {}
+        return np.full(18, 0.5), {"action_mask": np.array([1, 0, 2, 1, 1], dtype=np.int8)}
+
+    def reset(self, *, seed=None, options=None):
+        self.t = 0
+        return self.observed()
+
+    def step(self, action):
+        self.t += 1
+        obs, info = self.observed()
+        return obs, 0.0, False, False, info
+
+
+@pytest.mark.parametrize("at_step", [0, 2])
+@pytest.mark.parametrize(
+    "how, error, message",
+    [
+        ("raise", RuntimeError, "the simulator broke"),
+        ("width", ValueError, "observation: 17 elements, the agent's state has 18"),
+        ("mask", ValueError, r"info\['action_mask'\]\[2\]: value 2 is not a boolean"),
+    ],
+)
+def test_run_episode_raises_what_went_wrong_in_reset_or_step(agent, how, error, message, at_step):
+    for learn in [True, False]:
+        with pytest.raises(error, match=message):
+            agent.run_episode(Breaks(how, at_step), seed=0, learn=learn)
+
+
 def test_native_minefield_refuses_bad_steps():
     env = tdfalcon.Minefield(width=4, height=4, mines=2)
     with pytest.raises(ValueError, match="call reset first"):

@@ -78,4 +78,4 @@ pub mod persist;
 pub mod rules;
 pub mod synthetic;
 
-pub use env::{EnvError, Environment, Reset, Step};
+pub use env::{EnvError, Environment, Observation, Step};

@@ -4,7 +4,7 @@ use tdfalcon::agent::{
     Choice, Credit, GreedyAction, Mode, Preset, QUpdate, Selection, TdAlgorithm, TdFalcon,
     TdFalconParams, TerminalUpdate, Transition, run_episode, train as train_agent,
 };
-use tdfalcon::env::{EnvError, Environment, Reset, Step};
+use tdfalcon::env::{EnvError, Environment, Observation, Step};
 
 fn close(a: f32, b: f32) {
     assert!((a - b).abs() < 1e-6, "{a} != {b}");
@@ -19,10 +19,12 @@ struct Corridor {
 }
 
 impl Corridor {
-    fn obs(&self) -> Vec<f32> {
-        (0..self.len)
-            .map(|i| if i == self.pos { 1.0 } else { 0.0 })
-            .collect()
+    fn observe(&self, obs: &mut Observation) {
+        obs.state.clear();
+        obs.state
+            .extend((0..self.len).map(|i| if i == self.pos { 1.0 } else { 0.0 }));
+        obs.action_mask.clear();
+        obs.action_mask.extend([self.pos > 0, true]);
     }
 }
 
@@ -34,16 +36,13 @@ impl Environment for Corridor {
     fn action_count(&self) -> usize {
         2
     }
-    fn reset(&mut self, seed: u64) -> Reset<usize> {
+    fn reset(&mut self, seed: u64, obs: &mut Observation) -> Result<usize, EnvError> {
         self.pos = (seed as usize) % (self.len - 1);
         self.steps = 0;
-        Reset {
-            observation: self.obs(),
-            action_mask: vec![self.pos > 0, true],
-            info: self.pos,
-        }
+        self.observe(obs);
+        Ok(self.pos)
     }
-    fn step(&mut self, action: usize) -> Result<Step<usize>, EnvError> {
+    fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<usize>, EnvError> {
         if action > 1 {
             return Err(EnvError::ActionOutOfRange { action, count: 2 });
         }
@@ -54,12 +53,11 @@ impl Environment for Corridor {
             self.pos + 1
         };
         let success = self.pos == self.len - 1;
+        self.observe(obs);
         Ok(Step {
-            observation: self.obs(),
             reward: if success { 1.0 } else { 0.0 },
             terminated: success,
             truncated: !success && self.steps >= 20,
-            action_mask: vec![self.pos > 0, true],
             info: self.pos,
         })
     }

@@ -4,7 +4,7 @@ use tdfalcon::agent::fidelity::{
     FidelityError, evaluation_states, extract_and_simplify, fidelity, node_decisions, rule_agent,
 };
 use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
-use tdfalcon::env::{EnvError, Environment, Reset, Step};
+use tdfalcon::env::{EnvError, Environment, Observation, Step};
 use tdfalcon::rules::{
     Contradictions, ExtractOptions, InsertOptions, Role, Schema, SimplifyOptions, parse_rules,
 };
@@ -15,9 +15,9 @@ struct Corridor {
     steps: u32,
 }
 
-fn observe(at: u32) -> Vec<f32> {
+fn observe(at: u32, obs: &mut Observation) {
     let x = at as f32 / 4.0;
-    vec![x, 1.0 - x]
+    obs.set(&[x, 1.0 - x], &[at > 0, true]);
 }
 
 impl Environment for Corridor {
@@ -28,16 +28,13 @@ impl Environment for Corridor {
     fn action_count(&self) -> usize {
         2
     }
-    fn reset(&mut self, seed: u64) -> Reset<()> {
+    fn reset(&mut self, seed: u64, obs: &mut Observation) -> Result<(), EnvError> {
         self.at = (seed % 4) as u32;
         self.steps = 0;
-        Reset {
-            observation: observe(self.at),
-            action_mask: vec![self.at > 0, true],
-            info: (),
-        }
+        observe(self.at, obs);
+        Ok(())
     }
-    fn step(&mut self, action: usize) -> Result<Step<()>, EnvError> {
+    fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<()>, EnvError> {
         self.steps += 1;
         self.at = if action == 0 {
             self.at.saturating_sub(1)
@@ -45,12 +42,11 @@ impl Environment for Corridor {
             self.at + 1
         };
         let terminated = self.at == 4;
+        observe(self.at, obs);
         Ok(Step {
-            observation: observe(self.at),
             reward: if terminated { 1.0 } else { 0.0 },
             terminated,
             truncated: !terminated && self.steps >= 12,
-            action_mask: vec![self.at > 0, true],
             info: (),
         })
     }
@@ -80,7 +76,7 @@ fn evaluation_states_are_seeded_and_counted() {
     assert_eq!(a.len(), 50);
     assert_eq!(a, b);
     // Every episode starts at seed % 4 with its mask.
-    assert_eq!(a[0].state, observe(0));
+    assert_eq!(a[0].state, [0.0, 1.0]);
     assert_eq!(a[0].mask, [false, true]);
     let err = evaluation_states(&agent, &mut env, 10_000, 3, |t| t as u64).unwrap_err();
     assert!(

@@ -5,7 +5,7 @@
 use thiserror::Error;
 
 use super::td_falcon::{AgentError, Choice, Decision, TdFalcon, Transition};
-use crate::env::Environment;
+use crate::env::{Environment, Observation};
 
 /// Whether an episode learns or only follows the greedy policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,11 +17,12 @@ pub enum Mode {
     Evaluate,
 }
 
-/// One step of an episode, for replays and diagnostics.
+/// One step of an episode, for replays and diagnostics. It borrows the loop's buffers: copy
+/// out what is to be kept.
 #[derive(Debug, Clone)]
-pub struct StepRecord<I> {
+pub struct StepRecord<'a, I> {
     /// The state the action was taken in.
-    pub state: Vec<f32>,
+    pub state: &'a [f32],
     /// The action taken.
     pub action: usize,
     /// How it was chosen.
@@ -29,7 +30,7 @@ pub struct StepRecord<I> {
     /// The reward received.
     pub reward: f32,
     /// The environment's information after the step.
-    pub info: I,
+    pub info: &'a I,
 }
 
 /// What an episode did.
@@ -50,80 +51,104 @@ pub struct Episode<I> {
 }
 
 /// Run one episode from `seed`. `on_step` sees every step (pass `|_| {}` when not needed).
+/// Allocates its two observation buffers; a run of episodes reuses them with
+/// [`EpisodeRunner`] (as [`train`] does).
 pub fn run_episode<E: Environment>(
     agent: &mut TdFalcon,
     env: &mut E,
     seed: u64,
     mode: Mode,
-    mut on_step: impl FnMut(StepRecord<E::Info>),
+    on_step: impl FnMut(StepRecord<'_, E::Info>),
 ) -> Result<Episode<E::Info>, AgentError> {
-    let reset = env.reset(seed);
-    let first_info = reset.info.clone();
-    let mut state = reset.observation;
-    let mut decision = choose(agent, &state, &reset.action_mask, mode)?;
-    let mut steps = 0;
-    let mut total_reward = 0.0;
-    loop {
-        let step = env.step(decision.action)?;
-        steps += 1;
-        total_reward += step.reward;
-        let done = step.terminated || step.truncated;
-        let next = if done {
-            None
-        } else {
-            Some(choose(agent, &step.observation, &step.action_mask, mode)?)
-        };
-        if mode == Mode::Learn {
-            agent.learn(&Transition {
-                state: &state,
-                action: decision.action,
-                reward: step.reward,
-                next_state: &step.observation,
-                next_mask: &step.action_mask,
-                terminated: step.terminated,
-                next_action: next.map(|d| d.action),
-                decided_by: decision.deciding_node(),
-            })?;
-            agent.end_step();
-        }
-        on_step(StepRecord {
-            state: std::mem::take(&mut state),
-            action: decision.action,
-            choice: decision.choice,
-            reward: step.reward,
-            info: step.info.clone(),
-        });
-        match next {
-            Some(d) => {
-                decision = d;
-                state = step.observation;
-            }
-            None => {
-                if mode == Mode::Learn {
-                    agent.end_trial();
-                }
-                return Ok(Episode {
-                    steps,
-                    total_reward,
+    EpisodeRunner::new().run(agent, env, seed, mode, on_step)
+}
+
+/// The agent loop with its two observation buffers (the state acted in and the one the
+/// environment writes next), swapped after every step and kept from episode to episode, so
+/// that once they have the environment's width a step allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeRunner {
+    current: Observation,
+    next: Observation,
+}
+
+impl EpisodeRunner {
+    /// A runner with empty buffers (they take the environment's width at the first reset).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Run one episode from `seed` (see [`run_episode`]).
+    pub fn run<E: Environment>(
+        &mut self,
+        agent: &mut TdFalcon,
+        env: &mut E,
+        seed: u64,
+        mode: Mode,
+        mut on_step: impl FnMut(StepRecord<'_, E::Info>),
+    ) -> Result<Episode<E::Info>, AgentError> {
+        let Self { current, next } = self;
+        let first_info = env.reset(seed, current)?;
+        let mut decision = choose(agent, current, mode)?;
+        let mut steps = 0;
+        let mut total_reward = 0.0;
+        loop {
+            let step = env.step(decision.action, next)?;
+            steps += 1;
+            total_reward += step.reward;
+            let done = step.terminated || step.truncated;
+            let next_decision = if done {
+                None
+            } else {
+                Some(choose(agent, next, mode)?)
+            };
+            if mode == Mode::Learn {
+                agent.learn(&Transition {
+                    state: &current.state,
+                    action: decision.action,
+                    reward: step.reward,
+                    next_state: &next.state,
+                    next_mask: &next.action_mask,
                     terminated: step.terminated,
-                    truncated: step.truncated,
-                    first_info,
-                    last_info: step.info,
-                });
+                    next_action: next_decision.map(|d| d.action),
+                    decided_by: decision.deciding_node(),
+                })?;
+                agent.end_step();
+            }
+            on_step(StepRecord {
+                state: &current.state,
+                action: decision.action,
+                choice: decision.choice,
+                reward: step.reward,
+                info: &step.info,
+            });
+            match next_decision {
+                Some(d) => {
+                    decision = d;
+                    std::mem::swap(current, next);
+                }
+                None => {
+                    if mode == Mode::Learn {
+                        agent.end_trial();
+                    }
+                    return Ok(Episode {
+                        steps,
+                        total_reward,
+                        terminated: step.terminated,
+                        truncated: step.truncated,
+                        first_info,
+                        last_info: step.info,
+                    });
+                }
             }
         }
     }
 }
 
-fn choose(
-    agent: &mut TdFalcon,
-    state: &[f32],
-    mask: &[bool],
-    mode: Mode,
-) -> Result<Decision, AgentError> {
+fn choose(agent: &mut TdFalcon, obs: &Observation, mode: Mode) -> Result<Decision, AgentError> {
     match mode {
-        Mode::Learn => agent.act(state, mask),
-        Mode::Evaluate => agent.act_greedy(state, mask),
+        Mode::Learn => agent.act(&obs.state, &obs.action_mask),
+        Mode::Evaluate => agent.act_greedy(&obs.state, &obs.action_mask),
     }
 }
 
@@ -147,8 +172,10 @@ pub fn train<E: Environment>(
     mut seed_of: impl FnMut(usize) -> u64,
     mut after: impl FnMut(usize, &Episode<E::Info>, &TdFalcon),
 ) -> Result<(), TrialError> {
+    let mut runner = EpisodeRunner::new();
     for trial in 0..trials {
-        let episode = run_episode(agent, env, seed_of(trial), Mode::Learn, |_| {})
+        let episode = runner
+            .run(agent, env, seed_of(trial), Mode::Learn, |_| {})
             .map_err(|source| TrialError { trial, source })?;
         after(trial, &episode, agent);
     }

@@ -15,7 +15,7 @@ use thiserror::Error;
 
 use super::episode::{Mode, run_episode};
 use super::td_falcon::{AgentError, TdFalcon};
-use crate::env::{EnvError, Environment, Reset, Step};
+use crate::env::{EnvError, Environment, Observation, Step};
 use crate::rules::{InsertError, InsertOptions, Rule, Schema};
 
 /// A state to decide in, with the feasible actions there.
@@ -44,24 +44,27 @@ impl<E: Environment> Environment for Recording<'_, E> {
         self.env.action_count()
     }
 
-    fn reset(&mut self, seed: u64) -> Reset<Self::Info> {
-        let reset = self.env.reset(seed);
-        self.states.push(SampledState {
-            state: reset.observation.clone(),
-            mask: reset.action_mask.clone(),
-        });
-        reset
+    fn reset(&mut self, seed: u64, obs: &mut Observation) -> Result<Self::Info, EnvError> {
+        let info = self.env.reset(seed, obs)?;
+        self.record(obs);
+        Ok(info)
     }
 
-    fn step(&mut self, action: usize) -> Result<Step<Self::Info>, EnvError> {
-        let step = self.env.step(action)?;
+    fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<Self::Info>, EnvError> {
+        let step = self.env.step(action, obs)?;
         if !(step.terminated || step.truncated) {
-            self.states.push(SampledState {
-                state: step.observation.clone(),
-                mask: step.action_mask.clone(),
-            });
+            self.record(obs);
         }
         Ok(step)
+    }
+}
+
+impl<E> Recording<'_, E> {
+    fn record(&mut self, obs: &Observation) {
+        self.states.push(SampledState {
+            state: obs.state.clone(),
+            mask: obs.action_mask.clone(),
+        });
     }
 }
 
