@@ -8,6 +8,7 @@ use tdfalcon::env::{EnvError, Environment, Observation, Step};
 use crate::config::{ConfigError, MinefieldConfig, RewardMode};
 use crate::encode::{SONAR_COUNT, STATE_WIDTH, encode_state};
 use crate::geometry::{Bearing, Heading, Move, Position};
+use crate::grid::{Grid, Square};
 use crate::layout::{Layout, LayoutError};
 
 /// How a trial ended.
@@ -74,8 +75,8 @@ pub struct Transition {
 #[derive(Debug, Clone)]
 pub struct Minefield {
     config: MinefieldConfig,
-    /// `mine_grid[y * width + x]` is true on a mine.
-    mine_grid: Vec<bool>,
+    /// Mines and free cells, walled in.
+    grid: Grid,
     mines: Vec<Position>,
     vehicle: Position,
     heading: Heading,
@@ -86,6 +87,9 @@ pub struct Minefield {
     /// A trial is running: `step` may be called.
     running: bool,
     turned_around: bool,
+    /// [`Minefield::action_mask`]: sensed again whenever the cell or the heading changes
+    /// (in `start` and `act`), read once or twice a step.
+    feasible: [bool; Move::COUNT],
 }
 
 impl Minefield {
@@ -94,9 +98,8 @@ impl Minefield {
     /// [`reset`](Environment::reset) before stepping.
     pub fn new(config: MinefieldConfig) -> Result<Self, ConfigError> {
         config.check()?;
-        let cells = config.cells();
         let mut field = Self {
-            mine_grid: vec![false; cells],
+            grid: Grid::new(config.width, config.height),
             mines: Vec::with_capacity(config.mines),
             config,
             vehicle: Position::new(0, 0),
@@ -107,6 +110,7 @@ impl Minefield {
             outcome: None,
             running: false,
             turned_around: false,
+            feasible: [false; Move::COUNT],
         };
         field.generate(0);
         field.start();
@@ -133,7 +137,7 @@ impl Minefield {
         let mut mines = layout.mines.clone();
         mines.sort_unstable_by_key(|p| (p.y, p.x));
         let mut field = Self {
-            mine_grid: vec![false; config.cells()],
+            grid: Grid::new(config.width, config.height),
             mines,
             config,
             vehicle: layout.vehicle,
@@ -144,10 +148,10 @@ impl Minefield {
             outcome: None,
             running: true,
             turned_around: false,
+            feasible: [false; Move::COUNT],
         };
         for i in 0..field.mines.len() {
-            let cell = field.cell_index(field.mines[i]);
-            field.mine_grid[cell] = true;
+            field.grid.set_mine(field.mines[i], true);
         }
         if layout.heading.is_none() {
             field.heading = field.heading_to_target();
@@ -181,8 +185,7 @@ impl Minefield {
     fn generate(&mut self, seed: u64) {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         for &mine in &self.mines {
-            let cell = mine.y * self.config.width + mine.x;
-            self.mine_grid[cell] = false;
+            self.grid.set_mine(mine, false);
         }
         self.mines.clear();
         // `check` bounds the cell count by MAX_SIDE², far below u32::MAX.
@@ -198,16 +201,21 @@ impl Minefield {
             target = rng.random_range(0..cells);
         }
         for _ in 0..self.config.mines {
-            let cell = loop {
+            let mine = loop {
                 let cell = rng.random_range(0..cells);
-                if cell != vehicle && cell != target && !self.mine_grid[cell as usize] {
-                    break cell;
+                let p = at(cell);
+                if cell != vehicle
+                    && cell != target
+                    && self.grid.get(self.grid.index(p)) != Square::Mine
+                {
+                    break p;
                 }
             };
-            self.mine_grid[cell as usize] = true;
-            self.mines.push(at(cell));
+            self.grid.set_mine(mine, true);
+            self.mines.push(mine);
         }
-        self.mines.sort_unstable_by_key(|p| (p.y, p.x));
+        // Row-major order: by cell index, which orders as (y, x) does.
+        self.mines.sort_unstable_by_key(|p| p.y * width + p.x);
         self.vehicle = at(vehicle);
         self.target = at(target);
         self.heading = self.heading_to_target();
@@ -239,23 +247,19 @@ impl Minefield {
     /// If no move is feasible, turn by 180° (which always leaves one feasible: see the crate
     /// documentation).
     fn turn_around_if_stuck(&mut self) {
-        if !self.action_mask().contains(&true) {
+        self.feasible = self.sense_feasible();
+        if !self.feasible.contains(&true) {
             self.heading = self.heading.opposite();
             self.turned_around = true;
+            self.feasible = self.sense_feasible();
         }
     }
 
-    fn cell_index(&self, p: Position) -> usize {
-        p.y * self.config.width + p.x
-    }
-
-    /// The cell one step from `p` in `heading`, if it is inside the field.
+    /// What the square one step from the vehicle in `heading` holds.
     #[inline]
-    fn neighbour(&self, p: Position, heading: Heading) -> Option<Position> {
-        let (dx, dy) = heading.delta();
-        let x = p.x.checked_add_signed(dx)?;
-        let y = p.y.checked_add_signed(dy)?;
-        (x < self.config.width && y < self.config.height).then_some(Position::new(x, y))
+    fn ahead(&self, heading: Heading) -> Square {
+        self.grid
+            .get(self.grid.towards(self.grid.index(self.vehicle), heading))
     }
 
     // ----- accessors -----
@@ -298,7 +302,9 @@ impl Minefield {
 
     /// Whether `p` is a mine (false outside the field).
     pub fn is_mine(&self, p: Position) -> bool {
-        p.x < self.config.width && p.y < self.config.height && self.mine_grid[self.cell_index(p)]
+        p.x < self.config.width
+            && p.y < self.config.height
+            && self.grid.get(self.grid.index(p)) == Square::Mine
     }
 
     /// Steps taken in the current trial.
@@ -330,12 +336,16 @@ impl Minefield {
     /// is inside the field (entering a mine is feasible, and fatal). Ignores whether a trial
     /// is running.
     pub fn is_feasible(&self, action: Move) -> bool {
-        self.neighbour(self.vehicle, action.heading_from(self.heading))
-            .is_some()
+        self.ahead(action.heading_from(self.heading)) != Square::Wall
     }
 
     /// [`Minefield::is_feasible`] for every move, in action order.
     pub fn action_mask(&self) -> [bool; Move::COUNT] {
+        self.feasible
+    }
+
+    /// [`Minefield::action_mask`], worked out from the cell and the heading.
+    fn sense_feasible(&self) -> [bool; Move::COUNT] {
         let mut mask = [false; Move::COUNT];
         for (feasible, m) in mask.iter_mut().zip(Move::ALL) {
             *feasible = self.is_feasible(m);
@@ -347,25 +357,25 @@ impl Minefield {
     /// where `d ≥ 1` counts the cells from the vehicle to the nearest mine or to the first cell
     /// outside the field, that cell included. The target is not an obstacle.
     pub fn sonar_towards(&self, direction: Move) -> f32 {
-        let heading = direction.heading_from(self.heading);
-        let mut p = self.vehicle;
-        let mut d: u32 = 1;
-        while let Some(next) = self.neighbour(p, heading) {
-            if self.mine_grid[self.cell_index(next)] {
-                break;
-            }
-            p = next;
-            d += 1;
-        }
+        self.sonar_from(self.grid.index(self.vehicle), direction)
+    }
+
+    /// [`Minefield::sonar_towards`] from the vehicle's square `at`.
+    #[inline]
+    fn sonar_from(&self, at: usize, direction: Move) -> f32 {
+        let d = self
+            .grid
+            .obstacle_distance(at, direction.heading_from(self.heading));
         1.0 / d as f32
     }
 
     /// The five sonar readings, in move order (left, diagonal left, front, diagonal right,
     /// right); each in (0, 1].
     pub fn sonar(&self) -> [f32; SONAR_COUNT] {
+        let here = self.grid.index(self.vehicle);
         let mut sonar = [0.0; SONAR_COUNT];
         for (reading, m) in sonar.iter_mut().zip(Move::ALL) {
-            *reading = self.sonar_towards(m);
+            *reading = self.sonar_from(here, m);
         }
         sonar
     }
@@ -391,7 +401,12 @@ impl Minefield {
 
     /// Write the current state and [`Minefield::returned_mask`] into `obs`.
     fn write_observation(&self, obs: &mut Observation) {
-        obs.set(&self.observation(), &self.returned_mask());
+        // Resizing a buffer that has the width already does nothing, and copies of a known
+        // length need no call.
+        obs.state.resize(STATE_WIDTH, 0.0);
+        obs.state.copy_from_slice(&self.observation());
+        obs.action_mask.resize(Move::COUNT, false);
+        obs.action_mask.copy_from_slice(&self.returned_mask());
     }
 
     /// Take one move without sensing (the core of [`Environment::step`], which then writes
@@ -401,11 +416,18 @@ impl Minefield {
             return Err(EnvError::EpisodeOver);
         }
         let heading = action.heading_from(self.heading);
-        let Some(next) = self.neighbour(self.vehicle, heading) else {
+        let entered = self.ahead(heading);
+        if entered == Square::Wall {
             return Err(EnvError::Infeasible {
                 action: action.index(),
             });
-        };
+        }
+        let (dx, dy) = heading.delta();
+        // Not a wall: the cell is inside the field.
+        let next = Position::new(
+            self.vehicle.x.wrapping_add_signed(dx),
+            self.vehicle.y.wrapping_add_signed(dy),
+        );
         self.heading = heading;
         self.vehicle = next;
         self.steps += 1;
@@ -417,7 +439,7 @@ impl Minefield {
         };
         let (reward, outcome) = if distance == 0 {
             (1.0, Some(Outcome::Success))
-        } else if self.mine_grid[self.cell_index(next)] {
+        } else if entered == Square::Mine {
             (0.0, Some(Outcome::Mine))
         } else if self.steps >= self.config.max_steps {
             (shaped, Some(Outcome::Timeout))
@@ -427,7 +449,9 @@ impl Minefield {
         self.outcome = outcome;
         self.running = outcome.is_none();
         let terminated = matches!(outcome, Some(Outcome::Success | Outcome::Mine));
-        if !terminated {
+        if terminated {
+            self.feasible = self.sense_feasible();
+        } else {
             self.turn_around_if_stuck();
         }
         Ok(Transition {

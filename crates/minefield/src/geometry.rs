@@ -84,21 +84,24 @@ impl Heading {
 
     /// The step `(Δx, Δy)` one cell in this direction.
     pub const fn delta(self) -> (isize, isize) {
-        match self {
-            Heading::North => (0, -1),
-            Heading::NorthEast => (1, -1),
-            Heading::East => (1, 0),
-            Heading::SouthEast => (1, 1),
-            Heading::South => (0, 1),
-            Heading::SouthWest => (-1, 1),
-            Heading::West => (-1, 0),
-            Heading::NorthWest => (-1, -1),
-        }
+        // By index: a table read, not a branch per heading.
+        const DELTAS: [(isize, isize); 8] = [
+            (0, -1),
+            (1, -1),
+            (1, 0),
+            (1, 1),
+            (0, 1),
+            (-1, 1),
+            (-1, 0),
+            (-1, -1),
+        ];
+        DELTAS[self as usize]
     }
 
     /// The heading turned by `eighths` × 45°, clockwise (to the right) when positive.
     pub const fn rotated(self, eighths: i32) -> Heading {
-        Self::ALL[(self as i32 + eighths).rem_euclid(8) as usize]
+        // `& 7` is `rem_euclid(8)` for every i32 (8 divides 2³²), in one instruction.
+        Self::ALL[((self as i32).wrapping_add(eighths) & 7) as usize]
     }
 
     /// The heading turned by 180°.
@@ -138,12 +141,13 @@ impl Heading {
         if dx == 0 && dy == 0 {
             return None;
         }
-        let ax = u128::from(dx.unsigned_abs());
-        let ay = u128::from(dy.unsigned_abs());
-        let sum_sq = (ax + ay) * (ax + ay);
-        let heading = if sum_sq < 2 * ax * ax {
+        let ax = u64::from(dx.unsigned_abs());
+        let ay = u64::from(dy.unsigned_abs());
+        // `(ax + ay)² < 2·ax²` less `ax²` on both sides: `ay·(ay + 2·ax) < ax²`, which fits
+        // in 64 bits (ax, ay ≤ 2³¹, so the left side is below 3·2⁶²).
+        let heading = if ay * (ay + 2 * ax) < ax * ax {
             if dx > 0 { Heading::East } else { Heading::West }
-        } else if sum_sq < 2 * ay * ay {
+        } else if ax * (ax + 2 * ay) < ay * ay {
             if dy > 0 {
                 Heading::South
             } else {

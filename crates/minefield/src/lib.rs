@@ -108,6 +108,7 @@ mod config;
 mod encode;
 mod field;
 mod geometry;
+mod grid;
 pub mod layout;
 mod rule_sets;
 

@@ -42,8 +42,64 @@ fn reference_sonar(env: &Minefield, heading: Heading) -> f32 {
     unreachable!()
 }
 
+/// The feasibility of each move recomputed naively: the cell it steps into is inside.
+fn reference_mask(env: &Minefield) -> [bool; 5] {
+    Move::ALL.map(|m| {
+        let (dx, dy) = m.heading_from(env.heading()).delta();
+        let (x, y) = (env.vehicle().x as isize + dx, env.vehicle().y as isize + dy);
+        x >= 0 && y >= 0 && x < env.width() as isize && y < env.height() as isize
+    })
+}
+
+/// [`Heading::toward`]'s sector test as first written, in 128-bit arithmetic.
+fn reference_toward(dx: i32, dy: i32) -> Option<Heading> {
+    if dx == 0 && dy == 0 {
+        return None;
+    }
+    let ax = u128::from(dx.unsigned_abs());
+    let ay = u128::from(dy.unsigned_abs());
+    let sum_sq = (ax + ay) * (ax + ay);
+    Some(if sum_sq < 2 * ax * ax {
+        if dx > 0 { Heading::East } else { Heading::West }
+    } else if sum_sq < 2 * ay * ay {
+        if dy > 0 {
+            Heading::South
+        } else {
+            Heading::North
+        }
+    } else {
+        match (dx > 0, dy > 0) {
+            (true, false) => Heading::NorthEast,
+            (true, true) => Heading::SouthEast,
+            (false, true) => Heading::SouthWest,
+            (false, false) => Heading::NorthWest,
+        }
+    })
+}
+
+#[test]
+fn toward_agrees_with_the_wide_arithmetic_at_the_extremes() {
+    let extremes = [i32::MIN, i32::MIN + 1, -1, 0, 1, i32::MAX - 1, i32::MAX];
+    for dx in extremes {
+        for dy in extremes {
+            assert_eq!(
+                Heading::toward(dx, dy),
+                reference_toward(dx, dy),
+                "({dx}, {dy})"
+            );
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn toward_agrees_with_the_wide_arithmetic(dx in any::<i32>(), dy in any::<i32>(), small in -40i32..=40) {
+        prop_assert_eq!(Heading::toward(dx, dy), reference_toward(dx, dy));
+        prop_assert_eq!(Heading::toward(dx, small), reference_toward(dx, small));
+        prop_assert_eq!(Heading::toward(small, dy), reference_toward(small, dy));
+    }
 
     #[test]
     fn generated_fields_have_distinct_cells(config in configs(), seed in any::<u64>()) {
@@ -101,6 +157,9 @@ proptest! {
                 prop_assert!(s > 0.0 && s <= 1.0, "sonar {} = {}", m, s);
                 prop_assert_eq!(s, reference_sonar(&env, m.heading_from(env.heading())));
             }
+            // The mask kept by the field is the one its cell and heading give, also after
+            // the end of a trial.
+            prop_assert_eq!(env.action_mask(), reference_mask(&env));
             prop_assert!(observation.iter().all(|v| (0.0..=1.0).contains(v)));
             let encoded = schema
                 .encode(Role::State, &state_values(&env.sonar(), env.bearing()))
@@ -143,6 +202,48 @@ proptest! {
             ended = step.terminated || step.truncated;
             mask = step.action_mask;
             observation = step.observation;
+        }
+    }
+}
+
+/// Fields with a side on either side of 64 cells, the longest whose sonar reads bit sets (the
+/// others walk the grid), with many mines so that rays meet them.
+fn wide_configs() -> impl Strategy<Value = MinefieldConfig> {
+    (60usize..=68, 2usize..=6, any::<bool>()).prop_flat_map(|(long, short, tall)| {
+        let (width, height) = if tall { (short, long) } else { (long, short) };
+        (0..=width * height / 3).prop_map(move |mines| MinefieldConfig {
+            width,
+            height,
+            mines,
+            max_steps: 200,
+            reward: RewardMode::Delayed,
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn sonar_reads_the_nearest_obstacle_on_long_fields(
+        config in wide_configs(),
+        seed in any::<u64>(),
+        choices in proptest::collection::vec(any::<u8>(), 60),
+    ) {
+        let mut env = Minefield::new(config).expect("valid");
+        reset(&mut env, seed);
+        for choice in choices {
+            for heading in Heading::ALL {
+                let m = Move::ALL.into_iter().find(|m| m.heading_from(env.heading()) == heading);
+                if let Some(m) = m {
+                    prop_assert_eq!(env.sonar_towards(m), reference_sonar(&env, heading));
+                }
+            }
+            let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
+            let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
+            if step.terminated || step.truncated {
+                break;
+            }
         }
     }
 }
