@@ -206,8 +206,8 @@ proptest! {
     }
 }
 
-/// Fields with a side on either side of 64 cells, the longest whose sonar reads bit sets (the
-/// others walk the grid), with many mines so that rays meet them.
+/// Long, narrow fields (60 to 68 cells one way, 2 to 6 the other) with up to a third of the
+/// cells mined: rays both long and short, walls and mines close together.
 fn wide_configs() -> impl Strategy<Value = MinefieldConfig> {
     (60usize..=68, 2usize..=6, any::<bool>()).prop_flat_map(|(long, short, tall)| {
         let (width, height) = if tall { (short, long) } else { (long, short) };
