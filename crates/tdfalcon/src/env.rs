@@ -92,6 +92,63 @@ pub enum EnvError {
 }
 
 /// A reinforcement-learning task with a fixed-width observation and a discrete action set.
+///
+/// A task writes what the agent sees into the caller's [`Observation`] and returns the rest:
+///
+/// ```
+/// use tdfalcon::agent::{Mode, TdFalcon, TdFalconParams, run_episode};
+/// use tdfalcon::env::{EnvError, Environment, Observation, Step};
+///
+/// /// Cells 0 to 4; the target is cell 4; actions 0 (left) and 1 (right); 20 steps at most.
+/// struct Corridor {
+///     at: u32,
+///     steps: u32,
+/// }
+///
+/// impl Corridor {
+///     fn observe(&self, obs: &mut Observation) {
+///         let x = self.at as f32 / 4.0;
+///         obs.set(&[x, 1.0 - x], &[self.at > 0, true]);
+///     }
+/// }
+///
+/// impl Environment for Corridor {
+///     type Info = u32;
+///     fn observation_width(&self) -> usize {
+///         2
+///     }
+///     fn action_count(&self) -> usize {
+///         2
+///     }
+///     fn reset(&mut self, seed: u64, obs: &mut Observation) -> Result<u32, EnvError> {
+///         (self.at, self.steps) = ((seed % 4) as u32, 0);
+///         self.observe(obs);
+///         Ok(self.at)
+///     }
+///     fn step(&mut self, action: usize, obs: &mut Observation) -> Result<Step<u32>, EnvError> {
+///         self.at = match action {
+///             0 => self.at.checked_sub(1).ok_or(EnvError::Infeasible { action })?,
+///             1 => self.at + 1,
+///             _ => return Err(EnvError::ActionOutOfRange { action, count: 2 }),
+///         };
+///         self.steps += 1;
+///         self.observe(obs);
+///         let terminated = self.at == 4;
+///         Ok(Step {
+///             reward: if terminated { 1.0 } else { 0.0 },
+///             terminated,
+///             truncated: !terminated && self.steps == 20,
+///             info: self.at,
+///         })
+///     }
+/// }
+///
+/// let mut agent = TdFalcon::new(TdFalconParams::default(), 2, 2, 1)?;
+/// let mut env = Corridor { at: 0, steps: 0 };
+/// let episode = run_episode(&mut agent, &mut env, 0, Mode::Learn, |_| {})?;
+/// assert!(episode.terminated && episode.last_info == 4);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub trait Environment {
     /// Extra information returned with every observation (outcome, counters, ...).
     type Info: Clone + std::fmt::Debug;
