@@ -837,25 +837,33 @@ impl FusionArt {
     fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
         let mut pooled = PooledQuery::take();
         let q = &mut *pooled;
-        self.fill_choice_weights(input, options.in_choice, &mut q.gammas);
-        q.vigilance.clear();
-        match options.vigilance {
-            Some(v) => q.vigilance.extend_from_slice(v),
-            None => q
-                .vigilance
-                .extend(self.params.channels().iter().map(|c| c.vigilance)),
+        let n = self.channel_count();
+        // Sized once (a pooled query keeps its length), then every field of a channel in one
+        // pass over the channels.
+        for v in [
+            &mut q.gammas,
+            &mut q.vigilance,
+            &mut q.coverage,
+            &mut q.input_norms,
+        ] {
+            v.resize(n, 0.0);
         }
-        q.coverage.clear();
-        match options.coverage {
-            Some(c) => q.coverage.extend_from_slice(c),
-            None => q.coverage.resize(self.channel_count(), 0.0),
+        let fields = q
+            .gammas
+            .iter_mut()
+            .zip(&mut q.vigilance)
+            .zip(&mut q.coverage)
+            .zip(&mut q.input_norms);
+        for (k, ((((gamma, vigilance), coverage), norm), c)) in
+            fields.zip(self.params.channels()).enumerate()
+        {
+            let x = input[k];
+            let used = x.is_some() && options.in_choice.is_none_or(|m| m[k]);
+            *gamma = if used { c.gamma } else { 0.0 };
+            *vigilance = options.vigilance.map_or(c.vigilance, |v| v[k]);
+            *coverage = options.coverage.map_or(0.0, |v| v[k]);
+            *norm = x.map_or(0.0, |x| x.iter().sum::<f32>());
         }
-        q.input_norms.clear();
-        q.input_norms.extend(
-            input
-                .iter()
-                .map(|x| x.map_or(0.0, |x| x.iter().sum::<f32>())),
-        );
         pooled
     }
 
