@@ -357,27 +357,16 @@ impl Minefield {
     /// where `d ≥ 1` counts the cells from the vehicle to the nearest mine or to the first cell
     /// outside the field, that cell included. The target is not an obstacle.
     pub fn sonar_towards(&self, direction: Move) -> f32 {
-        self.sonar_from(self.grid.index(self.vehicle), direction)
-    }
-
-    /// [`Minefield::sonar_towards`] from the vehicle's square `at`.
-    #[inline]
-    fn sonar_from(&self, at: usize, direction: Move) -> f32 {
-        let d = self
-            .grid
-            .obstacle_distance(at, direction.heading_from(self.heading));
-        1.0 / d as f32
+        self.sonar()[direction.index()]
     }
 
     /// The five sonar readings, in move order (left, diagonal left, front, diagonal right,
     /// right); each in (0, 1].
     pub fn sonar(&self) -> [f32; SONAR_COUNT] {
-        let here = self.grid.index(self.vehicle);
-        let mut sonar = [0.0; SONAR_COUNT];
-        for (reading, m) in sonar.iter_mut().zip(Move::ALL) {
-            *reading = self.sonar_from(here, m);
-        }
-        sonar
+        let headings = Move::ALL.map(|m| m.heading_from(self.heading));
+        self.grid
+            .obstacle_distances(self.vehicle, headings)
+            .map(|d| 1.0 / d as f32)
     }
 
     /// The target's bearing relative to the heading (see [`Bearing::between`]).

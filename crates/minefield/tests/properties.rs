@@ -248,6 +248,44 @@ proptest! {
     }
 }
 
+/// Large fields, 58 to 66 cells a side with up to a fifth of the cells mined: both sides of
+/// the largest side (62) whose rays are read from one 64-bit word a line, and long diagonals.
+fn large_configs() -> impl Strategy<Value = MinefieldConfig> {
+    (58usize..=66, 58usize..=66).prop_flat_map(|(width, height)| {
+        (0..=width * height / 5).prop_map(move |mines| MinefieldConfig {
+            width,
+            height,
+            mines,
+            max_steps: 200,
+            reward: RewardMode::Delayed,
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn sonar_reads_the_nearest_obstacle_on_large_fields(
+        config in large_configs(),
+        seed in any::<u64>(),
+        choices in proptest::collection::vec(any::<u8>(), 60),
+    ) {
+        let mut env = Minefield::new(config).expect("valid");
+        reset(&mut env, seed);
+        for choice in choices {
+            for (m, s) in Move::ALL.into_iter().zip(env.sonar()) {
+                prop_assert_eq!(s, reference_sonar(&env, m.heading_from(env.heading())));
+            }
+            let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
+            let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+    }
+}
+
 /// Vehicle cells are drawn uniformly: on a 4 × 4 field, 16 000 trials put the vehicle about
 /// 1 000 times on each cell (the bounds are about ±7 standard deviations).
 #[test]
