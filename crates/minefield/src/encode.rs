@@ -63,11 +63,34 @@ pub fn state_values(sonar: &[f32; SONAR_COUNT], bearing: Bearing) -> [AttrValue;
 /// readings in [0, 1] (readings outside are clamped).
 pub fn encode_state(sonar: &[f32; SONAR_COUNT], bearing: Bearing) -> [f32; STATE_WIDTH] {
     let mut out = [0.0; STATE_WIDTH];
-    for (i, &s) in sonar.iter().enumerate() {
-        let s = s.clamp(0.0, 1.0);
-        out[2 * i] = s;
-        out[2 * i + 1] = 1.0 - s;
-    }
-    out[2 * SONAR_COUNT + bearing.index()] = 1.0;
+    encode_state_into(sonar, bearing, &mut out);
     out
 }
+
+/// [`encode_state`] written straight into `out`: built in a local array and copied, the state
+/// was stored in pieces and read back whole, which the processor cannot forward.
+pub(crate) fn encode_state_into(
+    sonar: &[f32; SONAR_COUNT],
+    bearing: Bearing,
+    out: &mut [f32; STATE_WIDTH],
+) {
+    let (sonars, bearings) = out.split_at_mut(2 * SONAR_COUNT);
+    for (pair, &s) in sonars.chunks_exact_mut(2).zip(sonar) {
+        let s = s.clamp(0.0, 1.0);
+        pair[0] = s;
+        pair[1] = 1.0 - s;
+    }
+    bearings.copy_from_slice(&BEARING_ONE_HOT[bearing.index()]);
+}
+
+/// The one-hot code of each bearing: copied whole, without a branch or a store at a computed
+/// index.
+const BEARING_ONE_HOT: [[f32; Bearing::COUNT]; Bearing::COUNT] = {
+    let mut rows = [[0.0; Bearing::COUNT]; Bearing::COUNT];
+    let mut i = 0;
+    while i < Bearing::COUNT {
+        rows[i][i] = 1.0;
+        i += 1;
+    }
+    rows
+};

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use tdfalcon::env::{EnvError, Environment, Observation, Step};
 
 use crate::config::{ConfigError, MinefieldConfig, RewardMode};
-use crate::encode::{SONAR_COUNT, STATE_WIDTH, encode_state};
+use crate::encode::{SONAR_COUNT, STATE_WIDTH, encode_state, encode_state_into};
 use crate::geometry::{Bearing, Heading, Move, Position};
 use crate::grid::{Grid, Square};
 use crate::layout::{Layout, LayoutError};
@@ -77,6 +77,9 @@ pub struct Minefield {
     config: MinefieldConfig,
     /// Mines and free cells, walled in.
     grid: Grid,
+    /// The mines' cells as drawn (or as the layout lists them): put in row-major order only
+    /// when asked for ([`Minefield::mines`]), not at every reset, where sorting them cost
+    /// more than drawing them.
     mines: Vec<Position>,
     vehicle: Position,
     heading: Heading,
@@ -134,11 +137,9 @@ impl Minefield {
         };
         config.check()?;
         layout.check()?;
-        let mut mines = layout.mines.clone();
-        mines.sort_unstable_by_key(|p| (p.y, p.x));
         let mut field = Self {
             grid: Grid::new(config.width, config.height),
-            mines,
+            mines: layout.mines.clone(),
             config,
             vehicle: layout.vehicle,
             heading: layout.heading.unwrap_or(Heading::North),
@@ -175,7 +176,7 @@ impl Minefield {
             vehicle: self.vehicle,
             heading: Some(self.heading),
             target: self.target,
-            mines: self.mines.clone(),
+            mines: self.mines(),
         }
     }
 
@@ -184,9 +185,7 @@ impl Minefield {
     /// `Pcg64Mcg::seed_from_u64(seed)`.
     fn generate(&mut self, seed: u64) {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
-        for &mine in &self.mines {
-            self.grid.set_mine(mine, false);
-        }
+        self.grid.clear_mines(&self.mines);
         self.mines.clear();
         // `check` bounds the cell count by MAX_SIDE², far below u32::MAX.
         let cells = u32::try_from(self.config.cells()).unwrap_or(u32::MAX);
@@ -214,8 +213,6 @@ impl Minefield {
             self.grid.set_mine(mine, true);
             self.mines.push(mine);
         }
-        // Row-major order: by cell index, which orders as (y, x) does.
-        self.mines.sort_unstable_by_key(|p| p.y * width + p.x);
         self.vehicle = at(vehicle);
         self.target = at(target);
         self.heading = self.heading_to_target();
@@ -296,8 +293,10 @@ impl Minefield {
     }
 
     /// The mines' cells, in row-major order (top row first, left to right within a row).
-    pub fn mines(&self) -> &[Position] {
-        &self.mines
+    pub fn mines(&self) -> Vec<Position> {
+        let mut mines = self.mines.clone();
+        mines.sort_unstable_by_key(|p| (p.y, p.x));
+        mines
     }
 
     /// Whether `p` is a mine (false outside the field).
@@ -390,10 +389,12 @@ impl Minefield {
 
     /// Write the current state and [`Minefield::returned_mask`] into `obs`.
     fn write_observation(&self, obs: &mut Observation) {
-        // Resizing a buffer that has the width already does nothing, and copies of a known
-        // length need no call.
+        // Resizing a buffer that has the width already does nothing (and the state's buffer
+        // then always converts), and copies of a known length need no call.
         obs.state.resize(STATE_WIDTH, 0.0);
-        obs.state.copy_from_slice(&self.observation());
+        if let Ok(state) = <&mut [f32; STATE_WIDTH]>::try_from(obs.state.as_mut_slice()) {
+            encode_state_into(&self.sonar(), self.bearing(), state);
+        }
         obs.action_mask.resize(Move::COUNT, false);
         obs.action_mask.copy_from_slice(&self.returned_mask());
     }

@@ -69,11 +69,24 @@ impl Grid {
     }
 
     /// Put a mine on cell `p`, or take it away.
+    #[inline]
     pub(crate) fn set_mine(&mut self, p: Position, mine: bool) {
         let at = self.index(p);
         self.squares[at] = if mine { Square::Mine } else { Square::Free };
         if let Some(lines) = &mut self.lines {
             lines.set_mine(p, mine);
+        }
+    }
+
+    /// Take away the field's mines, all listed in `mines`.
+    pub(crate) fn clear_mines(&mut self, mines: &[Position]) {
+        for &p in mines {
+            let at = self.index(p);
+            self.squares[at] = Square::Free;
+        }
+        if let Some(lines) = &mut self.lines {
+            // One copy of the walls, cheaper than four words a mine.
+            lines.words.copy_from_slice(&lines.walls);
         }
     }
 
@@ -124,6 +137,8 @@ struct Lines {
     /// The rows (by `y`), then the columns (by `x`), then the anti-diagonals (`x + y`
     /// constant, by `x + y`), then the diagonals (`x − y` constant, by `x − y + height − 1`).
     words: Vec<u64>,
+    /// `words` without mines: the walls alone.
+    walls: Vec<u64>,
     height: usize,
     /// Where the columns, anti-diagonals and diagonals start in `words`.
     columns: usize,
@@ -153,6 +168,7 @@ impl Lines {
         words.extend((0..width + height - 1).map(diagonal));
         words.extend((0..width + height - 1).map(diagonal));
         Some(Self {
+            walls: words.clone(),
             words,
             height,
             columns,
@@ -175,6 +191,7 @@ impl Lines {
         ]
     }
 
+    #[inline]
     fn set_mine(&mut self, p: Position, mine: bool) {
         for (line, bit) in self.through(p) {
             if mine {

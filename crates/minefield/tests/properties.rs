@@ -110,12 +110,14 @@ proptest! {
         prop_assert!(inside(env.vehicle()) && inside(env.target()));
         cells.insert(env.vehicle());
         cells.insert(env.target());
-        for &m in env.mines() {
+        for m in env.mines() {
             prop_assert!(inside(m));
             prop_assert!(env.is_mine(m));
             cells.insert(m);
         }
         prop_assert_eq!(env.mines().len(), config.mines);
+        let row_major = |p: &Position| (p.y, p.x);
+        prop_assert!(env.mines().is_sorted_by_key(row_major), "mines in row-major order");
         prop_assert_eq!(cells.len(), config.mines + 2);
         let mine_cells = (0..config.width)
             .flat_map(|x| (0..config.height).map(move |y| Position::new(x, y)))
