@@ -145,24 +145,24 @@ impl Heading {
         let ay = u64::from(dy.unsigned_abs());
         // `(ax + ay)² < 2·ax²` less `ax²` on both sides: `ay·(ay + 2·ax) < ax²`, which fits
         // in 64 bits (ax, ay ≤ 2³¹, so the left side is below 3·2⁶²).
-        let heading = if ay * (ay + 2 * ax) < ax * ax {
-            if dx > 0 { Heading::East } else { Heading::West }
-        } else if ax * (ax + 2 * ay) < ay * ay {
-            if dy > 0 {
-                Heading::South
-            } else {
-                Heading::North
-            }
-        } else {
-            // Within 22.5° of a diagonal: both components are non-zero.
-            match (dx > 0, dy > 0) {
-                (true, false) => Heading::NorthEast,
-                (true, true) => Heading::SouthEast,
-                (false, true) => Heading::SouthWest,
-                (false, false) => Heading::NorthWest,
-            }
-        };
-        Some(heading)
+        let near_horizontal = ay * (ay + 2 * ax) < ax * ax;
+        let near_vertical = ax * (ax + 2 * ay) < ay * ay;
+        // Within 22.5° of an axis, the other component's sign is dropped; within 22.5° of a
+        // diagonal both components are non-zero. The heading is then read from a table by the
+        // signs: the sector is data, not a branch the predictor must guess every step.
+        let sx = dx.signum() * i32::from(!near_vertical);
+        let sy = dy.signum() * i32::from(!near_horizontal);
+        Some(Self::of_signs(sx, sy))
+    }
+
+    /// The heading of the step `(sx, sy)`, each in {−1, 0, 1} and not both 0.
+    fn of_signs(sx: i32, sy: i32) -> Heading {
+        use Heading::*;
+        // By `3·(sy + 1) + sx + 1`; the centre, `(0, 0)`, is never asked for.
+        const BY_SIGNS: [Heading; 9] = [
+            NorthWest, North, NorthEast, West, North, East, SouthWest, South, SouthEast,
+        ];
+        BY_SIGNS[(3 * (sy + 1) + sx + 1) as usize]
     }
 
     /// The heading's name, e.g. `"NorthEast"`.
