@@ -1,5 +1,6 @@
-//! The field's cells as the hot path reads them: walled in, so that moves, feasibility and
-//! sonar rays need no test for the field's edges.
+//! The field's cells as the hot path reads them: walled in, so that moves and feasibility
+//! need no test for the field's edges, and (up to 62 cells a side) the mines along every line
+//! as bits, so that a sonar ray is a shift and a bit count.
 
 use crate::geometry::{Heading, Position};
 
