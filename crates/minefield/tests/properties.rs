@@ -110,12 +110,14 @@ proptest! {
         prop_assert!(inside(env.vehicle()) && inside(env.target()));
         cells.insert(env.vehicle());
         cells.insert(env.target());
-        for &m in env.mines() {
+        for m in env.mines() {
             prop_assert!(inside(m));
             prop_assert!(env.is_mine(m));
             cells.insert(m);
         }
         prop_assert_eq!(env.mines().len(), config.mines);
+        let row_major = |p: &Position| (p.y, p.x);
+        prop_assert!(env.mines().is_sorted_by_key(row_major), "mines in row-major order");
         prop_assert_eq!(cells.len(), config.mines + 2);
         let mine_cells = (0..config.width)
             .flat_map(|x| (0..config.height).map(move |y| Position::new(x, y)))
@@ -238,6 +240,44 @@ proptest! {
                 if let Some(m) = m {
                     prop_assert_eq!(env.sonar_towards(m), reference_sonar(&env, heading));
                 }
+            }
+            let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
+            let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
+            if step.terminated || step.truncated {
+                break;
+            }
+        }
+    }
+}
+
+/// Large fields, 58 to 66 cells a side with up to a fifth of the cells mined: both sides of
+/// the largest side (62) whose rays are read from one 64-bit word a line, and long diagonals.
+fn large_configs() -> impl Strategy<Value = MinefieldConfig> {
+    (58usize..=66, 58usize..=66).prop_flat_map(|(width, height)| {
+        (0..=width * height / 5).prop_map(move |mines| MinefieldConfig {
+            width,
+            height,
+            mines,
+            max_steps: 200,
+            reward: RewardMode::Delayed,
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn sonar_reads_the_nearest_obstacle_on_large_fields(
+        config in large_configs(),
+        seed in any::<u64>(),
+        choices in proptest::collection::vec(any::<u8>(), 60),
+    ) {
+        let mut env = Minefield::new(config).expect("valid");
+        reset(&mut env, seed);
+        for choice in choices {
+            for (m, s) in Move::ALL.into_iter().zip(env.sonar()) {
+                prop_assert_eq!(s, reference_sonar(&env, m.heading_from(env.heading())));
             }
             let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
             let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
