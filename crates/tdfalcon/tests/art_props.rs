@@ -302,21 +302,3 @@ proptest! {
         }
     }
 }
-
-proptest! {
-    /// `arg_max_of` (the maximum in eight lanes, then its first index) is `arg_max` (one
-    /// serial pass, ties to the earliest) on any slice without NaN, ties and zeros included.
-    #[test]
-    fn arg_max_of_is_the_serial_arg_max(
-        values in prop::collection::vec(prop_oneof![
-            Just(0.0f32), Just(0.5f32), Just(1.0f32), Just(f32::NEG_INFINITY), 0.0f32..2.0,
-        ], 0..70)
-    ) {
-        let serial = tdfalcon::art::arg_max(values.iter().copied().enumerate());
-        let lanes = tdfalcon::art::arg_max_of(&values);
-        prop_assert_eq!(
-            serial.map(|(i, v)| (i, v.to_bits())),
-            lanes.map(|(i, v)| (i, v.to_bits()))
-        );
-    }
-}

@@ -11,9 +11,7 @@ use super::params::{
     Selection, TdAlgorithm, TdFalconParams, TerminalUpdate, ValidTdFalconParams,
 };
 use crate::art::store::LANES;
-use crate::art::{
-    ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max, arg_max_of,
-};
+use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max};
 use crate::channels::one_hot;
 pub use crate::channels::{ACTION, REWARD, STATE};
 use crate::rules::RuleBase;
@@ -876,7 +874,7 @@ impl TdFalcon {
         let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
             self.q_value(t.state, t.action)?
         } else {
-            match arg_max_of(choices) {
+            match arg_max(choices.iter().copied().enumerate()) {
                 Some((node, _)) => self.node_q(node)?,
                 None => self.state.params.initial_q,
             }

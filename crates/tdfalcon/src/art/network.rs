@@ -244,31 +244,6 @@ pub fn arg_max<T>(items: impl IntoIterator<Item = (T, f32)>) -> Option<(T, f32)>
     best
 }
 
-/// [`arg_max`] of a slice's values with their indices, for values that are never NaN (choice
-/// values): the same first index of the largest value, found without the serial chain of
-/// compares [`arg_max`] makes (each waits for the last, a few cycles an element). The maximum
-/// is exact whatever the order it is taken in, so it is taken in eight independent lanes;
-/// then the first index holding it.
-pub fn arg_max_of(values: &[f32]) -> Option<(usize, f32)> {
-    let (blocks, rest) = values.as_chunks::<LANES>();
-    let mut lanes = [f32::NEG_INFINITY; LANES];
-    for block in blocks {
-        for l in 0..LANES {
-            lanes[l] = if block[l] > lanes[l] {
-                block[l]
-            } else {
-                lanes[l]
-            };
-        }
-    }
-    let top = lanes
-        .iter()
-        .chain(rest)
-        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m });
-    let first = values.iter().position(|&v| v == top)?;
-    Some((first, top))
-}
-
 /// Complement coding (SPEC 1.1): `x` followed by `1 − x`, so every input of the result has the
 /// same norm (its length) and a template learns a box `[u, v]` rather than only a lower
 /// bound. Fuzzy ART on raw inputs in [0, 1] needs it to keep categories from shrinking
@@ -1073,7 +1048,7 @@ impl FusionArt {
         on_reset: &mut impl FnMut(ResetEvent),
     ) -> (Option<Winner>, Option<PerfectMismatch>) {
         // The first candidate usually resonates, so build the heap only after a reset.
-        let Some((first, first_t)) = arg_max_of(choices) else {
+        let Some((first, first_t)) = arg_max(choices.iter().copied().enumerate()) else {
             return (None, None);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
@@ -1190,7 +1165,7 @@ impl FusionArt {
             resets: Vec::new(),
         };
         // The search's order: its first candidate, then the heap's order.
-        let Some((first, _)) = arg_max_of(&choices) else {
+        let Some((first, _)) = arg_max(choices.iter().copied().enumerate()) else {
             return Ok(result);
         };
         let end = if ends[first] {
