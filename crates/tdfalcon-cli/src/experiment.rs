@@ -100,7 +100,17 @@ impl Scheme {
 
     /// The built-in rule sets it inserts ([`minefield::rule_sets`]), in order.
     pub fn rule_sources(self) -> Vec<&'static RuleSet> {
-        let names: &[&str] = match self {
+        self.rule_set_names()
+            .iter()
+            .map(|n| {
+                minefield::rule_set(n).expect("every scheme names built-in rule sets (tested)")
+            })
+            .collect()
+    }
+
+    /// The names of the rule sets it inserts.
+    fn rule_set_names(self) -> &'static [&'static str] {
+        match self {
             Scheme::Av | Scheme::XAv => &[],
             Scheme::P1Av => &["p1"],
             Scheme::P1P2Av => &["p1", "p2"],
@@ -109,11 +119,7 @@ impl Scheme {
             Scheme::WAv => &["w"],
             Scheme::HAv => &["h"],
             Scheme::P1WAv => &["p1", "w"],
-        };
-        names
-            .iter()
-            .filter_map(|n| minefield::rule_set(n))
-            .collect()
+        }
     }
 
     /// The parsed rules of the scheme.
@@ -614,5 +620,24 @@ impl ExperimentResult {
         self.runs_of(scheme)
             .filter_map(|r| r.checkpoints.last().map(|c| c.success_rate))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Scheme;
+
+    /// Every scheme's rule sets are built in (`rule_sources` may then take them as given).
+    #[test]
+    fn every_scheme_names_built_in_rule_sets() {
+        for scheme in Scheme::KNOWN {
+            for name in scheme.rule_set_names() {
+                assert!(
+                    minefield::rule_set(name).is_some(),
+                    "{}: no rule set `{name}`",
+                    scheme.name()
+                );
+            }
+        }
     }
 }

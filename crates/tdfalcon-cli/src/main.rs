@@ -52,8 +52,9 @@ enum Command {
 
 #[derive(Args)]
 struct ExperimentArgs {
-    /// Comma-separated schemes: the paper's AV, P1-AV, P1P2-AV, N-AV, P1N-AV (the default), and the
-    /// rule-integration benchmark's W-AV, H-AV, P1W-AV (docs/knowledge.md).
+    /// Comma-separated schemes: the paper's AV, P1-AV, P1P2-AV, N-AV, P1N-AV (the default), the
+    /// rule-integration benchmark's W-AV, H-AV, P1W-AV (docs/knowledge.md), and X-AV, whose rules
+    /// are extracted from agents trained beforehand (docs/rules.md).
     #[arg(long, value_delimiter = ',')]
     schemes: Option<Vec<String>>,
     /// Independent runs per scheme [default: 30].
