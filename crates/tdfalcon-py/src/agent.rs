@@ -9,8 +9,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyString};
 use tdfalcon::agent::fidelity::{SampledState, fidelity, node_decisions};
 use tdfalcon::agent::{
-    ACTION, AgentError, AgentFile, Choice, Format, Metadata, Mode, Preset, REWARD, STATE, TdFalcon,
-    TdFalconParams, Transition, run_episode,
+    ACTION, AgentError, AgentFile, Choice, Decision, Format, Metadata, Mode, Outcome, Preset,
+    REWARD, STATE, TdFalcon, TdFalconParams, Transition, learning_step, run_episode,
 };
 use tdfalcon::rules::{
     Contradictions, ExtractOptions, InsertOptions, SimplifyOptions, VerdictThresholds, parse_rules,
@@ -270,16 +270,27 @@ struct StepInputs {
     next_mask: Vec<bool>,
 }
 
-/// The state and action of the last decision of `begin_episode` / `step`: the start of the
-/// transition the next `step` learns.
-#[derive(Clone, Default)]
+/// The state and the last decision of `begin_episode` / `step`: the start of the transition
+/// the next `step` learns (its node credited as `learn(decided_by=...)`).
+#[derive(Clone)]
 struct OpenEpisode {
     /// `false` before `begin_episode` and once an episode has ended.
     open: bool,
     state: Vec<f32>,
-    action: usize,
-    /// The node whose exploited decision chose `action`, credited as `learn(decided_by=...)`.
-    decided_by: Option<usize>,
+    decision: Decision,
+}
+
+impl Default for OpenEpisode {
+    fn default() -> Self {
+        Self {
+            open: false,
+            state: Vec::new(),
+            decision: Decision {
+                action: 0,
+                choice: Choice::NoNode,
+            },
+        }
+    }
 }
 
 /// The preset an agent's metadata names, if any.
@@ -609,8 +620,7 @@ impl PyTdFalcon {
             .act(&episode.state, &self.inputs.mask)
             .map_err(agent_error)?;
         episode.open = true;
-        episode.action = d.action;
-        episode.decided_by = d.deciding_node();
+        episode.decision = d;
         Ok(d.action)
     }
 
@@ -652,34 +662,24 @@ impl PyTdFalcon {
                 .check_channel(STATE, &inputs.next_state)
                 .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
         }
-        let next = if terminated || truncated {
-            None
-        } else {
-            Some(
-                self.agent
-                    .act(&inputs.next_state, &inputs.next_mask)
-                    .map_err(agent_error)?,
-            )
-        };
         let episode = &mut self.episode;
-        self.agent
-            .learn(&Transition {
-                state: &episode.state,
-                action: episode.action,
+        let next = learning_step(
+            &mut self.agent,
+            &episode.state,
+            episode.decision,
+            &Outcome {
                 reward,
                 next_state: &inputs.next_state,
                 next_mask: &inputs.next_mask,
                 terminated,
-                next_action: next.map(|d| d.action),
-                decided_by: episode.decided_by,
-            })
-            .map_err(agent_error)?;
-        self.agent.end_step();
+                truncated,
+            },
+        )
+        .map_err(agent_error)?;
         Ok(match next {
             Some(d) => {
                 std::mem::swap(&mut episode.state, &mut inputs.next_state);
-                episode.action = d.action;
-                episode.decided_by = d.deciding_node();
+                episode.decision = d;
                 Some(d.action)
             }
             None => {

@@ -466,3 +466,58 @@ fn direct_access_with_match_tracking_is_the_literal_search() {
     let d = literal.act_greedy(&s, &[true, true]).unwrap();
     assert_eq!(d.choice, Choice::NoNode);
 }
+
+/// `learning_step` (the step of `run_episode` and of the Python binding's fused `step`) is
+/// `act` in the state reached, then `learn` with that action and the deciding node, then
+/// `end_step`: the same agent, bit for bit, as those calls by hand; and a reward outside
+/// [0, 1] is refused before anything changes (no random draw, no selection counted).
+#[test]
+fn learning_step_is_act_then_learn_and_refuses_a_bad_reward_first() {
+    use tdfalcon::agent::{Outcome, learning_step};
+    let mut by_step = TdFalcon::new(TdFalconParams::default(), 3, 2, 9).unwrap();
+    let mut by_hand = by_step.clone();
+    let (s0, s1) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+    let mask = [true, true];
+    let bytes = |a: &TdFalcon| serde_json::to_vec(a).unwrap();
+    for (reward, terminated, truncated) in
+        [(0.5, false, false), (1.0, true, false), (0.2, false, true)]
+    {
+        let d = by_step.act(&s0, &mask).unwrap();
+        assert_eq!(by_hand.act(&s0, &mask).unwrap(), d);
+        let outcome = Outcome {
+            reward,
+            next_state: &s1,
+            next_mask: &mask,
+            terminated,
+            truncated,
+        };
+        let before = bytes(&by_step);
+        let bad = Outcome {
+            reward: 1.5,
+            ..outcome
+        };
+        assert!(learning_step(&mut by_step, &s0, d, &bad).is_err());
+        assert_eq!(
+            bytes(&by_step),
+            before,
+            "a refused reward changed the agent"
+        );
+        let next = learning_step(&mut by_step, &s0, d, &outcome).unwrap();
+        let hand_next = (!terminated && !truncated).then(|| by_hand.act(&s1, &mask).unwrap());
+        by_hand
+            .learn(&Transition {
+                state: &s0,
+                action: d.action,
+                reward,
+                next_state: &s1,
+                next_mask: &mask,
+                terminated,
+                next_action: hand_next.map(|d| d.action),
+                decided_by: d.deciding_node(),
+            })
+            .unwrap();
+        by_hand.end_step();
+        assert_eq!(next, hand_next);
+        assert_eq!(bytes(&by_step), bytes(&by_hand));
+    }
+}

@@ -97,24 +97,22 @@ impl EpisodeRunner {
             steps += 1;
             total_reward += step.reward;
             let done = step.terminated || step.truncated;
-            let next_decision = if done {
-                None
-            } else {
-                Some(choose(agent, next, mode)?)
+            let next_decision = match mode {
+                Mode::Learn => learning_step(
+                    agent,
+                    &current.state,
+                    decision,
+                    &Outcome {
+                        reward: step.reward,
+                        next_state: &next.state,
+                        next_mask: &next.action_mask,
+                        terminated: step.terminated,
+                        truncated: step.truncated,
+                    },
+                )?,
+                Mode::Evaluate if done => None,
+                Mode::Evaluate => Some(agent.act_greedy(&next.state, &next.action_mask)?),
             };
-            if mode == Mode::Learn {
-                agent.learn(&Transition {
-                    state: &current.state,
-                    action: decision.action,
-                    reward: step.reward,
-                    next_state: &next.state,
-                    next_mask: &next.action_mask,
-                    terminated: step.terminated,
-                    next_action: next_decision.map(|d| d.action),
-                    decided_by: decision.deciding_node(),
-                })?;
-                agent.end_step();
-            }
             on_step(StepRecord {
                 state: &current.state,
                 action: decision.action,
@@ -143,6 +141,56 @@ impl EpisodeRunner {
             }
         }
     }
+}
+
+/// What the task answered to an action: the input of [`learning_step`].
+#[derive(Debug, Clone, Copy)]
+pub struct Outcome<'a> {
+    /// The reward, in [0, 1].
+    pub reward: f32,
+    /// The state reached.
+    pub next_state: &'a [f32],
+    /// The actions feasible there (not read when `terminated`).
+    pub next_mask: &'a [bool],
+    /// The episode ended in an absorbing state (no bootstrapping).
+    pub terminated: bool,
+    /// The episode was cut short (a time limit): no next action, but bootstrapped.
+    pub truncated: bool,
+}
+
+/// One step of the learning loop, after `decision` was taken in `state`: unless the episode
+/// ends here, the ε-greedy decision in the state reached; then the transition is learned
+/// (with that action as the next one, for SARSA, and the node that decided `decision`) and
+/// the step ended. Returns the next decision, `None` when the episode has ended (the caller
+/// then ends the trial). The one step of [`run_episode`] and of the Python binding's fused
+/// `step`, so the two learn alike to the bit. A reward outside [0, 1] is refused before
+/// anything changes.
+pub fn learning_step(
+    agent: &mut TdFalcon,
+    state: &[f32],
+    decision: Decision,
+    outcome: &Outcome<'_>,
+) -> Result<Option<Decision>, AgentError> {
+    if !(0.0..=1.0).contains(&outcome.reward) {
+        return Err(AgentError::Reward(outcome.reward));
+    }
+    let next = if outcome.terminated || outcome.truncated {
+        None
+    } else {
+        Some(agent.act(outcome.next_state, outcome.next_mask)?)
+    };
+    agent.learn(&Transition {
+        state,
+        action: decision.action,
+        reward: outcome.reward,
+        next_state: outcome.next_state,
+        next_mask: outcome.next_mask,
+        terminated: outcome.terminated,
+        next_action: next.map(|d| d.action),
+        decided_by: decision.deciding_node(),
+    })?;
+    agent.end_step();
+    Ok(next)
 }
 
 fn choose(agent: &mut TdFalcon, obs: &Observation, mode: Mode) -> Result<Decision, AgentError> {

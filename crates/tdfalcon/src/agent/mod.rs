@@ -8,7 +8,10 @@ mod knowledge;
 pub mod params;
 pub mod td_falcon;
 
-pub use episode::{Episode, EpisodeRunner, Mode, StepRecord, TrialError, run_episode, train};
+pub use episode::{
+    Episode, EpisodeRunner, Mode, Outcome, StepRecord, TrialError, learning_step, run_episode,
+    train,
+};
 pub use explore::{Origin, Provenance};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
