@@ -9,61 +9,15 @@
 //! A step that commits a node may grow the weight store, so only steps that commit none are
 //! held to zero; most steps are of that kind once the network has its usual size.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use tdfalcon::agent::{EpisodeRunner, Mode, Selection, TdFalconParams, Transition, train};
+use tdfalcon::alloc_count::{CountingAllocator, allocations, take_count};
 use tdfalcon::env::{EnvError, Environment, Observation, Step};
 use tdfalcon::synthetic::Shape;
 
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn note() {
-    // `try_with`: the thread-locals may be gone while a thread shuts down.
-    let _ = COUNTING.try_with(|on| {
-        if on.get() {
-            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
-        }
-    });
-}
-
-// SAFETY: every call is passed on to the system allocator unchanged.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by `f` on this thread.
-fn allocations<T>(f: impl FnOnce() -> T) -> (T, u64) {
-    ALLOCATIONS.with(|n| n.set(0));
-    COUNTING.with(|on| on.set(true));
-    let out = f();
-    COUNTING.with(|on| on.set(false));
-    (out, ALLOCATIONS.with(Cell::get))
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 const SHAPE: Shape = Shape {
     readings: 5,
@@ -207,7 +161,7 @@ fn trial_allocations(params: TdFalconParams, trials: usize) -> Vec<(u64, usize, 
             |t| 1000 + t as u64,
             |_, _, agent| {
                 // Read and restart the count: it covers this trial, `train`'s loop included.
-                let count = ALLOCATIONS.with(|n| n.replace(0));
+                let count = take_count();
                 trials_seen.push((count, nodes, agent.node_count()));
                 nodes = agent.node_count();
             },
@@ -266,4 +220,12 @@ fn the_whole_agent_loop_allocates_nothing_once_warm() {
             );
         }
     }
+}
+
+/// The counting allocator is installed and counts: otherwise every count above would be a
+/// vacuous 0.
+#[test]
+fn the_counter_sees_an_allocation() {
+    let ((), count) = allocations(|| drop(std::hint::black_box(vec![1u8; 16])));
+    assert_eq!(count, 1);
 }
