@@ -13,8 +13,13 @@ fn fnv1a(text: &str) -> u64 {
     })
 }
 
-/// The curves of every scheme, 2 runs of 400 trials (checkpoints every 200), seed 1.
+/// The curves of the paper's five schemes, 2 runs of 400 trials (checkpoints every 200), seed 1.
 fn curves(preset: Preset, selection: Option<Selection>) -> String {
+    curves_of(preset, selection, &Scheme::ALL)
+}
+
+/// [`curves`] of the given schemes.
+fn curves_of(preset: Preset, selection: Option<Selection>, schemes: &[Scheme]) -> String {
     let config = Config::from_preset(preset);
     let mut agent = config.agent.clone();
     if let Some(s) = selection {
@@ -24,7 +29,7 @@ fn curves(preset: Preset, selection: Option<Selection>) -> String {
         agent,
         insert: config.rules,
         minefield: config.minefield.clone(),
-        schemes: Scheme::ALL.to_vec(),
+        schemes: schemes.to_vec(),
         runs: 2,
         trials: 400,
         checkpoint: 200,
@@ -36,11 +41,18 @@ fn curves(preset: Preset, selection: Option<Selection>) -> String {
 }
 
 fn check(preset: Preset, selection: Option<Selection>, expected: u64) {
-    let text = curves(preset, selection);
-    let got = fnv1a(&text);
+    check_text(
+        &format!("{preset:?} ({selection:?})"),
+        &curves(preset, selection),
+        expected,
+    );
+}
+
+fn check_text(what: &str, text: &str, expected: u64) {
+    let got = fnv1a(text);
     assert_eq!(
         got, expected,
-        "curves of {preset:?} ({selection:?}) hash to {got:#018x}, pinned {expected:#018x}:\n{text}"
+        "curves of {what} hash to {got:#018x}, pinned {expected:#018x}:\n{text}"
     );
 }
 
@@ -71,4 +83,19 @@ fn per_action_evaluation_curves_are_pinned() {
         Some(Selection::PerActionEvaluation),
         0x8e29_c9b8_eb1b_6ada,
     );
+}
+
+/// The schemes beyond the paper's five: the rule-integration benchmark's W-AV, H-AV, P1W-AV
+/// and X-AV (rules extracted from agents trained first), under the default and knowledge
+/// presets.
+#[test]
+fn benchmark_and_learned_rule_scheme_curves_are_pinned() {
+    let schemes = [Scheme::WAv, Scheme::HAv, Scheme::P1WAv, Scheme::XAv];
+    for (preset, expected) in [
+        (Preset::Default, 0xa4b5_dee0_294b_26b7),
+        (Preset::Knowledge, 0x1930_b152_3490_6beb),
+    ] {
+        let text = curves_of(preset, None, &schemes);
+        check_text(&format!("{preset:?} (W, H, P1W, X-AV)"), &text, expected);
+    }
 }
