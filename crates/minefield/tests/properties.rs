@@ -208,6 +208,30 @@ proptest! {
     }
 }
 
+/// From `seed`, a walk of the feasible moves `choices` picks: in every state on the way, each
+/// sonar reading (`sonar()` and `sonar_towards` of each move) is the naive walk's.
+fn check_sonar_along_a_walk(
+    config: MinefieldConfig,
+    seed: u64,
+    choices: &[u8],
+) -> Result<(), TestCaseError> {
+    let mut env = Minefield::new(config).expect("valid");
+    reset(&mut env, seed);
+    for &choice in choices {
+        for (m, s) in Move::ALL.into_iter().zip(env.sonar()) {
+            let expected = reference_sonar(&env, m.heading_from(env.heading()));
+            prop_assert_eq!(s, expected);
+            prop_assert_eq!(env.sonar_towards(m), expected);
+        }
+        let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
+        let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    Ok(())
+}
+
 /// Long, narrow fields (60 to 68 cells one way, 2 to 6 the other) with up to a third of the
 /// cells mined: rays both long and short, walls and mines close together.
 fn wide_configs() -> impl Strategy<Value = MinefieldConfig> {
@@ -232,21 +256,7 @@ proptest! {
         seed in any::<u64>(),
         choices in proptest::collection::vec(any::<u8>(), 60),
     ) {
-        let mut env = Minefield::new(config).expect("valid");
-        reset(&mut env, seed);
-        for choice in choices {
-            for heading in Heading::ALL {
-                let m = Move::ALL.into_iter().find(|m| m.heading_from(env.heading()) == heading);
-                if let Some(m) = m {
-                    prop_assert_eq!(env.sonar_towards(m), reference_sonar(&env, heading));
-                }
-            }
-            let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
-            let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
-            if step.terminated || step.truncated {
-                break;
-            }
-        }
+        check_sonar_along_a_walk(config, seed, &choices)?;
     }
 }
 
@@ -273,18 +283,7 @@ proptest! {
         seed in any::<u64>(),
         choices in proptest::collection::vec(any::<u8>(), 60),
     ) {
-        let mut env = Minefield::new(config).expect("valid");
-        reset(&mut env, seed);
-        for choice in choices {
-            for (m, s) in Move::ALL.into_iter().zip(env.sonar()) {
-                prop_assert_eq!(s, reference_sonar(&env, m.heading_from(env.heading())));
-            }
-            let feasible: Vec<usize> = (0..5).filter(|&a| env.action_mask()[a]).collect();
-            let step = step(&mut env, feasible[choice as usize % feasible.len()]).expect("feasible");
-            if step.terminated || step.truncated {
-                break;
-            }
-        }
+        check_sonar_along_a_walk(config, seed, &choices)?;
     }
 }
 

@@ -69,8 +69,10 @@ fn check(params: TdFalconParams, nodes: usize) -> (usize, u64) {
     (checked, allocated)
 }
 
-#[test]
-fn a_warm_agent_allocates_nothing_in_act_or_learn() {
+/// The default and paper presets, each with direct code access and per-action evaluation,
+/// exploring half the time so that both the exploiting and the exploring `act` run.
+fn configurations() -> Vec<(&'static str, Selection, TdFalconParams)> {
+    let mut out = Vec::new();
     for (name, preset) in [
         ("default", TdFalconParams::default()),
         ("paper", TdFalconParams::paper()),
@@ -78,20 +80,27 @@ fn a_warm_agent_allocates_nothing_in_act_or_learn() {
         for selection in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
             let mut params = preset.clone();
             params.selection = selection;
-            // Explore half the time so that both the exploiting and the exploring act run.
             params.epsilon_start = 0.5;
             params.epsilon_decay = 0.0;
             params.epsilon_floor = 0.5;
-            let (checked, allocated) = check(params, 32);
-            assert!(
-                checked >= 500,
-                "{name} {selection:?}: only {checked} steps checked"
-            );
-            assert_eq!(
-                allocated, 0,
-                "{name} {selection:?}: {allocated} allocations in {checked} warm steps"
-            );
+            out.push((name, selection, params));
         }
+    }
+    out
+}
+
+#[test]
+fn a_warm_agent_allocates_nothing_in_act_or_learn() {
+    for (name, selection, params) in configurations() {
+        let (checked, allocated) = check(params, 32);
+        assert!(
+            checked >= 500,
+            "{name} {selection:?}: only {checked} steps checked"
+        );
+        assert_eq!(
+            allocated, 0,
+            "{name} {selection:?}: {allocated} allocations in {checked} warm steps"
+        );
     }
 }
 
@@ -188,37 +197,27 @@ fn trial_allocations(params: TdFalconParams, trials: usize) -> Vec<(u64, usize, 
 
 #[test]
 fn the_whole_agent_loop_allocates_nothing_once_warm() {
-    for (name, preset) in [
-        ("default", TdFalconParams::default()),
-        ("paper", TdFalconParams::paper()),
-    ] {
-        for selection in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
-            let mut params = preset.clone();
-            params.selection = selection;
-            params.epsilon_start = 0.5;
-            params.epsilon_decay = 0.0;
-            params.epsilon_floor = 0.5;
-            let trials = trial_allocations(params, 600);
-            // The first trials warm the buffers; a trial that commits a node may grow the
-            // weight store.
-            let warm: Vec<u64> = trials[5..]
-                .iter()
-                .filter(|(_, before, after)| before == after)
-                .map(|&(count, _, _)| count)
-                .collect();
-            assert!(
-                warm.len() >= 300,
-                "{name} {selection:?}: only {} trials without a new node",
-                warm.len()
-            );
-            let allocated: u64 = warm.iter().sum();
-            assert_eq!(
-                allocated,
-                0,
-                "{name} {selection:?}: {allocated} allocations in {} warm trials",
-                warm.len()
-            );
-        }
+    for (name, selection, params) in configurations() {
+        let trials = trial_allocations(params, 600);
+        // The first trials warm the buffers; a trial that commits a node may grow the
+        // weight store.
+        let warm: Vec<u64> = trials[5..]
+            .iter()
+            .filter(|(_, before, after)| before == after)
+            .map(|&(count, _, _)| count)
+            .collect();
+        assert!(
+            warm.len() >= 300,
+            "{name} {selection:?}: only {} trials without a new node",
+            warm.len()
+        );
+        let allocated: u64 = warm.iter().sum();
+        assert_eq!(
+            allocated,
+            0,
+            "{name} {selection:?}: {allocated} allocations in {} warm trials",
+            warm.len()
+        );
     }
 }
 

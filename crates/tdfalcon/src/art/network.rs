@@ -255,6 +255,18 @@ pub fn complement_code(x: &[f32]) -> Vec<f32> {
         .collect()
 }
 
+/// Channel `k`'s weight in the choice function: its γ when it is present in the input and in
+/// the choice, else 0.
+fn choice_weight(
+    c: &super::params::ChannelParams,
+    k: usize,
+    input: &Input<'_>,
+    in_choice: Option<&[bool]>,
+) -> f32 {
+    let used = input[k].is_some() && in_choice.is_none_or(|m| m[k]);
+    if used { c.gamma } else { 0.0 }
+}
+
 fn match_value(overlap: f32, input_norm: f32) -> f32 {
     if input_norm == 0.0 {
         1.0
@@ -597,10 +609,13 @@ impl FusionArt {
         out: &mut Vec<f32>,
     ) {
         out.clear();
-        out.extend(self.params.channels().iter().enumerate().map(|(k, c)| {
-            let used = input[k].is_some() && in_choice.is_none_or(|m| m[k]);
-            if used { c.gamma } else { 0.0 }
-        }));
+        out.extend(
+            self.params
+                .channels()
+                .iter()
+                .enumerate()
+                .map(|(k, c)| choice_weight(c, k, input, in_choice)),
+        );
     }
 
     /// Choice values `T_j` of every node (every present channel in the choice).
@@ -858,8 +873,7 @@ impl FusionArt {
             fields.zip(self.params.channels()).enumerate()
         {
             let x = input[k];
-            let used = x.is_some() && options.in_choice.is_none_or(|m| m[k]);
-            *gamma = if used { c.gamma } else { 0.0 };
+            *gamma = choice_weight(c, k, input, options.in_choice);
             *vigilance = options.vigilance.map_or(c.vigilance, |v| v[k]);
             *coverage = options.coverage.map_or(0.0, |v| v[k]);
             *norm = x.map_or(0.0, |x| x.iter().sum::<f32>());

@@ -797,7 +797,9 @@ mod tests {
     }
 
     /// The kernel in use ([`scan`], AVX2 where the CPU has it) gives the bits of the portable
-    /// kernel and of [`WeightStore::overlap`], from 64 nodes (one full group) to a few hundred.
+    /// kernel and of [`WeightStore::overlap`], from 1 node to a few hundred. Up to 64 nodes
+    /// (one group) both scans take the small-network kernel, so there the check that counts is
+    /// the one against the scalar overlap; from 65 nodes the two sparse kernels are compared too.
     #[test]
     fn the_dispatched_scan_matches_the_portable_kernel_and_the_scalar_overlap() {
         let mut rng = Pcg64Mcg::seed_from_u64(11);

@@ -340,7 +340,12 @@ mod tests {
     }
 
     fn extracted(text: &str) -> Vec<ExtractedRule> {
-        parse_rules(&schema(), "t", text)
+        extracted_in(&schema(), text)
+    }
+
+    /// The rules of `text`, as if extracted from nodes 0, 1, ... exactly.
+    fn extracted_in(schema: &Schema, text: &str) -> Vec<ExtractedRule> {
+        parse_rules(schema, "t", text)
             .unwrap()
             .into_iter()
             .enumerate()
@@ -387,24 +392,13 @@ mod tests {
             .categorical("Move", Role::Action, &["L", "R"])
             .build()
             .unwrap();
-        let rules: Vec<ExtractedRule> = parse_rules(
+        let rules = extracted_in(
             &schema,
-            "t",
             "A: IF Angle <= -0.15 THEN Move L (REWARD 0.5)\n\
              B: IF Angle in [-0.15, -0.1] THEN Move L (REWARD 0.5)\n\
              C: IF Angle >= 0.1 THEN Move R (REWARD 0.5)\n\
              D: IF Angle in [0, 0.1] THEN Move R (REWARD 0.5)\n",
-        )
-        .unwrap()
-        .into_iter()
-        .enumerate()
-        .map(|(node, rule)| ExtractedRule {
-            node,
-            rule,
-            exact: true,
-            notes: vec![],
-        })
-        .collect();
+        );
         let options = SimplifyOptions {
             merge: true,
             ..SimplifyOptions::default()
