@@ -267,6 +267,26 @@ fn choice_weight(
     if used { c.gamma } else { 0.0 }
 }
 
+/// Every value of channel `channel`'s input in [0, 1], in one branch-free pass (it runs on
+/// every query); the element is looked up only when something is out of range. NaN fails
+/// both comparisons.
+fn check_values(channel: usize, x: &[f32]) -> Result<(), ArtError> {
+    let in_range = x.iter().fold(true, |ok, v| ok & (0.0..=1.0).contains(v));
+    if !in_range
+        && let Some((index, &value)) = x
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(0.0..=1.0).contains(*v))
+    {
+        return Err(ArtError::Value {
+            channel,
+            index,
+            value,
+        });
+    }
+    Ok(())
+}
+
 fn match_value(overlap: f32, input_norm: f32) -> f32 {
     if input_norm == 0.0 {
         1.0
@@ -497,22 +517,7 @@ impl FusionArt {
                 got: x.len(),
             });
         }
-        // One branch-free pass (it runs on every query); the element is looked up only when
-        // something is out of range. NaN fails both comparisons.
-        let in_range = x.iter().fold(true, |ok, v| ok & (0.0..=1.0).contains(v));
-        if !in_range
-            && let Some((index, &value)) = x
-                .iter()
-                .enumerate()
-                .find(|(_, v)| !(0.0..=1.0).contains(*v))
-        {
-            return Err(ArtError::Value {
-                channel,
-                index,
-                value,
-            });
-        }
-        Ok(())
+        check_values(channel, x)
     }
 
     /// Check a whole input.
@@ -520,7 +525,7 @@ impl FusionArt {
         self.check_shape(input)?;
         for (k, x) in input.iter().enumerate() {
             if let Some(x) = x {
-                self.check_channel(k, x)?;
+                check_values(k, x)?;
             }
         }
         Ok(())
