@@ -12,7 +12,9 @@ use std::time::Duration;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use tdfalcon_cli::config::Config;
-use tdfalcon_cli::experiment::{Checkpoint, ExperimentResult, ExperimentSpec, RunResult, Scheme};
+use tdfalcon_cli::experiment::{
+    Checkpoint, ExperimentResult, ExperimentSpec, RunResult, Scheme, agent_seed,
+};
 use tdfalcon_cli::report::{ReportContext, write_all};
 
 use crate::convert::py_to_json;
@@ -158,6 +160,15 @@ pub fn minefield_run<'py>(
     )?;
     out.set_item("nodes", cps.iter().map(|c| c.nodes).collect::<Vec<_>>())?;
     Ok(out)
+}
+
+/// The seed of run `run` (0-based) of a sweep of a Gymnasium task with sweep seed `seed`
+/// (`tdfalcon.sweep.gym_sweep`): the agent seed of run `run` of `tdfalcon experiment --seed
+/// SEED` (SplitMix64 of the seed and the run index, nothing else), kept to 63 bits so that the
+/// evaluation resets `seed + EVAL_SEED_OFFSET + k` stay valid `u64` and `int64` seeds.
+#[pyfunction]
+pub fn sweep_run_seed(seed: u64, run: usize) -> u64 {
+    agent_seed(seed, run) >> 1
 }
 
 /// Runs as [`minefield_run`] returns them, back into the command's result, in the order given

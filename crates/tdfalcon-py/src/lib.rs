@@ -83,6 +83,7 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(complement_code, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::minefield_run, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment::sweep_run_seed, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::minefield_config_toml, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::minefield_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(experiment::minefield_curves_csv, m)?)?;
