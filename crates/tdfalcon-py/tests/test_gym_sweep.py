@@ -192,20 +192,19 @@ def test_a_factory_env_rules_from_a_file_and_per_cell_settings(two_cpus):
                                 actions=["Left", "Down", "Right", "Up"], action_name="Move"),
             "agent": tabular, "rules": EXAMPLE_RULES / "frozenlake.rules",
             "train": {"eval_episodes": 5}}
-    # (A dict with a cell key such as "rules" would be read as one cell: other names.)
-    cells = {"p": base,
-             "p-150-steps": dict(base, train={"eval_episodes": 5, "max_env_steps": 150}),
+    cells = {"rules": base,
+             "rules-150-steps": dict(base, train={"eval_episodes": 5, "max_env_steps": 150}),
              "none-no-eval": dict(base, rules=None, train={"eval_episodes": 0})}
     result = gym_sweep(frozen_lake, cells, runs=2, episodes=100, progress=False)
     assert result.env.endswith("frozen_lake")
-    assert result.cells["p"]["rules"] == (EXAMPLE_RULES / "frozenlake.rules").read_text()
+    assert result.cells["rules"]["rules"] == (EXAMPLE_RULES / "frozenlake.rules").read_text()
     summary = result.summary.set_index("cell")
     # The rule set is the safe path: every greedy episode of every run reaches the goal.
-    assert summary.loc["p", "final_return"] == 1.0
-    assert (result.evaluations[result.evaluations.cell == "p"].no_node_steps == 0).all()
+    assert summary.loc["rules", "final_return"] == 1.0
+    assert (result.evaluations[result.evaluations.cell == "rules"].no_node_steps == 0).all()
     steps = result.episodes.groupby(["cell", "run"]).env_steps.max()
     # No hole is one step from the start, so 100 episodes take at least 200 steps.
-    assert (steps["p-150-steps"] == 150).all() and (steps["p"] >= 200).all()
+    assert (steps["rules-150-steps"] == 150).all() and (steps["rules"] >= 200).all()
     assert not (result.evaluations.cell == "none-no-eval").any()
     assert pd.isna(summary.loc["none-no-eval", "final_return"])
     assert summary.loc["none-no-eval", "episodes"] == 100
@@ -233,11 +232,17 @@ def test_grid_axes_may_be_labelled():
     ("CartPole-v1", dict(BASE, train={"runs": 0}), {}, ValueError,
      r"cell cell: train.runs must be a positive integer, got 0"),
     ("CartPole-v1", BASE, {"episodes": None}, ValueError, r"cell cell: give episodes= to gym_sweep"),
+    ("CartPole-v1", BASE, {"episodes": 2.5}, ValueError,
+     r"gym_sweep: episodes must be a positive integer, got 2.5"),
+    ("CartPole-v1", dict(BASE, train={"eval_episodes": -1}), {}, ValueError,
+     r"cell cell: train.eval_episodes must be an integer >= 0, got -1"),
     ("CartPole-v1", dict(BASE, rules="IF PoleAngle >= 0.5 THEN Push Up"), {}, ValueError,
      r"(?s)cell cell: rules: .*unknown value `Up` for attribute `Push`"),
     ("CartPole-v1", dict(BASE, observation={"names": ["a"]}), {}, ValueError,
      r"cell cell: observation: .*"),
     ("CartPole-v1", dict(BASE, env={"foo": 1}), {}, TypeError, r"cell cell: env: .*foo"),
+    ("CartPole-v1", dict(BASE, rules=pathlib.Path("/nonexistent/cartpole.rules")), {},
+     FileNotFoundError, r"cell cell: rules: cannot read /nonexistent/cartpole.rules"),
     ("CartPole-v1", dict(BASE, reward_scaling="minmax"), {}, TypeError,
      r"cell cell: reward_scaling: expected a tdfalcon.rewards scaling"),
 ])

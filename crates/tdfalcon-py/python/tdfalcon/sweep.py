@@ -32,6 +32,7 @@ import functools
 import io
 import itertools
 import json
+import numbers
 import os
 import sys
 import time
@@ -188,11 +189,12 @@ _CONFIG_KEYS = ("preset", "agent", "rules", "minefield", "experiment")
 
 def _cells_of(cells, config_keys: Sequence[str] = _CONFIG_KEYS) -> dict[str, Any]:
     """``{name: config}`` from a dict of cells, a list of configs, or one config (TOML text,
-    or a dict with one of ``config_keys``)."""
+    or a dict whose keys are all among ``config_keys``; so cells may be named like a key,
+    ``{"no-rules": ..., "rules": ...}``, as long as one is not)."""
     if isinstance(cells, str):
         return {"cell": cells}
     if isinstance(cells, Mapping):
-        if any(k in config_keys for k in cells):
+        if cells and all(k in config_keys for k in cells):
             return {"cell": cells}
         return {str(k): v for k, v in cells.items()}
     cells = list(cells)
@@ -381,23 +383,17 @@ def _gym_setup(env: EnvSpec, config: Mapping[str, Any], seed: int):
     return wrapped, agent
 
 
-def _count(what: str, value: Any, *, minimum: int, optional: bool = False) -> Optional[int]:
-    if value is None and optional:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
-        raise ValueError(f"{what} must be {kind}{' or None' if optional else ''}, got {value!r}")
-    return value
-
-
 def _check_train(settings: Mapping[str, Any], prefix: str = "") -> None:
-    """The training settings given (None: not given) are counts in range; an error names the
-    setting as ``prefix + key``."""
-    for key, minimum, optional in (("runs", 1, False), ("episodes", 1, False),
-                                   ("eval_every", 1, True), ("eval_episodes", 0, False),
-                                   ("max_env_steps", 1, True), ("seed", 0, False)):
-        if settings.get(key) is not None:
-            _count(prefix + key, settings[key], minimum=minimum, optional=optional)
+    """The training settings given (None: not given) are integers in range; an error names
+    the setting as ``prefix + key``."""
+    for key, minimum in (("runs", 1), ("episodes", 1), ("eval_every", 1), ("eval_episodes", 0),
+                         ("max_env_steps", 1), ("seed", 0)):
+        value = settings.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+            kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+            raise ValueError(f"{prefix}{key} must be {kind}, got {value!r}")
     if settings.get("seed") is not None and settings["seed"] >= 2**64:
         raise ValueError(f"{prefix}seed must be below 2**64, got {settings['seed']}")
 
@@ -411,14 +407,14 @@ def _gym_settings(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
     unknown = sorted(set(table) - set(GYM_TRAIN_KEYS))
     if unknown:
         raise ValueError(f"train: unknown key `{unknown[0]}` (expected one of {', '.join(GYM_TRAIN_KEYS)})")
+    _check_train(table, prefix="train.")   # the sweep's keywords are checked by gym_sweep
     s = {"runs": None, "episodes": None, "eval_every": None, "eval_episodes": 10,
          "max_env_steps": None, "seed": 0}
-    s.update({k: v for k, v in table.items() if v is not None})
-    s.update({k: v for k, v in overrides.items() if v is not None})
+    s.update({k: int(v) for k, v in table.items() if v is not None})
+    s.update({k: int(v) for k, v in overrides.items() if v is not None})
     for key in ("runs", "episodes"):
         if s[key] is None:
             raise ValueError(f"give {key}= to gym_sweep (or the cell's train.{key})")
-    _check_train(table, prefix="train.")
     s["run_seeds"] = [_tdfalcon.sweep_run_seed(s["seed"], r) for r in range(s["runs"])]
     return s
 
@@ -441,7 +437,12 @@ def _check_gym_cell(env: EnvSpec, config: Any) -> dict:
         raise TypeError(f"reward_scaling: expected a tdfalcon.rewards scaling or None, got {scaling!r}")
     config = _deep_copy(config)
     if isinstance(config.get("rules"), os.PathLike):
-        config["rules"] = _stage("rules", lambda p: open(p, encoding="utf-8").read(), config["rules"])
+        path = os.fspath(config["rules"])
+        try:
+            with open(path, encoding="utf-8") as f:
+                config["rules"] = f.read()
+        except OSError as e:
+            raise type(e)(f"rules: cannot read {path}: {e.strerror}") from e
     wrapped, _ = _gym_setup(env, config, seed=0)
     wrapped.close()
     return config
@@ -694,7 +695,8 @@ def gym_sweep(
       factory), ``observation`` (of :class:`tdfalcon.FalconObservation`: ``names``,
       ``bounds``, ``values``, ``actions``, ``action_name``; the schema rules are written
       against), ``preset`` (``"default"``), ``agent`` (keywords of :class:`tdfalcon.TDFalcon`),
-      ``rules`` (rule text or a path, inserted before training; None: no rules),
+      ``rules`` (rule text, or a path: an ``os.PathLike`` is read on the driver, a string
+      path by each worker as ``insert_rules`` reads it; None: no rules),
       ``reward_scaling`` (a :mod:`tdfalcon.rewards` scaling), ``train`` (``runs``,
       ``episodes``, ``eval_every``, ``eval_episodes``, ``max_env_steps``, ``seed``).
       :func:`grid` builds a product, e.g. over ``agent.state.vigilance`` and ``rules``.
@@ -725,8 +727,8 @@ def gym_sweep(
         try:
             checked[name] = _check_gym_cell(env, config)
             settings[name] = _gym_settings(checked[name], overrides)
-        except TypeError as e:
-            raise TypeError(f"gym_sweep: cell {name}: {e}") from e
+        except (TypeError, OSError) as e:
+            raise type(e)(f"gym_sweep: cell {name}: {e}") from e
         except ValueError as e:
             raise ValueError(f"gym_sweep: cell {name}: {e}") from e
     _check_out_folders(out, checked, force, "gym_sweep")
