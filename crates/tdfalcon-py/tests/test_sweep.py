@@ -91,6 +91,11 @@ def test_bad_cells_fail_before_any_task(local_ray):
         sweep({"bad": {"experiment": {"schemes": ["XX"]}}}, progress=False)
     with pytest.raises(ValueError, match=r"cell typo: .*vigilanc"):
         sweep({"typo": {"agent": {"state": {"vigilanc": 0.2}}}}, progress=False)
+    # A dict whose keys are all config keys is one config; any other dict names its cells.
+    with pytest.raises(ValueError, match=r"cell cell: .*unknown scheme `XX`"):
+        sweep({"preset": "paper", "experiment": {"schemes": ["XX"]}}, progress=False)
+    with pytest.raises(ValueError, match=r"cell rules: .*unknown scheme `YY`"):
+        sweep({"rules": {"experiment": {"schemes": ["YY"]}}, "other": {}}, progress=False)
 
 
 def test_a_killed_worker_costs_no_result(local_ray, cli_report, tmp_path):

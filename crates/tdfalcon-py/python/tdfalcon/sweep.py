@@ -347,14 +347,26 @@ EnvSpec = Union[str, Callable[..., Any]]
 """A Gymnasium environment id (``"CartPole-v1"``) or a picklable factory returning an env."""
 
 
+_BAD_INPUT = (TypeError, ValueError, OSError)
+"""The errors of bad input, which the Gymnasium sweep's checks prefix with where they arose."""
+
+
+def _prefixed(error: BaseException, where: str) -> BaseException:
+    """``error`` with ``where`` in front of its message, its type and data kept (a
+    :class:`tdfalcon.RulesError` keeps ``errors``, a ``FileNotFoundError`` stays one)."""
+    if isinstance(error, OSError) and error.strerror is not None:
+        error.strerror = f"{where}: {error.strerror}"   # what an OSError's message is made of
+    else:
+        error.args = (f"{where}: {error}",)
+    return error
+
+
 def _stage(what: str, make: Callable, *args, **kwargs):
     """``make(*args, **kwargs)``, with ``what`` in front of the message of a bad-input error."""
     try:
         return make(*args, **kwargs)
-    except TypeError as e:
-        raise TypeError(f"{what}: {e}") from e
-    except ValueError as e:
-        raise ValueError(f"{what}: {e}") from e
+    except _BAD_INPUT as e:
+        raise _prefixed(e, what)
 
 
 def _gym_setup(env: EnvSpec, config: Mapping[str, Any], seed: int):
@@ -437,15 +449,15 @@ def _check_gym_cell(env: EnvSpec, config: Any) -> dict:
         raise TypeError(f"reward_scaling: expected a tdfalcon.rewards scaling or None, got {scaling!r}")
     config = _deep_copy(config)
     if isinstance(config.get("rules"), os.PathLike):
-        path = os.fspath(config["rules"])
-        try:
-            with open(path, encoding="utf-8") as f:
-                config["rules"] = f.read()
-        except OSError as e:
-            raise type(e)(f"rules: cannot read {path}: {e.strerror}") from e
+        config["rules"] = _stage("rules", _read_text, config["rules"])
     wrapped, _ = _gym_setup(env, config, seed=0)
     wrapped.close()
     return config
+
+
+def _read_text(path: os.PathLike) -> str:
+    with open(path, encoding="utf-8") as f:
+        return f.read()
 
 
 def _check_env(env: Any) -> None:
@@ -727,10 +739,8 @@ def gym_sweep(
         try:
             checked[name] = _check_gym_cell(env, config)
             settings[name] = _gym_settings(checked[name], overrides)
-        except (TypeError, OSError) as e:
-            raise type(e)(f"gym_sweep: cell {name}: {e}") from e
-        except ValueError as e:
-            raise ValueError(f"gym_sweep: cell {name}: {e}") from e
+        except _BAD_INPUT as e:
+            raise _prefixed(e, f"gym_sweep: cell {name}")
     _check_out_folders(out, checked, force, "gym_sweep")
     ray = _start_ray(address, num_cpus)
     tasks = {
