@@ -29,7 +29,7 @@ use std::fmt;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::art::{ArtError, FusionArt, SearchOptions};
+use crate::art::{ArtError, FusionArt, Presentation, SearchOptions};
 use crate::channels::{ACTION, REWARD, STATE};
 
 use super::insert_index::{EntryIndex, Key, NodeIndex};
@@ -189,31 +189,6 @@ fn rule_vigilance() -> SearchOptions<'static> {
     }
 }
 
-/// The earlier knowledge a translated rule contradicts: (node, index of the earlier entry).
-/// The first such entry in order of insertion, else the lowest-numbered such node.
-fn find_contradiction(
-    network: &FusionArt,
-    entries: &[InsertedRule],
-    entry_index: &EntryIndex,
-    node_index: &NodeIndex,
-    t: &TranslatedRule,
-) -> Result<Option<(usize, Option<usize>)>, ArtError> {
-    let key = Key::of_rule(t);
-    if let Some(&i) = entry_index.get(&key).iter().find(|&&i| {
-        entries
-            .get(i)
-            .is_some_and(|e| e.superseded_by.is_none() && e.translated.reward != t.reward)
-    }) {
-        return Ok(entries.get(i).map(|e| (e.node, Some(i))));
-    }
-    for j in node_index.get(&key) {
-        if network.weights(j, REWARD)? != t.reward {
-            return Ok(Some((j, None)));
-        }
-    }
-    Ok(None)
-}
-
 impl RuleBase {
     /// An empty record.
     pub fn new() -> Self {
@@ -255,95 +230,213 @@ impl RuleBase {
         options: &InsertOptions,
     ) -> Result<InsertReport, InsertError> {
         check_fit(schema, network)?;
-        let translated = rules
-            .iter()
-            .map(|r| {
-                r.translate_with(schema, &options.translation)
-                    .map_err(|error| InsertError::Translate {
-                        rule: r.reference(),
-                        error: Box::new(error),
-                    })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut net = network.clone();
-        let mut entries = self.entries.clone();
-        let first_new = entries.len();
-        let mut refused = Vec::new();
-        let mut superseded = Vec::new();
-        let mut committed = 0;
-        let mut entry_index = EntryIndex::new(&entries);
-        let mut node_index = NodeIndex::new(&net)?;
+        let translated = translate_all(schema, rules, options)?;
+        let first_new = self.entries.len();
+        let mut insertion = Insertion::new(network, &self.entries, options.contradictions)?;
         for (rule, t) in rules.iter().zip(translated) {
-            let found = find_contradiction(&net, &entries, &entry_index, &node_index, &t)?;
-            if let Some((node, earlier)) = found {
-                let node_reward = net.weight(node, REWARD, 0)?;
-                let contradiction = Contradiction {
-                    rule: rule.reference(),
-                    reward: t.reward[0],
-                    earlier: earlier
-                        .and_then(|i| entries.get(i))
-                        .map(|e| (e.rule.reference(), e.translated.reward[0])),
-                    node,
-                    node_reward,
-                };
-                if options.contradictions == Contradictions::Refuse {
-                    refused.push(contradiction);
-                    continue;
-                }
-                superseded.push(contradiction);
-                for &i in entry_index.get(&Key::of_rule(&t)) {
-                    if let Some(e) = entries.get_mut(i).filter(|e| e.superseded_by.is_none()) {
-                        e.superseded_by = Some(rule.reference());
-                    }
-                }
-                if net.weights(node, STATE)? == t.state && net.weights(node, ACTION)? == t.action {
-                    let old_reward = net.weights(node, REWARD)?;
-                    net.overwrite(node, REWARD, &t.reward)?;
-                    // More specific rules this node had absorbed, still carrying the old
-                    // value, keep it in nodes of their own.
-                    for e in entries.iter_mut().filter(|e| {
-                        e.node == node
-                            && e.superseded_by.is_none()
-                            && e.translated.reward[..] == old_reward[..]
-                    }) {
-                        let p = net.present_untraced(&e.translated.input(), &rule_vigilance())?;
-                        node_index.refresh(&net, p.node)?;
-                        committed += usize::from(p.committed);
-                        e.node = p.node;
-                    }
-                    entry_index.push(entries.len(), &t);
-                    entries.push(InsertedRule {
-                        rule: rule.clone(),
-                        translated: t,
-                        node,
-                        committed: false,
-                        superseded_by: None,
-                    });
-                    continue;
-                }
-            }
-            let p = net.present_untraced(&t.input(), &rule_vigilance())?;
-            node_index.refresh(&net, p.node)?;
-            committed += usize::from(p.committed);
-            entry_index.push(entries.len(), &t);
-            entries.push(InsertedRule {
-                rule: rule.clone(),
-                translated: t,
-                node: p.node,
-                committed: p.committed,
-                superseded_by: None,
-            });
+            insertion.insert_one(rule, t)?;
         }
-        if !refused.is_empty() {
-            return Err(InsertError::Contradictions(refused));
+        if !insertion.refused.is_empty() {
+            return Err(InsertError::Contradictions(insertion.refused));
         }
-        *network = net;
-        self.entries = entries;
+        *network = insertion.network.net;
+        self.entries = insertion.entries;
         Ok(InsertReport {
             inserted: self.entries.get(first_new..).unwrap_or_default().to_vec(),
-            committed,
-            superseded,
+            committed: insertion.network.committed,
+            superseded: insertion.superseded,
         })
+    }
+}
+
+/// Translate every rule before anything is inserted, so that a rule that does not fit the
+/// schema refuses the set with nothing changed.
+fn translate_all(
+    schema: &Schema,
+    rules: &[Rule],
+    options: &InsertOptions,
+) -> Result<Vec<TranslatedRule>, InsertError> {
+    rules
+        .iter()
+        .map(|r| {
+            r.translate_with(schema, &options.translation)
+                .map_err(|error| InsertError::Translate {
+                    rule: r.reference(),
+                    error: Box::new(error),
+                })
+        })
+        .collect()
+}
+
+/// The network being changed, its node index kept up to date, and the nodes committed.
+struct IndexedNetwork {
+    net: FusionArt,
+    node_index: NodeIndex,
+    committed: usize,
+}
+
+impl IndexedNetwork {
+    /// Learn one rule's vectors at vigilance 1 (SPEC 3.4) and keep the index and the count
+    /// of committed nodes true.
+    fn learn_rule(&mut self, t: &TranslatedRule) -> Result<Presentation, ArtError> {
+        let p = self.net.present_untraced(&t.input(), &rule_vigilance())?;
+        self.node_index.refresh(&self.net, p.node)?;
+        self.committed += usize::from(p.committed);
+        Ok(p)
+    }
+}
+
+/// One insertion under way: copies of the network and the record, changed rule by rule,
+/// which [`RuleBase::insert`] keeps only when no rule was refused.
+struct Insertion {
+    network: IndexedNetwork,
+    entries: Vec<InsertedRule>,
+    entry_index: EntryIndex,
+    policy: Contradictions,
+    refused: Vec<Contradiction>,
+    superseded: Vec<Contradiction>,
+}
+
+impl Insertion {
+    fn new(
+        network: &FusionArt,
+        entries: &[InsertedRule],
+        policy: Contradictions,
+    ) -> Result<Self, ArtError> {
+        let net = network.clone();
+        let node_index = NodeIndex::new(&net)?;
+        Ok(Self {
+            network: IndexedNetwork {
+                net,
+                node_index,
+                committed: 0,
+            },
+            entries: entries.to_vec(),
+            entry_index: EntryIndex::new(entries),
+            policy,
+            refused: Vec::new(),
+            superseded: Vec::new(),
+        })
+    }
+
+    /// Insert one rule: refuse it, let it supersede the earlier knowledge it contradicts, or
+    /// learn it as a new rule.
+    fn insert_one(&mut self, rule: &Rule, t: TranslatedRule) -> Result<(), InsertError> {
+        if let Some((node, earlier)) = self.find_contradiction(&t)? {
+            let contradiction = self.contradiction(rule, &t, node, earlier)?;
+            if self.policy == Contradictions::Refuse {
+                self.refused.push(contradiction);
+                return Ok(());
+            }
+            self.superseded.push(contradiction);
+            self.mark_superseded(&t, rule);
+            if self.holds_exactly(node, &t)? {
+                return self.overwrite_reward(node, rule, t);
+            }
+        }
+        let p = self.network.learn_rule(&t)?;
+        self.record(rule, t, p.node, p.committed);
+        Ok(())
+    }
+
+    /// The earlier knowledge `t` contradicts: (node, index of the earlier entry). The first
+    /// such entry in order of insertion, else the lowest-numbered such node.
+    fn find_contradiction(
+        &self,
+        t: &TranslatedRule,
+    ) -> Result<Option<(usize, Option<usize>)>, ArtError> {
+        let key = Key::of_rule(t);
+        if let Some(&i) = self.entry_index.get(&key).iter().find(|&&i| {
+            self.entries
+                .get(i)
+                .is_some_and(|e| e.superseded_by.is_none() && e.translated.reward != t.reward)
+        }) {
+            return Ok(self.entries.get(i).map(|e| (e.node, Some(i))));
+        }
+        for j in self.network.node_index.get(&key) {
+            if self.network.net.weights(j, REWARD)? != t.reward {
+                return Ok(Some((j, None)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The contradiction between rule `t` and the earlier knowledge in `node` (the earlier
+    /// entry's index, when a recorded rule holds it).
+    fn contradiction(
+        &self,
+        rule: &Rule,
+        t: &TranslatedRule,
+        node: usize,
+        earlier: Option<usize>,
+    ) -> Result<Contradiction, ArtError> {
+        Ok(Contradiction {
+            rule: rule.reference(),
+            reward: t.reward[0],
+            earlier: earlier
+                .and_then(|i| self.entries.get(i))
+                .map(|e| (e.rule.reference(), e.translated.reward[0])),
+            node,
+            node_reward: self.network.net.weight(node, REWARD, 0)?,
+        })
+    }
+
+    /// Mark every live entry with `t`'s antecedent and consequent as replaced by `rule`.
+    fn mark_superseded(&mut self, t: &TranslatedRule, rule: &Rule) {
+        for &i in self.entry_index.get(&Key::of_rule(t)) {
+            if let Some(e) = self
+                .entries
+                .get_mut(i)
+                .filter(|e| e.superseded_by.is_none())
+            {
+                e.superseded_by = Some(rule.reference());
+            }
+        }
+    }
+
+    /// Whether `node` still holds exactly `t`'s antecedent and consequent (neither learning
+    /// nor a more general rule has changed it), so that only its reward needs replacing.
+    fn holds_exactly(&self, node: usize, t: &TranslatedRule) -> Result<bool, ArtError> {
+        let net = &self.network.net;
+        Ok(net.weights(node, STATE)? == t.state && net.weights(node, ACTION)? == t.action)
+    }
+
+    /// [`Contradictions::LaterWins`] on a node that holds exactly the rule: its reward
+    /// weights become the later rule's, and the rule joins the node.
+    fn overwrite_reward(
+        &mut self,
+        node: usize,
+        rule: &Rule,
+        t: TranslatedRule,
+    ) -> Result<(), InsertError> {
+        let old_reward = self.network.net.weights(node, REWARD)?;
+        self.network.net.overwrite(node, REWARD, &t.reward)?;
+        self.rehome_absorbed(node, &old_reward)?;
+        self.record(rule, t, node, false);
+        Ok(())
+    }
+
+    /// More specific rules `node` had absorbed, still carrying its old reward, keep that
+    /// value in nodes of their own.
+    fn rehome_absorbed(&mut self, node: usize, old_reward: &[f32]) -> Result<(), ArtError> {
+        for e in self.entries.iter_mut().filter(|e| {
+            e.node == node && e.superseded_by.is_none() && e.translated.reward[..] == old_reward[..]
+        }) {
+            e.node = self.network.learn_rule(&e.translated)?.node;
+        }
+        Ok(())
+    }
+
+    /// Add a rule to the record (and its index).
+    fn record(&mut self, rule: &Rule, t: TranslatedRule, node: usize, committed: bool) {
+        self.entry_index.push(self.entries.len(), &t);
+        self.entries.push(InsertedRule {
+            rule: rule.clone(),
+            translated: t,
+            node,
+            committed,
+            superseded_by: None,
+        });
     }
 }
 
