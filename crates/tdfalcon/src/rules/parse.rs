@@ -24,7 +24,7 @@
 //! Every problem of a file is reported in one go: a syntax error ends its line, the other
 //! errors of a line are all reported, and parsing goes on with the next line.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -722,88 +722,8 @@ impl<'t, 's> LineParser<'t, 's> {
 
     fn condition(&mut self, line: &str) -> Result<RawCondition, LineError> {
         let (attribute, attribute_span) = self.word("an attribute name", line)?;
-        let op_token = self.peek();
         let operator = self.here();
-        let (test, values) = match op_token.map(|t| t.tok) {
-            Some(Tok::Eq) => {
-                self.bump();
-                let (v, span) = self.value("a value after `=`", line)?;
-                (Test::Is(v), vec![span])
-            }
-            Some(Tok::Ne) => {
-                self.bump();
-                let (v, span) = self.value("a value after `!=`", line)?;
-                (Test::IsNot(v), vec![span])
-            }
-            Some(Tok::Le) => {
-                self.bump();
-                let (v, span) = self.number("a number after `<=`", line)?;
-                (Test::AtMost(v), vec![span])
-            }
-            Some(Tok::Ge) => {
-                self.bump();
-                let (v, span) = self.number("a number after `>=`", line)?;
-                (Test::AtLeast(v), vec![span])
-            }
-            Some(Tok::Lt | Tok::Gt) => {
-                let (start, end) = operator;
-                let (strict, closed) = if op_token.is_some_and(|t| t.tok == Tok::Lt) {
-                    ("<", "<=")
-                } else {
-                    (">", ">=")
-                };
-                return Err(LineError {
-                    kind: RuleErrorKind::Unsupported,
-                    message: format!(
-                        "strict `{strict}` is not supported: rules translate to closed boxes, use `{closed}`"
-                    ),
-                    start,
-                    end,
-                    help: None,
-                });
-            }
-            Some(tok) if is_keyword(&tok, "in") => {
-                self.bump();
-                match self.peek().map(|t| t.tok) {
-                    Some(Tok::LBracket) => {
-                        self.bump();
-                        let (low, low_span) = self.number("a number (the lower bound)", line)?;
-                        self.punct(Tok::Comma, "`,`", line)?;
-                        let (high, high_span) = self.number("a number (the upper bound)", line)?;
-                        self.punct(Tok::RBracket, "`]`", line)?;
-                        (Test::Within { low, high }, vec![low_span, high_span])
-                    }
-                    Some(Tok::LBrace) => {
-                        self.bump();
-                        let mut members = Vec::new();
-                        let mut spans = Vec::new();
-                        loop {
-                            let (v, span) = self.word("a value name", line)?;
-                            members.push(v.to_string());
-                            spans.push(span);
-                            match self.peek().map(|t| t.tok) {
-                                Some(Tok::Comma) => {
-                                    self.bump();
-                                }
-                                Some(Tok::RBrace) => {
-                                    self.bump();
-                                    break;
-                                }
-                                _ => return Err(self.expected("`,` or `}`", line)),
-                            }
-                        }
-                        (Test::OneOf(members), spans)
-                    }
-                    _ => return Err(self.expected("`[` or `{` after `in`", line)),
-                }
-            }
-            _ => {
-                return Err(self.expected(
-                    &format!("an operator (`=`, `!=`, `<=`, `>=` or `in`) after `{attribute}`"),
-                    line,
-                ));
-            }
-        };
+        let (test, values) = self.test(attribute, line)?;
         Ok(RawCondition {
             attribute: attribute.to_string(),
             attribute_span,
@@ -811,6 +731,106 @@ impl<'t, 's> LineParser<'t, 's> {
             test,
             values,
         })
+    }
+
+    /// The operator at the cursor and what follows it: the test of a condition on
+    /// `attribute`, and the spans of its values.
+    fn test(&mut self, attribute: &str, line: &str) -> Result<(Test, Vec<Span>), LineError> {
+        match self.peek().map(|t| t.tok) {
+            Some(Tok::Eq) => {
+                self.bump();
+                let (v, span) = self.value("a value after `=`", line)?;
+                Ok((Test::Is(v), vec![span]))
+            }
+            Some(Tok::Ne) => {
+                self.bump();
+                let (v, span) = self.value("a value after `!=`", line)?;
+                Ok((Test::IsNot(v), vec![span]))
+            }
+            Some(Tok::Le) => {
+                self.bump();
+                let (v, span) = self.number("a number after `<=`", line)?;
+                Ok((Test::AtMost(v), vec![span]))
+            }
+            Some(Tok::Ge) => {
+                self.bump();
+                let (v, span) = self.number("a number after `>=`", line)?;
+                Ok((Test::AtLeast(v), vec![span]))
+            }
+            Some(tok @ (Tok::Lt | Tok::Gt)) => Err(self.strict_comparison(tok)),
+            Some(tok) if is_keyword(&tok, "in") => {
+                self.bump();
+                self.membership(line)
+            }
+            _ => Err(self.expected(
+                &format!("an operator (`=`, `!=`, `<=`, `>=` or `in`) after `{attribute}`"),
+                line,
+            )),
+        }
+    }
+
+    /// The error for a strict `<` or `>` at the cursor: rules translate to closed boxes.
+    fn strict_comparison(&self, tok: Tok<'_>) -> LineError {
+        let (start, end) = self.here();
+        let (strict, closed) = if tok == Tok::Lt {
+            ("<", "<=")
+        } else {
+            (">", ">=")
+        };
+        LineError {
+            kind: RuleErrorKind::Unsupported,
+            message: format!(
+                "strict `{strict}` is not supported: rules translate to closed boxes, use `{closed}`"
+            ),
+            start,
+            end,
+            help: None,
+        }
+    }
+
+    /// What follows `in`: a range `[low, high]` or a set `{A, B, ...}`.
+    fn membership(&mut self, line: &str) -> Result<(Test, Vec<Span>), LineError> {
+        match self.peek().map(|t| t.tok) {
+            Some(Tok::LBracket) => {
+                self.bump();
+                self.range(line)
+            }
+            Some(Tok::LBrace) => {
+                self.bump();
+                self.value_set(line)
+            }
+            _ => Err(self.expected("`[` or `{` after `in`", line)),
+        }
+    }
+
+    /// `low, high]` (the `[` read).
+    fn range(&mut self, line: &str) -> Result<(Test, Vec<Span>), LineError> {
+        let (low, low_span) = self.number("a number (the lower bound)", line)?;
+        self.punct(Tok::Comma, "`,`", line)?;
+        let (high, high_span) = self.number("a number (the upper bound)", line)?;
+        self.punct(Tok::RBracket, "`]`", line)?;
+        Ok((Test::Within { low, high }, vec![low_span, high_span]))
+    }
+
+    /// `A, B, ...}` (the `{` read).
+    fn value_set(&mut self, line: &str) -> Result<(Test, Vec<Span>), LineError> {
+        let mut members = Vec::new();
+        let mut spans = Vec::new();
+        loop {
+            let (v, span) = self.word("a value name", line)?;
+            members.push(v.to_string());
+            spans.push(span);
+            match self.peek().map(|t| t.tok) {
+                Some(Tok::Comma) => {
+                    self.bump();
+                }
+                Some(Tok::RBrace) => {
+                    self.bump();
+                    return Ok((Test::OneOf(members), spans));
+                }
+                _ => return Err(self.expected("`,` or `}`", line)),
+            }
+        }
     }
 
     fn consequent(&mut self, line: &str) -> Result<RawConsequent, LineError> {
@@ -836,47 +856,7 @@ impl<'t, 's> LineParser<'t, 's> {
     }
 
     fn rule(&mut self, line: &str) -> Result<RawRule, LineError> {
-        let mut label = None;
-        if let (Some(first), Some(second)) = (self.peek(), self.peek_at(1))
-            && second.tok == Tok::Colon
-        {
-            match first.tok {
-                Tok::Word(w) => {
-                    label = Some((w.to_string(), (first.start, first.end)));
-                    self.pos += 2;
-                }
-                _ => {
-                    return Err(LineError {
-                        kind: RuleErrorKind::Syntax,
-                        message: format!(
-                            "{} is not a label: use letters, digits and `_`, starting with a letter",
-                            describe(Some(first), line)
-                        ),
-                        start: first.start,
-                        end: first.end,
-                        help: None,
-                    });
-                }
-            }
-        }
-        if label.is_none()
-            && let (
-                Some(Token {
-                    tok: Tok::Word(w), ..
-                }),
-                Some(second),
-            ) = (self.peek(), self.peek_at(1))
-            && is_keyword(&second.tok, "IF")
-            && !is_keyword(&Tok::Word(w), "IF")
-        {
-            return Err(LineError {
-                kind: RuleErrorKind::Syntax,
-                message: format!("expected `:` after the label `{w}`, found `IF`"),
-                start: second.start,
-                end: second.end,
-                help: None,
-            });
-        }
+        let label = self.label(line)?;
         if !self.at_keyword("IF") {
             let what = if label.is_none() {
                 "`IF` (or a label followed by `:`)"
@@ -886,59 +866,12 @@ impl<'t, 's> LineParser<'t, 's> {
             return Err(self.expected(what, line));
         }
         self.bump();
-        let mut conditions = Vec::new();
-        if self.at_keyword("TRUE") && self.peek_at(1).is_some_and(|t| is_keyword(&t.tok, "THEN")) {
-            self.bump();
-        } else {
-            loop {
-                let c = self.condition(line)?;
-                let before = match &c.test {
-                    Test::Is(v) | Test::IsNot(v) => Some(v.clone()),
-                    _ => None,
-                };
-                let attribute = c.attribute.clone();
-                conditions.push(c);
-                if self.at_keyword("AND") {
-                    self.bump();
-                } else if self.at_keyword("THEN") {
-                    break;
-                } else {
-                    let e = self.expected("`AND` or `THEN`", line);
-                    return Err(match before {
-                        Some(v) => self.joined_hint(&attribute, &v, e),
-                        None => e,
-                    });
-                }
-            }
-        }
+        let conditions = self.antecedent(line)?;
         self.bump(); // THEN
-        let mut consequents = vec![self.consequent(line)?];
-        while self.at_keyword("AND") || self.peek().is_some_and(|t| t.tok == Tok::Comma) {
-            self.bump();
-            consequents.push(self.consequent(line)?);
-        }
-        let mut reward = None;
-        if self.peek().is_some_and(|t| t.tok == Tok::LParen) {
-            self.bump();
-            if !self.at_keyword("REWARD") {
-                return Err(self.expected("`REWARD`", line));
-            }
-            self.bump();
-            reward = Some(self.reward_value(line)?);
-            self.punct(Tok::RParen, "`)`", line)?;
-        } else if self.at_keyword("REWARD") {
-            self.bump();
-            reward = Some(self.reward_value(line)?);
-        }
+        let consequents = self.consequents(line)?;
+        let reward = self.reward(line)?;
         if self.peek().is_some() {
-            if reward.is_some() {
-                return Err(self.expected("the end of the rule", line));
-            }
-            let e = self.expected("`AND`, `REWARD` or the end of the rule", line);
-            return Err(match consequents.last() {
-                Some(c) => self.joined_hint(&c.attribute, &c.value, e),
-                None => e,
-            });
+            return Err(self.trailing(reward.is_some(), &consequents, line));
         }
         Ok(RawRule {
             label,
@@ -946,6 +879,111 @@ impl<'t, 's> LineParser<'t, 's> {
             consequents,
             reward,
         })
+    }
+
+    /// An optional `label:` at the start of the line. A label that is not a word, and a
+    /// word directly before `IF` (a label without its `:`), are errors.
+    fn label(&mut self, line: &str) -> Result<Option<(String, Span)>, LineError> {
+        let (Some(first), Some(second)) = (self.peek(), self.peek_at(1)) else {
+            return Ok(None);
+        };
+        match first.tok {
+            Tok::Word(w) if second.tok == Tok::Colon => {
+                self.pos += 2;
+                Ok(Some((w.to_string(), (first.start, first.end))))
+            }
+            _ if second.tok == Tok::Colon => Err(LineError {
+                kind: RuleErrorKind::Syntax,
+                message: format!(
+                    "{} is not a label: use letters, digits and `_`, starting with a letter",
+                    describe(Some(first), line)
+                ),
+                start: first.start,
+                end: first.end,
+                help: None,
+            }),
+            Tok::Word(w) if is_keyword(&second.tok, "IF") && !is_keyword(&first.tok, "IF") => {
+                Err(LineError {
+                    kind: RuleErrorKind::Syntax,
+                    message: format!("expected `:` after the label `{w}`, found `IF`"),
+                    start: second.start,
+                    end: second.end,
+                    help: None,
+                })
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// The conditions between `IF` and `THEN` (none for `TRUE`), up to `THEN` (not read).
+    fn antecedent(&mut self, line: &str) -> Result<Vec<RawCondition>, LineError> {
+        let mut conditions = Vec::new();
+        if self.at_keyword("TRUE") && self.peek_at(1).is_some_and(|t| is_keyword(&t.tok, "THEN")) {
+            self.bump();
+            return Ok(conditions);
+        }
+        loop {
+            let c = self.condition(line)?;
+            let before = match &c.test {
+                Test::Is(v) | Test::IsNot(v) => Some(v.clone()),
+                _ => None,
+            };
+            let attribute = c.attribute.clone();
+            conditions.push(c);
+            if self.at_keyword("AND") {
+                self.bump();
+            } else if self.at_keyword("THEN") {
+                return Ok(conditions);
+            } else {
+                let e = self.expected("`AND` or `THEN`", line);
+                return Err(match before {
+                    Some(v) => self.joined_hint(&attribute, &v, e),
+                    None => e,
+                });
+            }
+        }
+    }
+
+    /// The consequents after `THEN`, separated by `AND` or `,`.
+    fn consequents(&mut self, line: &str) -> Result<Vec<RawConsequent>, LineError> {
+        let mut consequents = vec![self.consequent(line)?];
+        while self.at_keyword("AND") || self.peek().is_some_and(|t| t.tok == Tok::Comma) {
+            self.bump();
+            consequents.push(self.consequent(line)?);
+        }
+        Ok(consequents)
+    }
+
+    /// An optional reward: `(REWARD [=] r)` or `REWARD [=] r`.
+    fn reward(&mut self, line: &str) -> Result<Option<(f32, Span)>, LineError> {
+        if self.peek().is_some_and(|t| t.tok == Tok::LParen) {
+            self.bump();
+            if !self.at_keyword("REWARD") {
+                return Err(self.expected("`REWARD`", line));
+            }
+            self.bump();
+            let reward = self.reward_value(line)?;
+            self.punct(Tok::RParen, "`)`", line)?;
+            Ok(Some(reward))
+        } else if self.at_keyword("REWARD") {
+            self.bump();
+            Ok(Some(self.reward_value(line)?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The error for tokens left after the rule: after its reward nothing may follow;
+    /// before, the last consequent's value may have been written as two words.
+    fn trailing(&self, had_reward: bool, consequents: &[RawConsequent], line: &str) -> LineError {
+        if had_reward {
+            return self.expected("the end of the rule", line);
+        }
+        let e = self.expected("`AND`, `REWARD` or the end of the rule", line);
+        match consequents.last() {
+            Some(c) => self.joined_hint(&c.attribute, &c.value, e),
+            None => e,
+        }
     }
 }
 
@@ -971,9 +1009,21 @@ fn checking_error(error: TranslateError, (start, end): Span) -> LineError {
 
 /// Check a syntactically correct rule against the schema; every problem is pushed.
 fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
+    check_conditions(schema, &raw.conditions, errors);
+    let valid = check_consequents(schema, &raw.consequents, errors);
+    check_missing_consequents(schema, &raw.consequents, &valid, errors);
+    if let Some((reward, span)) = raw.reward
+        && let Err(e) = check_reward(reward)
+    {
+        errors.push(checking_error(e, span));
+    }
+}
+
+/// Each condition against the schema, and no attribute tested twice.
+fn check_conditions(schema: &Schema, conditions: &[RawCondition], errors: &mut Vec<LineError>) {
     // A set: a line may hold thousands of conditions.
-    let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
-    for c in &raw.conditions {
+    let mut seen: HashSet<&str> = HashSet::new();
+    for c in conditions {
         let condition = Condition {
             attribute: c.attribute.clone(),
             test: c.test.clone(),
@@ -994,9 +1044,18 @@ fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
             }
         }
     }
-    seen.clear();
+}
+
+/// Each consequent against the schema, and no action attribute given twice. Returns the
+/// consequents that count as written for [`check_missing_consequents`].
+fn check_consequents(
+    schema: &Schema,
+    consequents: &[RawConsequent],
+    errors: &mut Vec<LineError>,
+) -> Vec<Consequent> {
+    let mut seen: HashSet<&str> = HashSet::new();
     let mut valid = Vec::new();
-    for c in &raw.consequents {
+    for c in consequents {
         let consequent = Consequent {
             attribute: c.attribute.clone(),
             value: c.value.clone(),
@@ -1023,28 +1082,33 @@ fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>) {
             }
         }
     }
-    // Only report missing consequents when every written one names a known action attribute
-    // (a misspelt one is more likely the missing one).
-    let all_known = raw
-        .consequents
+    valid
+}
+
+/// Every action attribute without a consequent, reported over the whole consequent list.
+/// Only when every written consequent names a known action attribute (a misspelt one is
+/// more likely the missing one).
+fn check_missing_consequents(
+    schema: &Schema,
+    consequents: &[RawConsequent],
+    valid: &[Consequent],
+    errors: &mut Vec<LineError>,
+) {
+    let all_known = consequents
         .iter()
         .all(|c| schema.attribute(&c.attribute).is_some());
-    if all_known {
-        let first = raw.consequents.first().map_or((0, 0), |c| c.attribute_span);
-        let last = raw.consequents.last().map_or((0, 0), |c| c.value_span);
-        for attr in missing_consequents(schema, &valid) {
-            errors.push(checking_error(
-                TranslateError::MissingConsequent {
-                    attribute: attr.name.clone(),
-                },
-                (first.0, last.1),
-            ));
-        }
+    if !all_known {
+        return;
     }
-    if let Some((reward, span)) = raw.reward
-        && let Err(e) = check_reward(reward)
-    {
-        errors.push(checking_error(e, span));
+    let first = consequents.first().map_or((0, 0), |c| c.attribute_span);
+    let last = consequents.last().map_or((0, 0), |c| c.value_span);
+    for attr in missing_consequents(schema, valid) {
+        errors.push(checking_error(
+            TranslateError::MissingConsequent {
+                attribute: attr.name.clone(),
+            },
+            (first.0, last.1),
+        ));
     }
 }
 
@@ -1171,14 +1235,9 @@ pub fn parse_rules_limited(
     let file: Arc<str> = Arc::from(file_name);
     let mut rules = Vec::new();
     let mut errors = Vec::new();
-    let mut labels: HashMap<String, usize> = HashMap::new();
-    let mut offset = 0;
+    let mut labels = Labels::default();
     let mut rule_lines = 0usize;
-    for (index, raw_line) in source.split('\n').enumerate() {
-        let line_no = index + 1;
-        let line_offset = offset;
-        offset += raw_line.len() + 1;
-        let line_text = raw_line.strip_suffix('\r').unwrap_or(raw_line);
+    for (line_no, line_offset, line_text) in lines_of(source) {
         let place = LinePlace {
             file: &file,
             text: &text,
@@ -1187,108 +1246,28 @@ pub fn parse_rules_limited(
         };
         let mut columns = ColumnCounter { byte: 0, chars: 0 };
         if line_text.len() > limits.max_line_bytes {
-            let error = LineError {
-                kind: RuleErrorKind::Limit,
-                message: format!(
-                    "the line is {} bytes long, over the limit of {} bytes",
-                    line_text.len(),
-                    limits.max_line_bytes
-                ),
-                start: 0,
-                end: 0,
-                help: Some(format!(
-                    "raise the limit with {}",
-                    limits.line_bytes_setting
-                )),
-            };
+            let error = line_too_long(line_text.len(), limits);
             errors.push(build_error(error, &place, &mut columns));
             continue;
         }
-        let code = match line_text.find('#') {
-            Some(i) => line_text.get(..i).unwrap_or(line_text),
-            None => line_text,
-        };
+        let code = without_comment(line_text);
         let tokens = lex(code);
         if tokens.is_empty() {
             continue;
         }
         rule_lines += 1;
         if rule_lines > limits.max_rules {
-            let error = LineError {
-                kind: RuleErrorKind::Limit,
-                message: format!(
-                    "more than {} rules in the file; the rest is not read",
-                    limits.max_rules
-                ),
-                start: 0,
-                end: 0,
-                help: Some(format!("raise the limit with {}", limits.rules_setting)),
-            };
-            errors.push(build_error(error, &place, &mut columns));
+            errors.push(build_error(too_many_rules(limits), &place, &mut columns));
             break;
         }
-        let mut parser = LineParser {
-            schema,
-            tokens: &tokens,
-            pos: 0,
-            len: code.trim_end().len(),
-        };
-        let mut line_errors = Vec::new();
-        match parser.rule(code) {
-            Err(e) => line_errors.push(e),
-            Ok(raw) => {
-                check(schema, &raw, &mut line_errors);
-                if let Some((label, (start, end))) = &raw.label {
-                    if let Some(first) = labels.get(label) {
-                        line_errors.push(LineError {
-                            kind: RuleErrorKind::DuplicateLabel,
-                            message: format!(
-                                "duplicate label `{}` (first used on line {first})",
-                                shortened(label)
-                            ),
-                            start: *start,
-                            end: *end,
-                            help: Some("every labelled rule of a file needs its own label".into()),
-                        });
-                    } else {
-                        labels.insert(label.clone(), line_no);
-                    }
-                }
-                if line_errors.is_empty() {
-                    rules.push(Rule {
-                        label: raw
-                            .label
-                            .map_or_else(|| format!("line {line_no}"), |(l, _)| l),
-                        file: file_name.to_string(),
-                        line: line_no,
-                        source: code.trim().to_string(),
-                        conditions: raw
-                            .conditions
-                            .into_iter()
-                            .map(|c| Condition {
-                                attribute: c.attribute,
-                                test: c.test,
-                            })
-                            .collect(),
-                        consequents: raw
-                            .consequents
-                            .into_iter()
-                            .map(|c| Consequent {
-                                attribute: c.attribute,
-                                value: c.value,
-                            })
-                            .collect(),
-                        reward: raw.reward.map_or(1.0, |(r, _)| r),
-                    });
-                }
-            }
+        match parse_line(schema, &tokens, code, file_name, line_no, &mut labels) {
+            Ok(rule) => rules.push(rule),
+            Err(line_errors) => errors.extend(
+                line_errors
+                    .into_iter()
+                    .map(|e| build_error(e, &place, &mut columns)),
+            ),
         }
-        line_errors.sort_by_key(|e| (e.start, e.end));
-        errors.extend(
-            line_errors
-                .into_iter()
-                .map(|e| build_error(e, &place, &mut columns)),
-        );
     }
     if errors.is_empty() {
         Ok(rules)
@@ -1297,6 +1276,150 @@ pub fn parse_rules_limited(
             file: file_name.to_string(),
             errors,
         })
+    }
+}
+
+/// Every line of a file: its number (from 1), its byte offset, and its text without the
+/// line break (`\n` or `\r\n`).
+fn lines_of(source: &str) -> impl Iterator<Item = (usize, usize, &str)> {
+    let mut offset = 0;
+    source
+        .split('\n')
+        .enumerate()
+        .map(move |(index, raw_line)| {
+            let line_offset = offset;
+            offset += raw_line.len() + 1;
+            let line_text = raw_line.strip_suffix('\r').unwrap_or(raw_line);
+            (index + 1, line_offset, line_text)
+        })
+}
+
+/// A line without its comment (from the first `#`).
+fn without_comment(line: &str) -> &str {
+    match line.find('#') {
+        Some(i) => line.get(..i).unwrap_or(line),
+        None => line,
+    }
+}
+
+/// An error at the start of a line for going over a [`ParseLimits`] limit, naming the
+/// setting that raises it.
+fn limit_error(message: String, setting: &str) -> LineError {
+    LineError {
+        kind: RuleErrorKind::Limit,
+        message,
+        start: 0,
+        end: 0,
+        help: Some(format!("raise the limit with {setting}")),
+    }
+}
+
+fn line_too_long(bytes: usize, limits: &ParseLimits) -> LineError {
+    limit_error(
+        format!(
+            "the line is {bytes} bytes long, over the limit of {} bytes",
+            limits.max_line_bytes
+        ),
+        &limits.line_bytes_setting,
+    )
+}
+
+fn too_many_rules(limits: &ParseLimits) -> LineError {
+    limit_error(
+        format!(
+            "more than {} rules in the file; the rest is not read",
+            limits.max_rules
+        ),
+        &limits.rules_setting,
+    )
+}
+
+/// Parse and check one line of code (`tokens` lexed from `code`): the rule, or every
+/// problem of the line in order of place.
+fn parse_line(
+    schema: &Schema,
+    tokens: &[Token<'_>],
+    code: &str,
+    file_name: &str,
+    line_no: usize,
+    labels: &mut Labels,
+) -> Result<Rule, Vec<LineError>> {
+    let mut parser = LineParser {
+        schema,
+        tokens,
+        pos: 0,
+        len: code.trim_end().len(),
+    };
+    let raw = parser.rule(code).map_err(|e| vec![e])?;
+    let mut errors = Vec::new();
+    check(schema, &raw, &mut errors);
+    if let Some(label) = &raw.label {
+        errors.extend(labels.claim(label, line_no));
+    }
+    if !errors.is_empty() {
+        errors.sort_by_key(|e| (e.start, e.end));
+        return Err(errors);
+    }
+    Ok(raw.into_rule(file_name, line_no, code))
+}
+
+/// The labels of a file so far, each with the line that first used it.
+#[derive(Default)]
+struct Labels(HashMap<String, usize>);
+
+impl Labels {
+    /// Take `label` for line `line_no`; an error if an earlier line has it.
+    fn claim(
+        &mut self,
+        (label, (start, end)): &(String, Span),
+        line_no: usize,
+    ) -> Option<LineError> {
+        if let Some(first) = self.0.get(label) {
+            return Some(LineError {
+                kind: RuleErrorKind::DuplicateLabel,
+                message: format!(
+                    "duplicate label `{}` (first used on line {first})",
+                    shortened(label)
+                ),
+                start: *start,
+                end: *end,
+                help: Some("every labelled rule of a file needs its own label".into()),
+            });
+        }
+        self.0.insert(label.clone(), line_no);
+        None
+    }
+}
+
+impl RawRule {
+    /// The rule, once parsed and checked without error (`code`: the line without its
+    /// comment; an unlabelled rule is called after its line).
+    fn into_rule(self, file_name: &str, line_no: usize, code: &str) -> Rule {
+        Rule {
+            label: self
+                .label
+                .map_or_else(|| format!("line {line_no}"), |(l, _)| l),
+            file: file_name.to_string(),
+            line: line_no,
+            source: code.trim().to_string(),
+            conditions: self
+                .conditions
+                .into_iter()
+                .map(|c| Condition {
+                    attribute: c.attribute,
+                    test: c.test,
+                })
+                .collect(),
+            consequents: self
+                .consequents
+                .into_iter()
+                .map(|c| Consequent {
+                    attribute: c.attribute,
+                    value: c.value,
+                })
+                .collect(),
+            reward: self.reward.map_or(1.0, |(r, _)| r),
+        }
     }
 }
 
