@@ -132,85 +132,11 @@ impl Layout {
     /// drawing's; it is validated by [`Minefield::from_layout`](crate::Minefield::from_layout),
     /// not here.
     pub fn parse(text: &str) -> Result<Layout, LayoutError> {
-        let mut width = None;
-        let mut height = 0;
-        let mut vehicle = None;
-        let mut heading = None;
-        let mut target = None;
-        let mut mines = Vec::new();
+        let mut drawing = Drawing::default();
         for (line_index, line) in text.lines().enumerate() {
-            let line_number = line_index + 1;
-            let mut x = 0;
-            for (column_index, glyph) in line.chars().enumerate() {
-                if glyph.is_whitespace() {
-                    continue;
-                }
-                let column = column_index + 1;
-                let here = Position::new(x, height);
-                match glyph {
-                    '.' => {}
-                    '*' => mines.push(here),
-                    'T' => {
-                        if target.replace(here).is_some() {
-                            return Err(LayoutError::Duplicate {
-                                what: "target",
-                                line: line_number,
-                                column,
-                            });
-                        }
-                    }
-                    _ => {
-                        let h = match glyph {
-                            'A' => None,
-                            _ => match Heading::from_arrow(glyph) {
-                                Some(h) => Some(h),
-                                None => {
-                                    return Err(LayoutError::UnknownGlyph {
-                                        line: line_number,
-                                        column,
-                                        glyph,
-                                    });
-                                }
-                            },
-                        };
-                        if vehicle.replace(here).is_some() {
-                            return Err(LayoutError::Duplicate {
-                                what: "vehicle",
-                                line: line_number,
-                                column,
-                            });
-                        }
-                        heading = h;
-                    }
-                }
-                x += 1;
-            }
-            if x == 0 {
-                continue; // a blank line
-            }
-            match width {
-                None => width = Some(x),
-                Some(expected) if expected != x => {
-                    return Err(LayoutError::RaggedRow {
-                        line: line_number,
-                        got: x,
-                        expected,
-                    });
-                }
-                Some(_) => {}
-            }
-            height += 1;
+            drawing.read_line(line_index + 1, line)?;
         }
-        let vehicle = vehicle.ok_or(LayoutError::NoVehicle)?;
-        let target = target.ok_or(LayoutError::NoTarget)?;
-        Ok(Layout {
-            width: width.unwrap_or(0),
-            height,
-            vehicle,
-            heading,
-            target,
-            mines,
-        })
+        drawing.finish()
     }
 
     /// Check that every object is inside the field and that no two share a cell (the size
@@ -258,6 +184,123 @@ impl Layout {
             }
         }
         Ok(())
+    }
+}
+
+/// A drawn field read so far by [`Layout::parse`], one line at a time.
+#[derive(Default)]
+struct Drawing {
+    /// Cells in the first row; `None` before it.
+    width: Option<usize>,
+    /// Rows read (blank lines skipped): also the `y` of the next row.
+    height: usize,
+    vehicle: Option<Position>,
+    heading: Option<Heading>,
+    target: Option<Position>,
+    mines: Vec<Position>,
+}
+
+impl Drawing {
+    /// Read line `line` (from 1) of the drawing: a row of glyphs, or nothing when it holds
+    /// only whitespace.
+    fn read_line(&mut self, line: usize, text: &str) -> Result<(), LayoutError> {
+        let mut x = 0;
+        for (column_index, glyph) in text.chars().enumerate() {
+            if glyph.is_whitespace() {
+                continue;
+            }
+            let here = Position::new(x, self.height);
+            self.read_glyph(glyph, here, line, column_index + 1)?;
+            x += 1;
+        }
+        if x == 0 {
+            return Ok(()); // a blank line
+        }
+        self.end_row(line, x)
+    }
+
+    /// One glyph at cell `here`, drawn at `line` and `column` (from 1, in characters).
+    fn read_glyph(
+        &mut self,
+        glyph: char,
+        here: Position,
+        line: usize,
+        column: usize,
+    ) -> Result<(), LayoutError> {
+        match glyph {
+            '.' => Ok(()),
+            '*' => {
+                self.mines.push(here);
+                Ok(())
+            }
+            'T' => match self.target.replace(here) {
+                Some(_) => Err(LayoutError::Duplicate {
+                    what: "target",
+                    line,
+                    column,
+                }),
+                None => Ok(()),
+            },
+            'A' => self.place_vehicle(here, None, line, column),
+            _ => match Heading::from_arrow(glyph) {
+                Some(heading) => self.place_vehicle(here, Some(heading), line, column),
+                None => Err(LayoutError::UnknownGlyph {
+                    line,
+                    column,
+                    glyph,
+                }),
+            },
+        }
+    }
+
+    /// The vehicle at `here`, unless the drawing already has one.
+    fn place_vehicle(
+        &mut self,
+        here: Position,
+        heading: Option<Heading>,
+        line: usize,
+        column: usize,
+    ) -> Result<(), LayoutError> {
+        if self.vehicle.replace(here).is_some() {
+            return Err(LayoutError::Duplicate {
+                what: "vehicle",
+                line,
+                column,
+            });
+        }
+        self.heading = heading;
+        Ok(())
+    }
+
+    /// Close a row of `cells` cells: every row has the first row's width.
+    fn end_row(&mut self, line: usize, cells: usize) -> Result<(), LayoutError> {
+        match self.width {
+            None => self.width = Some(cells),
+            Some(expected) if expected != cells => {
+                return Err(LayoutError::RaggedRow {
+                    line,
+                    got: cells,
+                    expected,
+                });
+            }
+            Some(_) => {}
+        }
+        self.height += 1;
+        Ok(())
+    }
+
+    /// The layout, once every line is read: it needs a vehicle and a target.
+    fn finish(self) -> Result<Layout, LayoutError> {
+        let vehicle = self.vehicle.ok_or(LayoutError::NoVehicle)?;
+        let target = self.target.ok_or(LayoutError::NoTarget)?;
+        Ok(Layout {
+            width: self.width.unwrap_or(0),
+            height: self.height,
+            vehicle,
+            heading: self.heading,
+            target,
+            mines: self.mines,
+        })
     }
 }
 
