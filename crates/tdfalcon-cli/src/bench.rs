@@ -70,7 +70,7 @@ struct Timing {
     /// Operations per measurement.
     iterations: u64,
     repeats: usize,
-    /// Mean steps per trial (for `trial`).
+    /// Mean steps per trial of the measured batches (for `trial` and `workload_trial`).
     #[serde(skip_serializing_if = "Option::is_none")]
     steps_per_trial: Option<f64>,
 }
@@ -93,9 +93,9 @@ struct Bench {
 }
 
 impl Bench {
-    /// Run `batch(n)` (which returns the time of `n` operations) with `n` doubled until it
-    /// takes `min`, then `repeats` times; the median time per operation in nanoseconds and
-    /// `n`.
+    /// Run `batch(n)` (which returns the time of `n` operations) with `n` grown until it
+    /// takes `min` (calibration), then `repeats` times (the measured batches, always the
+    /// last `repeats` calls); the median time per operation in nanoseconds and `n`.
     fn measure(&self, mut batch: impl FnMut(u64) -> Duration) -> (f64, u64) {
         let mut n = 1u64;
         loop {
@@ -123,6 +123,59 @@ impl Bench {
         let start = Instant::now();
         black_box(f());
         start.elapsed().saturating_sub(self.clock)
+    }
+}
+
+/// What one batch of trials did: its time, and the trials and steps it ran.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Batch {
+    elapsed: Duration,
+    trials: u64,
+    steps: u64,
+}
+
+/// Every batch of trials one [`Bench::measure`] ran, in order. The calibration batches come
+/// first and may be much shorter or longer than the measured ones, so what is reported is
+/// taken from the measured batches alone: the last `repeats`.
+#[derive(Debug, Default)]
+struct BatchLog {
+    batches: Vec<Batch>,
+}
+
+impl BatchLog {
+    fn push(&mut self, batch: Batch) {
+        self.batches.push(batch);
+    }
+
+    /// The measured batches: the last `repeats`.
+    fn measured(&self, repeats: usize) -> &[Batch] {
+        let skip = self.batches.len().saturating_sub(repeats);
+        self.batches.get(skip..).unwrap_or_default()
+    }
+
+    /// Mean steps per trial over the measured batches.
+    fn steps_per_trial(&self, repeats: usize) -> f64 {
+        let measured = self.measured(repeats);
+        let steps: u64 = measured.iter().map(|b| b.steps).sum();
+        let trials: u64 = measured.iter().map(|b| b.trials).sum();
+        steps as f64 / trials.max(1) as f64
+    }
+
+    /// Mean steps per measured batch.
+    fn steps_per_batch(&self, repeats: usize) -> u64 {
+        let measured = self.measured(repeats);
+        measured.iter().map(|b| b.steps).sum::<u64>() / measured.len().max(1) as u64
+    }
+
+    /// Median over the measured batches of their time per step, in nanoseconds.
+    fn median_ns_per_step(&self, repeats: usize) -> f64 {
+        let mut per_step: Vec<f64> = self
+            .measured(repeats)
+            .iter()
+            .map(|b| b.elapsed.as_nanos() as f64 / b.steps.max(1) as f64)
+            .collect();
+        per_step.sort_by(f64::total_cmp);
+        per_step.get(per_step.len() / 2).copied().unwrap_or(0.0)
     }
 }
 
@@ -246,38 +299,49 @@ fn trial(bench: &Bench, agent: &TdFalcon) -> Result<(f64, u64, f64)> {
     // One runner for all trials, as `train` keeps one: its buffers are warm after the first.
     let mut runner = EpisodeRunner::new();
     let mut seed = 0u64;
-    let (mut steps, mut trials) = (0usize, 0usize);
+    let mut log = BatchLog::default();
     let mut error = None;
     let result = bench.measure(|n| {
-        let mut total = Duration::ZERO;
+        let mut batch = Batch {
+            elapsed: Duration::ZERO,
+            trials: 0,
+            steps: 0,
+        };
         for _ in 0..n {
             let mut work = agent.clone();
             seed += 1;
-            total += bench.time_one(|| {
+            batch.elapsed += bench.time_one(|| {
                 match runner.run(&mut work, &mut env, seed, Mode::Learn, |_| {}) {
                     Ok(e) => {
-                        steps += e.steps;
-                        trials += 1;
+                        batch.steps += e.steps as u64;
+                        batch.trials += 1;
                     }
                     Err(e) => error = Some(e),
                 }
             });
         }
-        total
+        log.push(batch);
+        batch.elapsed
     });
     if let Some(e) = error {
         return Err(e.into());
     }
-    Ok((result.0, result.1, steps as f64 / trials.max(1) as f64))
+    Ok((result.0, result.1, log.steps_per_trial(bench.repeats)))
 }
 
 /// What the real workload measured.
 struct Workload {
+    /// The trained agent's size.
     nodes: usize,
+    /// Median over the measured batches of time per step.
     ns_per_step: f64,
+    /// Median time per trial.
     ns_per_trial: f64,
+    /// Mean steps per trial of the measured batches.
     steps_per_trial: f64,
+    /// Steps per measured batch.
     steps: u64,
+    /// Trials per measured batch.
     trials: u64,
 }
 
@@ -298,8 +362,7 @@ fn workload(bench: &Bench, params: &TdFalconParams) -> Result<Workload> {
     let mut runner = EpisodeRunner::new();
     let mut trial = WORKLOAD_TRAINING_TRIALS;
     let mut error = None;
-    let (mut steps, mut trials) = (0u64, 0u64);
-    let mut runs: Vec<(Duration, u64)> = Vec::new();
+    let mut log = BatchLog::default();
     let (ns_per_trial, iterations) = bench.measure(|n| {
         let mut batch_steps = 0u64;
         let start = Instant::now();
@@ -317,29 +380,22 @@ fn workload(bench: &Bench, params: &TdFalconParams) -> Result<Workload> {
             trial += 1;
         }
         let elapsed = start.elapsed();
-        steps += batch_steps;
-        trials += n;
-        runs.push((elapsed, batch_steps));
+        log.push(Batch {
+            elapsed,
+            trials: n,
+            steps: batch_steps,
+        });
         elapsed
     });
     if let Some(e) = error {
         return Err(e.into());
     }
-    // Per step: the median over the timed batches (the last `repeats`) of time / steps.
-    let mut per_step: Vec<f64> = runs
-        .iter()
-        .rev()
-        .take(bench.repeats)
-        .map(|(t, s)| t.as_nanos() as f64 / (*s).max(1) as f64)
-        .collect();
-    per_step.sort_by(f64::total_cmp);
-    let timed_steps: u64 = runs.iter().rev().take(bench.repeats).map(|r| r.1).sum();
     Ok(Workload {
         nodes,
-        ns_per_step: per_step[per_step.len() / 2],
+        ns_per_step: log.median_ns_per_step(bench.repeats),
         ns_per_trial,
-        steps_per_trial: steps as f64 / trials.max(1) as f64,
-        steps: timed_steps / bench.repeats as u64,
+        steps_per_trial: log.steps_per_trial(bench.repeats),
+        steps: log.steps_per_batch(bench.repeats),
         trials: iterations,
     })
 }
@@ -544,5 +600,70 @@ impl Results {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn batch(ms: f64, trials: u64, steps: u64) -> Batch {
+        Batch {
+            elapsed: Duration::from_secs_f64(ms / 1000.0),
+            trials,
+            steps,
+        }
+    }
+
+    #[test]
+    fn batch_log_reports_the_measured_batches_only() {
+        let mut log = BatchLog::default();
+        // A calibration batch of one long trial, then three measured batches of 20 trials.
+        for b in [
+            batch(4.0, 1, 400),
+            batch(10.0, 20, 200),
+            batch(15.6, 20, 260),
+            batch(6.0, 20, 240),
+        ] {
+            log.push(b);
+        }
+        // (200 + 260 + 240) / 60, not (400 + 700) / 61.
+        assert_eq!(log.steps_per_trial(3), 700.0 / 60.0);
+        assert_eq!(log.steps_per_batch(3), 233);
+        // Time per step: 50 000, 60 000 and 25 000 ns; the median is 50 000.
+        assert!((log.median_ns_per_step(3) - 50_000.0).abs() < 1e-6);
+        // Fewer batches than repeats: all of them.
+        assert_eq!(log.measured(9).len(), 4);
+        assert_eq!(BatchLog::default().steps_per_trial(3), 0.0);
+    }
+
+    /// `measure` with a clock that says a batch of `n` takes `n` ms: the measured batches
+    /// are the last `repeats` calls, all of the size it returns, and the log's steps per
+    /// trial comes from them alone.
+    #[test]
+    fn measure_ends_with_the_measured_batches() {
+        let bench = Bench {
+            min: Duration::from_millis(50),
+            repeats: 5,
+            clock: Duration::ZERO,
+        };
+        let mut sizes = Vec::new();
+        let mut log = BatchLog::default();
+        let (ns_per_op, n) = bench.measure(|n| {
+            sizes.push(n);
+            // The k-th call's trials take k steps each.
+            let k = sizes.len() as u64;
+            let b = batch(n as f64, n, n * k);
+            log.push(b);
+            b.elapsed
+        });
+        let calibration = sizes.len() - 5;
+        assert!(calibration >= 2, "{sizes:?}");
+        assert!(sizes[..calibration - 1].iter().all(|&m| m < n), "{sizes:?}");
+        assert!(sizes[calibration..].iter().all(|&m| m == n), "{sizes:?}");
+        assert!(n >= 50, "{n}");
+        assert!((ns_per_op - 1e6).abs() < 1.0, "{ns_per_op}");
+        // Calls calibration + 1 ..= calibration + 5, each of n trials: mean calibration + 3.
+        assert_eq!(log.steps_per_trial(bench.repeats), (calibration + 3) as f64);
     }
 }
