@@ -13,7 +13,7 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    ALL_LANES, BlockView, LANES, LaneMask, WeightStore, add_choice_term, any_lane, best_lane,
+    BlockView, LANES, LaneMask, WeightStore, add_choice_term, any_lane, best_lane, match_floor,
     meets, min, require_coverage, require_match, scan,
 };
 
@@ -313,6 +313,27 @@ struct Query {
     terms: Vec<[f32; LANES]>,
     /// Per action, the best node (per-action evaluation).
     winners: Vec<Option<Winner>>,
+    /// The present channels whose vigilance or coverage can fail a node, in channel order.
+    lane_tests: Vec<LaneTest>,
+    /// The present channels in the choice (weight not 0), in channel order.
+    choice_channels: Vec<ChoiceChannel>,
+}
+
+/// A present channel's vigilance and coverage, as a scan's visitor tests them lane by lane.
+#[derive(Clone, Copy)]
+struct LaneTest {
+    channel: usize,
+    /// The vigilance's [`match_floor`].
+    floor: f32,
+    coverage: f32,
+}
+
+/// A channel's term `γ·|x ∧ w| / (α + |w|)` of the choice function.
+#[derive(Clone, Copy)]
+struct ChoiceChannel {
+    channel: usize,
+    gamma: f32,
+    alpha: f32,
 }
 
 thread_local! {
@@ -358,37 +379,35 @@ impl std::ops::DerefMut for PooledQuery {
     }
 }
 
-/// The lanes of a block whose nodes meet the vigilance and the coverage of every present
-/// channel.
+/// The live lanes of a block whose nodes meet the vigilance and the coverage of every channel
+/// in `tests`, tested without a branch: a vigilance of 0, an input of norm 0 or a coverage of 0
+/// passes every lane through [`meets`] itself (overlaps are never negative), as
+/// [`require_match`] and [`require_coverage`] let them pass.
 #[inline(always)]
-fn qualifying_lanes(
-    view: &BlockView<'_>,
-    input: &Input<'_>,
-    input_norms: &[f32],
-    vigilance: &[f32],
-    coverage: &[f32],
-) -> LaneMask {
-    let mut ok = ALL_LANES;
-    for k in (0..input.len()).filter(|&k| input[k].is_some()) {
-        let o = &view.overlaps[k];
-        require_match(&mut ok, o, input_norms[k], vigilance[k]);
-        require_coverage(&mut ok, o, view.norms(k), coverage[k]);
+fn qualifying_lanes(view: &BlockView<'_>, tests: &[LaneTest]) -> LaneMask {
+    let mut ok = view.live;
+    for t in tests {
+        let o = &view.overlaps[t.channel];
+        let norms = &view.norms[t.channel];
+        for l in 0..LANES {
+            let pass = (o[l] >= t.floor) & meets(o[l], norms[l], t.coverage);
+            ok[l] &= (pass as u32).wrapping_neg();
+        }
     }
     ok
 }
 
-/// Add the choice terms of `channels` (those with a non-zero weight) to `t`, in channel order.
+/// Add the choice terms of `channels` to `t`, in their order.
 #[inline(always)]
-fn add_terms(
-    t: &mut [f32; LANES],
-    terms: &[[f32; LANES]],
-    gammas: &[f32],
-    channels: std::ops::Range<usize>,
-) {
-    for k in channels.filter(|&k| gammas[k] != 0.0) {
-        for l in 0..LANES {
-            t[l] += terms[k][l];
-        }
+fn add_choice_terms(t: &mut [f32; LANES], view: &BlockView<'_>, channels: &[ChoiceChannel]) {
+    for c in channels {
+        add_choice_term(
+            t,
+            c.gamma,
+            c.alpha,
+            &view.overlaps[c.channel],
+            &view.norms[c.channel],
+        );
     }
 }
 
@@ -404,7 +423,7 @@ fn block_choices(
         if gammas[k] == 0.0 {
             continue;
         }
-        let norms = view.norms(k);
+        let norms = &view.norms[k];
         let o = &view.overlaps[k];
         for l in 0..LANES {
             t[l] += gammas[k] * o[l] / (c.alpha + norms[l]);
@@ -705,14 +724,10 @@ impl FusionArt {
         self.check_shape(input)?;
         let q = self.query(input, options);
         let Query {
-            gammas,
-            vigilance,
-            coverage,
-            input_norms,
+            lane_tests,
+            choice_channels,
             ..
         } = &*q;
-        let channels = self.params.channels();
-        let n = self.node_count();
         let mut best: Option<Winner> = None;
         scan(
             &self.store,
@@ -721,26 +736,15 @@ impl FusionArt {
             |view| {
                 // Vigilance and coverage first: a block where no node qualifies needs no
                 // choice values (and their divisions) at all.
-                let ok = qualifying_lanes(view, input, input_norms, vigilance, coverage);
-                let first = view.block * LANES;
-                if !any_lane(&ok, n - first) {
+                let ok = qualifying_lanes(view, lane_tests);
+                if !any_lane(&ok) {
                     return;
                 }
                 let mut t = [0.0f32; LANES];
-                for (k, c) in channels.iter().enumerate() {
-                    if input[k].is_some() && gammas[k] != 0.0 {
-                        add_choice_term(
-                            &mut t,
-                            gammas[k],
-                            c.alpha,
-                            &view.overlaps[k],
-                            view.norms(k),
-                        );
-                    }
-                }
-                if let Some((l, choice)) = best_lane(&t, &ok, n - first, best.map(|b| b.choice)) {
+                add_choice_terms(&mut t, view, choice_channels);
+                if let Some((l, choice)) = best_lane(&t, &ok, best.map(|b| b.choice)) {
                     best = Some(Winner {
-                        node: first + l,
+                        node: view.block * LANES + l,
                         choice,
                     });
                 }
@@ -791,57 +795,58 @@ impl FusionArt {
         let use_one_hot = options.in_choice.is_none_or(|m| m[channel]);
         let mut q = self.query(rest, options);
         let Query {
-            gammas,
             vigilance,
             coverage,
-            input_norms,
-            terms,
             winners: best,
+            terms,
+            lane_tests,
+            choice_channels,
             ..
         } = &mut *q;
-        let channels = self.params.channels();
-        let n = self.node_count();
+        // `channel` is left out of `rest`, so the choice's channels split around it.
+        let (before, after) =
+            choice_channels.split_at(choice_channels.partition_point(|c| c.channel < channel));
+        let c = &self.params.channels()[channel];
         best.clear();
         best.resize(width, None);
         terms.clear();
-        terms.resize(channels.len(), [0.0f32; LANES]);
+        terms.resize(after.len(), [0.0f32; LANES]);
         scan(
             &self.store,
             rest,
             #[inline(always)]
             |view| {
-                let ok = qualifying_lanes(view, rest, input_norms, vigilance, coverage);
-                if !any_lane(&ok, n - view.block * LANES) {
+                let ok = qualifying_lanes(view, lane_tests);
+                if !any_lane(&ok) {
                     return;
-                }
-                for (k, c) in channels.iter().enumerate() {
-                    if rest[k].is_some() {
-                        terms[k] = [0.0; LANES];
-                        let o = &view.overlaps[k];
-                        add_choice_term(&mut terms[k], gammas[k], c.alpha, o, view.norms(k));
-                    }
                 }
                 // Sum in channel order, as the generic choice does: channels before `channel`,
                 // then its term, then the channels after it.
-                let mut before = [0.0f32; LANES];
-                add_terms(&mut before, terms, gammas, 0..channel);
-                let c = &channels[channel];
-                let norms = view.norms(channel);
+                let mut t_before = [0.0f32; LANES];
+                add_choice_terms(&mut t_before, view, before);
+                // The terms after it are the same for every action: worked out once.
+                for (term, c) in terms.iter_mut().zip(after) {
+                    *term = [0.0; LANES];
+                    add_choice_terms(term, view, std::slice::from_ref(c));
+                }
+                let norms = &view.norms[channel];
                 let first = view.block * LANES;
                 for (a, best_a) in best.iter_mut().enumerate() {
                     let row = view.row(channel, a);
-                    let mut t = before;
+                    let mut t = t_before;
                     if use_one_hot {
                         add_choice_term(&mut t, c.gamma, c.alpha, row, norms);
                     }
-                    add_terms(&mut t, terms, gammas, channel + 1..channels.len());
+                    for term in terms.iter() {
+                        for l in 0..LANES {
+                            t[l] += term[l];
+                        }
+                    }
                     // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
                     let mut ok_a = ok;
                     require_match(&mut ok_a, row, 1.0, vigilance[channel]);
                     require_coverage(&mut ok_a, row, norms, coverage[channel]);
-                    if let Some((l, choice)) =
-                        best_lane(&t, &ok_a, n - first, best_a.map(|b| b.choice))
-                    {
+                    if let Some((l, choice)) = best_lane(&t, &ok_a, best_a.map(|b| b.choice)) {
                         *best_a = Some(Winner {
                             node: first + l,
                             choice,
@@ -882,6 +887,28 @@ impl FusionArt {
             *vigilance = options.vigilance.map_or(c.vigilance, |v| v[k]);
             *coverage = options.coverage.map_or(0.0, |v| v[k]);
             *norm = x.map_or(0.0, |x| x.iter().sum::<f32>());
+        }
+        q.lane_tests.clear();
+        q.choice_channels.clear();
+        for (k, c) in self.params.channels().iter().enumerate() {
+            if input[k].is_none() {
+                continue;
+            }
+            let (norm, vigilance, coverage) = (q.input_norms[k], q.vigilance[k], q.coverage[k]);
+            if (vigilance > 0.0 && norm != 0.0) || coverage > 0.0 {
+                q.lane_tests.push(LaneTest {
+                    channel: k,
+                    floor: match_floor(norm, vigilance),
+                    coverage,
+                });
+            }
+            if q.gammas[k] != 0.0 {
+                q.choice_channels.push(ChoiceChannel {
+                    channel: k,
+                    gamma: q.gammas[k],
+                    alpha: c.alpha,
+                });
+            }
         }
         pooled
     }
@@ -1161,7 +1188,7 @@ impl FusionArt {
             #[inline(always)]
             |view| {
                 let t = block_choices(channels, &q.gammas, view);
-                let ok = qualifying_lanes(view, input, &q.input_norms, &q.vigilance, &q.coverage);
+                let ok = qualifying_lanes(view, &q.lane_tests);
                 // Per lane, without branches (so the lanes vectorise): the tracked match,
                 // then whether the node ends the search.
                 let mut lane_ends = [false; LANES];

@@ -20,19 +20,20 @@ pub struct WeightStore {
     widths: Vec<usize>,
     /// Per channel: `blocks × width × LANES` weights.
     data: Vec<Vec<f32>>,
-    /// Per channel: `blocks × LANES` norms `|w_j|`.
-    norms: Vec<Vec<f32>>,
+    /// Norms `|w_j|`, block-major: block `b`'s lanes on channel `k` at `b × channels + k`, so
+    /// a scan hands a block's norms of every channel to its visitor as one slice.
+    norms: Vec<[f32; LANES]>,
     nodes: usize,
 }
 
 /// Grow a vector's capacity by about 1/16 at a time, so memory stays within ~6 % of what is used
 /// while pushes stay amortised O(1).
-fn grow_zeroed(v: &mut Vec<f32>, extra: usize) {
+fn grow_zeroed<T: Copy + Default>(v: &mut Vec<T>, extra: usize) {
     let len = v.len();
     if v.capacity() < len + extra {
         v.reserve_exact(extra.max(len / 16));
     }
-    v.resize(len + extra, 0.0);
+    v.resize(len + extra, T::default());
 }
 
 impl WeightStore {
@@ -41,7 +42,7 @@ impl WeightStore {
         Self {
             widths: widths.to_vec(),
             data: vec![Vec::new(); widths.len()],
-            norms: vec![Vec::new(); widths.len()],
+            norms: Vec::new(),
             nodes: 0,
         }
     }
@@ -93,7 +94,26 @@ impl WeightStore {
     /// `|w_node^channel|`.
     #[inline]
     pub fn norm(&self, channel: usize, node: usize) -> f32 {
-        self.norms[channel][node]
+        self.norms[self.norm_index(channel, node)][node % LANES]
+    }
+
+    #[inline]
+    fn norm_index(&self, channel: usize, node: usize) -> usize {
+        (node / LANES) * self.widths.len() + channel
+    }
+
+    /// Set `|w_node^channel|`.
+    #[inline]
+    fn set_norm(&mut self, channel: usize, node: usize, norm: f32) {
+        let i = self.norm_index(channel, node);
+        self.norms[i][node % LANES] = norm;
+    }
+
+    /// The norms of block `block`'s lanes on every channel (`[channel]`).
+    #[inline(always)]
+    fn block_norms(&self, block: usize) -> &[[f32; LANES]] {
+        let c = self.widths.len();
+        &self.norms[block * c..(block + 1) * c]
     }
 
     /// A node's weights on one channel, as a fresh vector.
@@ -161,7 +181,8 @@ impl WeightStore {
     ) {
         let width = self.widths[channel];
         let rows = self.data[channel].as_chunks::<LANES>().0;
-        let norms = self.norms[channel].as_chunks::<LANES>().0;
+        let channels = self.widths.len();
+        let norms = |b: usize| &self.norms[b * channels + channel];
         #[inline(always)]
         fn add_block(
             out: &mut [f32; LANES],
@@ -179,13 +200,13 @@ impl WeightStore {
         // through a copy (lanes past the last node add nothing to it).
         let (whole, rest) = choices.as_chunks_mut::<LANES>();
         for (b, out) in whole.iter_mut().enumerate() {
-            add_block(out, block_rows(b), x, term, &norms[b]);
+            add_block(out, block_rows(b), x, term, norms(b));
         }
         if !rest.is_empty() {
             let b = whole.len();
             let mut out = [0.0f32; LANES];
             out[..rest.len()].copy_from_slice(rest);
-            add_block(&mut out, block_rows(b), x, term, &norms[b]);
+            add_block(&mut out, block_rows(b), x, term, norms(b));
             rest.copy_from_slice(&out[..rest.len()]);
         }
     }
@@ -196,8 +217,8 @@ impl WeightStore {
         if node.is_multiple_of(LANES) {
             for (k, &w) in self.widths.iter().enumerate() {
                 grow_zeroed(&mut self.data[k], w * LANES);
-                grow_zeroed(&mut self.norms[k], LANES);
             }
+            grow_zeroed(&mut self.norms, self.widths.len());
         }
         self.nodes += 1;
         node
@@ -234,7 +255,7 @@ impl WeightStore {
             row[lane] = 1.0;
             norm += 1.0;
         }
-        self.norms[channel][node] = norm;
+        self.set_norm(channel, node, norm);
     }
 
     /// Template learning in place, `w ← (1 − β) w + β (x ∧ w)` with subnormal results set to 0
@@ -249,7 +270,7 @@ impl WeightStore {
             row[lane] = new;
             norm += new;
         }
-        self.norms[channel][node] = norm;
+        self.set_norm(channel, node, norm);
     }
 
     /// Replace a node's template on one channel and refresh its norm.
@@ -260,18 +281,14 @@ impl WeightStore {
             row[lane] = w;
             norm += w;
         }
-        self.norms[channel][node] = norm;
+        self.set_norm(channel, node, norm);
     }
 
     /// Bytes held by the weight and norm buffers (their capacity).
     pub fn heap_bytes(&self) -> usize {
-        let floats: usize = self
-            .data
-            .iter()
-            .chain(self.norms.iter())
-            .map(Vec::capacity)
-            .sum();
+        let floats: usize = self.data.iter().map(Vec::capacity).sum();
         floats * std::mem::size_of::<f32>()
+            + self.norms.capacity() * std::mem::size_of::<[f32; LANES]>()
     }
 }
 
@@ -321,28 +338,31 @@ fn dense_overlaps(rows: &[[f32; LANES]], x: &[f32]) -> [f32; LANES] {
     acc
 }
 
-/// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (`GROUP * LANES` = 64 nodes) of one channel, starting
-/// at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are real; `x` holds
-/// the input's non-zero elements. Portable version: the reference for the AVX2 one below.
+/// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (`GROUP * LANES` = 64 nodes) of one
+/// channel, starting at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are
+/// real; `x` holds the input's non-zero elements. Block `g`'s overlaps go to
+/// `out[g * stride]`. Portable version: the reference for the AVX2 one below.
 #[inline(always)]
 fn group_overlaps(
     data: &[f32],
     width: usize,
     blocks: usize,
     x: &[(usize, f32)],
-) -> [[f32; LANES]; GROUP] {
-    let mut acc = [[0.0f32; LANES]; GROUP];
-    let stride = width * LANES;
-    for (g, acc) in acc.iter_mut().enumerate().take(blocks) {
-        let (rows, _) = data[g * stride..(g + 1) * stride].as_chunks::<LANES>();
+    out: &mut [[f32; LANES]],
+    stride: usize,
+) {
+    let rows_stride = width * LANES;
+    for g in 0..blocks {
+        let (rows, _) = data[g * rows_stride..(g + 1) * rows_stride].as_chunks::<LANES>();
+        let mut acc = [0.0f32; LANES];
         for &(d, xd) in x {
             let row = &rows[d];
             for l in 0..LANES {
                 acc[l] += min(xd, row[l]);
             }
         }
+        out[g * stride] = acc;
     }
-    acc
 }
 
 /// The same sums with AVX2 intrinsics: `_mm256_min_ps(x, w)` is `if x < w { x } else { w }`
@@ -356,30 +376,35 @@ fn group_overlaps_avx2(
     width: usize,
     blocks: usize,
     x: &[(usize, f32)],
-) -> [[f32; LANES]; GROUP] {
+    out: &mut [[f32; LANES]],
+    stride: usize,
+) {
     use std::arch::x86_64::*;
-    let stride = width * LANES;
-    if blocks < GROUP || data.len() < GROUP * stride || x.iter().any(|&(d, _)| d >= width) {
-        return group_overlaps(data, width, blocks, x);
+    let rows_stride = width * LANES;
+    if blocks < GROUP
+        || data.len() < GROUP * rows_stride
+        || out.len() <= (GROUP - 1) * stride
+        || x.iter().any(|&(d, _)| d >= width)
+    {
+        return group_overlaps(data, width, blocks, x, out, stride);
     }
-    let mut out = [[0.0f32; LANES]; GROUP];
     let p = data.as_ptr();
     let mut acc = [_mm256_setzero_ps(); GROUP];
     for &(d, xd) in x {
         let xb = _mm256_set1_ps(xd);
         let o = d * LANES;
         for (g, acc) in acc.iter_mut().enumerate() {
-            // SAFETY: data holds GROUP * stride floats and d < width (both checked above), so
-            // o + g * stride + LANES ≤ GROUP * stride.
-            let w = unsafe { _mm256_loadu_ps(p.add(o + g * stride)) };
+            // SAFETY: data holds GROUP * rows_stride floats and d < width (both checked
+            // above), so o + g * rows_stride + LANES ≤ GROUP * rows_stride.
+            let w = unsafe { _mm256_loadu_ps(p.add(o + g * rows_stride)) };
             *acc = _mm256_add_ps(*acc, _mm256_min_ps(xb, w));
         }
     }
-    for (out, acc) in out.iter_mut().zip(acc) {
-        // SAFETY: each out[g] holds LANES floats.
-        unsafe { _mm256_storeu_ps(out.as_mut_ptr(), acc) };
+    for (g, acc) in acc.into_iter().enumerate() {
+        // SAFETY: out has more than (GROUP - 1) * stride rows (checked above), each of LANES
+        // floats.
+        unsafe { _mm256_storeu_ps(out[g * stride].as_mut_ptr(), acc) };
     }
-    out
 }
 
 /// One block as seen by a [`scan`] visitor.
@@ -388,23 +413,43 @@ pub struct BlockView<'a> {
     pub block: usize,
     /// `overlaps[k]`: `|x^k ∧ w^k|` per lane, for channels present in the input (zeros otherwise).
     pub overlaps: &'a [[f32; LANES]],
-    /// The store, for norms and weights.
+    /// `norms[k]`: `|w^k|` per lane, for every channel (the store keeps a block's norms
+    /// together, so this is a slice of it).
+    pub norms: &'a [[f32; LANES]],
+    /// The lanes that hold nodes: all of them but in the last block.
+    pub live: LaneMask,
+    /// The store, for weights.
     pub store: &'a WeightStore,
 }
 
 impl BlockView<'_> {
-    /// Norms of channel `k` for the block's lanes.
-    #[inline(always)]
-    pub fn norms(&self, channel: usize) -> &[f32; LANES] {
-        &self.store.norms[channel].as_chunks::<LANES>().0[self.block]
-    }
-
     /// Weights of element `dim` of channel `k` for the block's lanes.
     #[inline(always)]
     pub fn row(&self, channel: usize, dim: usize) -> &[f32; LANES] {
         let w = self.store.widths[channel];
         &self.store.data[channel].as_chunks::<LANES>().0[self.block * w + dim]
     }
+}
+
+/// `LIVE[v]`: the first `v` lanes (a table, so that a block's mask is one load).
+const LIVE: [LaneMask; LANES + 1] = {
+    let mut t = [[0u32; LANES]; LANES + 1];
+    let mut v = 0;
+    while v <= LANES {
+        let mut l = 0;
+        while l < v {
+            t[v][l] = u32::MAX;
+            l += 1;
+        }
+        v += 1;
+    }
+    t
+};
+
+/// The lanes of block `block` that hold one of `nodes` nodes.
+#[inline(always)]
+fn live_lanes(nodes: usize, block: usize) -> LaneMask {
+    LIVE[(nodes - block * LANES).min(LANES)]
 }
 
 /// Add one channel's choice term `γ·o / (α + |w|)` to the lanes of `t`.
@@ -424,9 +469,6 @@ pub fn add_choice_term(
 /// Which lanes of a block still qualify: all ones or zero per lane, 32 bits wide like the
 /// floats they are computed from, so the compares stay in vector registers.
 pub type LaneMask = [u32; LANES];
-
-/// Every lane qualifies.
-pub const ALL_LANES: LaneMask = [u32::MAX; LANES];
 
 #[inline(always)]
 fn lane_bit(b: bool) -> u32 {
@@ -450,7 +492,14 @@ pub fn require_match(ok: &mut LaneMask, overlaps: &[f32; LANES], input_norm: f32
 /// searches agree to the last bit.
 #[inline(always)]
 pub fn meets(overlap: f32, norm: f32, rho: f32) -> bool {
-    overlap >= rho * norm
+    overlap >= match_floor(norm, rho)
+}
+
+/// `ρ·|x|`: the least overlap that [`meets`] the vigilance `ρ` of an input of norm `|x|`, for a
+/// scan that tests many nodes against one input.
+#[inline(always)]
+pub fn match_floor(norm: f32, rho: f32) -> f32 {
+    rho * norm
 }
 
 /// Clear the lanes of `ok` whose coverage `o / |w|` (the share of the node's template that the
@@ -469,28 +518,23 @@ pub fn require_coverage(
     }
 }
 
-/// Whether any of the first `valid` lanes is `ok`, without a branch per lane.
+/// Whether any lane is `ok`.
 #[inline(always)]
-pub fn any_lane(ok: &LaneMask, valid: usize) -> bool {
+pub fn any_lane(ok: &LaneMask) -> bool {
     let mut any = 0u32;
-    for (l, &q) in ok.iter().enumerate() {
-        any |= q & lane_bit(l < valid);
+    for &q in ok {
+        any |= q;
     }
     any != 0
 }
 
-/// The lowest lane with the largest `t` among lanes that are `ok` and below `valid`, if its
-/// value beats `current` (strictly, so earlier blocks win ties).
+/// The lowest lane with the largest `t` among lanes that are `ok`, if its value beats
+/// `current` (strictly, so earlier blocks win ties).
 #[inline(always)]
-pub fn best_lane(
-    t: &[f32; LANES],
-    ok: &LaneMask,
-    valid: usize,
-    current: Option<f32>,
-) -> Option<(usize, f32)> {
+pub fn best_lane(t: &[f32; LANES], ok: &LaneMask, current: Option<f32>) -> Option<(usize, f32)> {
     let mut masked = [f32::NEG_INFINITY; LANES];
     for l in 0..LANES {
-        if ok[l] != 0 && l < valid {
+        if ok[l] != 0 {
             masked[l] = t[l];
         }
     }
@@ -516,10 +560,9 @@ struct ScanScratch {
     ones: Vec<bool>,
     /// Per channel: its input's non-zero elements.
     sparse: Vec<Vec<(usize, f32)>>,
-    /// Per channel: the overlaps of the current group of blocks.
-    groups: Vec<[[f32; LANES]; GROUP]>,
-    /// Per channel: the overlaps of the current block.
-    overlaps: Vec<[f32; LANES]>,
+    /// The overlaps of the current group of blocks, block-major: block `g`'s of the `C`
+    /// channels at `g * C ..` (so a block's overlaps are one slice of it).
+    views: Vec<[f32; LANES]>,
 }
 
 thread_local! {
@@ -544,43 +587,36 @@ impl WeightStore {
 }
 
 impl ScanScratch {
-    /// One non-zero list per channel, and the overlap buffers sized for `n` channels: `true`
-    /// when those were (re)made, so they hold zeros.
-    fn fit(&mut self, n: usize) -> bool {
+    /// One non-zero list per channel, and the views sized for `n` channels.
+    fn fit(&mut self, n: usize) {
         if self.sparse.len() < n {
             self.sparse.resize_with(n, Vec::new);
         }
-        if self.groups.len() == n {
-            return false;
-        }
-        self.groups.clear();
-        self.groups.resize(n, [[0.0; LANES]; GROUP]);
-        self.overlaps.clear();
-        self.overlaps.resize(n, [0.0; LANES]);
-        true
+        self.views.resize(GROUP * n, [0.0; LANES]);
     }
 
     /// The buffers, sized and filled for `inputs`.
     fn prepare(&mut self, inputs: &[Option<&[f32]>]) {
-        let fresh = self.fit(inputs.len());
+        let n = inputs.len();
+        self.fit(n);
         self.ones.clear();
         self.ones.extend(
             inputs
                 .iter()
                 .map(|x| x.is_some_and(|x| x.iter().all(|&v| v == 1.0))),
         );
-        for (sparse, x) in self.sparse.iter_mut().zip(inputs) {
+        for (k, (sparse, x)) in self.sparse.iter_mut().zip(inputs).enumerate() {
             sparse.clear();
-            if let Some(x) = x {
-                sparse.extend(x.iter().copied().enumerate().filter(|&(_, v)| v != 0.0));
-            }
-        }
-        // Present channels' overlaps are overwritten block by block; only the absent ones
-        // need their zeros back (a scan with the same channel count reuses the buffers).
-        if !fresh {
-            for (group, x) in self.groups.iter_mut().zip(inputs) {
-                if x.is_none() {
-                    *group = [[0.0; LANES]; GROUP];
+            match x {
+                Some(x) => {
+                    sparse.extend(x.iter().copied().enumerate().filter(|&(_, v)| v != 0.0));
+                }
+                // Present channels' overlaps are overwritten group by group; an absent one's
+                // stay the zeros put here.
+                None => {
+                    for view in self.views.chunks_exact_mut(n) {
+                        view[k] = [0.0; LANES];
+                    }
                 }
             }
         }
@@ -600,7 +636,7 @@ fn scan_small<F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    // A copy per block count, so the overlaps below are sized (and zeroed) for it.
+    // A copy per block count, so the views below are sized (and zeroed) for it.
     match store.blocks() {
         0 => {}
         1 => scan_small_of::<1, F>(store, inputs, visit),
@@ -621,26 +657,28 @@ fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    // Block-major, so a block's view is a slice of it (no copy per block); absent channels
-    // keep their zeros.
-    let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
+    // Block-major, so a block's overlaps are a slice of it (no copy per block); absent
+    // channels keep their zeros.
+    let c = inputs.len();
+    let mut views = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
     for (k, x) in inputs.iter().enumerate() {
         let Some(x) = x else { continue };
         if x.iter().all(|&v| v == 1.0) {
             // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
-            let norms = store.norms[k].as_chunks::<LANES>().0;
-            for (block, norms) in overlaps.iter_mut().zip(&norms[..N]) {
-                block[k] = *norms;
+            for (block, view) in views.iter_mut().enumerate() {
+                view[k] = store.block_norms(block)[k];
             }
         } else {
             let rows = store.data[k].as_chunks::<LANES>().0;
-            dense_group_of::<N>(rows, store.widths[k], x, k, &mut overlaps);
+            dense_group_of::<N>(rows, store.widths[k], x, k, &mut views);
         }
     }
-    for (block, overlaps) in overlaps.iter().enumerate() {
+    for (block, view) in views.iter().enumerate() {
         visit(&BlockView {
             block,
-            overlaps: &overlaps[..inputs.len()],
+            overlaps: &view[..c],
+            norms: store.block_norms(block),
+            live: live_lanes(store.nodes, block),
             store,
         });
     }
@@ -672,16 +710,18 @@ fn dense_group_of<const N: usize>(
     }
 }
 
-// `g` walks the blocks of a group across every channel's overlaps: an index reads clearest.
-#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn scan_body<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
-    kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)]) -> [[f32; LANES]; GROUP],
+    kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)], &mut [[f32; LANES]], usize),
 ) {
     let blocks = store.blocks();
+    if inputs.is_empty() {
+        // No channel (the network's parameters rule it out): nothing to visit.
+        return;
+    }
     if blocks <= GROUP && inputs.len() <= SMALL_CHANNELS {
         return scan_small(store, inputs, visit);
     }
@@ -691,29 +731,32 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     let ScanScratch {
         ones,
         sparse,
-        groups,
-        overlaps,
+        views,
     } = &mut scratch;
+    let c = inputs.len();
     for first in (0..blocks).step_by(GROUP) {
         let count = GROUP.min(blocks - first);
         for (k, x) in inputs.iter().enumerate() {
             if ones[k] {
                 // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
-                for (g, out) in groups[k].iter_mut().enumerate().take(count) {
-                    *out = store.norms[k].as_chunks::<LANES>().0[first + g];
+                for g in 0..count {
+                    views[g * c + k] = store.block_norms(first + g)[k];
                 }
             } else if x.is_some() {
                 let w = store.widths[k];
-                groups[k] = kernel(&store.data[k][first * w * LANES..], w, count, &sparse[k]);
+                let data = &store.data[k][first * w * LANES..];
+                kernel(data, w, count, &sparse[k], &mut views[k..], c);
             }
         }
-        for g in 0..count {
-            for (k, o) in overlaps.iter_mut().enumerate() {
-                *o = groups[k][g];
-            }
+        let norms = &store.norms[first * c..(first + count) * c];
+        let blocks = views.chunks_exact(c).zip(norms.chunks_exact(c));
+        for (g, (overlaps, norms)) in blocks.enumerate() {
+            let block = first + g;
             visit(&BlockView {
-                block: first + g,
+                block,
                 overlaps,
+                norms,
+                live: live_lanes(store.nodes, block),
                 store,
             });
         }
@@ -728,8 +771,8 @@ fn scan_avx2<F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    scan_body(store, inputs, visit, |d, w, b, x| {
-        group_overlaps_avx2(d, w, b, x)
+    scan_body(store, inputs, visit, |d, w, b, x, out, stride| {
+        group_overlaps_avx2(d, w, b, x, out, stride)
     })
 }
 
@@ -782,7 +825,7 @@ mod tests {
     fn overlaps_with(
         store: &WeightStore,
         inputs: &[Option<&[f32]>],
-        kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)]) -> [[f32; LANES]; GROUP],
+        kernel: impl Fn(&[f32], usize, usize, &[(usize, f32)], &mut [[f32; LANES]], usize),
     ) -> Vec<Vec<[u32; LANES]>> {
         let mut out = Vec::new();
         scan_body(
@@ -811,6 +854,20 @@ mod tests {
                 let portable = overlaps_with(&s, &inputs, group_overlaps);
                 let mut dispatched = Vec::new();
                 scan(&s, &inputs, |view| {
+                    // A view's norms and live lanes are its block's.
+                    for l in 0..LANES {
+                        let j = view.block * LANES + l;
+                        assert_eq!(
+                            view.live[l] != 0,
+                            j < nodes,
+                            "lane {l} of block {}",
+                            view.block
+                        );
+                        for k in 0..3 {
+                            let norm = if j < nodes { s.norm(k, j) } else { 0.0 };
+                            assert_eq!(view.norms[k][l].to_bits(), norm.to_bits(), "node {j}");
+                        }
+                    }
                     dispatched.push(
                         view.overlaps
                             .iter()
@@ -847,10 +904,18 @@ mod tests {
         for first in (0..s.blocks()).step_by(GROUP) {
             let count = GROUP.min(s.blocks() - first);
             let data = &s.data[0][first * width * LANES..];
-            let portable = group_overlaps(data, width, count, &x);
+            // Strided as in a scan's views of three channels.
+            let stride = 3;
+            let mut portable = vec![[0.0f32; LANES]; GROUP * stride];
+            group_overlaps(data, width, count, &x, &mut portable, stride);
+            let mut fast = vec![[0.0f32; LANES]; GROUP * stride];
             // SAFETY: the CPU supports AVX2 (checked above).
-            let fast = unsafe { group_overlaps_avx2(data, width, count, &x) };
-            let bits = |a: [[f32; LANES]; GROUP]| a.map(|g| g.map(f32::to_bits));
+            unsafe { group_overlaps_avx2(data, width, count, &x, &mut fast, stride) };
+            let bits = |a: Vec<[f32; LANES]>| {
+                a.into_iter()
+                    .map(|g| g.map(f32::to_bits))
+                    .collect::<Vec<_>>()
+            };
             assert_eq!(bits(fast), bits(portable), "group at block {first}");
         }
     }
