@@ -13,8 +13,9 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    BlockView, LANES, LaneMask, WeightStore, add_choice_term, any_lane, best_lane, match_floor,
-    meets, min, require_coverage, require_match, scan,
+    BlockView, LANES, LaneMask, WeightStore, add_choice_term, add_choice_term_over, any_lane,
+    best_lane, choice_denominators, coverage_floors, match_floor, meets, min, require_floors,
+    require_match_and_coverage, scan,
 };
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
@@ -380,19 +381,13 @@ impl std::ops::DerefMut for PooledQuery {
 }
 
 /// The live lanes of a block whose nodes meet the vigilance and the coverage of every channel
-/// in `tests`, tested without a branch: a vigilance of 0, an input of norm 0 or a coverage of 0
-/// passes every lane through [`meets`] itself (overlaps are never negative), as
-/// [`require_match`] and [`require_coverage`] let them pass.
+/// in `tests` (a channel whose tests pass every lane is left out of them).
 #[inline(always)]
 fn qualifying_lanes(view: &BlockView<'_>, tests: &[LaneTest]) -> LaneMask {
     let mut ok = view.live;
     for t in tests {
-        let o = &view.overlaps[t.channel];
-        let norms = &view.norms[t.channel];
-        for l in 0..LANES {
-            let pass = (o[l] >= t.floor) & meets(o[l], norms[l], t.coverage);
-            ok[l] &= (pass as u32).wrapping_neg();
-        }
+        let (o, norms) = (&view.overlaps[t.channel], &view.norms[t.channel]);
+        require_match_and_coverage(&mut ok, o, t.floor, norms, t.coverage);
     }
     ok
 }
@@ -807,6 +802,9 @@ impl FusionArt {
         let (before, after) =
             choice_channels.split_at(choice_channels.partition_point(|c| c.channel < channel));
         let c = &self.params.channels()[channel];
+        // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
+        let floor = match_floor(1.0, vigilance[channel]);
+        let coverage = coverage[channel];
         best.clear();
         best.resize(width, None);
         terms.clear();
@@ -829,23 +827,24 @@ impl FusionArt {
                     *term = [0.0; LANES];
                     add_choice_terms(term, view, std::slice::from_ref(c));
                 }
+                // The same norms for every action: their denominators and coverage floors once.
                 let norms = &view.norms[channel];
+                let denominators = choice_denominators(c.alpha, norms);
+                let coverage_floors = coverage_floors(norms, coverage);
+                let (gamma, floor) = (c.gamma, floor);
                 let first = view.block * LANES;
-                for (a, best_a) in best.iter_mut().enumerate() {
-                    let row = view.row(channel, a);
+                for (row, best_a) in view.rows(channel).iter().zip(best.iter_mut()) {
                     let mut t = t_before;
                     if use_one_hot {
-                        add_choice_term(&mut t, c.gamma, c.alpha, row, norms);
+                        add_choice_term_over(&mut t, gamma, row, &denominators);
                     }
                     for term in terms.iter() {
                         for l in 0..LANES {
                             t[l] += term[l];
                         }
                     }
-                    // |e_a| = 1, so the match of the one-hot channel is w[a] itself.
                     let mut ok_a = ok;
-                    require_match(&mut ok_a, row, 1.0, vigilance[channel]);
-                    require_coverage(&mut ok_a, row, norms, coverage[channel]);
+                    require_floors(&mut ok_a, row, floor, &coverage_floors);
                     if let Some((l, choice)) = best_lane(&t, &ok_a, best_a.map(|b| b.choice)) {
                         *best_a = Some(Winner {
                             node: first + l,

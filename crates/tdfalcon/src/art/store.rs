@@ -423,11 +423,10 @@ pub struct BlockView<'a> {
 }
 
 impl BlockView<'_> {
-    /// Weights of element `dim` of channel `k` for the block's lanes.
+    /// The block's weights on channel `k`, `[dim][lane]`.
     #[inline(always)]
-    pub fn row(&self, channel: usize, dim: usize) -> &[f32; LANES] {
-        let w = self.store.widths[channel];
-        &self.store.data[channel].as_chunks::<LANES>().0[self.block * w + dim]
+    pub fn rows(&self, channel: usize) -> &[[f32; LANES]] {
+        self.store.block_rows(channel, self.block * LANES).0
     }
 }
 
@@ -461,8 +460,26 @@ pub fn add_choice_term(
     overlaps: &[f32; LANES],
     norms: &[f32; LANES],
 ) {
+    add_choice_term_over(t, gamma, overlaps, &choice_denominators(alpha, norms));
+}
+
+/// The denominators `α + |w|` of a channel's choice terms, for a caller that adds several
+/// terms over the same norms ([`add_choice_term_over`]).
+#[inline(always)]
+pub fn choice_denominators(alpha: f32, norms: &[f32; LANES]) -> [f32; LANES] {
+    std::array::from_fn(|l| alpha + norms[l])
+}
+
+/// [`add_choice_term`] over denominators worked out by [`choice_denominators`].
+#[inline(always)]
+pub fn add_choice_term_over(
+    t: &mut [f32; LANES],
+    gamma: f32,
+    overlaps: &[f32; LANES],
+    denominators: &[f32; LANES],
+) {
     for l in 0..LANES {
-        t[l] += gamma * overlaps[l] / (alpha + norms[l]);
+        t[l] += gamma * overlaps[l] / denominators[l];
     }
 }
 
@@ -473,17 +490,6 @@ pub type LaneMask = [u32; LANES];
 #[inline(always)]
 fn lane_bit(b: bool) -> u32 {
     (b as u32).wrapping_neg()
-}
-
-/// Clear the lanes of `ok` whose match `o / |x|` is below `rho` (tested by [`meets`]). Nothing
-/// fails when `rho` is 0 or `|x|` is 0 (the match is then defined as 1).
-#[inline(always)]
-pub fn require_match(ok: &mut LaneMask, overlaps: &[f32; LANES], input_norm: f32, rho: f32) {
-    if rho > 0.0 && input_norm != 0.0 {
-        for l in 0..LANES {
-            ok[l] &= lane_bit(meets(overlaps[l], input_norm, rho));
-        }
-    }
 }
 
 /// The vigilance test `m = |x ∧ w| / |x| ≥ ρ`, computed without a division as
@@ -502,19 +508,40 @@ pub fn match_floor(norm: f32, rho: f32) -> f32 {
     rho * norm
 }
 
-/// Clear the lanes of `ok` whose coverage `o / |w|` (the share of the node's template that the
-/// input satisfies) is below `rho`. A node with `|w| = 0` covers everything.
+/// Clear the lanes of `ok` whose overlap `o` is below `floor` (a vigilance's
+/// [`match_floor`]: the match `o / |x|` is below `ρ`) or whose coverage `o / |w|` (the share of
+/// the node's template that the input satisfies) is below `coverage`, tested by [`meets`],
+/// without a branch. A floor or a coverage of 0 passes every lane (overlaps are never
+/// negative), as a vigilance of 0 or an input of norm 0 must (the match is then 1); a node with
+/// `|w| = 0` covers everything.
 #[inline(always)]
-pub fn require_coverage(
+pub fn require_match_and_coverage(
     ok: &mut LaneMask,
     overlaps: &[f32; LANES],
+    floor: f32,
     norms: &[f32; LANES],
-    rho: f32,
+    coverage: f32,
 ) {
-    if rho > 0.0 {
-        for l in 0..LANES {
-            ok[l] &= lane_bit(meets(overlaps[l], norms[l], rho));
-        }
+    require_floors(ok, overlaps, floor, &coverage_floors(norms, coverage));
+}
+
+/// The least overlaps `ρ·|w|` that meet a coverage `ρ` ([`meets`]), for a caller that tests
+/// several overlaps against the same norms ([`require_floors`]).
+#[inline(always)]
+pub fn coverage_floors(norms: &[f32; LANES], coverage: f32) -> [f32; LANES] {
+    std::array::from_fn(|l| match_floor(norms[l], coverage))
+}
+
+/// [`require_match_and_coverage`] against coverage floors worked out by [`coverage_floors`].
+#[inline(always)]
+pub fn require_floors(
+    ok: &mut LaneMask,
+    overlaps: &[f32; LANES],
+    floor: f32,
+    coverage_floors: &[f32; LANES],
+) {
+    for l in 0..LANES {
+        ok[l] &= lane_bit((overlaps[l] >= floor) & (overlaps[l] >= coverage_floors[l]));
     }
 }
 
