@@ -368,10 +368,15 @@ fn group_overlaps(
 /// The same sums with AVX2 intrinsics: `_mm256_min_ps(x, w)` is `if x < w { x } else { w }`
 /// lane by lane, exactly [`min`], and each lane adds its dimensions in the same order, so the
 /// results are bit-identical to [`group_overlaps`].
+///
+/// # Safety
+///
+/// The CPU has AVX2, and every dimension `d` of `x` is below `width` (as in the lists
+/// [`ScanScratch::prepare`] builds).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-fn group_overlaps_avx2(
+unsafe fn group_overlaps_avx2(
     data: &[f32],
     width: usize,
     blocks: usize,
@@ -381,11 +386,7 @@ fn group_overlaps_avx2(
 ) {
     use std::arch::x86_64::*;
     let rows_stride = width * LANES;
-    if blocks < GROUP
-        || data.len() < GROUP * rows_stride
-        || out.len() <= (GROUP - 1) * stride
-        || x.iter().any(|&(d, _)| d >= width)
-    {
+    if blocks < GROUP || data.len() < GROUP * rows_stride || out.len() <= (GROUP - 1) * stride {
         return group_overlaps(data, width, blocks, x, out, stride);
     }
     let p = data.as_ptr();
@@ -394,8 +395,8 @@ fn group_overlaps_avx2(
         let xb = _mm256_set1_ps(xd);
         let o = d * LANES;
         for (g, acc) in acc.iter_mut().enumerate() {
-            // SAFETY: data holds GROUP * rows_stride floats and d < width (both checked
-            // above), so o + g * rows_stride + LANES ≤ GROUP * rows_stride.
+            // SAFETY: data holds GROUP * rows_stride floats (checked above) and d < width
+            // (the caller's promise), so o + g * rows_stride + LANES ≤ GROUP * rows_stride.
             let w = unsafe { _mm256_loadu_ps(p.add(o + g * rows_stride)) };
             *acc = _mm256_add_ps(*acc, _mm256_min_ps(xb, w));
         }
@@ -622,8 +623,9 @@ impl ScanScratch {
         self.views.resize(GROUP * n, [0.0; LANES]);
     }
 
-    /// The buffers, sized and filled for `inputs`.
-    fn prepare(&mut self, inputs: &[Option<&[f32]>]) {
+    /// The buffers, sized and filled for `inputs` of channels of `widths`: each non-zero list
+    /// holds dimensions below its channel's width only (what the AVX2 kernel relies on).
+    fn prepare(&mut self, inputs: &[Option<&[f32]>], widths: &[usize]) {
         let n = inputs.len();
         self.fit(n);
         self.ones.clear();
@@ -636,7 +638,8 @@ impl ScanScratch {
             sparse.clear();
             match x {
                 Some(x) => {
-                    sparse.extend(x.iter().copied().enumerate().filter(|&(_, v)| v != 0.0));
+                    let x = x.iter().copied().take(widths[k]);
+                    sparse.extend(x.enumerate().filter(|&(_, v)| v != 0.0));
                 }
                 // Present channels' overlaps are overwritten group by group; an absent one's
                 // stay the zeros put here.
@@ -754,7 +757,7 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     }
     // A visitor that scans again (none does) would find the buffers taken and use fresh ones.
     let mut scratch = SCAN_SCRATCH.take();
-    scratch.prepare(inputs);
+    scratch.prepare(inputs, &store.widths);
     let ScanScratch {
         ones,
         sparse,
@@ -763,11 +766,12 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     let c = inputs.len();
     for first in (0..blocks).step_by(GROUP) {
         let count = GROUP.min(blocks - first);
+        let norms = &store.norms[first * c..(first + count) * c];
         for (k, x) in inputs.iter().enumerate() {
             if ones[k] {
                 // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
-                for g in 0..count {
-                    views[g * c + k] = store.block_norms(first + g)[k];
+                for (view, norms) in views.chunks_exact_mut(c).zip(norms.chunks_exact(c)) {
+                    view[k] = norms[k];
                 }
             } else if x.is_some() {
                 let w = store.widths[k];
@@ -775,7 +779,6 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
                 kernel(data, w, count, &sparse[k], &mut views[k..], c);
             }
         }
-        let norms = &store.norms[first * c..(first + count) * c];
         let blocks = views.chunks_exact(c).zip(norms.chunks_exact(c));
         for (g, (overlaps, norms)) in blocks.enumerate() {
             let block = first + g;
@@ -798,7 +801,9 @@ fn scan_avx2<F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    scan_body(store, inputs, visit, |d, w, b, x, out, stride| {
+    // SAFETY: this function runs on AVX2 CPUs only, and `scan_body` hands the kernel the lists
+    // of `ScanScratch::prepare`, whose dimensions are below their channel's width.
+    scan_body(store, inputs, visit, |d, w, b, x, out, stride| unsafe {
         group_overlaps_avx2(d, w, b, x, out, stride)
     })
 }
@@ -936,7 +941,8 @@ mod tests {
             let mut portable = vec![[0.0f32; LANES]; GROUP * stride];
             group_overlaps(data, width, count, &x, &mut portable, stride);
             let mut fast = vec![[0.0f32; LANES]; GROUP * stride];
-            // SAFETY: the CPU supports AVX2 (checked above).
+            // SAFETY: the CPU supports AVX2 (checked above), and `nonzero` lists dimensions of
+            // a vector of the channel's width.
             unsafe { group_overlaps_avx2(data, width, count, &x, &mut fast, stride) };
             let bits = |a: Vec<[f32; LANES]>| {
                 a.into_iter()
