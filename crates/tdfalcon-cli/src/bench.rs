@@ -20,10 +20,11 @@ use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
 use crate::common::{load_config, print};
 
 /// Every benchmark, in output order.
-pub const NAMES: [&str; 6] = [
+pub const NAMES: [&str; 7] = [
     "select",
     "select_per_action",
     "learn",
+    "stream",
     "env_step",
     "trial",
     "workload",
@@ -48,10 +49,12 @@ pub struct BenchArgs {
     /// Measurements per benchmark; the median is reported.
     #[arg(long, default_value_t = 5)]
     pub repeats: usize,
-    /// Only these benchmarks (comma-separated: select, select_per_action, learn, env_step,
-    /// trial, workload, memory). `workload` is the real one: an agent trained on the minefield
-    /// as in the experiment (AV, 3000 trials), then timed per step (act + learn + environment
-    /// step) and per trial as it goes on learning; its `nodes` is the trained agent's size.
+    /// Only these benchmarks (comma-separated: select, select_per_action, learn, stream,
+    /// env_step, trial, workload, memory). `workload` is the real one: an agent trained on the
+    /// minefield as in the experiment (AV, 3000 trials), then timed per step (act + learn +
+    /// environment step) and per trial as it goes on learning; its `nodes` is the trained
+    /// agent's size. `stream` reads a buffer the size of the network's weights once, at the
+    /// memory's bandwidth: the floor under a selection that reads every weight.
     #[arg(long, value_delimiter = ',')]
     pub only: Option<Vec<String>>,
     /// Parameter preset of the agents: paper, java-lineage, default or knowledge.
@@ -185,6 +188,53 @@ fn select(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, 
         }
         start.elapsed()
     }))
+}
+
+/// One read of `floats` floats (a buffer the size of a network's weights) at a time.
+fn stream(bench: &Bench, floats: usize) -> (f64, u64) {
+    let data: Vec<f32> = (0..floats).map(|i| (i % 7) as f32).collect();
+    bench.measure(|n| {
+        let start = Instant::now();
+        for _ in 0..n {
+            black_box(stream_sum(black_box(&data)));
+        }
+        start.elapsed()
+    })
+}
+
+/// The sum of `data`, read once in order at the widest vectors the CPU has (AVX2 where it is
+/// present), with enough independent sums that the additions never wait on each other: a pass
+/// limited by the memory's bandwidth alone.
+fn stream_sum(data: &[f32]) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { stream_sum_avx2(data) };
+        }
+    }
+    stream_sum_body(data)
+}
+
+/// [`stream_sum`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn stream_sum_avx2(data: &[f32]) -> f32 {
+    stream_sum_body(data)
+}
+
+#[inline(always)]
+fn stream_sum_body(data: &[f32]) -> f32 {
+    let mut sums = [[0.0f32; 8]; 8];
+    let (chunks, rest) = data.as_chunks::<64>();
+    for chunk in chunks {
+        for (g, sum) in sums.iter_mut().enumerate() {
+            for (l, s) in sum.iter_mut().enumerate() {
+                *s += chunk[g * 8 + l];
+            }
+        }
+    }
+    sums.iter().flatten().sum::<f32>() + rest.iter().sum::<f32>()
 }
 
 fn learn(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, u64)> {
@@ -450,6 +500,10 @@ fn bench_size(
     let agent = shape.random_agent(params.clone(), nodes, 1)?;
     if want("learn") {
         results.timing("learn", n, learn(bench, &agent, states)?, None)?;
+    }
+    if want("stream") {
+        let floats = agent.network().weight_heap_bytes() / std::mem::size_of::<f32>();
+        results.timing("stream", n, stream(bench, floats), None)?;
     }
     if want("trial") {
         let (ns, iterations, steps) = trial(bench, &agent)?;
