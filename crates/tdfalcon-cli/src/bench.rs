@@ -600,3 +600,19 @@ impl Results {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The stream's sum reads every float once, the tail past the last 64 included: with
+    /// small integers every partial sum is exact, so it equals the plain sum.
+    #[test]
+    fn the_stream_sum_reads_every_float() {
+        for len in [0, 1, 63, 64, 65, 1000, 4099] {
+            let data: Vec<f32> = (0..len).map(|i| (i % 7) as f32).collect();
+            let expected: usize = (0..len).map(|i| i % 7).sum();
+            assert_eq!(stream_sum(&data), expected as f32, "{len} floats");
+        }
+    }
+}

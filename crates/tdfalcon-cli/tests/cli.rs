@@ -603,6 +603,7 @@ fn bench_json_lines_parse_with_the_expected_names() {
             "memory",
             "select",
             "select_per_action",
+            "stream",
             "trial",
             "workload_step",
             "workload_trial"
