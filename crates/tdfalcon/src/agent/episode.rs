@@ -179,7 +179,7 @@ pub fn learning_step(
     } else {
         Some(agent.act(outcome.next_state, outcome.next_mask)?)
     };
-    agent.learn(&Transition {
+    let transition = Transition {
         state,
         action: decision.action,
         reward: outcome.reward,
@@ -188,7 +188,13 @@ pub fn learning_step(
         terminated: outcome.terminated,
         next_action: next.map(|d| d.action),
         decided_by: decision.deciding_node(),
-    })?;
+    };
+    // `act` checked the next state when it chose the next action.
+    if next.is_some() {
+        agent.learn_after_act(&transition)?;
+    } else {
+        agent.learn(&transition)?;
+    }
     agent.end_step();
     Ok(next)
 }

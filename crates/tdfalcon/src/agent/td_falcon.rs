@@ -790,12 +790,27 @@ impl TdFalcon {
     }
 
     fn check_transition(&self, t: &Transition<'_>) -> Result<(), AgentError> {
+        self.check_transition_but_next(t)?;
+        self.state.network.check_channel(STATE, t.next_state)?;
+        Ok(())
+    }
+
+    /// [`TdFalcon::check_transition`] but for the values of the next state (its width is
+    /// checked).
+    fn check_transition_but_next(&self, t: &Transition<'_>) -> Result<(), AgentError> {
         self.check_action(t.action)?;
         if !(0.0..=1.0).contains(&t.reward) {
             return Err(AgentError::Reward(t.reward));
         }
         self.state.network.check_channel(STATE, t.state)?;
-        self.state.network.check_channel(STATE, t.next_state)?;
+        if t.next_state.len() != self.state_width() {
+            return Err(ArtError::Width {
+                channel: STATE,
+                expected: self.state_width(),
+                got: t.next_state.len(),
+            }
+            .into());
+        }
         Ok(())
     }
 
@@ -843,6 +858,22 @@ impl TdFalcon {
     /// reward term added once the target is known, the search's candidates.
     pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
         self.check_transition(t)?;
+        self.learn_checked(t)
+    }
+
+    /// [`TdFalcon::learn`] of a transition whose next state [`TdFalcon::act`] has just
+    /// checked (the loop's step acts in `s'` before it learns the transition into it), so its
+    /// values are not checked twice.
+    pub(super) fn learn_after_act(
+        &mut self,
+        t: &Transition<'_>,
+    ) -> Result<LearnReport, AgentError> {
+        self.check_transition_but_next(t)?;
+        self.learn_checked(t)
+    }
+
+    /// [`TdFalcon::learn`] of a checked transition.
+    fn learn_checked(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
         let mut a = std::mem::take(&mut self.one_hot);
         a.clear();
         a.resize(self.action_count(), 0.0);
