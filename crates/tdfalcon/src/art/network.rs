@@ -13,9 +13,13 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    ALL_LANES, BlockView, LANES, LaneMask, WeightStore, add_choice_term, any_lane, best_lane,
-    meets, min, require_coverage, require_match, scan,
+    ALL_LANES, BlockView, LANES, LaneMask, SMALL_BLOCKS, WeightStore, add_choice_term, any_lane,
+    best_lane, meets, min, require_coverage, require_match, scan,
 };
+
+/// Channels whose choice terms [`FusionArt::all_choices`] hands to the small-network kernel
+/// (FALCON's three).
+const SMALL_TERMS: usize = 3;
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
 /// to the choice and is not matched).
@@ -635,9 +639,27 @@ impl FusionArt {
     /// Choice values of every node into `out` (its buffer reused).
     fn all_choices(&self, input: &Input<'_>, gammas: &[f32], out: &mut Vec<f32>) {
         let n = self.node_count();
+        let channels = self.params.channels();
+        if self.store.blocks() <= SMALL_BLOCKS && channels.len() <= SMALL_TERMS {
+            // The paper's sizes: the small-network scan's overlaps, with the terms added
+            // channel after channel over every block, as `block_choices` adds them.
+            let mut terms = [(0.0f32, 0.0f32); SMALL_TERMS];
+            for ((t, c), &gamma) in terms.iter_mut().zip(channels).zip(gammas) {
+                *t = (gamma, c.alpha);
+            }
+            out.clear();
+            out.resize(self.store.blocks() * LANES, 0.0);
+            let blocks = out.as_chunks_mut::<LANES>().0;
+            if self
+                .store
+                .small_choices(input, &terms[..channels.len()], blocks)
+            {
+                out.truncate(n);
+                return;
+            }
+        }
         out.clear();
         out.reserve(n.div_ceil(LANES) * LANES);
-        let channels = self.params.channels();
         scan(
             &self.store,
             input,
@@ -975,6 +997,16 @@ impl FusionArt {
         out: &mut Vec<f32>,
     ) -> Result<(), ArtError> {
         self.check_shape(input)?;
+        let channels = self.params.channels();
+        if channels.len() <= SMALL_TERMS {
+            // FALCON's three channels: the choice weights on the stack, not in a pooled query.
+            let mut gammas = [0.0f32; SMALL_TERMS];
+            for (k, (gamma, c)) in gammas.iter_mut().zip(channels).enumerate() {
+                *gamma = choice_weight(c, k, input, None);
+            }
+            self.all_choices(input, &gammas[..channels.len()], out);
+            return Ok(());
+        }
         let mut q = PooledQuery::take();
         self.fill_choice_weights(input, None, &mut q.gammas);
         self.all_choices(input, &q.gammas, out);

@@ -293,6 +293,10 @@ pub fn min(a: f32, b: f32) -> f32 {
 /// dimensions, so the result is unchanged).
 const GROUP: usize = 8;
 
+/// Up to this many blocks (one group of `GROUP * LANES` = 64 nodes), a network is small:
+/// [`scan`] takes its small-network kernel.
+pub const SMALL_BLOCKS: usize = GROUP;
+
 /// The non-zero elements of an input, `(dimension, value)`: a zero element adds
 /// `min(0, w) = 0` to every sum, so skipping it changes no bit of the result (one-hot parts of
 /// an input, like the minefield's bearing, then cost one element instead of eight).
@@ -621,9 +625,26 @@ fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
     inputs: &[Option<&[f32]>],
     visit: &mut F,
 ) {
-    // Block-major, so a block's view is a slice of it (no copy per block); absent channels
-    // keep their zeros.
     let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
+    small_overlaps::<N>(store, inputs, &mut overlaps);
+    for (block, overlaps) in overlaps.iter().enumerate() {
+        visit(&BlockView {
+            block,
+            overlaps: &overlaps[..inputs.len()],
+            store,
+        });
+    }
+}
+
+/// The overlaps of every present channel of the first `N` blocks into `overlaps`
+/// (zeros), block-major so that a block's view is a slice of them (no copy per block); absent
+/// channels keep their zeros. Written in place: returned by value, the array was copied.
+#[inline(always)]
+fn small_overlaps<const N: usize>(
+    store: &WeightStore,
+    inputs: &[Option<&[f32]>],
+    overlaps: &mut [[[f32; LANES]; SMALL_CHANNELS]; N],
+) {
     for (k, x) in inputs.iter().enumerate() {
         let Some(x) = x else { continue };
         if x.iter().all(|&v| v == 1.0) {
@@ -634,16 +655,109 @@ fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
             }
         } else {
             let rows = store.data[k].as_chunks::<LANES>().0;
-            dense_group_of::<N>(rows, store.widths[k], x, k, &mut overlaps);
+            dense_group_of::<N>(rows, store.widths[k], x, k, overlaps);
         }
     }
-    for (block, overlaps) in overlaps.iter().enumerate() {
-        visit(&BlockView {
-            block,
-            overlaps: &overlaps[..inputs.len()],
-            store,
-        });
+}
+
+impl WeightStore {
+    /// The choice values of every node of a small network (at most [`SMALL_BLOCKS`] blocks
+    /// and `SMALL_CHANNELS` = 3 channels; `false`, with `choices` untouched, for a larger
+    /// one), added to `choices` (one entry per block, lanes past the last node to be
+    /// ignored): per channel `k` with `terms[k] = (γ, α)`, `γ ≠ 0` and an input, its term
+    /// `γ·|x ∧ w_j| / (α + |w_j|)`, channel after channel. The overlaps are [`scan`]'s and the
+    /// terms are added in the order a scan's visitor adds them, so the bits are the same,
+    /// without a visit per block.
+    pub fn small_choices(
+        &self,
+        inputs: &[Option<&[f32]>],
+        terms: &[(f32, f32)],
+        choices: &mut [[f32; LANES]],
+    ) -> bool {
+        let blocks = self.blocks();
+        if blocks > SMALL_BLOCKS
+            || inputs.len() > SMALL_CHANNELS
+            || choices.len() != blocks
+            || terms.len() != inputs.len()
+        {
+            return false;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                unsafe { self.small_choices_avx2(inputs, terms, choices) };
+                return true;
+            }
+        }
+        self.small_choices_body(inputs, terms, choices);
+        true
     }
+
+    /// [`Self::small_choices`] compiled for AVX2 (the same code, so the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn small_choices_avx2(
+        &self,
+        inputs: &[Option<&[f32]>],
+        terms: &[(f32, f32)],
+        choices: &mut [[f32; LANES]],
+    ) {
+        self.small_choices_body(inputs, terms, choices);
+    }
+
+    #[inline(always)]
+    fn small_choices_body(
+        &self,
+        inputs: &[Option<&[f32]>],
+        terms: &[(f32, f32)],
+        choices: &mut [[f32; LANES]],
+    ) {
+        macro_rules! of {
+            ($n:literal) => {
+                small_choices_of::<$n>(self, inputs, terms, choices)
+            };
+        }
+        match choices.len() {
+            0 => {}
+            1 => of!(1),
+            2 => of!(2),
+            3 => of!(3),
+            4 => of!(4),
+            5 => of!(5),
+            6 => of!(6),
+            7 => of!(7),
+            _ => of!(8),
+        }
+    }
+}
+
+/// [`WeightStore::small_choices`] of a network of `N` blocks.
+#[inline(always)]
+fn small_choices_of<const N: usize>(
+    store: &WeightStore,
+    inputs: &[Option<&[f32]>],
+    terms: &[(f32, f32)],
+    choices: &mut [[f32; LANES]],
+) {
+    let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
+    small_overlaps::<N>(store, inputs, &mut overlaps);
+    let Ok(out) = <&mut [[f32; LANES]; N]>::try_from(choices) else {
+        return;
+    };
+    // Summed in a local copy: in place, the compiler cannot tell the choices from the
+    // norms and adds lane by lane.
+    let mut t = *out;
+    for (k, (x, &(gamma, alpha))) in inputs.iter().zip(terms).enumerate() {
+        if x.is_none() || gamma == 0.0 {
+            continue;
+        }
+        let norms = &store.norms[k].as_chunks::<LANES>().0[..N];
+        for ((t, overlaps), norms) in t.iter_mut().zip(&overlaps).zip(norms) {
+            add_choice_term(t, gamma, alpha, &overlaps[k], norms);
+        }
+    }
+    *out = t;
 }
 
 /// [`dense_overlaps`] of channel `k` for the first `N` (≤ `GROUP`) blocks, into
@@ -831,6 +945,52 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The small-network choice values against a scan adding the same terms block by block,
+    /// bit for bit: channels present, left out, all ones, or weighted 0.
+    #[test]
+    fn small_choices_are_the_scans_choice_values() {
+        let mut rng = Pcg64Mcg::seed_from_u64(13);
+        for nodes in [1, 7, 8, 9, 31, 32, 57, 64] {
+            let s = store(nodes, &mut rng);
+            for round in 0..6 {
+                let x: Vec<Vec<f32>> = [18, 5, 2].iter().map(|&n| vector(n, &mut rng)).collect();
+                let ones = [1.0f32; 5];
+                let inputs = match round % 3 {
+                    0 => [Some(&x[0][..]), Some(&x[1][..]), None],
+                    1 => [Some(&x[0][..]), Some(&ones[..]), Some(&x[2][..])],
+                    _ => [None, Some(&x[1][..]), Some(&x[2][..])],
+                };
+                let gamma_2 = if round < 3 { 0.25 } else { 0.0 };
+                let terms = [(0.5f32, 0.1f32), (0.25, 0.001), (gamma_2, 0.01)];
+                let mut expected = Vec::new();
+                scan(&s, &inputs, |view| {
+                    let mut t = [0.0f32; LANES];
+                    for (k, &(gamma, alpha)) in terms.iter().enumerate() {
+                        if inputs[k].is_some() && gamma != 0.0 {
+                            add_choice_term(&mut t, gamma, alpha, &view.overlaps[k], view.norms(k));
+                        }
+                    }
+                    expected.extend(t.map(f32::to_bits));
+                });
+                let mut got = vec![[0.0f32; LANES]; s.blocks()];
+                assert!(s.small_choices(&inputs, &terms, &mut got));
+                let got: Vec<u32> = got.as_flattened().iter().map(|v| v.to_bits()).collect();
+                assert_eq!(
+                    got[..nodes],
+                    expected[..nodes],
+                    "{nodes} nodes, round {round}"
+                );
+            }
+        }
+        // Past one group it declines and leaves the buffer alone.
+        let s = store(65, &mut rng);
+        let x = vector(18, &mut rng);
+        let mut untouched = vec![[7.0f32; LANES]; s.blocks()];
+        let terms = [(0.5, 0.1), (0.0, 0.1), (0.0, 0.1)];
+        assert!(!s.small_choices(&[Some(&x[..]), None, None], &terms, &mut untouched));
+        assert!(untouched.as_flattened().iter().all(|&v| v == 7.0));
     }
 
     /// The AVX2 kernel against the portable one on every full group directly.
