@@ -10,7 +10,7 @@ use super::params::{
     AgentParamError, Credit, DecayUnit, Exploration, MismatchLearning, QUpdate, RewardLearning,
     Selection, TdAlgorithm, TdFalconParams, TerminalUpdate, ValidTdFalconParams,
 };
-use crate::art::store::LANES;
+use crate::art::network::PrefixPass;
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max};
 use crate::channels::one_hot;
 pub use crate::channels::{ACTION, REWARD, STATE};
@@ -176,8 +176,8 @@ pub struct TdFalcon {
     inputs: FixedInputs,
     /// What [`TdFalcon::act`] last found for a state, for `max Q(s')` of the same state.
     greedy_cache: GreedyCache,
-    /// The choice values of `(S, a)` of the last learning step, kept to avoid reallocating.
-    sa_choices: Vec<f32>,
+    /// The `(S, a)` pass of the last learning step, kept to avoid reallocating.
+    sa_pass: PrefixPass,
     /// Nodes whose creation trial has been settled (recorded, or unknown because they came
     /// with a file saved before provenance was recorded); later nodes are recorded when noted.
     noted_nodes: usize,
@@ -315,7 +315,7 @@ impl TdFalcon {
             one_hot: Vec::new(),
             inputs: FixedInputs::new(actions),
             greedy_cache: GreedyCache::default(),
-            sa_choices: Vec::new(),
+            sa_pass: PrefixPass::default(),
         }
     }
 
@@ -878,14 +878,13 @@ impl TdFalcon {
         a.clear();
         a.resize(self.action_count(), 0.0);
         a[t.action] = 1.0;
-        let mut choices = std::mem::take(&mut self.sa_choices);
-        let result = self.learn_sharing(t, &a, &mut choices);
+        let mut pass = std::mem::take(&mut self.sa_pass);
+        let result = self.learn_sharing(t, &a, &mut pass);
         // Room for the network's size now (it grows only when this step committed a node),
         // so the next step's pass allocates nothing.
-        let room = self.node_count().div_ceil(LANES) * LANES;
-        choices.reserve(room.saturating_sub(choices.len()));
+        pass.reserve(self.node_count());
         self.one_hot = a;
-        self.sa_choices = choices;
+        self.sa_pass = pass;
         result
     }
 
@@ -893,26 +892,26 @@ impl TdFalcon {
         &mut self,
         t: &Transition<'_>,
         a: &[f32],
-        choices: &mut Vec<f32>,
+        pass: &mut PrefixPass,
     ) -> Result<LearnReport, AgentError> {
         // The transition was checked (`learn`); the one-hot `a` is valid by construction.
         self.state
             .network
-            .choice_values_into_unchecked(&[Some(t.state), Some(a), None], choices)?;
+            .prefix_pass_unchecked(&[Some(t.state), Some(a), None], pass)?;
         // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
         // action vigilance (`per_action_action_vigilance`) can pass over it, so then the
         // plain query.
         let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
             self.q_value(t.state, t.action)?
         } else {
-            match arg_max(choices.iter().copied().enumerate()) {
+            match arg_max(pass.choices().iter().copied().enumerate()) {
                 Some((node, _)) => self.node_q(node)?,
                 None => self.state.params.initial_q,
             }
         };
         let target = self.td_target_from(t, q_old)?;
         let r = [target.q_new, 1.0 - target.q_new];
-        let learned = self.present(t.state, a, &r, Some(choices))?;
+        let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();
         self.credit_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;
@@ -987,16 +986,15 @@ impl TdFalcon {
         result
     }
 
-    /// The learning presentation of an input whose values are checked; `sa_choices`, when
-    /// given, holds the choice values of
-    /// `(S, a)` alone (from the pass that gave `Q(s, a)`), which the search completes with
-    /// the reward term instead of another pass.
+    /// The learning presentation of an input whose values are checked; `sa_pass`, when
+    /// given, is the pass over `(S, a)` alone (the one that gave `Q(s, a)`), which the search
+    /// completes with the reward term instead of another pass.
     fn present(
         &mut self,
         state: &[f32],
         a: &[f32],
         r: &[f32; 2],
-        sa_choices: Option<&mut Vec<f32>>,
+        sa_pass: Option<&mut PrefixPass>,
     ) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
         let in_choice = [true, true, self.state.params.reward_in_learning_choice];
@@ -1005,9 +1003,9 @@ impl TdFalcon {
             ..SearchOptions::default()
         };
         let network = &self.state.network;
-        let (resonance, perfect_mismatch) = match sa_choices {
-            Some(choices) => {
-                network.search_after_prefix_unchecked(&input, &options, REWARD, choices, |_| {})?
+        let (resonance, perfect_mismatch) = match sa_pass {
+            Some(pass) => {
+                network.search_after_pass_unchecked(&input, &options, REWARD, pass, |_| {})?
             }
             None => network.search_with(&input, &options, |_| {})?,
         };

@@ -13,13 +13,14 @@ use thiserror::Error;
 
 use super::params::{ParamError, ValidFusionArtParams};
 use super::store::{
-    ALL_LANES, BlockView, LANES, LaneMask, SMALL_BLOCKS, WeightStore, add_choice_term, any_lane,
-    best_lane, meets, min, require_coverage, require_match, scan,
+    ALL_LANES, BlockView, LANES, LaneMask, SMALL_BLOCKS, SMALL_CHANNELS, SmallOverlaps,
+    WeightStore, add_choice_term, any_lane, best_lane, meets, min, require_coverage, require_match,
+    scan,
 };
 
 /// Channels whose choice terms [`FusionArt::all_choices`] hands to the small-network kernel
 /// (FALCON's three).
-const SMALL_TERMS: usize = 3;
+const SMALL_TERMS: usize = SMALL_CHANNELS;
 
 /// One input per channel; `None` leaves the channel out of the presentation (it adds nothing
 /// to the choice and is not matched).
@@ -362,6 +363,62 @@ impl std::ops::DerefMut for PooledQuery {
     }
 }
 
+/// One pass over the nodes for the first channels of a learning presentation (the agent's
+/// `(S, a)` pass, whose arg-max is `Q(s, a)`): every node's choice value over those channels
+/// and, in a small network, every node's overlaps on them, so that the search completing it
+/// ([`FusionArt::search_after_pass_unchecked`]) neither scans those channels again nor sums a
+/// candidate's overlaps again for its vigilance test. Kept by its owner, so a warm pass
+/// allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PrefixPass {
+    /// Per node, the choice value.
+    choices: Vec<f32>,
+    /// `[block][channel][lane]`: the overlaps, when `recorded` (sized at the first pass; a
+    /// vector, so that an empty pass, which the agent swaps in while it learns, allocates
+    /// nothing).
+    overlaps: Vec<[[f32; LANES]; SMALL_CHANNELS]>,
+    /// Whether `overlaps` holds the present channels' overlaps of every node.
+    recorded: bool,
+    /// The channels present in the pass's input.
+    present: ChannelSet,
+    /// The nodes when the pass was made.
+    nodes: usize,
+}
+
+impl PrefixPass {
+    /// Every node's choice value.
+    pub(crate) fn choices(&self) -> &[f32] {
+        &self.choices
+    }
+
+    /// The record of overlaps.
+    fn record(overlaps: &mut Vec<[[f32; LANES]; SMALL_CHANNELS]>) -> &mut SmallOverlaps {
+        overlaps.resize(SMALL_BLOCKS, [[0.0; LANES]; SMALL_CHANNELS]);
+        (&mut overlaps[..])
+            .try_into()
+            .expect("the record holds SMALL_BLOCKS blocks")
+    }
+
+    /// Room for the choice values of `nodes` nodes in whole blocks, so that the next pass
+    /// allocates nothing.
+    pub(crate) fn reserve(&mut self, nodes: usize) {
+        let room = nodes.div_ceil(LANES) * LANES;
+        self.choices
+            .reserve(room.saturating_sub(self.choices.len()));
+    }
+}
+
+/// The channels present in an input.
+fn present_channels(input: &Input<'_>) -> ChannelSet {
+    let mut set = ChannelSet::default();
+    for (k, x) in input.iter().enumerate() {
+        if x.is_some() {
+            set.insert(k);
+        }
+    }
+    set
+}
+
 /// The lanes of a block whose nodes meet the vigilance and the coverage of every present
 /// channel.
 #[inline(always)]
@@ -638,6 +695,18 @@ impl FusionArt {
 
     /// Choice values of every node into `out` (its buffer reused).
     fn all_choices(&self, input: &Input<'_>, gammas: &[f32], out: &mut Vec<f32>) {
+        self.all_choices_recording(input, gammas, out, None);
+    }
+
+    /// [`FusionArt::all_choices`], keeping the present channels' overlaps in `record` when
+    /// the network is small enough for the small-network kernel: whether it did.
+    fn all_choices_recording(
+        &self,
+        input: &Input<'_>,
+        gammas: &[f32],
+        out: &mut Vec<f32>,
+        record: Option<&mut SmallOverlaps>,
+    ) -> bool {
         let n = self.node_count();
         let channels = self.params.channels();
         if self.store.blocks() <= SMALL_BLOCKS && channels.len() <= SMALL_TERMS {
@@ -652,10 +721,10 @@ impl FusionArt {
             let blocks = out.as_chunks_mut::<LANES>().0;
             if self
                 .store
-                .small_choices(input, &terms[..channels.len()], blocks)
+                .small_choices(input, &terms[..channels.len()], blocks, record)
             {
                 out.truncate(n);
-                return;
+                return true;
             }
         }
         out.clear();
@@ -667,6 +736,7 @@ impl FusionArt {
             |view| out.extend_from_slice(&block_choices(channels, gammas, view)),
         );
         out.truncate(n);
+        false
     }
 
     /// Match values `m_node^k` per channel (`None` for channels left out of the input).
@@ -908,14 +978,22 @@ impl FusionArt {
         pooled
     }
 
-    /// Every present channel on which `node` fails the vigilance or the coverage.
-    fn failed_channels(&self, node: usize, input: &Input<'_>, q: &Query) -> ChannelSet {
+    /// Every present channel on which `node` fails the vigilance or the coverage;
+    /// `overlap(k, node, x)` gives `|x ∧ w_node^k|` (summed from the weights, or as a pass
+    /// recorded it).
+    fn failed_channels(
+        &self,
+        node: usize,
+        input: &Input<'_>,
+        q: &Query,
+        overlap: &impl Fn(usize, usize, &[f32]) -> f32,
+    ) -> ChannelSet {
         input
             .iter()
             .enumerate()
             .filter(|(k, x)| {
                 x.is_some_and(|x| {
-                    let o = self.store.overlap(*k, node, x);
+                    let o = overlap(*k, node, x);
                     !meets(o, q.input_norms[*k], q.vigilance[*k])
                         || !meets(o, self.store.norm(*k, node), q.coverage[*k])
                 })
@@ -973,6 +1051,7 @@ impl FusionArt {
             tracked,
             tracked_input,
             epsilon,
+            &|k, j, x| self.store.overlap(k, j, x),
             &mut on_reset,
         );
         q.choices = choices;
@@ -987,29 +1066,40 @@ impl FusionArt {
         out: &mut Vec<f32>,
     ) -> Result<(), ArtError> {
         self.check_input(input)?;
-        self.choice_values_into_unchecked(input, out)
+        let mut q = PooledQuery::take();
+        self.fill_choice_weights(input, None, &mut q.gammas);
+        self.all_choices(input, &q.gammas, out);
+        Ok(())
     }
 
-    /// [`FusionArt::choice_values_into`] of an input whose values the caller has checked.
-    pub(crate) fn choice_values_into_unchecked(
+    /// The [`PrefixPass`] of an input whose values the caller has checked (its shape is
+    /// checked here): every node's choice value, every present channel in the choice, as
+    /// [`FusionArt::choice_values_into`] gives them, and, in a small network, every node's
+    /// overlaps.
+    pub(crate) fn prefix_pass_unchecked(
         &self,
         input: &Input<'_>,
-        out: &mut Vec<f32>,
+        pass: &mut PrefixPass,
     ) -> Result<(), ArtError> {
         self.check_shape(input)?;
         let channels = self.params.channels();
-        if channels.len() <= SMALL_TERMS {
+        pass.present = present_channels(input);
+        pass.nodes = self.node_count();
+        pass.recorded = if channels.len() <= SMALL_TERMS {
             // FALCON's three channels: the choice weights on the stack, not in a pooled query.
             let mut gammas = [0.0f32; SMALL_TERMS];
             for (k, (gamma, c)) in gammas.iter_mut().zip(channels).enumerate() {
                 *gamma = choice_weight(c, k, input, None);
             }
-            self.all_choices(input, &gammas[..channels.len()], out);
-            return Ok(());
-        }
-        let mut q = PooledQuery::take();
-        self.fill_choice_weights(input, None, &mut q.gammas);
-        self.all_choices(input, &q.gammas, out);
+            let gammas = &gammas[..channels.len()];
+            let record = PrefixPass::record(&mut pass.overlaps);
+            self.all_choices_recording(input, gammas, &mut pass.choices, Some(record))
+        } else {
+            let mut q = PooledQuery::take();
+            self.fill_choice_weights(input, None, &mut q.gammas);
+            self.all_choices(input, &q.gammas, &mut pass.choices);
+            false
+        };
         Ok(())
     }
 
@@ -1025,23 +1115,86 @@ impl FusionArt {
         options: &SearchOptions<'_>,
         prefix: usize,
         choices: &mut [f32],
-        on_reset: impl FnMut(ResetEvent),
+        mut on_reset: impl FnMut(ResetEvent),
     ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        self.search_after_prefix_unchecked(input, options, prefix, choices, on_reset)
+        self.check_prefix(input, prefix, choices.len())?;
+        let mut pooled = self.query(input, options);
+        let q = &mut *pooled;
+        self.add_later_terms(input, prefix, q, choices);
+        let overlap = |k: usize, j: usize, x: &[f32]| self.store.overlap(k, j, x);
+        Ok(self.complete_search(input, options, q, choices, &overlap, &mut on_reset))
     }
 
-    /// [`FusionArt::search_after_prefix`] of an input and options whose values the caller
-    /// has checked (the shape, the prefix and the length of `choices` are checked here).
-    pub(crate) fn search_after_prefix_unchecked(
+    /// [`FusionArt::search_after_prefix`] completing a [`PrefixPass`] of the same input with
+    /// channels `prefix..` left out, for an input and options whose values the caller has
+    /// checked (the shape, and that the pass covers every node and this input's channels
+    /// below `prefix`, are checked here). In a small network the later channels' terms come
+    /// from the small-network kernel, and a candidate's vigilance test reads the overlaps
+    /// the pass and that kernel recorded instead of summing them again: the same sums, so
+    /// the bits of [`FusionArt::search`]. The pass's choice values are used up, as `choices`
+    /// are.
+    pub(crate) fn search_after_pass_unchecked(
         &self,
         input: &Input<'_>,
         options: &SearchOptions<'_>,
         prefix: usize,
-        choices: &mut [f32],
+        pass: &mut PrefixPass,
         mut on_reset: impl FnMut(ResetEvent),
     ) -> Result<(Option<Winner>, Option<PerfectMismatch>), ArtError> {
+        self.check_prefix(input, prefix, pass.choices.len())?;
+        if pass.nodes != self.node_count() || pass.present != present_channels(&input[..prefix]) {
+            return Err(ArtError::Data(
+                "the prefix pass was made for another input or network than the search's"
+                    .to_string(),
+            ));
+        }
+        let mut pooled = self.query(input, options);
+        let q = &mut *pooled;
+        let channels = self.params.channels();
+        let PrefixPass {
+            choices,
+            overlaps,
+            recorded,
+            ..
+        } = pass;
+        if *recorded {
+            // The later channels (present even when out of the choice, to record their
+            // overlaps) through the small-network kernel, on whole blocks.
+            let mut later: [Option<&[f32]>; SMALL_TERMS] = [None; SMALL_TERMS];
+            let mut terms = [(0.0f32, 0.0f32); SMALL_TERMS];
+            for k in prefix..channels.len() {
+                later[k] = input[k];
+                terms[k] = (q.gammas[k], channels[k].alpha);
+            }
+            let n = choices.len();
+            choices.resize(self.store.blocks() * LANES, 0.0);
+            let blocks = choices.as_chunks_mut::<LANES>().0;
+            let m = channels.len();
+            let record = PrefixPass::record(overlaps);
+            *recorded = self
+                .store
+                .small_choices(&later[..m], &terms[..m], blocks, Some(record));
+            choices.truncate(n);
+        }
+        if *recorded {
+            let overlap = |k: usize, j: usize, _: &[f32]| overlaps[j / LANES][k][j % LANES];
+            Ok(self.complete_search(input, options, q, choices, &overlap, &mut on_reset))
+        } else {
+            self.add_later_terms(input, prefix, q, choices);
+            let overlap = |k: usize, j: usize, x: &[f32]| self.store.overlap(k, j, x);
+            Ok(self.complete_search(input, options, q, choices, &overlap, &mut on_reset))
+        }
+    }
+
+    /// The prefix and the number of prefix choice values suit this network and input.
+    fn check_prefix(
+        &self,
+        input: &Input<'_>,
+        prefix: usize,
+        values: usize,
+    ) -> Result<(), ArtError> {
         self.check_shape(input)?;
         if prefix > self.channel_count() {
             return Err(ArtError::Data(format!(
@@ -1049,15 +1202,17 @@ impl FusionArt {
                 self.channel_count()
             )));
         }
-        if choices.len() != self.node_count() {
+        if values != self.node_count() {
             return Err(ArtError::Data(format!(
-                "{} prefix choice values for {} nodes",
-                choices.len(),
+                "{values} prefix choice values for {} nodes",
                 self.node_count()
             )));
         }
-        let mut pooled = self.query(input, options);
-        let q = &mut *pooled;
+        Ok(())
+    }
+
+    /// Add the choice terms of channels `prefix..` to `choices`, in channel order.
+    fn add_later_terms(&self, input: &Input<'_>, prefix: usize, q: &Query, choices: &mut [f32]) {
         let channels = self.params.channels();
         for (k, x) in input.iter().enumerate().skip(prefix) {
             let (Some(x), gamma) = (x, q.gammas[k]) else {
@@ -1069,24 +1224,38 @@ impl FusionArt {
             self.store
                 .add_choice_terms(k, x, gamma, channels[k].alpha, choices);
         }
+    }
+
+    /// The search over complete choice values, with the options' match tracking.
+    fn complete_search(
+        &self,
+        input: &Input<'_>,
+        options: &SearchOptions<'_>,
+        q: &mut Query,
+        choices: &[f32],
+        overlap: &impl Fn(usize, usize, &[f32]) -> f32,
+        on_reset: &mut impl FnMut(ResetEvent),
+    ) -> (Option<Winner>, Option<PerfectMismatch>) {
         let tracked = self.params.tracked_channel();
         let tracked_input = match options.match_tracking {
             MatchTracking::On => input[tracked],
             MatchTracking::Off => None,
         };
         let epsilon = self.params.match_tracking_epsilon();
-        Ok(self.search_choices(
+        self.search_choices(
             input,
             q,
             choices,
             tracked,
             tracked_input,
             epsilon,
-            &mut on_reset,
-        ))
+            overlap,
+            on_reset,
+        )
     }
 
-    /// The search proper over precomputed choice values.
+    /// The search proper over precomputed choice values; `overlap` as
+    /// [`FusionArt::failed_channels`] takes it.
     #[allow(clippy::too_many_arguments)]
     fn search_choices(
         &self,
@@ -1096,6 +1265,7 @@ impl FusionArt {
         tracked: usize,
         tracked_input: Option<&[f32]>,
         epsilon: f32,
+        overlap: &impl Fn(usize, usize, &[f32]) -> f32,
         on_reset: &mut impl FnMut(ResetEvent),
     ) -> (Option<Winner>, Option<PerfectMismatch>) {
         // The first candidate usually resonates, so build the heap only after a reset.
@@ -1106,14 +1276,14 @@ impl FusionArt {
         let mut next = Some((first_t, first));
         let mut outcome = (None, None);
         while let Some((choice, node)) = next {
-            let failed = self.failed_channels(node, input, q);
+            let failed = self.failed_channels(node, input, q, overlap);
             if failed.is_empty() {
                 outcome.0 = Some(Winner { node, choice });
                 break;
             }
             let mut perfect = false;
             if let Some(x) = tracked_input {
-                let m = match_value(self.store.overlap(tracked, node, x), q.input_norms[tracked]);
+                let m = match_value(overlap(tracked, node, x), q.input_norms[tracked]);
                 perfect = m >= 1.0;
                 if !perfect {
                     q.vigilance[tracked] = q.vigilance[tracked].max(m + epsilon);
@@ -1229,7 +1399,7 @@ impl FusionArt {
         let Some(node) = end else {
             return Ok(result);
         };
-        let failed = self.failed_channels(node, input, &q);
+        let failed = self.failed_channels(node, input, &q, &|k, j, x| self.store.overlap(k, j, x));
         if failed.is_empty() {
             result.resonance = Some(Winner {
                 node,
@@ -1458,5 +1628,93 @@ impl FusionArt {
             net.store.push(&node);
         }
         Ok(net)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::art::params::{ChannelParams, FusionArtParams};
+    use rand::{RngExt, SeedableRng};
+    use rand_pcg::Pcg64Mcg;
+
+    fn vector(width: usize, rng: &mut Pcg64Mcg) -> Vec<f32> {
+        (0..width)
+            .map(|_| match rng.random_range(0..3) {
+                0 => 0.0,
+                1 => rng.random_range(0..=4) as f32 / 4.0,
+                _ => rng.random(),
+            })
+            .collect()
+    }
+
+    /// The agent's learning search (an `(S, a)` pass, then the search completing it with the
+    /// reward) against the plain search of `(S, a, R)`, bit for bit, from 1 node to past
+    /// one group (where the pass records no overlaps), with vigilances high enough for
+    /// resets and match tracking, and the reward in and out of the choice.
+    #[test]
+    fn a_search_after_a_pass_is_the_plain_search() {
+        let mut rng = Pcg64Mcg::seed_from_u64(21);
+        let widths = [18, 5, 2];
+        for nodes in [1, 7, 9, 31, 64, 65, 130] {
+            for (vigilance, reward_in_choice) in [(0.2, true), (0.7, true), (0.9, false)] {
+                let mut p = FusionArtParams::new();
+                for (k, &w) in widths.iter().enumerate() {
+                    p = p.channel(
+                        ChannelParams::new(w)
+                            .alpha([0.1, 0.001, 0.01][k])
+                            .gamma(1.0 / 3.0)
+                            .vigilance(vigilance),
+                    );
+                }
+                let mut net = FusionArt::new(p.check().unwrap());
+                for _ in 0..nodes {
+                    let w: Vec<Vec<f32>> = widths.iter().map(|&n| vector(n, &mut rng)).collect();
+                    net.commit(&[Some(&w[0][..]), Some(&w[1][..]), Some(&w[2][..])])
+                        .unwrap();
+                }
+                let mut pass = PrefixPass::default();
+                for _ in 0..8 {
+                    let s = vector(18, &mut rng);
+                    let mut a = vec![0.0f32; 5];
+                    a[rng.random_range(0..5)] = 1.0;
+                    let q: f32 = rng.random();
+                    let r = [q, 1.0 - q];
+                    let input = [Some(&s[..]), Some(&a[..]), Some(&r[..])];
+                    let in_choice = [true, true, reward_in_choice];
+                    let options = SearchOptions {
+                        in_choice: Some(&in_choice),
+                        ..SearchOptions::default()
+                    };
+                    let plain = net.search_with(&input, &options, |_| {}).unwrap();
+                    net.prefix_pass_unchecked(&[Some(&s[..]), Some(&a[..]), None], &mut pass)
+                        .unwrap();
+                    let completed = net
+                        .search_after_pass_unchecked(&input, &options, 2, &mut pass, |_| {})
+                        .unwrap();
+                    let bits = |(w, pm): (Option<Winner>, Option<PerfectMismatch>)| {
+                        (w.map(|w| (w.node, w.choice.to_bits())), pm)
+                    };
+                    assert_eq!(bits(completed), bits(plain), "{nodes} nodes, ρ {vigilance}");
+                }
+                // A pass of another input is refused, not misread.
+                let s = vector(18, &mut rng);
+                let r = [0.5, 0.5];
+                net.prefix_pass_unchecked(&[Some(&s[..]), None, None], &mut pass)
+                    .unwrap();
+                let a = [1.0, 0.0, 0.0, 0.0, 0.0];
+                let input = [Some(&s[..]), Some(&a[..]), Some(&r[..])];
+                assert!(matches!(
+                    net.search_after_pass_unchecked(
+                        &input,
+                        &SearchOptions::default(),
+                        2,
+                        &mut pass,
+                        |_| {}
+                    ),
+                    Err(ArtError::Data(_))
+                ));
+            }
+        }
     }
 }

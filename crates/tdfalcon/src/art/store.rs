@@ -592,7 +592,11 @@ impl ScanScratch {
 }
 
 /// Channels a [`scan_small`] handles (FALCON has three).
-const SMALL_CHANNELS: usize = 3;
+pub const SMALL_CHANNELS: usize = 3;
+
+/// The overlaps of a small network, `[block][channel][lane]`, as
+/// [`WeightStore::small_choices`] records them.
+pub type SmallOverlaps = [[[f32; LANES]; SMALL_CHANNELS]; SMALL_BLOCKS];
 
 /// [`scan`] of a network of at most one group of blocks (`GROUP * LANES` = 64 nodes), the
 /// size of the paper's networks: every block's overlaps at once with the dense kernel, on the
@@ -667,12 +671,15 @@ impl WeightStore {
     /// ignored): per channel `k` with `terms[k] = (γ, α)`, `γ ≠ 0` and an input, its term
     /// `γ·|x ∧ w_j| / (α + |w_j|)`, channel after channel. The overlaps are [`scan`]'s and the
     /// terms are added in the order a scan's visitor adds them, so the bits are the same,
-    /// without a visit per block.
+    /// without a visit per block. With `record`, the overlaps of the channels present are
+    /// kept there too (`record[block][k]`; the other channels' entries are left as they
+    /// were), for a search that tests candidates against them.
     pub fn small_choices(
         &self,
         inputs: &[Option<&[f32]>],
         terms: &[(f32, f32)],
         choices: &mut [[f32; LANES]],
+        record: Option<&mut SmallOverlaps>,
     ) -> bool {
         let blocks = self.blocks();
         if blocks > SMALL_BLOCKS
@@ -686,11 +693,11 @@ impl WeightStore {
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2, checked just above.
-                unsafe { self.small_choices_avx2(inputs, terms, choices) };
+                unsafe { self.small_choices_avx2(inputs, terms, choices, record) };
                 return true;
             }
         }
-        self.small_choices_body(inputs, terms, choices);
+        self.small_choices_body(inputs, terms, choices, record);
         true
     }
 
@@ -702,8 +709,9 @@ impl WeightStore {
         inputs: &[Option<&[f32]>],
         terms: &[(f32, f32)],
         choices: &mut [[f32; LANES]],
+        record: Option<&mut SmallOverlaps>,
     ) {
-        self.small_choices_body(inputs, terms, choices);
+        self.small_choices_body(inputs, terms, choices, record);
     }
 
     #[inline(always)]
@@ -712,10 +720,11 @@ impl WeightStore {
         inputs: &[Option<&[f32]>],
         terms: &[(f32, f32)],
         choices: &mut [[f32; LANES]],
+        record: Option<&mut SmallOverlaps>,
     ) {
         macro_rules! of {
             ($n:literal) => {
-                small_choices_of::<$n>(self, inputs, terms, choices)
+                small_choices_of::<$n>(self, inputs, terms, choices, record)
             };
         }
         match choices.len() {
@@ -739,12 +748,38 @@ fn small_choices_of<const N: usize>(
     inputs: &[Option<&[f32]>],
     terms: &[(f32, f32)],
     choices: &mut [[f32; LANES]],
+    record: Option<&mut SmallOverlaps>,
 ) {
-    let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
-    small_overlaps::<N>(store, inputs, &mut overlaps);
     let Ok(out) = <&mut [[f32; LANES]; N]>::try_from(choices) else {
         return;
     };
+    match record {
+        // The overlaps summed straight into the record (the absent channels' entries are
+        // not read, so they keep what they held).
+        Some(record) => {
+            let overlaps: &mut [[[f32; LANES]; SMALL_CHANNELS]; N] = (&mut record[..N])
+                .try_into()
+                .expect("a record holds at least N blocks");
+            small_overlaps::<N>(store, inputs, overlaps);
+            add_small_terms::<N>(store, inputs, terms, overlaps, out);
+        }
+        None => {
+            let mut overlaps = [[[0.0f32; LANES]; SMALL_CHANNELS]; N];
+            small_overlaps::<N>(store, inputs, &mut overlaps);
+            add_small_terms::<N>(store, inputs, terms, &overlaps, out);
+        }
+    }
+}
+
+/// The choice terms of [`WeightStore::small_choices`] over overlaps already summed.
+#[inline(always)]
+fn add_small_terms<const N: usize>(
+    store: &WeightStore,
+    inputs: &[Option<&[f32]>],
+    terms: &[(f32, f32)],
+    overlaps: &[[[f32; LANES]; SMALL_CHANNELS]; N],
+    out: &mut [[f32; LANES]; N],
+) {
     // Summed in a local copy: in place, the compiler cannot tell the choices from the
     // norms and adds lane by lane.
     let mut t = *out;
@@ -753,7 +788,7 @@ fn small_choices_of<const N: usize>(
             continue;
         }
         let norms = &store.norms[k].as_chunks::<LANES>().0[..N];
-        for ((t, overlaps), norms) in t.iter_mut().zip(&overlaps).zip(norms) {
+        for ((t, overlaps), norms) in t.iter_mut().zip(overlaps).zip(norms) {
             add_choice_term(t, gamma, alpha, &overlaps[k], norms);
         }
     }
@@ -975,7 +1010,16 @@ mod tests {
                     expected.extend(t.map(f32::to_bits));
                 });
                 let mut got = vec![[0.0f32; LANES]; s.blocks()];
-                assert!(s.small_choices(&inputs, &terms, &mut got));
+                let mut record = [[[0.0f32; LANES]; SMALL_CHANNELS]; SMALL_BLOCKS];
+                assert!(s.small_choices(&inputs, &terms, &mut got, Some(&mut record)));
+                for j in 0..nodes {
+                    for (k, x) in inputs.iter().enumerate() {
+                        if let Some(x) = x {
+                            let o = record[j / LANES][k][j % LANES];
+                            assert_eq!(o.to_bits(), s.overlap(k, j, x).to_bits(), "node {j}");
+                        }
+                    }
+                }
                 let got: Vec<u32> = got.as_flattened().iter().map(|v| v.to_bits()).collect();
                 assert_eq!(
                     got[..nodes],
@@ -989,7 +1033,7 @@ mod tests {
         let x = vector(18, &mut rng);
         let mut untouched = vec![[7.0f32; LANES]; s.blocks()];
         let terms = [(0.5, 0.1), (0.0, 0.1), (0.0, 0.1)];
-        assert!(!s.small_choices(&[Some(&x[..]), None, None], &terms, &mut untouched));
+        assert!(!s.small_choices(&[Some(&x[..]), None, None], &terms, &mut untouched, None));
         assert!(untouched.as_flattened().iter().all(|&v| v == 7.0));
     }
 
