@@ -1676,7 +1676,7 @@ mod tests {
                 let mut pass = PrefixPass::default();
                 for _ in 0..8 {
                     let s = vector(18, &mut rng);
-                    let mut a = vec![0.0f32; 5];
+                    let mut a = [0.0f32; 5];
                     a[rng.random_range(0..5)] = 1.0;
                     let q: f32 = rng.random();
                     let r = [q, 1.0 - q];
