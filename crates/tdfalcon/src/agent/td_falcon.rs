@@ -230,13 +230,14 @@ struct GreedyCache {
 impl GreedyCache {
     /// Whether it holds the result for `state` (compared bit for bit).
     fn holds(&self, state: &[f32]) -> bool {
+        // Without stopping at the first difference, so the comparison runs in vectors.
         self.valid
             && self.state.len() == state.len()
             && self
                 .state
                 .iter()
                 .zip(state)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+                .fold(true, |same, (a, b)| same & (a.to_bits() == b.to_bits()))
     }
 }
 
@@ -428,10 +429,18 @@ impl TdFalcon {
     }
 
     /// The Q value stored in a node's reward weights (the agent's [`QReadout`](crate::channels::QReadout)).
+    #[inline]
     pub fn node_q(&self, node: usize) -> Result<f32, AgentError> {
-        let w1 = self.state.network.weight(node, REWARD, 0)?;
-        let w2 = self.state.network.weight(node, REWARD, 1)?;
-        Ok(self.state.params.q_readout.q(w1, w2))
+        let mut w = self.state.network.weights_iter(node, REWARD)?;
+        match (w.next(), w.next()) {
+            (Some(w1), Some(w2)) => Ok(self.state.params.q_readout.q(w1, w2)),
+            _ => Err(ArtError::Width {
+                channel: REWARD,
+                expected: self.state.network.params().channels()[REWARD].width,
+                got: 2,
+            }
+            .into()),
+        }
     }
 
     fn check_mask(&self, mask: &[bool]) -> Result<(), AgentError> {
@@ -634,14 +643,14 @@ impl TdFalcon {
         let Some(node) = node else {
             return Ok(None);
         };
-        let mut best: Option<(usize, f32)> = None;
-        for a in (0..mask.len()).filter(|&a| mask[a]) {
-            let w = self.state.network.weight(node, ACTION, a)?;
-            if best.is_none_or(|(_, b)| w > b) {
-                best = Some((a, w));
-            }
-        }
-        Ok(best.map(|(action, _)| GreedyAction { action, node }))
+        // The mask has one entry per action (checked), so it pairs with the weights.
+        let weights = self.state.network.weights_iter(node, ACTION)?;
+        let feasible = weights
+            .zip(mask)
+            .enumerate()
+            .filter(|(_, (_, m))| **m)
+            .map(|(a, (w, _))| (a, w));
+        Ok(arg_max(feasible).map(|(action, _)| GreedyAction { action, node }))
     }
 
     /// Per-action evaluation's action: the feasible action of largest Q among those a node

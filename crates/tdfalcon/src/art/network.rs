@@ -556,6 +556,19 @@ impl FusionArt {
         Ok(self.store.get(channel, node, dim))
     }
 
+    /// A node's weights on one channel, element by element, without a vector (node and
+    /// channel checked once).
+    #[inline]
+    pub fn weights_iter(
+        &self,
+        node: usize,
+        channel: usize,
+    ) -> Result<impl Iterator<Item = f32> + '_, ArtError> {
+        self.check_node(node)?;
+        self.check_channel_index(channel)?;
+        Ok(self.store.node_weights(channel, node))
+    }
+
     fn check_channel_index(&self, channel: usize) -> Result<(), ArtError> {
         if channel < self.channel_count() {
             Ok(())

@@ -90,6 +90,13 @@ impl WeightStore {
         self.data[channel][self.index(channel, node, dim)]
     }
 
+    /// A node's weights on one channel, element by element, read in place.
+    #[inline]
+    pub fn node_weights(&self, channel: usize, node: usize) -> impl Iterator<Item = f32> + '_ {
+        let (rows, lane) = self.block_rows(channel, node);
+        rows.iter().map(move |row| row[lane])
+    }
+
     /// `|w_node^channel|`.
     #[inline]
     pub fn norm(&self, channel: usize, node: usize) -> f32 {
