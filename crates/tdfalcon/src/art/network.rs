@@ -11,7 +11,7 @@ use std::collections::BinaryHeap;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::params::{ParamError, ValidFusionArtParams};
+use super::params::{MAX_CHANNELS, ParamError, ValidFusionArtParams};
 use super::store::{
     ALL_LANES, BlockView, LANES, LaneMask, SMALL_BLOCKS, SMALL_CHANNELS, SmallOverlaps,
     WeightStore, add_choice_term, any_lane, best_lane, meets, min, require_coverage, require_match,
@@ -303,13 +303,13 @@ fn match_value(overlap: f32, input_norm: f32) -> f32 {
 /// What a search or query needs of its input and options, worked out once: per channel the
 /// choice weight (γ or 0), the vigilance, the coverage and the input's norm `|x|`; and the
 /// buffers of the query's work. Queries come from a per-thread pool ([`PooledQuery`]), so a
-/// warm query allocates nothing.
-#[derive(Default)]
+/// warm query allocates nothing. The per-channel values are arrays of the most channels a
+/// network has, of which the first `channel_count` are used: nothing to size per query.
 struct Query {
-    gammas: Vec<f32>,
-    vigilance: Vec<f32>,
-    coverage: Vec<f32>,
-    input_norms: Vec<f32>,
+    gammas: [f32; MAX_CHANNELS],
+    vigilance: [f32; MAX_CHANNELS],
+    coverage: [f32; MAX_CHANNELS],
+    input_norms: [f32; MAX_CHANNELS],
     /// Choice values of every node (a resonance search).
     choices: Vec<f32>,
     /// The candidates of a resonance search after its first reset.
@@ -318,6 +318,21 @@ struct Query {
     terms: Vec<[f32; LANES]>,
     /// Per action, the best node (per-action evaluation).
     winners: Vec<Option<Winner>>,
+}
+
+impl Default for Query {
+    fn default() -> Self {
+        Self {
+            gammas: [0.0; MAX_CHANNELS],
+            vigilance: [0.0; MAX_CHANNELS],
+            coverage: [0.0; MAX_CHANNELS],
+            input_norms: [0.0; MAX_CHANNELS],
+            choices: Vec::new(),
+            heap: Vec::new(),
+            terms: Vec::new(),
+            winners: Vec::new(),
+        }
+    }
 }
 
 thread_local! {
@@ -676,25 +691,16 @@ impl FusionArt {
 
     /// Per channel: the weight of its choice term (γ, or 0 when left out of the choice).
     fn choice_weights(&self, input: &Input<'_>, in_choice: Option<&[bool]>) -> Vec<f32> {
-        let mut out = Vec::new();
+        let mut out = vec![0.0; self.channel_count()];
         self.fill_choice_weights(input, in_choice, &mut out);
         out
     }
 
-    fn fill_choice_weights(
-        &self,
-        input: &Input<'_>,
-        in_choice: Option<&[bool]>,
-        out: &mut Vec<f32>,
-    ) {
-        out.clear();
-        out.extend(
-            self.params
-                .channels()
-                .iter()
-                .enumerate()
-                .map(|(k, c)| choice_weight(c, k, input, in_choice)),
-        );
+    /// [`FusionArt::choice_weights`] into the first channel-count entries of `out`.
+    fn fill_choice_weights(&self, input: &Input<'_>, in_choice: Option<&[bool]>, out: &mut [f32]) {
+        for ((k, c), out) in self.params.channels().iter().enumerate().zip(out) {
+            *out = choice_weight(c, k, input, in_choice);
+        }
     }
 
     /// Choice values `T_j` of every node (every present channel in the choice).
@@ -962,31 +968,11 @@ impl FusionArt {
     fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
         let mut pooled = PooledQuery::take();
         let q = &mut *pooled;
-        let n = self.channel_count();
-        // Sized once (a pooled query keeps its length), then every field of a channel in one
-        // pass over the channels.
-        for v in [
-            &mut q.gammas,
-            &mut q.vigilance,
-            &mut q.coverage,
-            &mut q.input_norms,
-        ] {
-            v.resize(n, 0.0);
-        }
-        let fields = q
-            .gammas
-            .iter_mut()
-            .zip(&mut q.vigilance)
-            .zip(&mut q.coverage)
-            .zip(&mut q.input_norms);
-        for (k, ((((gamma, vigilance), coverage), norm), c)) in
-            fields.zip(self.params.channels()).enumerate()
-        {
-            let x = input[k];
-            *gamma = choice_weight(c, k, input, options.in_choice);
-            *vigilance = options.vigilance.map_or(c.vigilance, |v| v[k]);
-            *coverage = options.coverage.map_or(0.0, |v| v[k]);
-            *norm = x.map_or(0.0, |x| x.iter().sum::<f32>());
+        for (k, c) in self.params.channels().iter().enumerate() {
+            q.gammas[k] = choice_weight(c, k, input, options.in_choice);
+            q.vigilance[k] = options.vigilance.map_or(c.vigilance, |v| v[k]);
+            q.coverage[k] = options.coverage.map_or(0.0, |v| v[k]);
+            q.input_norms[k] = input[k].map_or(0.0, |x| x.iter().sum::<f32>());
         }
         pooled
     }
