@@ -11,7 +11,9 @@ use super::params::{
     Selection, TdAlgorithm, TdFalconParams, TerminalUpdate, ValidTdFalconParams,
 };
 use crate::art::network::PrefixPass;
-use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max};
+use crate::art::{
+    ArtError, FusionArt, ParamError, PerfectMismatch, SearchOptions, arg_max, arg_max_of,
+};
 use crate::channels::one_hot;
 pub use crate::channels::{ACTION, REWARD, STATE};
 use crate::rules::RuleBase;
@@ -913,7 +915,7 @@ impl TdFalcon {
         let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
             self.q_value(t.state, t.action)?
         } else {
-            match arg_max(pass.choices().iter().copied().enumerate()) {
+            match arg_max_of(pass.choices()) {
                 Some((node, _)) => self.node_q(node)?,
                 None => self.state.params.initial_q,
             }

@@ -10,6 +10,6 @@ pub(crate) mod store;
 
 pub use network::{
     ArtError, ChannelSet, FusionArt, Input, MatchTracking, PerfectMismatch, Presentation,
-    ResetEvent, SearchOptions, SearchResult, Winner, arg_max, complement_code,
+    ResetEvent, SearchOptions, SearchResult, Winner, arg_max, arg_max_of, complement_code,
 };
 pub use params::{ChannelParams, FusionArtParams, MAX_CHANNELS, ParamError, ValidFusionArtParams};

@@ -249,6 +249,66 @@ pub fn arg_max<T>(items: impl IntoIterator<Item = (T, f32)>) -> Option<(T, f32)>
     best
 }
 
+/// [`arg_max`] of a slice's values, with its index: the first position of the largest value.
+/// Where the CPU has AVX2 the maximum is found eight values at a time and then its first
+/// position, which gives [`arg_max`]'s answer (equal values, `−0` and `+0` among them, go to the
+/// first) in fewer steps than a compare per value; a slice holding a NaN (which [`arg_max`]
+/// passes over unless it comes first) takes [`arg_max`] itself.
+pub fn arg_max_of(values: &[f32]) -> Option<(usize, f32)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if values.len() >= 2 * LANES && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            if let Some(found) = unsafe { arg_max_avx2(values) } {
+                return Some(found);
+            }
+        }
+    }
+    arg_max(values.iter().copied().enumerate())
+}
+
+/// [`arg_max_of`] in vectors: `None` when a value is NaN (or the slice is empty).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn arg_max_avx2(values: &[f32]) -> Option<(usize, f32)> {
+    use std::arch::x86_64::*;
+    let (blocks, rest) = values.as_chunks::<LANES>();
+    let load = |b: &[f32; LANES]| {
+        // SAFETY: `b` holds LANES floats.
+        unsafe { _mm256_loadu_ps(b.as_ptr()) }
+    };
+    let (first, others) = blocks.split_first()?;
+    let mut top = load(first);
+    let mut nan = _mm256_cmp_ps::<_CMP_UNORD_Q>(top, top);
+    for b in others {
+        let v = load(b);
+        top = _mm256_max_ps(top, v);
+        nan = _mm256_or_ps(nan, _mm256_cmp_ps::<_CMP_UNORD_Q>(v, v));
+    }
+    if _mm256_movemask_ps(nan) != 0 || rest.iter().any(|v| v.is_nan()) {
+        return None;
+    }
+    // The largest of the eight lanes and of the rest (no NaN, so any order gives it).
+    let mut lanes = [0.0f32; LANES];
+    // SAFETY: `lanes` holds LANES floats.
+    unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), top) };
+    let max = lanes
+        .iter()
+        .chain(rest)
+        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m });
+    // Its first position.
+    let wanted = _mm256_set1_ps(max);
+    for (b, block) in blocks.iter().enumerate() {
+        let equal = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(load(block), wanted));
+        if equal != 0 {
+            let j = b * LANES + equal.trailing_zeros() as usize;
+            return Some((j, values[j]));
+        }
+    }
+    let j = blocks.len() * LANES + rest.iter().position(|&v| v == max)?;
+    Some((j, values[j]))
+}
+
 /// Complement coding (SPEC 1.1): `x` followed by `1 − x`, so every input of the result has the
 /// same norm (its length) and a template learns a box `[u, v]` rather than only a lower
 /// bound. Fuzzy ART on raw inputs in [0, 1] needs it to keep categories from shrinking
@@ -1268,7 +1328,7 @@ impl FusionArt {
         on_reset: &mut impl FnMut(ResetEvent),
     ) -> (Option<Winner>, Option<PerfectMismatch>) {
         // The first candidate usually resonates, so build the heap only after a reset.
-        let Some((first, first_t)) = arg_max(choices.iter().copied().enumerate()) else {
+        let Some((first, first_t)) = arg_max_of(choices) else {
             return (None, None);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
@@ -1645,6 +1705,35 @@ mod tests {
                 _ => rng.random(),
             })
             .collect()
+    }
+
+    /// The vector arg-max gives the scalar one's index and value bits: ties (among them −0
+    /// and +0), values on a coarse grid so that ties are common, NaN anywhere, every length
+    /// from empty to a few blocks and a partial one.
+    #[test]
+    fn arg_max_of_is_arg_max() {
+        let mut rng = Pcg64Mcg::seed_from_u64(22);
+        for len in 0..60 {
+            for round in 0..40 {
+                let mut v: Vec<f32> = (0..len)
+                    .map(|_| match rng.random_range(0..6) {
+                        0 => 0.0,
+                        1 => -0.0,
+                        2 => rng.random_range(0..4) as f32 / 4.0,
+                        _ => rng.random(),
+                    })
+                    .collect();
+                if round % 8 == 7 && len > 0 {
+                    v[rng.random_range(0..len)] = f32::NAN;
+                }
+                let bits = |r: Option<(usize, f32)>| r.map(|(j, t)| (j, t.to_bits()));
+                assert_eq!(
+                    bits(arg_max_of(&v)),
+                    bits(arg_max(v.iter().copied().enumerate())),
+                    "{v:?}"
+                );
+            }
+        }
     }
 
     /// The agent's learning search (an `(S, a)` pass, then the search completing it with the
