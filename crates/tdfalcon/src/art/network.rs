@@ -399,6 +399,9 @@ thread_local! {
     // Boxed: taking a query from the pool and giving it back then moves a pointer.
     #[allow(clippy::vec_box)]
     static QUERY_POOL: std::cell::RefCell<Vec<Box<Query>>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The query most recently given back: most queries take it and give it back with no
+    /// other query alive, so the pool's vector (a borrow flag, a length) is seldom touched.
+    static QUERY_SLOT: std::cell::Cell<Option<Box<Query>>> = const { std::cell::Cell::new(None) };
 }
 
 /// A [`Query`] taken from this thread's pool and given back when dropped (boxed, so that
@@ -407,16 +410,21 @@ struct PooledQuery(Option<Box<Query>>);
 
 impl PooledQuery {
     fn take() -> Self {
-        PooledQuery(Some(
-            QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default(),
-        ))
+        let q = QUERY_SLOT
+            .take()
+            .or_else(|| QUERY_POOL.with_borrow_mut(Vec::pop))
+            .unwrap_or_default();
+        PooledQuery(Some(q))
     }
 }
 
 impl Drop for PooledQuery {
     fn drop(&mut self) {
         if let Some(q) = self.0.take() {
-            QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+            // Into the slot; a query already there (two were alive) goes to the pool.
+            if let Some(other) = QUERY_SLOT.replace(Some(q)) {
+                QUERY_POOL.with_borrow_mut(|pool| pool.push(other));
+            }
         }
     }
 }
