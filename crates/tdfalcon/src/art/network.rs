@@ -11,7 +11,7 @@ use std::collections::BinaryHeap;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::params::{ParamError, ValidFusionArtParams};
+use super::params::{MAX_CHANNELS, ParamError, ValidFusionArtParams};
 use super::store::{
     BlockView, LANES, LaneMask, SMALL_BLOCKS, SMALL_CHANNELS, SmallOverlaps, WeightStore,
     add_choice_term, add_choice_term_over, any_lane, best_lane, choice_denominators,
@@ -249,6 +249,66 @@ pub fn arg_max<T>(items: impl IntoIterator<Item = (T, f32)>) -> Option<(T, f32)>
     best
 }
 
+/// [`arg_max`] of a slice's values, with its index: the first position of the largest value.
+/// Where the CPU has AVX2 the maximum is found eight values at a time and then its first
+/// position, which gives [`arg_max`]'s answer (equal values, `−0` and `+0` among them, go to the
+/// first) in fewer steps than a compare per value; a slice holding a NaN (which [`arg_max`]
+/// passes over unless it comes first) takes [`arg_max`] itself.
+pub fn arg_max_of(values: &[f32]) -> Option<(usize, f32)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if values.len() >= 2 * LANES && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            if let Some(found) = unsafe { arg_max_avx2(values) } {
+                return Some(found);
+            }
+        }
+    }
+    arg_max(values.iter().copied().enumerate())
+}
+
+/// [`arg_max_of`] in vectors: `None` when a value is NaN (or the slice is empty).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn arg_max_avx2(values: &[f32]) -> Option<(usize, f32)> {
+    use std::arch::x86_64::*;
+    let (blocks, rest) = values.as_chunks::<LANES>();
+    let load = |b: &[f32; LANES]| {
+        // SAFETY: `b` holds LANES floats.
+        unsafe { _mm256_loadu_ps(b.as_ptr()) }
+    };
+    let (first, others) = blocks.split_first()?;
+    let mut top = load(first);
+    let mut nan = _mm256_cmp_ps::<_CMP_UNORD_Q>(top, top);
+    for b in others {
+        let v = load(b);
+        top = _mm256_max_ps(top, v);
+        nan = _mm256_or_ps(nan, _mm256_cmp_ps::<_CMP_UNORD_Q>(v, v));
+    }
+    if _mm256_movemask_ps(nan) != 0 || rest.iter().any(|v| v.is_nan()) {
+        return None;
+    }
+    // The largest of the eight lanes and of the rest (no NaN, so any order gives it).
+    let mut lanes = [0.0f32; LANES];
+    // SAFETY: `lanes` holds LANES floats.
+    unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), top) };
+    let max = lanes
+        .iter()
+        .chain(rest)
+        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m });
+    // Its first position.
+    let wanted = _mm256_set1_ps(max);
+    for (b, block) in blocks.iter().enumerate() {
+        let equal = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(load(block), wanted));
+        if equal != 0 {
+            let j = b * LANES + equal.trailing_zeros() as usize;
+            return Some((j, values[j]));
+        }
+    }
+    let j = blocks.len() * LANES + rest.iter().position(|&v| v == max)?;
+    Some((j, values[j]))
+}
+
 /// Complement coding (SPEC 1.1): `x` followed by `1 − x`, so every input of the result has the
 /// same norm (its length) and a template learns a box `[u, v]` rather than only a lower
 /// bound. Fuzzy ART on raw inputs in [0, 1] needs it to keep categories from shrinking
@@ -303,13 +363,13 @@ fn match_value(overlap: f32, input_norm: f32) -> f32 {
 /// What a search or query needs of its input and options, worked out once: per channel the
 /// choice weight (γ or 0), the vigilance, the coverage and the input's norm `|x|`; and the
 /// buffers of the query's work. Queries come from a per-thread pool ([`PooledQuery`]), so a
-/// warm query allocates nothing.
-#[derive(Default)]
+/// warm query allocates nothing. The per-channel values are arrays of the most channels a
+/// network has, of which the first `channel_count` are used: nothing to size per query.
 struct Query {
-    gammas: Vec<f32>,
-    vigilance: Vec<f32>,
-    coverage: Vec<f32>,
-    input_norms: Vec<f32>,
+    gammas: [f32; MAX_CHANNELS],
+    vigilance: [f32; MAX_CHANNELS],
+    coverage: [f32; MAX_CHANNELS],
+    input_norms: [f32; MAX_CHANNELS],
     /// Choice values of every node (a resonance search).
     choices: Vec<f32>,
     /// The candidates of a resonance search after its first reset.
@@ -341,10 +401,28 @@ struct ChoiceChannel {
     alpha: f32,
 }
 
+impl Default for Query {
+    fn default() -> Self {
+        Self {
+            gammas: [0.0; MAX_CHANNELS],
+            vigilance: [0.0; MAX_CHANNELS],
+            coverage: [0.0; MAX_CHANNELS],
+            input_norms: [0.0; MAX_CHANNELS],
+            choices: Vec::new(),
+            heap: Vec::new(),
+            terms: Vec::new(),
+            winners: Vec::new(),
+        }
+    }
+}
+
 thread_local! {
     // Boxed: taking a query from the pool and giving it back then moves a pointer.
     #[allow(clippy::vec_box)]
     static QUERY_POOL: std::cell::RefCell<Vec<Box<Query>>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The query most recently given back: most queries take it and give it back with no
+    /// other query alive, so the pool's vector (a borrow flag, a length) is seldom touched.
+    static QUERY_SLOT: std::cell::Cell<Option<Box<Query>>> = const { std::cell::Cell::new(None) };
 }
 
 /// A [`Query`] taken from this thread's pool and given back when dropped (boxed, so that
@@ -353,16 +431,21 @@ struct PooledQuery(Option<Box<Query>>);
 
 impl PooledQuery {
     fn take() -> Self {
-        PooledQuery(Some(
-            QUERY_POOL.with_borrow_mut(Vec::pop).unwrap_or_default(),
-        ))
+        let q = QUERY_SLOT
+            .take()
+            .or_else(|| QUERY_POOL.with_borrow_mut(Vec::pop))
+            .unwrap_or_default();
+        PooledQuery(Some(q))
     }
 }
 
 impl Drop for PooledQuery {
     fn drop(&mut self) {
         if let Some(q) = self.0.take() {
-            QUERY_POOL.with_borrow_mut(|pool| pool.push(q));
+            // Into the slot; a query already there (two were alive) goes to the pool.
+            if let Some(other) = QUERY_SLOT.replace(Some(q)) {
+                QUERY_POOL.with_borrow_mut(|pool| pool.push(other));
+            }
         }
     }
 }
@@ -569,6 +652,19 @@ impl FusionArt {
         Ok(self.store.get(channel, node, dim))
     }
 
+    /// A node's weights on one channel, element by element, without a vector (node and
+    /// channel checked once).
+    #[inline]
+    pub fn weights_iter(
+        &self,
+        node: usize,
+        channel: usize,
+    ) -> Result<impl Iterator<Item = f32> + '_, ArtError> {
+        self.check_node(node)?;
+        self.check_channel_index(channel)?;
+        Ok(self.store.node_weights(channel, node))
+    }
+
     fn check_channel_index(&self, channel: usize) -> Result<(), ArtError> {
         if channel < self.channel_count() {
             Ok(())
@@ -676,25 +772,16 @@ impl FusionArt {
 
     /// Per channel: the weight of its choice term (γ, or 0 when left out of the choice).
     fn choice_weights(&self, input: &Input<'_>, in_choice: Option<&[bool]>) -> Vec<f32> {
-        let mut out = Vec::new();
+        let mut out = vec![0.0; self.channel_count()];
         self.fill_choice_weights(input, in_choice, &mut out);
         out
     }
 
-    fn fill_choice_weights(
-        &self,
-        input: &Input<'_>,
-        in_choice: Option<&[bool]>,
-        out: &mut Vec<f32>,
-    ) {
-        out.clear();
-        out.extend(
-            self.params
-                .channels()
-                .iter()
-                .enumerate()
-                .map(|(k, c)| choice_weight(c, k, input, in_choice)),
-        );
+    /// [`FusionArt::choice_weights`] into the first channel-count entries of `out`.
+    fn fill_choice_weights(&self, input: &Input<'_>, in_choice: Option<&[bool]>, out: &mut [f32]) {
+        for ((k, c), out) in self.params.channels().iter().enumerate().zip(out) {
+            *out = choice_weight(c, k, input, in_choice);
+        }
     }
 
     /// Choice values `T_j` of every node (every present channel in the choice).
@@ -952,31 +1039,11 @@ impl FusionArt {
     fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
         let mut pooled = PooledQuery::take();
         let q = &mut *pooled;
-        let n = self.channel_count();
-        // Sized once (a pooled query keeps its length), then every field of a channel in one
-        // pass over the channels.
-        for v in [
-            &mut q.gammas,
-            &mut q.vigilance,
-            &mut q.coverage,
-            &mut q.input_norms,
-        ] {
-            v.resize(n, 0.0);
-        }
-        let fields = q
-            .gammas
-            .iter_mut()
-            .zip(&mut q.vigilance)
-            .zip(&mut q.coverage)
-            .zip(&mut q.input_norms);
-        for (k, ((((gamma, vigilance), coverage), norm), c)) in
-            fields.zip(self.params.channels()).enumerate()
-        {
-            let x = input[k];
-            *gamma = choice_weight(c, k, input, options.in_choice);
-            *vigilance = options.vigilance.map_or(c.vigilance, |v| v[k]);
-            *coverage = options.coverage.map_or(0.0, |v| v[k]);
-            *norm = x.map_or(0.0, |x| x.iter().sum::<f32>());
+        for (k, c) in self.params.channels().iter().enumerate() {
+            q.gammas[k] = choice_weight(c, k, input, options.in_choice);
+            q.vigilance[k] = options.vigilance.map_or(c.vigilance, |v| v[k]);
+            q.coverage[k] = options.coverage.map_or(0.0, |v| v[k]);
+            q.input_norms[k] = input[k].map_or(0.0, |x| x.iter().sum::<f32>());
         }
         q.lane_tests.clear();
         q.choice_channels.clear();
@@ -1294,7 +1361,7 @@ impl FusionArt {
         on_reset: &mut impl FnMut(ResetEvent),
     ) -> (Option<Winner>, Option<PerfectMismatch>) {
         // The first candidate usually resonates, so build the heap only after a reset.
-        let Some((first, first_t)) = arg_max(choices.iter().copied().enumerate()) else {
+        let Some((first, first_t)) = arg_max_of(choices) else {
             return (None, None);
         };
         let mut heap: Option<BinaryHeap<Candidate>> = None;
@@ -1671,6 +1738,35 @@ mod tests {
                 _ => rng.random(),
             })
             .collect()
+    }
+
+    /// The vector arg-max gives the scalar one's index and value bits: ties (among them −0
+    /// and +0), values on a coarse grid so that ties are common, NaN anywhere, every length
+    /// from empty to a few blocks and a partial one.
+    #[test]
+    fn arg_max_of_is_arg_max() {
+        let mut rng = Pcg64Mcg::seed_from_u64(22);
+        for len in 0..60 {
+            for round in 0..40 {
+                let mut v: Vec<f32> = (0..len)
+                    .map(|_| match rng.random_range(0..6) {
+                        0 => 0.0,
+                        1 => -0.0,
+                        2 => rng.random_range(0..4) as f32 / 4.0,
+                        _ => rng.random(),
+                    })
+                    .collect();
+                if round % 8 == 7 && len > 0 {
+                    v[rng.random_range(0..len)] = f32::NAN;
+                }
+                let bits = |r: Option<(usize, f32)>| r.map(|(j, t)| (j, t.to_bits()));
+                assert_eq!(
+                    bits(arg_max_of(&v)),
+                    bits(arg_max(v.iter().copied().enumerate())),
+                    "{v:?}"
+                );
+            }
+        }
     }
 
     /// The agent's learning search (an `(S, a)` pass, then the search completing it with the
