@@ -412,6 +412,8 @@ impl Default for Query {
             heap: Vec::new(),
             terms: Vec::new(),
             winners: Vec::new(),
+            lane_tests: Vec::new(),
+            choice_channels: Vec::new(),
         }
     }
 }
@@ -1039,15 +1041,13 @@ impl FusionArt {
     fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
         let mut pooled = PooledQuery::take();
         let q = &mut *pooled;
+        q.lane_tests.clear();
+        q.choice_channels.clear();
         for (k, c) in self.params.channels().iter().enumerate() {
             q.gammas[k] = choice_weight(c, k, input, options.in_choice);
             q.vigilance[k] = options.vigilance.map_or(c.vigilance, |v| v[k]);
             q.coverage[k] = options.coverage.map_or(0.0, |v| v[k]);
             q.input_norms[k] = input[k].map_or(0.0, |x| x.iter().sum::<f32>());
-        }
-        q.lane_tests.clear();
-        q.choice_channels.clear();
-        for (k, c) in self.params.channels().iter().enumerate() {
             if input[k].is_none() {
                 continue;
             }
