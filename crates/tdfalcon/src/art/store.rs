@@ -14,15 +14,21 @@
 /// Nodes per block.
 pub const LANES: usize = 8;
 
+/// One row of a block: an element's value in the block's [`LANES`] nodes, aligned to its
+/// 32 bytes, so that no row straddles two cache lines (a straddling vector load costs two).
+#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C, align(32))]
+struct Row([f32; LANES]);
+
 /// Weights of every node, per channel, in blocks of [`LANES`].
 #[derive(Debug, Clone, Default)]
 pub struct WeightStore {
     widths: Vec<usize>,
-    /// Per channel: `blocks × width × LANES` weights.
-    data: Vec<Vec<f32>>,
+    /// Per channel: `blocks × width` rows.
+    data: Vec<Vec<Row>>,
     /// Norms `|w_j|`, block-major: block `b`'s lanes on channel `k` at `b × channels + k`, so
     /// a scan hands a block's norms of every channel to its visitor as one slice.
-    norms: Vec<[f32; LANES]>,
+    norms: Vec<Row>,
     nodes: usize,
 }
 
@@ -57,9 +63,28 @@ impl WeightStore {
         self.nodes.div_ceil(LANES)
     }
 
-    #[inline]
-    fn index(&self, channel: usize, node: usize, dim: usize) -> usize {
-        (node / LANES) * self.widths[channel] * LANES + dim * LANES + node % LANES
+    /// Channel `k`'s rows, `[block × width + dim][lane]`.
+    #[inline(always)]
+    fn rows(&self, channel: usize) -> &[[f32; LANES]] {
+        bytemuck::cast_slice(&self.data[channel])
+    }
+
+    /// [`Self::rows`], mutable.
+    #[inline(always)]
+    fn rows_mut(&mut self, channel: usize) -> &mut [[f32; LANES]] {
+        bytemuck::cast_slice_mut(&mut self.data[channel])
+    }
+
+    /// Channel `k`'s weights as one slice of floats (`LANES` per row).
+    #[inline(always)]
+    fn floats(&self, channel: usize) -> &[f32] {
+        bytemuck::cast_slice(&self.data[channel])
+    }
+
+    /// Every block's norms, `[block × channels + channel][lane]`.
+    #[inline(always)]
+    fn norm_rows(&self) -> &[[f32; LANES]] {
+        bytemuck::cast_slice(&self.norms)
     }
 
     /// The rows (`[dim][lane]`) of a node's block on one channel, and the node's lane: its
@@ -68,10 +93,7 @@ impl WeightStore {
     fn block_rows(&self, channel: usize, node: usize) -> (&[[f32; LANES]], usize) {
         let w = self.widths[channel];
         let b = node / LANES;
-        (
-            &self.data[channel].as_chunks::<LANES>().0[b * w..(b + 1) * w],
-            node % LANES,
-        )
+        (&self.rows(channel)[b * w..(b + 1) * w], node % LANES)
     }
 
     /// [`Self::block_rows`], mutable.
@@ -80,7 +102,7 @@ impl WeightStore {
         let w = self.widths[channel];
         let b = node / LANES;
         (
-            &mut self.data[channel].as_chunks_mut::<LANES>().0[b * w..(b + 1) * w],
+            &mut self.rows_mut(channel)[b * w..(b + 1) * w],
             node % LANES,
         )
     }
@@ -88,7 +110,8 @@ impl WeightStore {
     /// One weight.
     #[inline]
     pub fn get(&self, channel: usize, node: usize, dim: usize) -> f32 {
-        self.data[channel][self.index(channel, node, dim)]
+        let (rows, lane) = self.block_rows(channel, node);
+        rows[dim][lane]
     }
 
     /// A node's weights on one channel, element by element, read in place.
@@ -101,7 +124,7 @@ impl WeightStore {
     /// `|w_node^channel|`.
     #[inline]
     pub fn norm(&self, channel: usize, node: usize) -> f32 {
-        self.norms[self.norm_index(channel, node)][node % LANES]
+        self.norms[self.norm_index(channel, node)].0[node % LANES]
     }
 
     #[inline]
@@ -113,14 +136,14 @@ impl WeightStore {
     #[inline]
     fn set_norm(&mut self, channel: usize, node: usize, norm: f32) {
         let i = self.norm_index(channel, node);
-        self.norms[i][node % LANES] = norm;
+        self.norms[i].0[node % LANES] = norm;
     }
 
     /// The norms of block `block`'s lanes on every channel (`[channel]`).
     #[inline(always)]
     fn block_norms(&self, block: usize) -> &[[f32; LANES]] {
         let c = self.widths.len();
-        &self.norms[block * c..(block + 1) * c]
+        &self.norm_rows()[block * c..(block + 1) * c]
     }
 
     /// A node's weights on one channel, as a fresh vector.
@@ -187,9 +210,9 @@ impl WeightStore {
         choices: &mut [f32],
     ) {
         let width = self.widths[channel];
-        let rows = self.data[channel].as_chunks::<LANES>().0;
+        let rows = self.rows(channel);
         let channels = self.widths.len();
-        let norms = |b: usize| &self.norms[b * channels + channel];
+        let norms = |b: usize| &self.norms[b * channels + channel].0;
         #[inline(always)]
         fn add_block(
             out: &mut [f32; LANES],
@@ -223,7 +246,7 @@ impl WeightStore {
         let node = self.nodes;
         if node.is_multiple_of(LANES) {
             for (k, &w) in self.widths.iter().enumerate() {
-                grow_zeroed(&mut self.data[k], w * LANES);
+                grow_zeroed(&mut self.data[k], w);
             }
             grow_zeroed(&mut self.norms, self.widths.len());
         }
@@ -293,9 +316,8 @@ impl WeightStore {
 
     /// Bytes held by the weight and norm buffers (their capacity).
     pub fn heap_bytes(&self) -> usize {
-        let floats: usize = self.data.iter().map(Vec::capacity).sum();
-        floats * std::mem::size_of::<f32>()
-            + self.norms.capacity() * std::mem::size_of::<[f32; LANES]>()
+        let rows: usize = self.data.iter().map(Vec::capacity).sum();
+        (rows + self.norms.capacity()) * std::mem::size_of::<Row>()
     }
 }
 
@@ -732,7 +754,7 @@ fn small_overlaps<const N: usize>(
                 view[k] = store.block_norms(block)[k];
             }
         } else {
-            let rows = store.data[k].as_chunks::<LANES>().0;
+            let rows = store.rows(k);
             dense_group_of::<N>(rows, store.widths[k], x, k, overlaps);
         }
     }
@@ -920,7 +942,7 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
     let c = inputs.len();
     for first in (0..blocks).step_by(GROUP) {
         let count = GROUP.min(blocks - first);
-        let norms = &store.norms[first * c..(first + count) * c];
+        let norms = &store.norm_rows()[first * c..(first + count) * c];
         for (k, x) in inputs.iter().enumerate() {
             if ones[k] {
                 // min(1, w) = w, summed in the same order as the norm: the overlap is |w|.
@@ -929,7 +951,7 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
                 }
             } else if x.is_some() {
                 let w = store.widths[k];
-                let data = &store.data[k][first * w * LANES..];
+                let data = &store.floats(k)[first * w * LANES..];
                 kernel(data, w, count, &sparse[k], &mut views[k..], c);
             }
         }
@@ -1150,7 +1172,7 @@ mod tests {
         let x = nonzero(&vector(width, &mut rng));
         for first in (0..s.blocks()).step_by(GROUP) {
             let count = GROUP.min(s.blocks() - first);
-            let data = &s.data[0][first * width * LANES..];
+            let data = &s.floats(0)[first * width * LANES..];
             // Strided as in a scan's views of three channels.
             let stride = 3;
             let mut portable = vec![[0.0f32; LANES]; GROUP * stride];
