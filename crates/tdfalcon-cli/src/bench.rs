@@ -243,13 +243,22 @@ fn select(bench: &Bench, agent: &TdFalcon, states: &[Vec<f32>]) -> Result<(f64, 
     }))
 }
 
+/// A cache line of floats, so that the stream's buffer is aligned as the weight store's rows
+/// are (a load straddling two lines costs two).
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C, align(64))]
+struct Line([f32; 16]);
+
 /// One read of `floats` floats (a buffer the size of a network's weights) at a time.
 fn stream(bench: &Bench, floats: usize) -> (f64, u64) {
-    let data: Vec<f32> = (0..floats).map(|i| (i % 7) as f32).collect();
+    let lines: Vec<Line> = (0..floats.div_ceil(16))
+        .map(|i| Line(std::array::from_fn(|l| ((i * 16 + l) % 7) as f32)))
+        .collect();
+    let data: &[f32] = &bytemuck::cast_slice(&lines)[..floats];
     bench.measure(|n| {
         let start = Instant::now();
         for _ in 0..n {
-            black_box(stream_sum(black_box(&data)));
+            black_box(stream_sum(black_box(data)));
         }
         start.elapsed()
     })
