@@ -1,4 +1,9 @@
-"""Shared fixtures: observations from real minefield trials."""
+"""Shared fixtures: observations from real minefield trials; a sweep whose worker is killed."""
+
+import os
+import signal
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -27,3 +32,46 @@ def collect_observations(count=200, seed=0):
 @pytest.fixture(scope="session")
 def observations():
     return collect_observations()
+
+
+def stall_first_attempt(marks, is_target):
+    """A sweep's ``before_run`` hook: the first attempt of the task ``is_target`` picks writes
+    its worker's pid to ``marks/pid`` and sleeps, to be killed; a later attempt leaves
+    ``marks/second attempt``."""
+    def hook(*task):
+        if not is_target(*task):
+            return
+        pid_file = os.path.join(marks, "pid")
+        if os.path.exists(pid_file):
+            open(os.path.join(marks, "second attempt"), "w").close()
+        else:
+            with open(pid_file + ".tmp", "w") as f:
+                f.write(str(os.getpid()))
+            os.rename(pid_file + ".tmp", pid_file)
+            time.sleep(120)
+    return hook
+
+
+@pytest.fixture
+def sweep_with_a_killed_worker(tmp_path):
+    """``run(is_target, sweep_with)``: runs ``sweep_with(before_run)`` in a thread with
+    [`stall_first_attempt`]'s hook, kills the stalled worker, checks that Ray ran the task again
+    and the sweep finished, and returns the sweep's result."""
+    def run(is_target, sweep_with):
+        hook = stall_first_attempt(str(tmp_path), is_target)
+        out = {}
+        thread = threading.Thread(target=lambda: out.update(result=sweep_with(hook)))
+        thread.start()
+        pid_file = tmp_path / "pid"
+        deadline = time.monotonic() + 60
+        while not pid_file.exists():
+            assert time.monotonic() < deadline, "the first attempt never started"
+            time.sleep(0.1)
+        pid = int(pid_file.read_text())
+        assert pid != os.getpid()
+        os.kill(pid, signal.SIGKILL)
+        thread.join(timeout=90)
+        assert not thread.is_alive(), "the sweep did not finish after the worker was killed"
+        assert (tmp_path / "second attempt").exists()
+        return out["result"]
+    return run

@@ -2,11 +2,7 @@
 same tables and files, a run is `tdfalcon.train` with its seed, a killed worker costs no
 result, and bad cells fail before any task, naming what is wrong."""
 
-import os
 import pathlib
-import signal
-import threading
-import time
 
 import gymnasium as gym
 import pytest
@@ -139,44 +135,19 @@ def test_a_run_seed_depends_on_the_run_index_alone(two_workers):
                                   .reset_index(drop=True))
 
 
-def test_a_killed_worker_costs_no_result(two_workers, tmp_path):
+def test_a_killed_worker_costs_no_result(two_workers, sweep_with_a_killed_worker):
     """The first attempt of run 0 of one cell writes its worker's pid and sleeps; the test kills
     that worker; Ray runs the task again and the sweep returns every run, unchanged."""
     result, _ = two_workers
     target = "agent.state.vigilance=0.85,rules=pole"
-    marks = str(tmp_path)
-
-    def stall_first_attempt(cell, run):
-        if (cell, run) != (target, 0):
-            return
-        pid_file = os.path.join(marks, "pid")
-        if os.path.exists(pid_file):
-            open(os.path.join(marks, "second attempt"), "w").close()
-        else:
-            with open(pid_file + ".tmp", "w") as f:
-                f.write(str(os.getpid()))
-            os.rename(pid_file + ".tmp", pid_file)
-            time.sleep(120)
-
     cells = {name: CELLS[name] for name in list(CELLS)[:2]}
-    out = {}
-    thread = threading.Thread(target=lambda: out.update(result=gym_sweep(
-        "CartPole-v1", cells, before_run=stall_first_attempt, max_retries=2, progress=False,
-        **SETTINGS)))
-    thread.start()
-    pid_file = tmp_path / "pid"
-    deadline = time.monotonic() + 60
-    while not pid_file.exists():
-        assert time.monotonic() < deadline, "the first attempt never started"
-        time.sleep(0.1)
-    pid = int(pid_file.read_text())
-    assert pid != os.getpid()
-    os.kill(pid, signal.SIGKILL)
-    thread.join(timeout=90)
-    assert not thread.is_alive(), "the sweep did not finish after the worker was killed"
-    assert (tmp_path / "second attempt").exists()
+    again = sweep_with_a_killed_worker(
+        lambda cell, run: (cell, run) == (target, 0),
+        lambda hook: gym_sweep("CartPole-v1", cells, before_run=hook, max_retries=2,
+                               progress=False, **SETTINGS),
+    )
     expected = result.episodes[result.episodes.cell.isin(cells)].reset_index(drop=True)
-    pd.testing.assert_frame_equal(out["result"].episodes, expected)
+    pd.testing.assert_frame_equal(again.episodes, expected)
 
 
 def test_a_factory_env_rules_from_a_file_and_per_cell_settings(two_cpus):

@@ -6,7 +6,6 @@ import signal
 import socket
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -98,37 +97,14 @@ def test_bad_cells_fail_before_any_task(local_ray):
         sweep({"rules": {"experiment": {"schemes": ["YY"]}}, "other": {}}, progress=False)
 
 
-def test_a_killed_worker_costs_no_result(local_ray, cli_report, tmp_path):
+def test_a_killed_worker_costs_no_result(local_ray, cli_report, sweep_with_a_killed_worker):
     """The first attempt of AV run 1 writes its worker's pid and sleeps; the test kills that
     worker; Ray runs the task again and the sweep returns every run, unchanged."""
-    marks = str(tmp_path)
-
-    def stall_first_attempt(scheme, run):
-        if (scheme, run) != ("AV", 0):
-            return
-        pid_file = os.path.join(marks, "pid")
-        if not os.path.exists(pid_file):
-            with open(pid_file + ".tmp", "w") as f:
-                f.write(str(os.getpid()))
-            os.rename(pid_file + ".tmp", pid_file)
-            time.sleep(120)
-
-    out = {}
-    thread = threading.Thread(
-        target=lambda: out.update(result=sweep({"cell": CELL_TOML}, before_run=stall_first_attempt,
-                                               max_retries=2, progress=False)))
-    thread.start()
-    pid_file = tmp_path / "pid"
-    deadline = time.monotonic() + 60
-    while not pid_file.exists():
-        assert time.monotonic() < deadline, "the first attempt never started"
-        time.sleep(0.1)
-    pid = int(pid_file.read_text())
-    assert pid != os.getpid()
-    os.kill(pid, signal.SIGKILL)
-    thread.join(timeout=90)
-    assert not thread.is_alive(), "the sweep did not finish after the worker was killed"
-    assert out["result"].curves_csv("cell") == (cli_report / "curves.csv").read_text()
+    result = sweep_with_a_killed_worker(
+        lambda scheme, run: (scheme, run) == ("AV", 0),
+        lambda hook: sweep({"cell": CELL_TOML}, before_run=hook, max_retries=2, progress=False),
+    )
+    assert result.curves_csv("cell") == (cli_report / "curves.csv").read_text()
 
 
 def free_port():

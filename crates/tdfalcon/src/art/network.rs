@@ -1727,18 +1727,9 @@ impl FusionArt {
 mod tests {
     use super::*;
     use crate::art::params::{ChannelParams, FusionArtParams};
+    use crate::art::store::tests::vector;
     use rand::{RngExt, SeedableRng};
     use rand_pcg::Pcg64Mcg;
-
-    fn vector(width: usize, rng: &mut Pcg64Mcg) -> Vec<f32> {
-        (0..width)
-            .map(|_| match rng.random_range(0..3) {
-                0 => 0.0,
-                1 => rng.random_range(0..=4) as f32 / 4.0,
-                _ => rng.random(),
-            })
-            .collect()
-    }
 
     /// The vector arg-max gives the scalar one's index and value bits: ties (among them −0
     /// and +0), values on a coarse grid so that ties are common, NaN anywhere, every length

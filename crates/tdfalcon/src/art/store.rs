@@ -1002,7 +1002,7 @@ pub fn scan<F: FnMut(&BlockView<'_>)>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
     use rand_pcg::Pcg64Mcg;
@@ -1019,7 +1019,9 @@ mod tests {
         s
     }
 
-    fn vector(width: usize, rng: &mut Pcg64Mcg) -> Vec<f32> {
+    /// A random input of `width` values, a third of them 0 and a third on a grid of quarters
+    /// (so that ties and zeros are common); the network's tests use it too.
+    pub(crate) fn vector(width: usize, rng: &mut Pcg64Mcg) -> Vec<f32> {
         (0..width)
             .map(|_| match rng.random_range(0..3) {
                 0 => 0.0,
