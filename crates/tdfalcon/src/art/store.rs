@@ -3,8 +3,10 @@
 //! Layout: for each channel, nodes are grouped in blocks of [`LANES`] = 8; a block stores its
 //! weights dimension-major, `[dim][lane]`, so the sum-of-minimums `|x ∧ w_j|` of eight nodes is
 //! eight independent running sums that the compiler turns into one 256-bit vector per
-//! dimension. `|w_j|` is kept per node and channel and refreshed whenever the node learns.
-//! Lanes past the last node hold zeros and are masked by the callers.
+//! dimension. Rows are aligned to their 32 bytes (no vector load straddles two cache lines).
+//! `|w_j|` is kept per node and channel, a block's norms of every channel together, and
+//! refreshed whenever the node learns. Lanes past the last node hold zeros; a scan's
+//! visitor sees them cleared in its block's live lanes.
 //!
 //! [`scan`] visits every block once, computing the overlaps of all channels taking part; it is
 //! compiled twice (baseline and AVX2) and picks the AVX2 copy at run time. Both copies run the
