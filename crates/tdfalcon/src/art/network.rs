@@ -378,7 +378,8 @@ struct Query {
     terms: Vec<[f32; LANES]>,
     /// Per action, the best node (per-action evaluation).
     winners: Vec<Option<Winner>>,
-    /// The present channels whose vigilance or coverage can fail a node, in channel order.
+    /// The present channels whose vigilance or coverage can fail a node, in channel order,
+    /// as of the query's vigilances: the scans read them before match tracking raises any.
     lane_tests: Vec<LaneTest>,
     /// The present channels in the choice (weight not 0), in channel order.
     choice_channels: Vec<ChoiceChannel>,
