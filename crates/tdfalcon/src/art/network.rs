@@ -379,9 +379,11 @@ struct Query {
     /// Per action, the best node (per-action evaluation).
     winners: Vec<Option<Winner>>,
     /// The present channels whose vigilance or coverage can fail a node, in channel order,
-    /// as of the query's vigilances: the scans read them before match tracking raises any.
+    /// as of the query's vigilances (the scans read them before match tracking raises any);
+    /// filled by [`FusionArt::scan_query`] only.
     lane_tests: Vec<LaneTest>,
-    /// The present channels in the choice (weight not 0), in channel order.
+    /// The present channels in the choice (weight not 0), in channel order; filled by
+    /// [`FusionArt::scan_query`] only.
     choice_channels: Vec<ChoiceChannel>,
 }
 
@@ -898,7 +900,7 @@ impl FusionArt {
         options: &SearchOptions<'_>,
     ) -> Result<Option<Winner>, ArtError> {
         self.check_shape(input)?;
-        let q = self.query(input, options);
+        let q = self.scan_query(input, options);
         let Query {
             lane_tests,
             choice_channels,
@@ -969,7 +971,7 @@ impl FusionArt {
         self.check_options(options)?;
         let width = self.params.channels()[channel].width;
         let use_one_hot = options.in_choice.is_none_or(|m| m[channel]);
-        let mut q = self.query(rest, options);
+        let mut q = self.scan_query(rest, options);
         let Query {
             vigilance,
             coverage,
@@ -1042,13 +1044,24 @@ impl FusionArt {
     fn query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
         let mut pooled = PooledQuery::take();
         let q = &mut *pooled;
-        q.lane_tests.clear();
-        q.choice_channels.clear();
         for (k, c) in self.params.channels().iter().enumerate() {
             q.gammas[k] = choice_weight(c, k, input, options.in_choice);
             q.vigilance[k] = options.vigilance.map_or(c.vigilance, |v| v[k]);
             q.coverage[k] = options.coverage.map_or(0.0, |v| v[k]);
             q.input_norms[k] = input[k].map_or(0.0, |x| x.iter().sum::<f32>());
+        }
+        pooled
+    }
+
+    /// [`FusionArt::query`] for a scan whose visitor tests lanes ([`qualifying_lanes`]) and
+    /// sums the choice ([`add_choice_terms`]): with the lane tests and the choice channels
+    /// worked out too (the learning search's queries need neither, so they skip this).
+    fn scan_query(&self, input: &Input<'_>, options: &SearchOptions<'_>) -> PooledQuery {
+        let mut pooled = self.query(input, options);
+        let q = &mut *pooled;
+        q.lane_tests.clear();
+        q.choice_channels.clear();
+        for (k, c) in self.params.channels().iter().enumerate() {
             if input[k].is_none() {
                 continue;
             }
@@ -1435,7 +1448,7 @@ impl FusionArt {
     ) -> Result<SearchResult, ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        let q = self.query(input, options);
+        let q = self.scan_query(input, options);
         let tracked = self.params.tracked_channel();
         if q.vigilance[tracked] < 1.0
             || input[tracked].is_none()
