@@ -213,8 +213,7 @@ impl WeightStore {
     ) {
         let width = self.widths[channel];
         let rows = self.rows(channel);
-        let channels = self.widths.len();
-        let norms = |b: usize| &self.norms[b * channels + channel].0;
+        let norms = |b: usize| &self.block_norms(b)[channel];
         #[inline(always)]
         fn add_block(
             out: &mut [f32; LANES],
