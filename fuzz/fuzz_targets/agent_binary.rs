@@ -1,4 +1,4 @@
-//! Fuzz target `agent_binary`: see `tdfalcon_cli::fuzz_targets::agent_binary`.
+//! Fuzz target `agent_binary`: see `tdfalcon_fuzz_support::agent_binary`.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| tdfalcon_cli::fuzz_targets::agent_binary(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| tdfalcon_fuzz_support::agent_binary(data));

@@ -1,4 +1,4 @@
-//! Fuzz target `config`: see `tdfalcon_cli::fuzz_targets::config`.
+//! Fuzz target `config`: see `tdfalcon_fuzz_support::config`.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| tdfalcon_cli::fuzz_targets::config(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| tdfalcon_fuzz_support::config(data));

@@ -1,4 +1,4 @@
-//! Fuzz target `rules`: see `tdfalcon_cli::fuzz_targets::rules`.
+//! Fuzz target `rules`: see `tdfalcon_fuzz_support::rules`.
 #![no_main]
 
-libfuzzer_sys::fuzz_target!(|data: &[u8]| tdfalcon_cli::fuzz_targets::rules(data));
+libfuzzer_sys::fuzz_target!(|data: &[u8]| tdfalcon_fuzz_support::rules(data));

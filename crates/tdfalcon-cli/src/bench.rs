@@ -15,7 +15,7 @@ use minefield::{Minefield, MinefieldConfig, Move, synthetic_shape};
 use serde::Serialize;
 use tdfalcon::agent::{EpisodeRunner, Mode, Selection, TdFalcon, TdFalconParams, train};
 use tdfalcon::env::{Environment, Observation};
-use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
+use tdfalcon_experiment::experiment::{agent_seed, field_seed, minefield_agent};
 
 use crate::common::{load_config, print};
 

@@ -12,9 +12,9 @@ use tdfalcon::agent::{
 use tdfalcon::rules::{
     Contradictions, InsertOptions, Rule, RuleErrors, parse_rules_limited, rule_text,
 };
-use tdfalcon_cli::config::{Config, read_text_file};
-use tdfalcon_cli::experiment::{agent_seed, field_seed, minefield_agent};
-use tdfalcon_cli::progress::progress_bar;
+use tdfalcon_experiment::config::{Config, read_text_file};
+use tdfalcon_experiment::experiment::{agent_seed, field_seed, minefield_agent};
+use crate::progress::progress_bar;
 
 /// Metadata key: the environment an agent file was made for.
 pub const META_ENVIRONMENT: &str = "environment";

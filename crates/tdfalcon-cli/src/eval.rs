@@ -7,7 +7,7 @@ use clap::Args;
 use minefield::Minefield;
 use serde::Serialize;
 use tdfalcon::agent::{EpisodeRunner, Mode};
-use tdfalcon_cli::experiment::derive_seed;
+use tdfalcon_experiment::experiment::derive_seed;
 
 use crate::common::{Tally, load_agent, percent, print};
 

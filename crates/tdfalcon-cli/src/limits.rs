@@ -9,7 +9,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 use tdfalcon::agent::file::DEFAULT_MAX_FILE_BYTES;
 use tdfalcon::rules::ParseLimits;
-use tdfalcon_cli::config::MAX_TEXT_FILE_BYTES;
+use tdfalcon_experiment::config::MAX_TEXT_FILE_BYTES;
 
 /// The limits, set once from the command line (the defaults until then).
 static LIMITS: OnceLock<Limits> = OnceLock::new();

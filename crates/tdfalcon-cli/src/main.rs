@@ -8,6 +8,7 @@ mod common;
 mod bench;
 mod eval;
 mod limits;
+mod progress;
 mod replay;
 mod rules_cmd;
 mod train;
@@ -17,8 +18,8 @@ use std::process::ExitCode;
 
 use anyhow::{Result, bail};
 use clap::{Args, Parser, Subcommand};
-use tdfalcon_cli::experiment::ExperimentSpec;
-use tdfalcon_cli::report::{ReportContext, write_all};
+use tdfalcon_experiment::experiment::{ExperimentSpec, Progress};
+use tdfalcon_experiment::report::{ReportContext, write_all};
 
 #[derive(Parser)]
 #[command(
@@ -111,7 +112,13 @@ fn experiment(args: ExperimentArgs) -> Result<()> {
     } else {
         args.threads
     };
-    let result = spec.run(threads, !args.quiet)?;
+    let total = (spec.schemes.len() * spec.runs * spec.trials) as u64;
+    let bar = progress::progress_bar(total, !args.quiet, "{msg}  ");
+    let result = spec.run(threads, &|p: Progress| {
+        bar.set_position(p.trials);
+        bar.set_message(format!("runs {}/{}", p.runs, p.total_runs));
+    })?;
+    bar.finish_and_clear();
     let command: Vec<String> = std::iter::once("tdfalcon".to_string())
         .chain(std::env::args().skip(1))
         .collect();

@@ -13,14 +13,14 @@ use tdfalcon::rules::{
     TranslatedRule, Verdict, VerdictThresholds, render_refinement, render_rules, render_simplified,
     simplify,
 };
-use tdfalcon_cli::experiment::{derive_seed, minefield_agent};
+use tdfalcon_experiment::experiment::{derive_seed, minefield_agent};
 
 use crate::common::{
     insert, insert_options, load_agent, load_config, parse_rule_file, print, train,
 };
 use crate::eval::EVAL_STREAM;
 use crate::train::{TrainArgs, summary};
-use tdfalcon_cli::render::render_fancy;
+use tdfalcon_experiment::render::render_fancy;
 
 /// The `rules` subcommands.
 #[derive(Subcommand, Debug)]

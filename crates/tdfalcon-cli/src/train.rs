@@ -62,7 +62,7 @@ impl TrainArgs {
                     .get(META_PRESET)
                     .cloned()
                     .unwrap_or_else(|| "unknown".into());
-                let defaults = tdfalcon_cli::config::ExperimentSettings::default();
+                let defaults = tdfalcon_experiment::config::ExperimentSettings::default();
                 (
                     loaded.agent.params().clone(),
                     loaded.minefield,

@@ -4,8 +4,8 @@
 use minefield::{Minefield, Outcome};
 use tdfalcon::agent::{Mode, TdFalcon, run_episode, train};
 use tdfalcon::rules::Schema;
-use tdfalcon_cli::config::Config;
-use tdfalcon_cli::experiment::{ExperimentSpec, Scheme, field_seed};
+use tdfalcon_experiment::config::Config;
+use tdfalcon_experiment::experiment::{ExperimentSpec, Scheme, field_seed};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();

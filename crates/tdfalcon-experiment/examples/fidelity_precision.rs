@@ -18,7 +18,7 @@ use rayon::prelude::*;
 use tdfalcon::agent::fidelity::{evaluation_states, extract_and_simplify, fidelity};
 use tdfalcon::agent::{TdFalconParams, train};
 use tdfalcon::rules::{Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions};
-use tdfalcon_cli::experiment::{agent_seed, derive_seed, field_seed, minefield_agent};
+use tdfalcon_experiment::experiment::{agent_seed, derive_seed, field_seed, minefield_agent};
 
 const TRIALS: usize = 3000;
 const STATES: usize = 10_000;

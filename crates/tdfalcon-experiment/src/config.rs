@@ -52,7 +52,7 @@ pub struct ExperimentSettings {
 impl Default for ExperimentSettings {
     fn default() -> Self {
         Self {
-            schemes: crate::experiment::Scheme::ALL
+            schemes: crate::scheme::Scheme::ALL
                 .iter()
                 .map(|s| s.name().to_string())
                 .collect(),

@@ -7,131 +7,20 @@
 //! schemes), and results do not depend on the thread count or on scheduling: runs are
 //! collected in (scheme, run) order whatever order they finish in.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow, bail};
-use minefield::{Minefield, MinefieldConfig, Outcome, RuleSet};
+use minefield::{Minefield, MinefieldConfig, Outcome};
 use rayon::prelude::*;
 use tdfalcon::agent::fidelity::{evaluation_states, extract_and_simplify};
 use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
 use tdfalcon::rules::{
-    Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions, parse_rules,
+    Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions,
 };
 
 use crate::config::Config;
-use crate::progress::progress_bar;
-
-/// A rule-initialisation scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Scheme {
-    /// No rules.
-    Av,
-    /// P1.
-    P1Av,
-    /// P1 + P2.
-    P1P2Av,
-    /// N.
-    NAv,
-    /// P1 + N.
-    P1NAv,
-    /// The wrong rules of `rules/w.rules` (the rule-integration benchmark).
-    WAv,
-    /// Half of P1 (`rules/h.rules`).
-    HAv,
-    /// P1 + the wrong rules.
-    P1WAv,
-    /// Our design: rules learned by another AV agent on other fields, extracted (readable),
-    /// simplified and inserted ([`ExperimentSpec::learned_rules`]).
-    XAv,
-}
-
-impl Scheme {
-    /// The five schemes in the paper's order.
-    pub const ALL: [Scheme; 5] = [
-        Scheme::Av,
-        Scheme::P1Av,
-        Scheme::P1P2Av,
-        Scheme::NAv,
-        Scheme::P1NAv,
-    ];
-
-    /// Every scheme [`Scheme::from_name`] knows: the paper's five, the benchmark's, then the
-    /// learned-rules scheme.
-    pub const KNOWN: [Scheme; 9] = [
-        Scheme::Av,
-        Scheme::P1Av,
-        Scheme::P1P2Av,
-        Scheme::NAv,
-        Scheme::P1NAv,
-        Scheme::WAv,
-        Scheme::HAv,
-        Scheme::P1WAv,
-        Scheme::XAv,
-    ];
-
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Scheme::Av => "AV",
-            Scheme::P1Av => "P1-AV",
-            Scheme::P1P2Av => "P1P2-AV",
-            Scheme::NAv => "N-AV",
-            Scheme::P1NAv => "P1N-AV",
-            Scheme::WAv => "W-AV",
-            Scheme::HAv => "H-AV",
-            Scheme::P1WAv => "P1W-AV",
-            Scheme::XAv => "X-AV",
-        }
-    }
-
-    /// A scheme by name.
-    pub fn from_name(name: &str) -> Result<Scheme> {
-        Scheme::KNOWN
-            .into_iter()
-            .find(|s| s.name().eq_ignore_ascii_case(name))
-            .ok_or_else(|| {
-                anyhow!(
-                    "unknown scheme `{name}` (expected one of {})",
-                    Scheme::KNOWN.map(|s| s.name()).join(", ")
-                )
-            })
-    }
-
-    /// The built-in rule sets it inserts ([`minefield::rule_sets`]), in order.
-    pub fn rule_sources(self) -> Vec<&'static RuleSet> {
-        self.rule_set_names()
-            .iter()
-            .map(|n| {
-                minefield::rule_set(n).expect("every scheme names built-in rule sets (tested)")
-            })
-            .collect()
-    }
-
-    /// The names of the rule sets it inserts.
-    fn rule_set_names(self) -> &'static [&'static str] {
-        match self {
-            Scheme::Av | Scheme::XAv => &[],
-            Scheme::P1Av => &["p1"],
-            Scheme::P1P2Av => &["p1", "p2"],
-            Scheme::NAv => &["n"],
-            Scheme::P1NAv => &["p1", "n"],
-            Scheme::WAv => &["w"],
-            Scheme::HAv => &["h"],
-            Scheme::P1WAv => &["p1", "w"],
-        }
-    }
-
-    /// The parsed rules of the scheme.
-    pub fn rules(self) -> Result<Vec<Rule>> {
-        let schema = minefield::schema();
-        let mut all = Vec::new();
-        for set in self.rule_sources() {
-            all.extend(parse_rules(&schema, set.file, set.text).map_err(|e| anyhow!("{e}"))?);
-        }
-        Ok(all)
-    }
-}
+pub use crate::scheme::Scheme;
 
 /// What an experiment runs.
 #[derive(Debug, Clone)]
@@ -395,32 +284,42 @@ impl ExperimentSpec {
         })
     }
 
-    /// Run every scheme and run on `threads` threads (0: all cores), with a progress bar on
-    /// stderr when it is a terminal and `show_progress` is set.
-    pub fn run(&self, threads: usize, show_progress: bool) -> Result<ExperimentResult> {
+    /// Run every scheme and run on `threads` threads (0: all cores); `observe` is told how far
+    /// the experiment is every [`Progress::EVERY`] trials and after every run (from the worker
+    /// threads, so it must be `Sync`; `&|_| {}` when nobody watches).
+    pub fn run(
+        &self,
+        threads: usize,
+        observe: &(dyn Fn(Progress) + Sync),
+    ) -> Result<ExperimentResult> {
         self.check()?;
         // Fail on bad rules before starting the pool.
         for &s in &self.schemes {
             self.agent(s, 0)?;
         }
         let start = Instant::now();
-        let total = (self.schemes.len() * self.runs * self.trials) as u64;
-        let bar = progress_bar(total, show_progress, "{msg}  ");
-        let done = AtomicU64::new(0);
-        let runs_done = AtomicU64::new(0);
-        let tick = || {
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if n.is_multiple_of(50) {
-                bar.set_position(n);
-            }
-        };
         let jobs: Vec<(Scheme, usize)> = self
             .schemes
             .iter()
             .flat_map(|&s| (0..self.runs).map(move |r| (s, r)))
             .collect();
         let total_runs = jobs.len();
-        bar.set_message(format!("runs 0/{total_runs}"));
+        let total_trials = (total_runs * self.trials) as u64;
+        let done = AtomicU64::new(0);
+        let runs_done = AtomicUsize::new(0);
+        let progress = |trials| Progress {
+            trials,
+            total_trials,
+            runs: runs_done.load(Ordering::Relaxed),
+            total_runs,
+        };
+        observe(progress(0));
+        let tick = || {
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if n.is_multiple_of(Progress::EVERY) {
+                observe(progress(n));
+            }
+        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -429,18 +328,35 @@ impl ExperimentSpec {
             jobs.par_iter()
                 .map(|&(s, r)| {
                     let result = self.run_one(s, r, &tick);
-                    let n = runs_done.fetch_add(1, Ordering::Relaxed) + 1;
-                    bar.set_message(format!("runs {n}/{total_runs}"));
+                    runs_done.fetch_add(1, Ordering::Relaxed);
+                    observe(progress(done.load(Ordering::Relaxed)));
                     result
                 })
                 .collect()
         });
-        bar.finish_and_clear();
         Ok(ExperimentResult {
             runs: runs?,
             wall_time: start.elapsed(),
         })
     }
+}
+
+/// How far a running experiment is (see [`ExperimentSpec::run`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    /// Trials done, over all runs.
+    pub trials: u64,
+    /// Trials of the whole experiment.
+    pub total_trials: u64,
+    /// Runs finished.
+    pub runs: usize,
+    /// Runs of the whole experiment.
+    pub total_runs: usize,
+}
+
+impl Progress {
+    /// Trials between two reports within a run.
+    pub const EVERY: u64 = 50;
 }
 
 /// A CSV text: the header line, then one line per row (fields never hold commas or quotes:
@@ -620,24 +536,5 @@ impl ExperimentResult {
         self.runs_of(scheme)
             .filter_map(|r| r.checkpoints.last().map(|c| c.success_rate))
             .collect()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Scheme;
-
-    /// Every scheme's rule sets are built in (`rule_sources` may then take them as given).
-    #[test]
-    fn every_scheme_names_built_in_rule_sets() {
-        for scheme in Scheme::KNOWN {
-            for name in scheme.rule_set_names() {
-                assert!(
-                    minefield::rule_set(name).is_some(),
-                    "{}: no rule set `{name}`",
-                    scheme.name()
-                );
-            }
-        }
     }
 }

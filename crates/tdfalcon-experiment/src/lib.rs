@@ -1,8 +1,11 @@
-//! The `tdfalcon` command's library: configuration, the paper's experiment and its report.
+//! The minefield experiment of the TD-FALCON paper as a library: its configuration (a preset
+//! plus overrides, read from TOML), the runner (schemes × runs × trials on a thread pool, the
+//! same numbers for the same seed on any number of threads), its statistics and its report
+//! (CSV tables, SVG plots, `report.md`). The `tdfalcon` command and the Python package are
+//! front ends to it; nothing here prints.
 
 pub mod config;
 pub mod experiment;
-pub mod fuzz_targets;
-pub mod progress;
 pub mod render;
 pub mod report;
+pub mod scheme;

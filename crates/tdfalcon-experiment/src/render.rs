@@ -1,5 +1,5 @@
-//! Rule errors drawn by miette's graphical renderer, for `tdfalcon rules check` (and the
-//! fuzz targets, which render every error they find).
+//! Rule errors drawn by miette's graphical renderer, for the front ends (`tdfalcon rules
+//! check`) and the fuzz targets, which render every error they find.
 
 use std::fmt;
 

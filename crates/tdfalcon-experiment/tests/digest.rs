@@ -3,8 +3,8 @@
 //! speed change must keep them; a change meant to alter results updates them and says why.
 
 use tdfalcon::agent::{Preset, Selection};
-use tdfalcon_cli::config::Config;
-use tdfalcon_cli::experiment::{ExperimentSpec, Scheme};
+use tdfalcon_experiment::config::Config;
+use tdfalcon_experiment::experiment::{ExperimentSpec, Scheme};
 
 /// FNV-1a, 64 bits: small, fixed, and enough to tell two CSV texts apart.
 fn fnv1a(text: &str) -> u64 {
@@ -35,7 +35,7 @@ fn curves_of(preset: Preset, selection: Option<Selection>, schemes: &[Scheme]) -
         checkpoint: 200,
         seed: 1,
     };
-    spec.run(1, false)
+    spec.run(1, &|_| {})
         .expect("the experiment runs")
         .curves_csv()
 }

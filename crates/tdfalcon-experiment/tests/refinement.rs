@@ -5,7 +5,7 @@ use minefield::{Minefield, MinefieldConfig};
 use tdfalcon::agent::{Credit, Mode, Preset, TdFalcon, TdFalconParams, Transition, run_episode};
 use tdfalcon::env::{Environment, Observation};
 use tdfalcon::rules::{Verdict, VerdictThresholds, parse_rules};
-use tdfalcon_cli::experiment::field_seed;
+use tdfalcon_experiment::experiment::field_seed;
 
 fn p1() -> &'static str {
     minefield::rule_set("p1").unwrap().text

@@ -190,7 +190,7 @@ pub(crate) fn rule_source(
     name: Option<String>,
 ) -> PyResult<(String, String)> {
     let read = |path: &Path| -> PyResult<(String, String)> {
-        let limit = tdfalcon_cli::config::MAX_TEXT_FILE_BYTES;
+        let limit = tdfalcon_experiment::config::MAX_TEXT_FILE_BYTES;
         let cannot = |e: std::io::Error| {
             io_error(&e, format!("cannot read rule file {}: {e}", path.display()))
         };

@@ -1,7 +1,7 @@
 //! The minefield experiment of `tdfalcon experiment`, one run at a time, for the Python sweep
 //! (`tdfalcon.sweep`, which spreads runs over Ray workers).
 //!
-//! Everything here calls the command's own library (`tdfalcon_cli`): the configuration path
+//! Everything here calls the experiment library (`tdfalcon_experiment`): the configuration path
 //! ([`Config`]: preset plus overrides), [`ExperimentSpec::run_one`] for a run, and the report
 //! writers for `curves.csv`, `summary.csv`, the plots and `report.md`. So a run made here is
 //! the run `tdfalcon experiment` makes with the same configuration, seed and run index.
@@ -11,11 +11,11 @@ use std::time::Duration;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use tdfalcon_cli::config::Config;
-use tdfalcon_cli::experiment::{
+use tdfalcon_experiment::config::Config;
+use tdfalcon_experiment::experiment::{
     Checkpoint, ExperimentResult, ExperimentSpec, RunResult, Scheme, agent_seed,
 };
-use tdfalcon_cli::report::{ReportContext, write_all};
+use tdfalcon_experiment::report::{ReportContext, write_all};
 
 use crate::convert::py_to_json;
 use crate::errors::value_error;

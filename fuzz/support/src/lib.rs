@@ -1,4 +1,4 @@
-//! The bodies of the fuzz targets: the cargo-fuzz harness in `fuzz/` (run by
+//! The bodies of the fuzz targets: the cargo-fuzz harness in `fuzz/fuzz_targets` (run by
 //! `scripts/fuzz.sh`) and their short property-test versions in `tests/fuzz_props.rs` call
 //! the same functions. Each takes arbitrary bytes and must neither panic nor hang nor
 //! allocate without bound on any of them; it panics itself when one of the properties it
@@ -11,8 +11,8 @@ use tdfalcon::rules::{
     parse_rules, parse_rules_limited, render_refinement, rule_text,
 };
 
-use crate::config::Config;
-use crate::render::render_fancy;
+use tdfalcon_experiment::config::Config;
+use tdfalcon_experiment::render::render_fancy;
 
 /// The rule parser and both error renderers; accepted rules are written back, parsed again,
 /// inserted into a network and reported on.

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use proptest::prelude::*;
-use tdfalcon_cli::fuzz_targets;
+use tdfalcon_fuzz_support as fuzz_targets;
 
 fn repo(path: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -137,6 +137,6 @@ fn the_seeds_are_accepted() {
     }
     for text in seeds(&["docs/ablation/configs"]) {
         let text = String::from_utf8(text).unwrap();
-        tdfalcon_cli::config::Config::parse(&text, None).expect("a documented config parses");
+        tdfalcon_experiment::config::Config::parse(&text, None).expect("a documented config parses");
     }
 }
