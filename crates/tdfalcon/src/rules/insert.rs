@@ -33,6 +33,7 @@ use crate::art::{ArtError, FusionArt, Presentation, SearchOptions};
 use crate::channels::{ACTION, REWARD, STATE};
 
 use super::insert_index::{EntryIndex, Key, NodeIndex};
+pub use super::inserted::InsertedRule;
 use super::rule::{Rule, RuleRef};
 use super::schema::Schema;
 use super::translate::{
@@ -69,21 +70,6 @@ impl InsertOptions {
     pub fn check(&self) -> Result<(), TranslateError> {
         self.translation.check()
     }
-}
-
-/// A rule that was inserted, and where it went.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct InsertedRule {
-    /// The rule as written.
-    pub rule: Rule,
-    /// Its vectors.
-    pub translated: TranslatedRule,
-    /// The node that holds it.
-    pub node: usize,
-    /// Whether inserting it committed that node (false: it joined an existing node).
-    pub committed: bool,
-    /// The later rule that replaced it ([`Contradictions::LaterWins`]), if any.
-    pub superseded_by: Option<RuleRef>,
 }
 
 /// A rule contradicting an earlier rule or a node.

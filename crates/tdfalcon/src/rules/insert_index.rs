@@ -7,10 +7,10 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::agent::{ACTION, STATE};
 use crate::art::{ArtError, FusionArt};
+use crate::channels::{ACTION, STATE};
 
-use super::insert::InsertedRule;
+use super::inserted::InsertedRule;
 use super::translate::TranslatedRule;
 
 /// The state and action vectors as bit patterns (`-0.0` read as `0.0`, so that the key is

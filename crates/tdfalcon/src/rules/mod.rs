@@ -25,6 +25,7 @@
 pub mod extract;
 pub mod insert;
 mod insert_index;
+mod inserted;
 pub mod parse;
 pub mod refine;
 pub mod rule;

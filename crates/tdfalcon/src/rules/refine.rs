@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::art::arg_max;
 
-use super::insert::InsertedRule;
+use super::inserted::InsertedRule;
 use super::rule::RuleRef;
 
 /// What learning did to a rule.
