@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Turn docs/ablation/results.jsonl (written by scripts/ablate.py) into the tables of
-docs/ablation.md, between the markers <!-- tables --> and <!-- /tables -->.
+docs/results/ablation.md, between the markers <!-- tables --> and <!-- /tables -->.
 
 Each cell shows, per scheme, the mean success % over runs at the first checkpoint (trial
 200) → at the last (trial 3000), the worst run's final %, and how many runs ended below
@@ -52,9 +52,9 @@ def main():
             r = cells[c]
             s = r["schemes"]
             nodes = " / ".join(f"{s[x]['nodes']:.0f}" for x in ["AV", "P1-AV"] if x in s)
-            out.append(f"| [`{c}`](ablation/configs/{c}.toml) | {r['runs']} | "
+            out.append(f"| [`{c}`](../ablation/configs/{c}.toml) | {r['runs']} | "
                        + " | ".join(fmt(s.get(x)) for x in SCHEMES) + f" | {nodes} |")
-    doc = os.path.join(ROOT, "docs", "ablation.md")
+    doc = os.path.join(ROOT, "docs", "results", "ablation.md")
     text = open(doc).read()
     start, end = text.index("<!-- tables -->"), text.index("<!-- /tables -->")
     text = text[: start + len("<!-- tables -->")] + "\n" + "\n".join(out) + "\n\n" + text[end:]
