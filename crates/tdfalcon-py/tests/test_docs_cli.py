@@ -126,7 +126,9 @@ def test_the_cli_reference_has_a_section_per_subcommand():
                     *(("rules", s) for s in RULES_SUBCOMMANDS)}
 
 
-@pytest.mark.parametrize("sub, options", reference_sections(), ids=lambda v: " ".join(v) if isinstance(v, tuple) else "")
+@pytest.mark.parametrize(
+    "sub, options", reference_sections(), ids=[" ".join(s) or "intro" for s, _ in reference_sections()]
+)
 def test_every_option_of_the_cli_reference_exists(sub, options):
     if sub == ():
         # The introduction (limits, configuration) names options of every subcommand.

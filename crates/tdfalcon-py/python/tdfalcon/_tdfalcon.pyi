@@ -53,42 +53,79 @@ class AgentOverrides(TypedDict, total=False):
     """
 
     state: ChannelOverrides
+    """The state channel (the tracked channel)."""
     action: ChannelOverrides
+    """The action channel."""
     reward: ChannelOverrides
+    """The reward channel."""
     match_tracking_epsilon: float
+    """The match-tracking increment ε (§1.4)."""
     learning_rate: float
+    """The TD learning rate α in [0, 1] (§2.3)."""
     discount: float
+    """The discount factor γ in [0, 1]."""
     initial_q: float
+    """The Q of a state and action no node answers for."""
     algorithm: Literal["q-learning", "sarsa"]
+    """Q-learning or SARSA."""
     q_update: Literal["bounded", "bounded-both-ways", "unbounded-clamped"]
+    """The Q update rule: the paper's bounded one (absorbing at Q = 1), bounded both ways, or unbounded and clamped to [0, 1]."""
     terminal_update: Literal["td", "direct"]
+    """The target of a terminal transition: TD with max Q(s') = 0, or Q_new = r."""
     q_readout: Literal["first", "box-centre"]
+    """How a node's Q is read from its reward weights: w₁, or the centre of its reward box."""
     perfect_mismatch: Literal["commit-node", "overwrite-reward", "overwrite-node"]
+    """Learning after a perfect mismatch (§1.7)."""
     reward_learning: Literal["fuzzy-and", "overwrite"]
+    """How the resonating node's reward weights learn: fuzzy AND, or set to the new R."""
     reward_in_learning_choice: bool
+    """Whether the reward channel counts in the choice function of learning presentations."""
     credit_deciding_node: Literal["never", "terminal", "always"]
+    """When the node that chose an exploited action also learns the TD target on its reward weights."""
     selection: Literal["direct-code-access", "per-action-evaluation", "direct-code-access-match-tracking"]
+    """Direct code access (with or without match tracking) or per-action evaluation (§2.2)."""
     performance_vigilance_state: Optional[float]
+    """The state vigilance of direct code access; None: the state channel's baseline vigilance."""
     performance_vigilance_action: float
+    """The action vigilance of direct code access."""
     performance_vigilance_reward: float
+    """The reward vigilance of direct code access (0.5: only nodes predicting success answer)."""
     performance_coverage: float
+    """The least share |S ∧ w| / |w| of its state box a state must cover for a node to answer."""
     epsilon_start: float
+    """ε at the first trial."""
     epsilon_decay: float
+    """ε decreases by this after every trial or step."""
     epsilon_floor: float
+    """ε never goes below this."""
     epsilon_decay_unit: Literal["trial", "step"]
+    """Whether ε decays after every trial or every step."""
     exploration: Literal["epsilon", "epsilon-over-actions"]
+    """The form of ε-greedy: explore with probability ε, or exploit with 1 − ε + ε/|A|."""
     exploration_choice: Literal["uniform", "knowledge-based"]
+    """How an exploring step picks its action: uniformly, or knowledge-based (§7.2)."""
     exploration_fail_q: float
+    """Knowledge-based exploration: an action predicted below this Q is avoided."""
     exploration_favourable_q: Optional[float]
+    """Knowledge-based exploration: actions predicted at least this Q are preferred with the untried ones (None: only the untried)."""
     exploration_state_vigilance: float
+    """Knowledge-based exploration: the lowered state vigilance of the "similar situations" query."""
     greedy_exploitation: bool
+    """Follow an answering rule node with Q ≥ greedy_exploitation_q without exploring (§7.3)."""
     greedy_exploitation_q: float
+    """The Q threshold of greedy exploitation."""
     rule_match: Literal["input", "constrained"]
+    """How a rule node's state match is computed in direct code access (vigilance adaptation, §7.4)."""
     rule_coverage: float
+    """The least coverage of a rule node under rule_match = "constrained" (1: the state satisfies the antecedent)."""
     per_action_action_vigilance: float
+    """The action vigilance of per-action evaluation and of Q(s, a) reads (1: the winner holds the action)."""
     rule_learning_match: Literal["input", "constrained"]
+    """How a rule node's state match is computed in learning presentations (rule refinement, §7.5)."""
     rule_state_learning_rate: Optional[float]
+    """β of rule nodes' state templates (None: the state channel's β; 0 keeps a rule's box)."""
     rule_choice_bonus: float
+    """Added to an answering rule node's choice value in direct code access (≥ 1: rules decide over learned nodes)."""
 
 class RulesError(ValueError):
     """Rule text that does not parse or check, or rules that contradict each other.
