@@ -140,3 +140,26 @@ def test_every_option_of_the_cli_reference_exists(sub, options):
         text = help_text(sub)
     offered = set(re.findall(r"(?<![\w-])(--?[a-z][a-z0-9-]*)", text))
     assert not [o for o in options if o not in offered], (sub, sorted(set(options) - offered))
+
+
+def section_text(sub):
+    text = (ROOT / "docs" / "reference" / "cli.md").read_text()
+    parts = re.split(r"^## `tdfalcon ([a-z ]+)`\s*$", text, flags=re.M)
+    return parts[0] if not sub else parts[parts.index(" ".join(sub)) + 1]
+
+
+@pytest.mark.parametrize(
+    "sub", [s for s, _ in reference_sections()], ids=[" ".join(s) or "intro" for s, _ in reference_sections()]
+)
+def test_the_cli_reference_names_every_option(sub):
+    """The other way round: every option of a subcommand's --help is in its section (the
+    limits, which every subcommand takes, in the introduction; `rules refine` refers to
+    `train` for the options they share)."""
+    offered = set(re.findall(r"^\s+(?:-\w, )?(--[a-z][a-z0-9-]*)", help_text(sub), re.M))
+    offered -= {"--help", "--version"}
+    if sub:
+        offered = {o for o in offered if not o.startswith("--max-")}
+    if sub == ("rules", "refine"):
+        offered -= set(re.findall(r"^\s+(?:-\w, )?(--[a-z][a-z0-9-]*)", help_text(("train",)), re.M))
+    body = section_text(sub)
+    assert not [o for o in sorted(offered) if f"`{o}" not in body and f" {o}" not in body]
