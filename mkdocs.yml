@@ -68,7 +68,15 @@ plugins:
           paths: [crates/tdfalcon-py/python]
           options:
             allow_inspection: false
-            docstring_style: numpy
+            docstring_style: auto
+            # The Python modules' docstrings may document several parameters in one entry
+            # ("names, bounds, values: ..."), which griffe would take for one unknown name.
+            docstring_options:
+              default: numpy
+              per_style_options:
+                google:
+                  warn_unknown_params: false
+                  warn_missing_types: false
             show_source: false
             show_root_heading: true
             show_root_full_path: false

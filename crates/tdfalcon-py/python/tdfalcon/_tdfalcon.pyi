@@ -160,7 +160,7 @@ def rules_text(name: RuleSetName) -> str:
 
     Parameters
     ----------
-    name : {"p1", "n", "p2", "h", "w"}
+    name : str
         ``"p1"``: Table IV of the paper, the best move for each target bearing; ``"n"``:
         Table III, moving into an adjacent mine is worth 0; ``"p2"``: our reconstruction of
         the lost Table V, the second-best moves; ``"h"``: half of P1; ``"w"``: deliberately
@@ -384,8 +384,9 @@ class TDFalcon:
 
     Parameters
     ----------
-    preset : {"default", "paper", "java-lineage", "knowledge"}
-        The parameter set to start from (concepts §2.4).
+    preset : str
+        The parameter set to start from (concepts §2.4): ``"default"``, ``"paper"``,
+        ``"java-lineage"`` or ``"knowledge"``.
     state_width : int
         Width of the state channel (18 for the minefield).
     actions : int
@@ -815,8 +816,8 @@ class Minefield:
         The number of mines.
     max_steps : int
         The step limit of a trial.
-    reward : {"delayed", "immediate"}
-        The paper's delayed reward, or ``1 / (1 + d)`` on every other step.
+    reward : str
+        ``"delayed"`` (the paper's) or ``"immediate"`` (``1 / (1 + d)`` on every other step).
     """
 
     def __init__(
