@@ -13,6 +13,7 @@ import io
 import pathlib
 import re
 import shutil
+import sys
 
 import pytest
 
@@ -70,14 +71,20 @@ def test_every_python_example_runs(page, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     namespace = {"__name__": "__docs__"}
     ran = 0
-    for line, code, skip, expected in python_blocks(page):
-        if skip:
-            continue
-        out = io.StringIO()
-        with contextlib.redirect_stdout(out):
-            exec(compile(code, f"{page.relative_to(ROOT)}:{line}", "exec"), namespace)
-        ran += 1
-        if expected is not None:
-            first = out.getvalue().splitlines()[:1]
-            assert first == [expected], f"{page.name}:{line} printed {first}, the page says {expected!r}"
+    try:
+        for line, code, skip, expected in python_blocks(page):
+            if skip:
+                continue
+            out = io.StringIO()
+            with contextlib.redirect_stdout(out):
+                exec(compile(code, f"{page.relative_to(ROOT)}:{line}", "exec"), namespace)
+            ran += 1
+            if expected is not None:
+                first = out.getvalue().splitlines()[:1]
+                assert first == [expected], f"{page.name}:{line} printed {first}, the page says {expected!r}"
+    finally:
+        # A page's sweep leaves the local Ray it started running; the next tests start their own.
+        ray = sys.modules.get("ray")
+        if ray is not None and ray.is_initialized():
+            ray.shutdown()
     assert ran
