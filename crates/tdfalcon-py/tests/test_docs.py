@@ -88,3 +88,22 @@ def test_every_python_example_runs(page, tmp_path, monkeypatch):
         if ray is not None and ray.is_initialized():
             ray.shutdown()
     assert ran
+
+
+HISTORY = re.compile(
+    r"\bissues? #?\d+|\bthis pass\b|\bprevious notes\b|\bsessions?\b|\bstart of (?:the|this) pass\b"
+    r"|\b(?:first|second|third|fourth) pass\b|\bSPEC\b",
+    re.I,
+)
+
+
+@pytest.mark.parametrize("page", pages(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_pages_describe_the_software_not_its_making(page):
+    # The history of a result belongs in the commit log; the pages cite the concepts' sections
+    # (the specification the code was written from is not part of the repository).
+    found = [
+        f"{page.name}:{text.count(chr(10), 0, m.start()) + 1}: {m.group(0)}"
+        for text in [page.read_text()]
+        for m in HISTORY.finditer(text)
+    ]
+    assert not found, found
