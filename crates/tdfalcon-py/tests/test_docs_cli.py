@@ -163,3 +163,17 @@ def test_the_cli_reference_names_every_option(sub):
         offered -= set(re.findall(r"^\s+(?:-\w, )?(--[a-z][a-z0-9-]*)", help_text(("train",)), re.M))
     body = section_text(sub)
     assert not [o for o in sorted(offered) if f"`{o}" not in body and f" {o}" not in body]
+
+
+def test_the_configuration_reference_shows_the_whole_default_set(tmp_path):
+    """The page's full parameter set is what the command records for `--preset default`."""
+    page = (ROOT / "docs" / "reference" / "configuration.md").read_text()
+    shown = re.search(r"## The whole set.*?```toml\n(.*?)```", page, re.S).group(1)
+    out = tmp_path / "out"
+    subprocess.run([binary(), "experiment", "--runs", "1", "--trials", "200", "--schemes", "AV",
+                    "--quiet", "--out", str(out)], check=True, capture_output=True)
+    recorded = re.search(r"```toml\n(.*?)```", (out / "report.md").read_text(), re.S).group(1)
+    # The page shows the experiment's defaults; this run was shortened.
+    recorded = (recorded.replace('schemes = ["AV"]', 'schemes = ["AV", "P1-AV", "P1P2-AV", "N-AV", "P1N-AV"]')
+                .replace("runs = 1\n", "runs = 30\n").replace("trials = 200\n", "trials = 3000\n"))
+    assert shown == recorded
