@@ -14,6 +14,10 @@ Two graphs are checked:
 
 Code after the first `#[cfg(test)]` of a file (its unit tests) and comments are not read.
 
+It also checks that the workspace has one version number: every crate that is published, the
+Python package (whose wheel takes the version of its Cargo.toml) and the versions given with
+the workspace's own dependencies all carry `workspace.package.version`.
+
     python3 scripts/check_layers.py            # prints the graphs' problems, exit 1 if any
     python3 scripts/check_layers.py --verbose  # also prints every arrow
 
@@ -35,12 +39,14 @@ CRATES = [
     "crates/tdfalcon-experiment",
     "crates/tdfalcon-cli",
     "crates/tdfalcon-py",
+    "crates/tdfalcon-testkit",
     "fuzz/support",
     "fuzz",
 ]
 
 # The core, the tasks, the experiment, the front ends; a crate depends only on lower layers.
 CRATE_LAYERS = {
+    "tdfalcon-testkit": 0,
     "tdfalcon": 0,
     "minefield": 1,
     "tdfalcon-experiment": 2,
@@ -181,14 +187,17 @@ class Crate:
             base = here[:-1]
             while segments and segments[0] == "super":
                 base, segments = base[:-1], segments[1:]
-        target = base
-        for seg in segments:
+        target, i = base, 0
+        while i < len(segments):
+            seg = segments[i]
             if target + (seg,) in self.modules:
-                target = target + (seg,)
+                target, i = target + (seg,), i + 1
             elif target in self.facades and seg in self.exports[target]:
+                # A name the facade re-exports: look for it in the module it comes from.
                 child = target + (self.exports[target][seg],)
-                target = child if child in self.modules else target
-                break
+                if child not in self.modules:
+                    break
+                target = child
             else:
                 break
         return target if target in self.modules else None
@@ -268,6 +277,21 @@ def check_crates(problems, verbose):
     return manifests
 
 
+def check_versions(manifests, problems):
+    root = tomllib.loads((ROOT / "Cargo.toml").read_text(encoding="utf-8"))
+    version = root["workspace"]["package"]["version"]
+    for name, spec in root["workspace"].get("dependencies", {}).items():
+        if isinstance(spec, dict) and "path" in spec and spec.get("version") != version:
+            problems.append(f"workspace dependency {name} has version {spec.get('version')}, not {version}")
+    for name, (rel, manifest) in manifests.items():
+        package = manifest["package"]
+        if package.get("publish", True) is False and name != "tdfalcon-py":
+            continue
+        own = package.get("version")
+        if own != version and own != {"workspace": True}:
+            problems.append(f"crate {name} ({rel}) has version {own}, not the workspace's {version}")
+
+
 def check_modules(name, rel, problems, warnings, verbose):
     crate = Crate(name, ROOT / rel / ("src" if (ROOT / rel / "src").is_dir() else "fuzz_targets"))
     arrows = crate.edges()
@@ -294,6 +318,7 @@ def main():
     verbose = "--verbose" in sys.argv[1:]
     problems, warnings = [], []
     manifests = check_crates(problems, verbose)
+    check_versions(manifests, problems)
     for name, (rel, _) in manifests.items():
         check_modules(name, rel, problems, warnings, verbose)
     for w in warnings:
@@ -302,7 +327,7 @@ def main():
         print(f"error: {p}")
     if problems:
         return 1
-    print(f"layers: {len(manifests)} crates, no circle, every arrow one way")
+    print(f"layers: {len(manifests)} crates, no circle, every arrow one way, one version")
     return 0
 
 

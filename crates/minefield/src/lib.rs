@@ -120,5 +120,7 @@ pub use encode::{
 pub use field::{Minefield, Outcome, Transition, TrialInfo};
 pub use geometry::{Bearing, Heading, Move, Position};
 pub use layout::{Layout, LayoutError};
-pub use rule_sets::{RuleSet, rule_set, rule_sets, synthetic_shape};
+#[cfg(feature = "synthetic")]
+pub use rule_sets::synthetic_shape;
+pub use rule_sets::{RuleSet, rule_set, rule_sets};
 pub use tdfalcon::env::EnvError;

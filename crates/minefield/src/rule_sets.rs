@@ -3,11 +3,6 @@
 //! so they live with the task; the command, its experiment and the Python package all read
 //! them from here.
 
-use tdfalcon::synthetic::Shape;
-
-use crate::encode::SONAR_COUNT;
-use crate::geometry::{Bearing, Move};
-
 /// One built-in rule set: its name (`p1`, `n`, `p2`, `h`, `w`), the file name it is reported under and
 /// its text.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -65,10 +60,13 @@ pub fn rule_set(name: &str) -> Option<&'static RuleSet> {
     RULE_SETS.iter().find(|r| r.name == name)
 }
 
-/// The minefield's state shape for [`tdfalcon::synthetic`]: five complement-coded sonars, an
+/// The minefield's state shape for `tdfalcon::synthetic` (cargo feature `synthetic`): five complement-coded sonars, an
 /// eight-way bearing and five moves.
-pub fn synthetic_shape() -> Shape {
-    Shape {
+#[cfg(feature = "synthetic")]
+pub fn synthetic_shape() -> tdfalcon::synthetic::Shape {
+    use crate::encode::SONAR_COUNT;
+    use crate::geometry::{Bearing, Move};
+    tdfalcon::synthetic::Shape {
         readings: SONAR_COUNT,
         categories: Bearing::COUNT,
         actions: Move::COUNT,

@@ -7,7 +7,7 @@
 
 use minefield::{Minefield, MinefieldConfig, Move, STATE_WIDTH};
 use tdfalcon::agent::{EpisodeRunner, Mode, Selection, TdFalcon, TdFalconParams, train};
-use tdfalcon::alloc_count::{CountingAllocator, allocations, take_count};
+use tdfalcon_testkit::{CountingAllocator, allocations, take_count};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;

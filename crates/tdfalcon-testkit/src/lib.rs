@@ -1,9 +1,10 @@
-//! A counting global allocator, for tests that hold a loop to zero heap allocations (the
-//! agent loop once warm, an environment's step): a test binary installs it with
+//! Test support of the workspace (not published): a counting global allocator, for tests
+//! that hold a loop to zero heap allocations (the agent loop once warm, an environment's
+//! step). A test binary installs it with
 //!
 //! ```ignore
 //! #[global_allocator]
-//! static GLOBAL: tdfalcon::alloc_count::CountingAllocator = tdfalcon::alloc_count::CountingAllocator;
+//! static GLOBAL: tdfalcon_testkit::CountingAllocator = tdfalcon_testkit::CountingAllocator;
 //! ```
 //!
 //! and measures with [`allocations`]. Counts are per thread, so other tests running at the

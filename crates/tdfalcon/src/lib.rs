@@ -67,17 +67,17 @@
 //! language, translation, insertion, extraction, refinement rows), [`agent`] (TD-FALCON, its
 //! variation points and presets, its rule record, episodes and training, saved agents).
 //! Beside them: [`env`] (the Gymnasium-shaped environment trait), [`overrides`] (parameter
-//! overrides), [`persist`] (atomic saves), [`synthetic`] (random networks for benchmarks),
-//! [`alloc_count`] (a counting allocator, for tests that hold a loop to zero allocations).
+//! overrides), [`persist`] (atomic saves), and, with the cargo feature `synthetic`, `synthetic`
+//! (random networks of a chosen size, for benchmarks).
 
 pub mod agent;
-pub mod alloc_count;
 pub mod art;
 pub mod channels;
 pub mod env;
 pub mod overrides;
 pub mod persist;
 pub mod rules;
+#[cfg(feature = "synthetic")]
 pub mod synthetic;
 
 pub use env::{EnvError, Environment, Observation, Step};

@@ -12,9 +12,9 @@
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use tdfalcon::agent::{EpisodeRunner, Mode, Selection, TdFalconParams, Transition, train};
-use tdfalcon::alloc_count::{CountingAllocator, allocations, take_count};
 use tdfalcon::env::{EnvError, Environment, Observation, Step};
 use tdfalcon::synthetic::Shape;
+use tdfalcon_testkit::{CountingAllocator, allocations, take_count};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
