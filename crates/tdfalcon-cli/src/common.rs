@@ -4,6 +4,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::progress::progress_bar;
 use anyhow::{Context, Result, anyhow, bail};
 use minefield::{Minefield, MinefieldConfig, Move, Outcome};
 use tdfalcon::agent::{
@@ -14,7 +15,6 @@ use tdfalcon::rules::{
 };
 use tdfalcon_experiment::config::{Config, read_text_file};
 use tdfalcon_experiment::experiment::{agent_seed, field_seed, minefield_agent};
-use crate::progress::progress_bar;
 
 /// Metadata key: the environment an agent file was made for.
 pub const META_ENVIRONMENT: &str = "environment";

@@ -265,10 +265,8 @@ fn provenance_lines(agent: &tdfalcon::agent::TdFalcon) -> String {
     out
 }
 
-fn extract(args: ExtractArgs) -> Result<()> {
-    let loaded = load_agent(&args.agent)?;
-    let agent = &loaded.agent;
-    let schema = minefield::schema();
+/// The extraction and simplification options `rules extract` was given, checked.
+fn extract_options(args: &ExtractArgs) -> Result<(ExtractOptions, SimplifyOptions)> {
     let base = if args.exact {
         ExtractOptions::exact()
     } else {
@@ -296,6 +294,14 @@ fn extract(args: ExtractArgs) -> Result<()> {
         top: args.top,
     };
     simplify_options.check().context("rules extract")?;
+    Ok((options, simplify_options))
+}
+
+fn extract(args: ExtractArgs) -> Result<()> {
+    let loaded = load_agent(&args.agent)?;
+    let agent = &loaded.agent;
+    let schema = minefield::schema();
+    let (options, simplify_options) = extract_options(&args)?;
     if args.states == 0 && (args.prune || args.merge) {
         bail!("--prune and --merge count decisions on evaluation states: give --states N (N > 0)");
     }

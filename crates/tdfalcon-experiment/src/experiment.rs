@@ -15,9 +15,7 @@ use minefield::{Minefield, MinefieldConfig, Outcome};
 use rayon::prelude::*;
 use tdfalcon::agent::fidelity::{evaluation_states, extract_and_simplify};
 use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
-use tdfalcon::rules::{
-    Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions,
-};
+use tdfalcon::rules::{Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions};
 
 use crate::config::Config;
 pub use crate::scheme::Scheme;

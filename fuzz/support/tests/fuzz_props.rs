@@ -137,6 +137,7 @@ fn the_seeds_are_accepted() {
     }
     for text in seeds(&["docs/ablation/configs"]) {
         let text = String::from_utf8(text).unwrap();
-        tdfalcon_experiment::config::Config::parse(&text, None).expect("a documented config parses");
+        tdfalcon_experiment::config::Config::parse(&text, None)
+            .expect("a documented config parses");
     }
 }

@@ -450,32 +450,25 @@ fn slot<'w>(weights: &'w [f32], attr: &Attribute) -> &'w [f32] {
         .unwrap_or_default()
 }
 
-/// Read node `node` back as a rule (see the [module docs](self)).
-pub fn extract_node(
-    network: &FusionArt,
+/// The conditions a node's state weights read back as (an attribute whose slot says "any
+/// value" gives none).
+fn conditions_of(
     schema: &Schema,
-    node: usize,
+    state: &[f32],
     options: &ExtractOptions,
-) -> Result<ExtractedRule, ExtractError> {
-    check_fit(schema, network)?;
-    options.check()?;
-    let state = network.weights(node, STATE)?;
-    let action = network.weights(node, ACTION)?;
-    let reward = network.weights(node, REWARD)?;
-    let mut notes = Vec::new();
+    notes: &mut Vec<String>,
+) -> Vec<Condition> {
     let mut conditions = Vec::new();
     for attr in schema.attributes_of(Role::State) {
-        let w = slot(&state, attr);
+        let w = slot(state, attr);
         let (w0, w1) = (
             w.first().copied().unwrap_or(0.0),
             w.get(1).copied().unwrap_or(0.0),
         );
         let test = match &attr.kind {
-            Kind::Numeric if options.exact => numeric_condition(attr, w0, w1, options, &mut notes),
-            Kind::Numeric => readable_numeric_condition(attr, w0, w1, options, &mut notes),
-            Kind::Categorical(values) => {
-                categorical_condition(attr, values, w, options, &mut notes)
-            }
+            Kind::Numeric if options.exact => numeric_condition(attr, w0, w1, options, notes),
+            Kind::Numeric => readable_numeric_condition(attr, w0, w1, options, notes),
+            Kind::Categorical(values) => categorical_condition(attr, values, w, options, notes),
         };
         if let Some(test) = test {
             conditions.push(Condition {
@@ -484,18 +477,16 @@ pub fn extract_node(
             });
         }
     }
-    let consequents = schema
-        .attributes_of(Role::Action)
-        .map(|attr| Consequent {
-            attribute: attr.name.clone(),
-            value: consequent(attr, slot(&action, attr), options, &mut notes),
-        })
-        .collect();
+    conditions
+}
+
+/// The REWARD a node's reward weights read back as.
+fn reward_factor(reward: &[f32], options: &ExtractOptions, notes: &mut Vec<String>) -> f32 {
     let (r0, r1) = (
         reward.first().copied().unwrap_or(0.0),
         reward.get(1).copied().unwrap_or(0.0),
     );
-    let reward_factor = if !options.exact {
+    if !options.exact {
         let q = if r1 == 1.0 - r0 {
             r0
         } else {
@@ -512,10 +503,34 @@ pub fn extract_node(
         let q = options.q_readout.q(r0, r1).clamp(0.0, 1.0);
         notes.push(format!(
             "reward weights {} are not complement coded; REWARD is the node's Q",
-            fmt_weights(&reward)
+            fmt_weights(reward)
         ));
         pick(q, Bounds::UNIT, |x| x == q, options).0
-    };
+    }
+}
+
+/// Read node `node` back as a rule (see the [module docs](self)).
+pub fn extract_node(
+    network: &FusionArt,
+    schema: &Schema,
+    node: usize,
+    options: &ExtractOptions,
+) -> Result<ExtractedRule, ExtractError> {
+    check_fit(schema, network)?;
+    options.check()?;
+    let state = network.weights(node, STATE)?;
+    let action = network.weights(node, ACTION)?;
+    let reward = network.weights(node, REWARD)?;
+    let mut notes = Vec::new();
+    let conditions = conditions_of(schema, &state, options, &mut notes);
+    let consequents = schema
+        .attributes_of(Role::Action)
+        .map(|attr| Consequent {
+            attribute: attr.name.clone(),
+            value: consequent(attr, slot(&action, attr), options, &mut notes),
+        })
+        .collect();
+    let reward_factor = reward_factor(&reward, options, &mut notes);
     let rule = Rule::new(
         &format!("N{}", node + 1),
         conditions,

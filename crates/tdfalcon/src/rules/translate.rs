@@ -375,13 +375,22 @@ pub(crate) fn check_condition<'s>(
 ) -> Result<(&'s Attribute, Slot), Fault> {
     let attr =
         lookup(schema, &condition.attribute, Role::State).map_err(|e| (e, Part::Attribute))?;
+    let slot = match &attr.kind {
+        Kind::Numeric => numeric_slot(attr, &condition.test, margin)?,
+        Kind::Categorical(values) => categorical_slot(attr, values, &condition.test)?,
+    };
+    Ok((attr, slot))
+}
+
+/// The slot of a condition `test` on the numeric attribute `attr`.
+fn numeric_slot(attr: &Attribute, test: &Test, margin: f32) -> Result<Slot, Fault> {
     let name = &attr.name;
-    let slot = match (&attr.kind, &condition.test) {
-        (Kind::Numeric, Test::Is(Value::Number(v))) => {
+    Ok(match test {
+        Test::Is(Value::Number(v)) => {
             let v = unit(attr, *v, Part::Value(0))?;
             Slot::Pair(v, 1.0 - v)
         }
-        (Kind::Numeric, Test::IsNot(Value::Number(written))) => {
+        Test::IsNot(Value::Number(written)) => {
             let v = unit(attr, *written, Part::Value(0))?;
             let range = attr.range();
             if v == 1.0 {
@@ -399,7 +408,7 @@ pub(crate) fn check_condition<'s>(
                 ));
             }
         }
-        (Kind::Numeric, Test::Is(Value::Category(c)) | Test::IsNot(Value::Category(c))) => {
+        Test::Is(Value::Category(c)) | Test::IsNot(Value::Category(c)) => {
             return Err((
                 TranslateError::NotANumber {
                     attribute: name.clone(),
@@ -408,7 +417,7 @@ pub(crate) fn check_condition<'s>(
                 Part::Value(0),
             ));
         }
-        (Kind::Numeric, Test::Within { low, high }) => {
+        Test::Within { low, high } => {
             let a = unit(attr, *low, Part::Value(0))?;
             let b = unit(attr, *high, Part::Value(1))?;
             if low > high {
@@ -423,9 +432,9 @@ pub(crate) fn check_condition<'s>(
             }
             Slot::Pair(a, 1.0 - b)
         }
-        (Kind::Numeric, Test::AtMost(b)) => Slot::Pair(0.0, 1.0 - unit(attr, *b, Part::Value(0))?),
-        (Kind::Numeric, Test::AtLeast(a)) => Slot::Pair(unit(attr, *a, Part::Value(0))?, 0.0),
-        (Kind::Numeric, Test::OneOf(_)) => {
+        Test::AtMost(b) => Slot::Pair(0.0, 1.0 - unit(attr, *b, Part::Value(0))?),
+        Test::AtLeast(a) => Slot::Pair(unit(attr, *a, Part::Value(0))?, 0.0),
+        Test::OneOf(_) => {
             return Err(unsupported(
                 attr,
                 format!(
@@ -433,18 +442,25 @@ pub(crate) fn check_condition<'s>(
                 ),
             ));
         }
-        (Kind::Categorical(values), Test::Is(v) | Test::IsNot(v)) => {
+    })
+}
+
+/// The slot of a condition `test` on the categorical attribute `attr` of `values`.
+fn categorical_slot(attr: &Attribute, values: &[String], test: &Test) -> Result<Slot, Fault> {
+    let name = &attr.name;
+    Ok(match test {
+        Test::Is(v) | Test::IsNot(v) => {
             let i = match v {
                 Value::Category(c) => category(attr, values, c, Part::Value(0))?,
                 Value::Number(n) => return Err(number_for_category(attr, values, *n)),
             };
-            if matches!(condition.test, Test::Is(_)) {
+            if matches!(test, Test::Is(_)) {
                 Slot::Ones(vec![i])
             } else {
                 Slot::Ones((0..values.len()).filter(|&j| j != i).collect())
             }
         }
-        (Kind::Categorical(values), Test::OneOf(members)) => {
+        Test::OneOf(members) => {
             let mut ones = Vec::with_capacity(members.len());
             for (k, m) in members.iter().enumerate() {
                 ones.push(category(attr, values, m, Part::Value(k))?);
@@ -457,8 +473,8 @@ pub(crate) fn check_condition<'s>(
             }
             Slot::Ones(ones)
         }
-        (Kind::Categorical(_), Test::Within { .. } | Test::AtMost(_) | Test::AtLeast(_)) => {
-            let op = match condition.test {
+        Test::Within { .. } | Test::AtMost(_) | Test::AtLeast(_) => {
+            let op = match test {
                 Test::Within { .. } => "in [a, b]",
                 Test::AtMost(_) => "<=",
                 _ => ">=",
@@ -468,8 +484,7 @@ pub(crate) fn check_condition<'s>(
                 format!("`{op}` needs a numeric attribute, `{name}` is categorical"),
             ));
         }
-    };
-    Ok((attr, slot))
+    })
 }
 
 /// Check one consequent against the schema and compute its slot.
