@@ -1,446 +1,10 @@
-//! The weight store and the hot loop.
-//!
-//! Layout: for each channel, nodes are grouped in blocks of [`LANES`] = 8; a block stores its
-//! weights dimension-major, `[dim][lane]`, so the sum-of-minimums `|x ∧ w_j|` of eight nodes is
-//! eight independent running sums that the compiler turns into one 256-bit vector per
-//! dimension. Rows are aligned to their 32 bytes (no vector load straddles two cache lines).
-//! `|w_j|` is kept per node and channel, a block's norms of every channel together, and
-//! refreshed whenever the node learns. Lanes past the last node hold zeros; a scan's
-//! visitor sees them cleared in its block's live lanes.
-//!
-//! [`scan`] visits every block once, computing the overlaps of all channels taking part; it is
-//! compiled twice (baseline and AVX2) and picks the AVX2 copy at run time. Both copies run the
-//! same Rust code with the same summation order (sequential over dimensions, channel by
-//! channel), so results are bit-identical to a plain scalar loop, whichever copy runs.
+//! The scan of every block and the view of a block its visitor gets: a general kernel over
+//! the input's non-zero elements and a small-network kernel for the paper's sizes, compiled
+//! twice and picked at run time; and the choice values of a small network.
 
-/// Nodes per block.
-pub const LANES: usize = 8;
-
-/// One row of a block: an element's value in the block's [`LANES`] nodes, aligned to its
-/// 32 bytes, so that no row straddles two cache lines (a straddling vector load costs two).
-#[derive(Debug, Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
-#[repr(C, align(32))]
-struct Row([f32; LANES]);
-
-/// Weights of every node, per channel, in blocks of [`LANES`].
-#[derive(Debug, Clone, Default)]
-pub struct WeightStore {
-    widths: Vec<usize>,
-    /// Per channel: `blocks × width` rows.
-    data: Vec<Vec<Row>>,
-    /// Norms `|w_j|`, block-major: block `b`'s lanes on channel `k` at `b × channels + k`, so
-    /// a scan hands a block's norms of every channel to its visitor as one slice.
-    norms: Vec<Row>,
-    nodes: usize,
-}
-
-/// Grow a vector's capacity by about 1/16 at a time, so memory stays within ~6 % of what is used
-/// while pushes stay amortised O(1).
-fn grow_zeroed<T: Copy + Default>(v: &mut Vec<T>, extra: usize) {
-    let len = v.len();
-    if v.capacity() < len + extra {
-        v.reserve_exact(extra.max(len / 16));
-    }
-    v.resize(len + extra, T::default());
-}
-
-impl WeightStore {
-    /// An empty store for channels of the given widths.
-    pub fn new(widths: &[usize]) -> Self {
-        Self {
-            widths: widths.to_vec(),
-            data: vec![Vec::new(); widths.len()],
-            norms: Vec::new(),
-            nodes: 0,
-        }
-    }
-
-    /// Number of committed nodes.
-    pub fn nodes(&self) -> usize {
-        self.nodes
-    }
-
-    /// Number of blocks in use.
-    pub fn blocks(&self) -> usize {
-        self.nodes.div_ceil(LANES)
-    }
-
-    /// Channel `k`'s rows, `[block × width + dim][lane]`.
-    #[inline(always)]
-    fn rows(&self, channel: usize) -> &[[f32; LANES]] {
-        bytemuck::cast_slice(&self.data[channel])
-    }
-
-    /// [`Self::rows`], mutable.
-    #[inline(always)]
-    fn rows_mut(&mut self, channel: usize) -> &mut [[f32; LANES]] {
-        bytemuck::cast_slice_mut(&mut self.data[channel])
-    }
-
-    /// Channel `k`'s weights as one slice of floats (`LANES` per row).
-    #[inline(always)]
-    fn floats(&self, channel: usize) -> &[f32] {
-        bytemuck::cast_slice(&self.data[channel])
-    }
-
-    /// Every block's norms, `[block × channels + channel][lane]`.
-    #[inline(always)]
-    fn norm_rows(&self) -> &[[f32; LANES]] {
-        bytemuck::cast_slice(&self.norms)
-    }
-
-    /// The rows (`[dim][lane]`) of a node's block on one channel, and the node's lane: its
-    /// weights are `rows[d][lane]`, reached without index arithmetic per element.
-    #[inline]
-    fn block_rows(&self, channel: usize, node: usize) -> (&[[f32; LANES]], usize) {
-        let w = self.widths[channel];
-        let b = node / LANES;
-        (&self.rows(channel)[b * w..(b + 1) * w], node % LANES)
-    }
-
-    /// [`Self::block_rows`], mutable.
-    #[inline]
-    fn block_rows_mut(&mut self, channel: usize, node: usize) -> (&mut [[f32; LANES]], usize) {
-        let w = self.widths[channel];
-        let b = node / LANES;
-        (
-            &mut self.rows_mut(channel)[b * w..(b + 1) * w],
-            node % LANES,
-        )
-    }
-
-    /// One weight.
-    #[inline]
-    pub fn get(&self, channel: usize, node: usize, dim: usize) -> f32 {
-        let (rows, lane) = self.block_rows(channel, node);
-        rows[dim][lane]
-    }
-
-    /// A node's weights on one channel, element by element, read in place.
-    #[inline]
-    pub fn node_weights(&self, channel: usize, node: usize) -> impl Iterator<Item = f32> + '_ {
-        let (rows, lane) = self.block_rows(channel, node);
-        rows.iter().map(move |row| row[lane])
-    }
-
-    /// `|w_node^channel|`.
-    #[inline]
-    pub fn norm(&self, channel: usize, node: usize) -> f32 {
-        self.norms[self.norm_index(channel, node)].0[node % LANES]
-    }
-
-    #[inline]
-    fn norm_index(&self, channel: usize, node: usize) -> usize {
-        (node / LANES) * self.widths.len() + channel
-    }
-
-    /// Set `|w_node^channel|`.
-    #[inline]
-    fn set_norm(&mut self, channel: usize, node: usize, norm: f32) {
-        let i = self.norm_index(channel, node);
-        self.norms[i].0[node % LANES] = norm;
-    }
-
-    /// The norms of block `block`'s lanes on every channel (`[channel]`).
-    #[inline(always)]
-    fn block_norms(&self, block: usize) -> &[[f32; LANES]] {
-        let c = self.widths.len();
-        &self.norm_rows()[block * c..(block + 1) * c]
-    }
-
-    /// A node's weights on one channel, as a fresh vector.
-    pub fn weights(&self, channel: usize, node: usize) -> Vec<f32> {
-        (0..self.widths[channel])
-            .map(|d| self.get(channel, node, d))
-            .collect()
-    }
-
-    /// `|x ∧ w_node^channel|`, summed in the same order as [`scan`].
-    #[inline]
-    pub fn overlap(&self, channel: usize, node: usize, x: &[f32]) -> f32 {
-        let (rows, lane) = self.block_rows(channel, node);
-        let mut acc = 0.0f32;
-        for (&xd, row) in x.iter().zip(rows) {
-            acc += min(xd, row[lane]);
-        }
-        acc
-    }
-
-    /// Add `γ·|x ∧ w_j| / (α + |w_j|)` of one channel to `choices[j]` for every node, block by
-    /// block: each node's overlap is summed over every element in order, as
-    /// [`Self::overlap`] sums it, so the bits are those of the node-by-node loop at a fraction
-    /// of its cost (no index arithmetic per element, eight lanes at a time).
-    pub fn add_choice_terms(
-        &self,
-        channel: usize,
-        x: &[f32],
-        gamma: f32,
-        alpha: f32,
-        choices: &mut [f32],
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
-                return unsafe { self.add_choice_terms_avx2(channel, x, gamma, alpha, choices) };
-            }
-        }
-        self.add_choice_terms_body(channel, x, gamma, alpha, choices);
-    }
-
-    /// [`Self::add_choice_terms`] compiled for AVX2 (the same code, so the same bits).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn add_choice_terms_avx2(
-        &self,
-        channel: usize,
-        x: &[f32],
-        gamma: f32,
-        alpha: f32,
-        choices: &mut [f32],
-    ) {
-        self.add_choice_terms_body(channel, x, gamma, alpha, choices);
-    }
-
-    #[inline(always)]
-    fn add_choice_terms_body(
-        &self,
-        channel: usize,
-        x: &[f32],
-        gamma: f32,
-        alpha: f32,
-        choices: &mut [f32],
-    ) {
-        let width = self.widths[channel];
-        let rows = self.rows(channel);
-        let norms = |b: usize| &self.block_norms(b)[channel];
-        #[inline(always)]
-        fn add_block(
-            out: &mut [f32; LANES],
-            rows: &[[f32; LANES]],
-            x: &[f32],
-            term: (f32, f32),
-            norms: &[f32; LANES],
-        ) {
-            let acc = dense_overlaps(rows, x);
-            add_choice_term(out, term.0, term.1, &acc, norms);
-        }
-        let term = (gamma, alpha);
-        let block_rows = |b: usize| &rows[b * width..(b + 1) * width];
-        // Whole blocks in place, so the lanes stay in vectors; the last, partial block
-        // through a copy (lanes past the last node add nothing to it).
-        let (whole, rest) = choices.as_chunks_mut::<LANES>();
-        for (b, out) in whole.iter_mut().enumerate() {
-            add_block(out, block_rows(b), x, term, norms(b));
-        }
-        if !rest.is_empty() {
-            let b = whole.len();
-            let mut out = [0.0f32; LANES];
-            out[..rest.len()].copy_from_slice(rest);
-            add_block(&mut out, block_rows(b), x, term, norms(b));
-            rest.copy_from_slice(&out[..rest.len()]);
-        }
-    }
-
-    /// Make room for one more node (a new block of zeros every `LANES` nodes); its index.
-    fn add_node(&mut self) -> usize {
-        let node = self.nodes;
-        if node.is_multiple_of(LANES) {
-            for (k, &w) in self.widths.iter().enumerate() {
-                grow_zeroed(&mut self.data[k], w);
-            }
-            grow_zeroed(&mut self.norms, self.widths.len());
-        }
-        self.nodes += 1;
-        node
-    }
-
-    /// Append a node; `weights[k]` is its template on channel k.
-    pub fn push(&mut self, weights: &[&[f32]]) -> usize {
-        let node = self.add_node();
-        for (k, w) in weights.iter().enumerate() {
-            self.set(k, node, w);
-        }
-        node
-    }
-
-    /// Append a node whose template is `weights[k]` on channel k, or all ones where that is
-    /// `None` (an uncommitted node's value), without building the ones.
-    pub fn push_or_ones(&mut self, weights: &[Option<&[f32]>]) -> usize {
-        let node = self.add_node();
-        for (k, w) in weights.iter().enumerate() {
-            match w {
-                Some(w) => self.set(k, node, w),
-                None => self.fill_ones(k, node),
-            }
-        }
-        node
-    }
-
-    /// Set a node's template on one channel to all ones (the norm summed as [`Self::set`]
-    /// sums it).
-    fn fill_ones(&mut self, channel: usize, node: usize) {
-        let mut norm = 0.0f32;
-        let (rows, lane) = self.block_rows_mut(channel, node);
-        for row in rows {
-            row[lane] = 1.0;
-            norm += 1.0;
-        }
-        self.set_norm(channel, node, norm);
-    }
-
-    /// Template learning in place, `w ← (1 − β) w + β (x ∧ w)` with subnormal results set to 0
-    /// ([`flush_subnormal`]), and the norm refreshed in the order [`Self::set`] sums it (so the
-    /// result is the bits of computing `w` apart and setting it).
-    pub fn learn_template(&mut self, channel: usize, node: usize, x: &[f32], beta: f32) {
-        let mut norm = 0.0f32;
-        let (rows, lane) = self.block_rows_mut(channel, node);
-        for (&xd, row) in x.iter().zip(rows) {
-            let old = row[lane];
-            let new = flush_subnormal((1.0 - beta) * old + beta * min(xd, old));
-            row[lane] = new;
-            norm += new;
-        }
-        self.set_norm(channel, node, norm);
-    }
-
-    /// Replace a node's template on one channel and refresh its norm.
-    pub fn set(&mut self, channel: usize, node: usize, weights: &[f32]) {
-        let mut norm = 0.0f32;
-        let (rows, lane) = self.block_rows_mut(channel, node);
-        for (&w, row) in weights.iter().zip(rows) {
-            row[lane] = w;
-            norm += w;
-        }
-        self.set_norm(channel, node, norm);
-    }
-
-    /// Bytes held by the weight and norm buffers (their capacity).
-    pub fn heap_bytes(&self) -> usize {
-        let rows: usize = self.data.iter().map(Vec::capacity).sum();
-        (rows + self.norms.capacity()) * std::mem::size_of::<Row>()
-    }
-}
-
-/// `w` with a subnormal value (and −0) read as 0: learning never leaves subnormal weights.
-#[inline]
-pub fn flush_subnormal(w: f32) -> f32 {
-    if w.abs() < f32::MIN_POSITIVE { 0.0 } else { w }
-}
-
-/// `min` written as a compare-and-select, which maps to one vector instruction (inputs are
-/// validated, never NaN).
-#[inline(always)]
-pub fn min(a: f32, b: f32) -> f32 {
-    if a < b { a } else { b }
-}
-
-/// Blocks whose overlaps are computed together: their running sums are independent, so
-/// interleaving them hides the latency of the additions (each sum stays sequential over
-/// dimensions, so the result is unchanged).
-const GROUP: usize = 8;
-
-/// Up to this many blocks (one group of `GROUP * LANES` = 64 nodes), a network is small:
-/// [`scan`] takes its small-network kernel.
-pub const SMALL_BLOCKS: usize = GROUP;
-
-/// The non-zero elements of an input, `(dimension, value)`: a zero element adds
-/// `min(0, w) = 0` to every sum, so skipping it changes no bit of the result (one-hot parts of
-/// an input, like the minefield's bearing, then cost one element instead of eight).
-/// [`scan`] builds the same list in its reused buffers.
-#[cfg(test)]
-fn nonzero(x: &[f32]) -> Vec<(usize, f32)> {
-    x.iter()
-        .copied()
-        .enumerate()
-        .filter(|&(_, v)| v != 0.0)
-        .collect()
-}
-
-/// Overlaps `|x ∧ w|` of one block's lanes over every element of `x`, in order (`rows` is the
-/// block's `[dim][lane]` weights). A zero element adds `min(0, w) = 0`, so this gives the
-/// bits of the sparse kernels; it is the cheaper one for small networks, where building the
-/// list of non-zero elements would cost more than it saves.
-#[inline(always)]
-fn dense_overlaps(rows: &[[f32; LANES]], x: &[f32]) -> [f32; LANES] {
-    let mut acc = [0.0f32; LANES];
-    for (row, &xd) in rows.iter().zip(x) {
-        for l in 0..LANES {
-            acc[l] += min(xd, row[l]);
-        }
-    }
-    acc
-}
-
-/// Overlaps `|x ∧ w|` of up to `GROUP` consecutive blocks (`GROUP * LANES` = 64 nodes) of one
-/// channel, starting at the block whose weights begin `data[0]`; `blocks` ≤ `GROUP` of them are
-/// real; `x` holds the input's non-zero elements. Block `g`'s overlaps go to
-/// `out[g * stride]`. Portable version: the reference for the AVX2 one below.
-#[inline(always)]
-fn group_overlaps(
-    data: &[f32],
-    width: usize,
-    blocks: usize,
-    x: &[(usize, f32)],
-    out: &mut [[f32; LANES]],
-    stride: usize,
-) {
-    let rows_stride = width * LANES;
-    for g in 0..blocks {
-        let (rows, _) = data[g * rows_stride..(g + 1) * rows_stride].as_chunks::<LANES>();
-        let mut acc = [0.0f32; LANES];
-        for &(d, xd) in x {
-            let row = &rows[d];
-            for l in 0..LANES {
-                acc[l] += min(xd, row[l]);
-            }
-        }
-        out[g * stride] = acc;
-    }
-}
-
-/// The same sums with AVX2 intrinsics: `_mm256_min_ps(x, w)` is `if x < w { x } else { w }`
-/// lane by lane, exactly [`min`], and each lane adds its dimensions in the same order, so the
-/// results are bit-identical to [`group_overlaps`].
-///
-/// # Safety
-///
-/// The CPU has AVX2, and every dimension `d` of `x` is below `width` (as in the lists
-/// [`ScanScratch::prepare`] builds).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn group_overlaps_avx2(
-    data: &[f32],
-    width: usize,
-    blocks: usize,
-    x: &[(usize, f32)],
-    out: &mut [[f32; LANES]],
-    stride: usize,
-) {
-    use std::arch::x86_64::*;
-    let rows_stride = width * LANES;
-    if blocks < GROUP || data.len() < GROUP * rows_stride || out.len() <= (GROUP - 1) * stride {
-        return group_overlaps(data, width, blocks, x, out, stride);
-    }
-    let p = data.as_ptr();
-    let mut acc = [_mm256_setzero_ps(); GROUP];
-    for &(d, xd) in x {
-        let xb = _mm256_set1_ps(xd);
-        let o = d * LANES;
-        for (g, acc) in acc.iter_mut().enumerate() {
-            // SAFETY: data holds GROUP * rows_stride floats (checked above) and d < width
-            // (the caller's promise), so o + g * rows_stride + LANES ≤ GROUP * rows_stride.
-            let w = unsafe { _mm256_loadu_ps(p.add(o + g * rows_stride)) };
-            *acc = _mm256_add_ps(*acc, _mm256_min_ps(xb, w));
-        }
-    }
-    for (g, acc) in acc.into_iter().enumerate() {
-        // SAFETY: out has more than (GROUP - 1) * stride rows (checked above), each of LANES
-        // floats.
-        unsafe { _mm256_storeu_ps(out[g * stride].as_mut_ptr(), acc) };
-    }
-}
+use super::lanes::*;
+use super::overlaps::*;
+use super::weights::*;
 
 /// One block as seen by a [`scan`] visitor.
 pub struct BlockView<'a> {
@@ -466,7 +30,7 @@ impl BlockView<'_> {
 }
 
 /// `LIVE[v]`: the first `v` lanes (a table, so that a block's mask is one load).
-const LIVE: [LaneMask; LANES + 1] = {
+pub(super) const LIVE: [LaneMask; LANES + 1] = {
     let mut t = [[0u32; LANES]; LANES + 1];
     let mut v = 0;
     while v <= LANES {
@@ -482,149 +46,20 @@ const LIVE: [LaneMask; LANES + 1] = {
 
 /// The lanes of block `block` that hold one of `nodes` nodes.
 #[inline(always)]
-fn live_lanes(nodes: usize, block: usize) -> LaneMask {
+pub(super) fn live_lanes(nodes: usize, block: usize) -> LaneMask {
     LIVE[(nodes - block * LANES).min(LANES)]
-}
-
-/// Add one channel's choice term `γ·o / (α + |w|)` to the lanes of `t`.
-#[inline(always)]
-pub fn add_choice_term(
-    t: &mut [f32; LANES],
-    gamma: f32,
-    alpha: f32,
-    overlaps: &[f32; LANES],
-    norms: &[f32; LANES],
-) {
-    add_choice_term_over(t, gamma, overlaps, &choice_denominators(alpha, norms));
-}
-
-/// The denominators `α + |w|` of a channel's choice terms, for a caller that adds several
-/// terms over the same norms ([`add_choice_term_over`]).
-#[inline(always)]
-pub fn choice_denominators(alpha: f32, norms: &[f32; LANES]) -> [f32; LANES] {
-    std::array::from_fn(|l| alpha + norms[l])
-}
-
-/// [`add_choice_term`] over denominators worked out by [`choice_denominators`].
-#[inline(always)]
-pub fn add_choice_term_over(
-    t: &mut [f32; LANES],
-    gamma: f32,
-    overlaps: &[f32; LANES],
-    denominators: &[f32; LANES],
-) {
-    for l in 0..LANES {
-        t[l] += gamma * overlaps[l] / denominators[l];
-    }
-}
-
-/// Which lanes of a block still qualify: all ones or zero per lane, 32 bits wide like the
-/// floats they are computed from, so the compares stay in vector registers.
-pub type LaneMask = [u32; LANES];
-
-#[inline(always)]
-fn lane_bit(b: bool) -> u32 {
-    (b as u32).wrapping_neg()
-}
-
-/// The vigilance test `m = |x ∧ w| / |x| ≥ ρ`, computed without a division as
-/// `|x ∧ w| ≥ ρ·|x|` (which also makes `|x| = 0`, where `m` is defined as 1, pass). Every
-/// vigilance and coverage test of the network goes through here, so queries and learning
-/// searches agree to the last bit.
-#[inline(always)]
-pub fn meets(overlap: f32, norm: f32, rho: f32) -> bool {
-    overlap >= match_floor(norm, rho)
-}
-
-/// `ρ·|x|`: the least overlap that [`meets`] the vigilance `ρ` of an input of norm `|x|`, for a
-/// scan that tests many nodes against one input.
-#[inline(always)]
-pub fn match_floor(norm: f32, rho: f32) -> f32 {
-    rho * norm
-}
-
-/// Clear the lanes of `ok` whose overlap `o` is below `floor` (a vigilance's
-/// [`match_floor`]: the match `o / |x|` is below `ρ`) or whose coverage `o / |w|` (the share of
-/// the node's template that the input satisfies) is below `coverage`, tested by [`meets`],
-/// without a branch. A floor or a coverage of 0 passes every lane (overlaps are never
-/// negative), as a vigilance of 0 or an input of norm 0 must (the match is then 1); a node with
-/// `|w| = 0` covers everything.
-#[inline(always)]
-pub fn require_match_and_coverage(
-    ok: &mut LaneMask,
-    overlaps: &[f32; LANES],
-    floor: f32,
-    norms: &[f32; LANES],
-    coverage: f32,
-) {
-    require_floors(ok, overlaps, floor, &coverage_floors(norms, coverage));
-}
-
-/// The least overlaps `ρ·|w|` that meet a coverage `ρ` ([`meets`]), for a caller that tests
-/// several overlaps against the same norms ([`require_floors`]).
-#[inline(always)]
-pub fn coverage_floors(norms: &[f32; LANES], coverage: f32) -> [f32; LANES] {
-    std::array::from_fn(|l| match_floor(norms[l], coverage))
-}
-
-/// [`require_match_and_coverage`] against coverage floors worked out by [`coverage_floors`].
-#[inline(always)]
-pub fn require_floors(
-    ok: &mut LaneMask,
-    overlaps: &[f32; LANES],
-    floor: f32,
-    coverage_floors: &[f32; LANES],
-) {
-    for l in 0..LANES {
-        ok[l] &= lane_bit((overlaps[l] >= floor) & (overlaps[l] >= coverage_floors[l]));
-    }
-}
-
-/// Whether any lane is `ok`.
-#[inline(always)]
-pub fn any_lane(ok: &LaneMask) -> bool {
-    let mut any = 0u32;
-    for &q in ok {
-        any |= q;
-    }
-    any != 0
-}
-
-/// The lowest lane with the largest `t` among lanes that are `ok`, if its value beats
-/// `current` (strictly, so earlier blocks win ties).
-#[inline(always)]
-pub fn best_lane(t: &[f32; LANES], ok: &LaneMask, current: Option<f32>) -> Option<(usize, f32)> {
-    let mut masked = [f32::NEG_INFINITY; LANES];
-    for l in 0..LANES {
-        if ok[l] != 0 {
-            masked[l] = t[l];
-        }
-    }
-    // Usually no lane beats the best so far: one vector compare decides that.
-    let floor = current.unwrap_or(f32::NEG_INFINITY);
-    let mut beats = false;
-    for &v in &masked {
-        beats |= v > floor;
-    }
-    if !beats {
-        return None;
-    }
-    let top = masked
-        .iter()
-        .fold(f32::NEG_INFINITY, |m, &v| if v > m { v } else { m });
-    masked.iter().position(|&v| v == top).map(|l| (l, top))
 }
 
 /// The per-call buffers of a [`scan`], kept per thread so that a warm scan allocates nothing.
 #[derive(Default)]
-struct ScanScratch {
+pub(super) struct ScanScratch {
     /// Per channel: whether its input is all ones.
-    ones: Vec<bool>,
+    pub(super) ones: Vec<bool>,
     /// Per channel: its input's non-zero elements.
-    sparse: Vec<Vec<(usize, f32)>>,
+    pub(super) sparse: Vec<Vec<(usize, f32)>>,
     /// The overlaps of the current group of blocks, block-major: block `g`'s of the `C`
     /// channels at `g * C ..` (so a block's overlaps are one slice of it).
-    views: Vec<[f32; LANES]>,
+    pub(super) views: Vec<[f32; LANES]>,
 }
 
 thread_local! {
@@ -650,7 +85,7 @@ impl WeightStore {
 
 impl ScanScratch {
     /// One non-zero list per channel, and the views sized for `n` channels.
-    fn fit(&mut self, n: usize) {
+    pub(super) fn fit(&mut self, n: usize) {
         if self.sparse.len() < n {
             self.sparse.resize_with(n, Vec::new);
         }
@@ -659,7 +94,7 @@ impl ScanScratch {
 
     /// The buffers, sized and filled for `inputs` of channels of `widths`: each non-zero list
     /// holds dimensions below its channel's width only (what the AVX2 kernel relies on).
-    fn prepare(&mut self, inputs: &[Option<&[f32]>], widths: &[usize]) {
+    pub(super) fn prepare(&mut self, inputs: &[Option<&[f32]>], widths: &[usize]) {
         let n = inputs.len();
         self.fit(n);
         self.ones.clear();
@@ -699,7 +134,7 @@ pub type SmallOverlaps = [[[f32; LANES]; SMALL_CHANNELS]; SMALL_BLOCKS];
 /// stack, with none of the per-call set-up of the sparse path (which costs more than the
 /// zeros it skips at this size). The same sums in the same order, so the same bits.
 #[inline(always)]
-fn scan_small<F: FnMut(&BlockView<'_>)>(
+pub(super) fn scan_small<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
@@ -720,7 +155,7 @@ fn scan_small<F: FnMut(&BlockView<'_>)>(
 }
 
 #[inline(always)]
-fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
+pub(super) fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
@@ -742,7 +177,7 @@ fn scan_small_of<const N: usize, F: FnMut(&BlockView<'_>)>(
 /// (zeros), block-major so that a block's view is a slice of them (no copy per block); absent
 /// channels keep their zeros. Written in place: returned by value, the array was copied.
 #[inline(always)]
-fn small_overlaps<const N: usize>(
+pub(super) fn small_overlaps<const N: usize>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     overlaps: &mut [[[f32; LANES]; SMALL_CHANNELS]; N],
@@ -801,7 +236,7 @@ impl WeightStore {
     /// [`Self::small_choices`] compiled for AVX2 (the same code, so the same bits).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn small_choices_avx2(
+    pub(super) fn small_choices_avx2(
         &self,
         inputs: &[Option<&[f32]>],
         terms: &[(f32, f32)],
@@ -812,7 +247,7 @@ impl WeightStore {
     }
 
     #[inline(always)]
-    fn small_choices_body(
+    pub(super) fn small_choices_body(
         &self,
         inputs: &[Option<&[f32]>],
         terms: &[(f32, f32)],
@@ -840,7 +275,7 @@ impl WeightStore {
 
 /// [`WeightStore::small_choices`] of a network of `N` blocks.
 #[inline(always)]
-fn small_choices_of<const N: usize>(
+pub(super) fn small_choices_of<const N: usize>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     terms: &[(f32, f32)],
@@ -870,7 +305,7 @@ fn small_choices_of<const N: usize>(
 
 /// The choice terms of [`WeightStore::small_choices`] over overlaps already summed.
 #[inline(always)]
-fn add_small_terms<const N: usize>(
+pub(super) fn add_small_terms<const N: usize>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     terms: &[(f32, f32)],
@@ -895,7 +330,7 @@ fn add_small_terms<const N: usize>(
 /// `out[block][k]`, interleaved so that their running sums hide each other's latency (the
 /// accumulators stay in registers).
 #[inline(always)]
-fn dense_group_of<const N: usize>(
+pub(super) fn dense_group_of<const N: usize>(
     rows: &[[f32; LANES]],
     width: usize,
     x: &[f32],
@@ -918,7 +353,7 @@ fn dense_group_of<const N: usize>(
 }
 
 #[inline(always)]
-fn scan_body<F: FnMut(&BlockView<'_>)>(
+pub(super) fn scan_body<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
@@ -973,7 +408,7 @@ fn scan_body<F: FnMut(&BlockView<'_>)>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn scan_avx2<F: FnMut(&BlockView<'_>)>(
+pub(super) fn scan_avx2<F: FnMut(&BlockView<'_>)>(
     store: &WeightStore,
     inputs: &[Option<&[f32]>],
     visit: &mut F,
