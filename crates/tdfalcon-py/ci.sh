@@ -15,10 +15,12 @@ echo "== tdfalcon-py: virtual environment in $venv ($("$python" --version))"
 "$python" -m venv "$venv"
 export PATH="$venv/bin:$PATH"   # maturin, for the build without isolation below
 "$venv/bin/python" -m pip install --quiet --upgrade pip
-# tqdm: the training driver's progress bar; pandas: the history test; Ray (the [ray] extra,
+# tqdm: the training driver's progress bar; pandas: the history test; hypothesis: the property
+# tests (tests/test_properties.py, 200 examples each; TDFALCON_HYPOTHESIS_PROFILE=thorough for
+# 10 000); Ray (the [ray] extra,
 # below): the sweep tests, in local mode and on a loopback cluster (tests/test_sweep.py). Never torch (the
 # comparison with Stable-Baselines3 has its own requirements, scripts/requirements-compare.txt).
-"$venv/bin/python" -m pip install --quiet "maturin>=1,<2" gymnasium numpy pytest tqdm pandas
+"$venv/bin/python" -m pip install --quiet "maturin>=1,<2" gymnasium numpy pytest tqdm pandas hypothesis
 
 echo "== tdfalcon-py: the tdfalcon command (the sweep tests compare with it)"
 cargo build --quiet --release -p tdfalcon-cli --bin tdfalcon --target-dir "$root/target"

@@ -1,13 +1,15 @@
 //! Resource limits: sizes a user gives (runs, trials, threads) or that a file brings (rule
 //! lines, rules, agent files) are checked up front against limits, so that a typo or a
 //! hostile file is refused with a clear message instead of exhausting memory or time. Each
-//! limit has a flag that raises it, named in the message.
+//! limit has a flag that raises it, named in the message. The agent file limit's default and
+//! the network width limit are the library's ([`tdfalcon::limits`]), shared with the Python
+//! package, so that an agent one of them saves the other loads.
 
 use std::sync::OnceLock;
 
 use anyhow::{Result, bail};
 use clap::Args;
-use tdfalcon::agent::file::DEFAULT_MAX_FILE_BYTES;
+use tdfalcon::limits::MAX_AGENT_FILE_BYTES;
 use tdfalcon::rules::ParseLimits;
 use tdfalcon_cli::config::MAX_TEXT_FILE_BYTES;
 
@@ -34,7 +36,7 @@ pub struct Limits {
     #[arg(long, global = true, value_name = "N", default_value_t = ParseLimits::DEFAULT_RULES)]
     pub max_rules: usize,
     /// Largest agent file read, in bytes.
-    #[arg(long, global = true, value_name = "BYTES", default_value_t = DEFAULT_MAX_FILE_BYTES)]
+    #[arg(long, global = true, value_name = "BYTES", default_value_t = MAX_AGENT_FILE_BYTES)]
     pub max_agent_bytes: u64,
     /// Largest rule or configuration file read, in bytes.
     #[arg(long, global = true, value_name = "BYTES", default_value_t = MAX_TEXT_FILE_BYTES)]
@@ -58,7 +60,7 @@ impl Default for Limits {
             max_threads: Self::THREADS,
             max_rule_line: ParseLimits::DEFAULT_LINE_BYTES,
             max_rules: ParseLimits::DEFAULT_RULES,
-            max_agent_bytes: DEFAULT_MAX_FILE_BYTES,
+            max_agent_bytes: MAX_AGENT_FILE_BYTES,
             max_text_file: MAX_TEXT_FILE_BYTES,
         }
     }

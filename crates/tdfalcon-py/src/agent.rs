@@ -17,13 +17,16 @@ use tdfalcon::rules::{
     render_refinement, render_rules, render_simplified, simplify,
 };
 
+use tdfalcon::agent::{AgentFileError, FileProblem};
+use tdfalcon::limits::{MAX_AGENT_FILE_BYTES, MAX_NETWORK_WIDTH};
+
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
 use crate::convert::{
     json_to_py, mask, mask_into, py_to_json, shortest_f32, unit_vector, unit_vector_into,
 };
 use crate::env::{PyMinefield, outcome_name};
 use crate::errors::{agent_file_error, io_error, located_rules_error, rules_error, value_error};
-use crate::gym::PyEnv;
+use crate::gym::{Interruptible, PyEnv};
 use crate::schema::PySchema;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
@@ -144,6 +147,55 @@ pub fn int_arg<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, range: &str
         })
 }
 
+/// A boolean argument: `bool` or `numpy.bool_` (not a string, a number or None), the error
+/// naming it.
+pub fn bool_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return obj.extract();
+    }
+    let type_name = obj.get_type().name()?.to_string();
+    if type_name == "bool" || type_name == "bool_" {
+        if let Ok(b) = obj.extract::<bool>() {
+            return Ok(b);
+        }
+    }
+    Err(PyTypeError::new_err(format!(
+        "{name} must be a bool, got {} of type {type_name}",
+        obj.repr()?
+    )))
+}
+
+/// An agent file problem as the Python error `load` and `save` raise.
+fn file_error(path: &Path, problem: FileProblem) -> PyErr {
+    agent_file_error(AgentFileError {
+        path: path.to_path_buf(),
+        problem,
+    })
+}
+
+/// A channel width argument: an integer in `[1, MAX_NETWORK_WIDTH]`, checked before anything
+/// is allocated (the limit agent files are read with, so that every agent made here loads).
+fn width_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    int_arg::<usize>(obj, name, &format!("[1, {MAX_NETWORK_WIDTH}]"))
+        .and_then(|w| {
+            if (1..=MAX_NETWORK_WIDTH).contains(&w) {
+                Ok(w)
+            } else {
+                Err(PyValueError::new_err(""))
+            }
+        })
+        .map_err(|e| {
+            if e.is_instance_of::<PyTypeError>(obj.py()) {
+                e
+            } else {
+                PyValueError::new_err(format!(
+                    "{name} = {obj} must be an integer in [1, {MAX_NETWORK_WIDTH}] (the widest \
+                     network channel an agent file holds)"
+                ))
+            }
+        })
+}
+
 /// A reward as the agent takes it: finite, in [0, 1].
 fn unit_reward(reward: f64) -> PyResult<f32> {
     if reward.is_finite() && (0.0..=1.0).contains(&reward) {
@@ -194,8 +246,9 @@ pub(crate) fn rule_source(
         let cannot = |e: std::io::Error| {
             io_error(&e, format!("cannot read rule file {}: {e}", path.display()))
         };
-        // Read no further than the limit (a file of comments, or `/dev/zero`, would exhaust
-        // memory), as the command line does.
+        // Only a regular file (a FIFO nobody writes would block for ever), and no further
+        // than the limit (a file of comments would exhaust memory), as the command line does.
+        crate::files::regular_file(path).map_err(cannot)?;
         let bytes = tdfalcon::persist::read_bounded(path, limit)
             .map_err(cannot)?
             .ok_or_else(|| {
@@ -253,6 +306,10 @@ pub(crate) fn rule_source(
 #[pyclass(name = "TDFalcon", module = "tdfalcon")]
 pub struct PyTdFalcon {
     agent: TdFalcon,
+    /// The thread `run_episode` lent the agent to, while an episode of a Python environment
+    /// runs without holding this object (so that the environment's Python code may let other
+    /// threads in); `agent` holds a placeholder then, and every call is refused.
+    lent_to: Option<std::thread::ThreadId>,
     metadata: Metadata,
     /// Where the per-step methods copy their arguments (not part of the agent).
     inputs: StepInputs,
@@ -276,6 +333,8 @@ struct StepInputs {
 struct OpenEpisode {
     /// `false` before `begin_episode` and once an episode has ended.
     open: bool,
+    /// The thread that began it: a `step` from another is refused, not mixed in.
+    thread: Option<std::thread::ThreadId>,
     state: Vec<f32>,
     decision: Decision,
 }
@@ -284,6 +343,7 @@ impl Default for OpenEpisode {
     fn default() -> Self {
         Self {
             open: false,
+            thread: None,
             state: Vec::new(),
             decision: Decision {
                 action: 0,
@@ -291,6 +351,27 @@ impl Default for OpenEpisode {
             },
         }
     }
+}
+
+/// The error of a call on an agent that `run_episode` is running an episode with.
+fn in_use(thread: std::thread::ThreadId) -> PyErr {
+    let whose = if thread == std::thread::current().id() {
+        "this thread (a call from inside the environment's step or reset)"
+    } else {
+        "another thread"
+    };
+    PyRuntimeError::new_err(format!(
+        "agent in use by {whose}: run_episode is running an episode with it; call again when \
+         it returns (give each thread its own agent, e.g. agent.copy())"
+    ))
+}
+
+/// The error of a call on an agent another call holds at the moment.
+fn busy() -> PyErr {
+    PyRuntimeError::new_err(
+        "agent in use by another thread: another call is running on it; give each thread its \
+         own agent (agent.copy())",
+    )
 }
 
 /// The preset an agent's metadata names, if any.
@@ -313,9 +394,18 @@ impl PyTdFalcon {
     fn with_agent(agent: TdFalcon, metadata: Metadata) -> Self {
         Self {
             agent,
+            lent_to: None,
             metadata,
             inputs: StepInputs::default(),
             episode: OpenEpisode::default(),
+        }
+    }
+
+    /// `Ok` unless the agent is lent to an episode under way (see `lent_to`).
+    fn usable(&self) -> PyResult<()> {
+        match self.lent_to {
+            None => Ok(()),
+            Some(thread) => Err(in_use(thread)),
         }
     }
 
@@ -378,12 +468,16 @@ impl PyTdFalcon {
         seed: Option<&Bound<'_, PyAny>>,
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let size = "[1, 2**64)";
-        let state_width = state_width.map_or(Ok(minefield::STATE_WIDTH), |w| {
-            int_arg::<usize>(w, "state_width", size)
-        })?;
-        let actions = actions.map_or(Ok(minefield::Move::COUNT), |a| {
-            int_arg::<usize>(a, "actions", size)
+        let state_width =
+            state_width.map_or(Ok(minefield::STATE_WIDTH), |w| width_arg(w, "state_width"))?;
+        let actions = actions.map_or(Ok(minefield::Move::COUNT), |a| width_arg(a, "actions"))?;
+        // The network's channels: state, action, reward (2).
+        tdfalcon::limits::check_widths(&[state_width, actions, 2]).map_err(|_| {
+            PyValueError::new_err(format!(
+                "state_width + actions + 2 = {} is over the limit of {MAX_NETWORK_WIDTH} \
+                 elements a node may have",
+                state_width + actions + 2
+            ))
         })?;
         let seed = seed.map_or(Ok(0), |s| int_arg::<u64>(s, "seed", "[0, 2**64)"))?;
         let p = preset_by_name(preset)?;
@@ -406,6 +500,7 @@ impl PyTdFalcon {
     /// The agent's parameters as a dict.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.usable()?;
         let mut value = serde_json::to_value(self.agent.params()).map_err(value_error)?;
         shortest_f32(&mut value);
         json_to_py(py, &value)
@@ -419,36 +514,42 @@ impl PyTdFalcon {
 
     /// Committed nodes.
     #[getter]
-    fn node_count(&self) -> usize {
-        self.agent.node_count()
+    fn node_count(&self) -> PyResult<usize> {
+        self.usable()?;
+        Ok(self.agent.node_count())
     }
 
     /// Width of the state channel.
     #[getter]
-    fn state_width(&self) -> usize {
-        self.agent.state_width()
+    fn state_width(&self) -> PyResult<usize> {
+        self.usable()?;
+        Ok(self.agent.state_width())
     }
 
     /// Number of actions.
     #[getter]
-    fn action_count(&self) -> usize {
-        self.agent.action_count()
+    fn action_count(&self) -> PyResult<usize> {
+        self.usable()?;
+        Ok(self.agent.action_count())
     }
 
     /// Trials finished (`end_trial` calls).
     #[getter]
-    fn trials(&self) -> u64 {
-        self.agent.trials()
+    fn trials(&self) -> PyResult<u64> {
+        self.usable()?;
+        Ok(self.agent.trials())
     }
 
     /// The exploration rate ε; settable (a value in [0, 1]).
     #[getter]
-    fn epsilon(&self) -> f32 {
-        self.agent.epsilon()
+    fn epsilon(&self) -> PyResult<f32> {
+        self.usable()?;
+        Ok(self.agent.epsilon())
     }
 
     #[setter]
     fn set_epsilon(&mut self, epsilon: f32) -> PyResult<()> {
+        self.usable()?;
         if !(0.0..=1.0).contains(&epsilon) {
             return Err(PyValueError::new_err(format!(
                 "epsilon = {epsilon} must be in [0, 1]"
@@ -469,6 +570,7 @@ impl PyTdFalcon {
         action_mask: Option<&Bound<'py, PyAny>>,
         return_info: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
+        self.usable()?;
         let inputs = &mut self.inputs;
         unit_vector_into(obs, "obs", &mut inputs.state)?;
         mask_into(
@@ -498,6 +600,7 @@ impl PyTdFalcon {
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
+        self.usable()?;
         let state = unit_vector(obs, "obs")?;
         let mask = mask(action_mask, self.agent.action_count(), "action_mask")?;
         self.agent
@@ -518,6 +621,7 @@ impl PyTdFalcon {
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        self.usable()?;
         let state = unit_vector(obs, "obs")?;
         let initial = self.agent.params().initial_q;
         let q = self.agent.q_values(&state).map_err(agent_error)?;
@@ -551,6 +655,7 @@ impl PyTdFalcon {
         next_action: Option<i64>,
         decided_by: Option<isize>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        self.usable()?;
         let count = self.agent.action_count();
         let inputs = &mut self.inputs;
         unit_vector_into(obs, "obs", &mut inputs.state)?;
@@ -610,17 +715,21 @@ impl PyTdFalcon {
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
+        self.usable()?;
         let count = self.agent.action_count();
-        let episode = &mut self.episode;
-        episode.open = false;
-        unit_vector_into(obs, "obs", &mut episode.state)?;
-        mask_into(action_mask, count, "action_mask", &mut self.inputs.mask)?;
+        let inputs = &mut self.inputs;
+        // Read into the step's buffers first: a refused call leaves the open episode as it was.
+        unit_vector_into(obs, "obs", &mut inputs.state)?;
+        mask_into(action_mask, count, "action_mask", &mut inputs.mask)?;
         let d = self
             .agent
-            .act(&episode.state, &self.inputs.mask)
+            .act(&inputs.state, &inputs.mask)
             .map_err(agent_error)?;
+        let episode = &mut self.episode;
+        std::mem::swap(&mut episode.state, &mut inputs.state);
         episode.open = true;
         episode.decision = d;
+        episode.thread = Some(std::thread::current().id());
         Ok(d.action)
     }
 
@@ -642,10 +751,19 @@ impl PyTdFalcon {
         truncated: bool,
         next_action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
+        self.usable()?;
         if !self.episode.open {
             return Err(PyRuntimeError::new_err(
                 "step: no episode is open: call begin_episode(obs, action_mask) first \
                  (an episode ends when step returns None)",
+            ));
+        }
+        let here = std::thread::current().id();
+        if self.episode.thread.is_some_and(|t| t != here) {
+            return Err(PyRuntimeError::new_err(
+                "step: agent in use by another thread: the open episode was begun by another \
+                 thread (one agent runs one episode at a time; give each thread its own agent, \
+                 e.g. agent.copy())",
             ));
         }
         let count = self.agent.action_count();
@@ -663,6 +781,7 @@ impl PyTdFalcon {
                 .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
         }
         let episode = &mut self.episode;
+        episode.thread = Some(here);
         let next = learning_step(
             &mut self.agent,
             &episode.state,
@@ -690,13 +809,17 @@ impl PyTdFalcon {
     }
 
     /// Decrease ε by `epsilon_decay`, never below `epsilon_floor`.
-    fn decay_epsilon(&mut self) {
+    fn decay_epsilon(&mut self) -> PyResult<()> {
+        self.usable()?;
         self.agent.decay_epsilon();
+        Ok(())
     }
 
     /// End a trial: count it and, when ε decays per trial (the default), decay ε.
-    fn end_trial(&mut self) {
+    fn end_trial(&mut self) -> PyResult<()> {
+        self.usable()?;
         self.agent.end_trial();
+        Ok(())
     }
 
     /// Run one episode by the Rust library's agent loop (`tdfalcon::agent::run_episode`):
@@ -708,18 +831,29 @@ impl PyTdFalcon {
     /// `info["action_mask"]` optional). Returns `{"outcome", "success", "steps",
     /// "total_reward", "terminated", "truncated", "start_distance", "normalized_step"}`
     /// (`outcome` and `start_distance` from the info when the environment gives them).
-    #[pyo3(signature = (env, seed=None, learn=true))]
+    #[pyo3(signature = (env, seed=None, learn=None, max_steps=None))]
     fn run_episode<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         env: &Bound<'py, PyAny>,
         seed: Option<&Bound<'py, PyAny>>,
-        learn: bool,
+        learn: Option<&Bound<'py, PyAny>>,
+        max_steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let seed = seed
             .filter(|s| !s.is_none())
             .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
             .transpose()?;
+        let learn = learn.map_or(Ok(true), |l| bool_arg(l, "learn"))?;
+        let max_steps = max_steps
+            .filter(|s| !s.is_none())
+            .map(|s| int_arg::<usize>(s, "max_steps", "[1, 2**64)"))
+            .transpose()?;
+        if max_steps == Some(0) {
+            return Err(PyValueError::new_err(
+                "max_steps = 0 must be an integer in [1, 2**64) (or None)",
+            ));
+        }
         let mode = if learn { Mode::Learn } else { Mode::Evaluate };
         // A bare minefield with a field seed runs natively; anything else (wrappers
         // included, which must see every step) through reset/step.
@@ -731,9 +865,17 @@ impl PyTdFalcon {
                 .and_then(|n| n.cast_into::<PyMinefield>().ok()),
         };
         if let (Some(native), Some(seed)) = (native, seed) {
-            let mut native = native.borrow_mut();
-            let episode = run_episode(&mut self.agent, &mut native.env, seed, mode, |_| {})
-                .map_err(agent_error)?;
+            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+            this.usable()?;
+            let mut native = native.try_borrow_mut().map_err(|_| {
+                PyRuntimeError::new_err("the minefield is in use by another call (another thread?)")
+            })?;
+            let mut env = Interruptible::new(py, &mut native.env, max_steps);
+            let result = run_episode(&mut this.agent, &mut env, seed, mode, |_| {});
+            if let Some(e) = env.take_error() {
+                return Err(e);
+            }
+            let episode = result.map_err(agent_error)?;
             let info = episode.last_info;
             let success = info.outcome == Some(minefield::Outcome::Success);
             return episode_dict(
@@ -744,9 +886,34 @@ impl PyTdFalcon {
                 (outcome_name(info.outcome), Some(info.start_distance)),
             );
         }
-        let (width, actions) = (self.agent.state_width(), self.agent.action_count());
-        let mut gym = PyEnv::new(env.clone(), seed, width, actions);
-        let result = run_episode(&mut self.agent, &mut gym, seed.unwrap_or(0), mode, |_| {});
+        // The environment's Python code may let other threads in: lend the agent to the
+        // episode rather than hold this object, so that their calls are refused clearly.
+        let placeholder = TdFalcon::new(TdFalconParams::default(), 1, 1, 0).map_err(agent_error)?;
+        let (mut agent, width, actions) = {
+            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+            this.usable()?;
+            let shape = (this.agent.state_width(), this.agent.action_count());
+            this.lent_to = Some(std::thread::current().id());
+            (
+                std::mem::replace(&mut this.agent, placeholder),
+                shape.0,
+                shape.1,
+            )
+        };
+        let mut gym = PyEnv::new(env.clone(), seed, (width, actions), max_steps);
+        let result = run_episode(&mut agent, &mut gym, seed.unwrap_or(0), mode, |_| {});
+        // Give it back (waiting out a call of another thread that holds this object for the
+        // moment it takes to be refused).
+        loop {
+            match slf.try_borrow_mut() {
+                Ok(mut this) => {
+                    this.agent = agent;
+                    this.lent_to = None;
+                    break;
+                }
+                Err(_) => py.detach(std::thread::yield_now),
+            }
+        }
         if let Some(e) = gym.take_error() {
             return Err(e);
         }
@@ -796,6 +963,7 @@ impl PyTdFalcon {
         name: Option<String>,
         schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        self.usable()?;
         let base =
             preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);
         let mut translation = base.translation;
@@ -877,6 +1045,7 @@ impl PyTdFalcon {
         top: Option<usize>,
         schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        self.usable()?;
         let base = if exact {
             ExtractOptions::exact()
         } else {
@@ -957,6 +1126,7 @@ impl PyTdFalcon {
         action_masks: Option<&Bound<'py, PyAny>>,
         schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        self.usable()?;
         let (file, text) = rule_source(rules, None)?;
         let schema = self.schema(schema.as_deref());
         let parsed = parse_rules(&schema, &file, &text).map_err(|e| located_rules_error(py, &e))?;
@@ -996,6 +1166,7 @@ impl PyTdFalcon {
         py: Python<'py>,
         as_text: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
+        self.usable()?;
         let rows = self
             .agent
             .refinement_report(&VerdictThresholds::default())
@@ -1027,6 +1198,7 @@ impl PyTdFalcon {
         node: isize,
         channel: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        self.usable()?;
         let channel = channel_index(channel)?;
         let node = py_index(node, self.agent.node_count(), "node")?;
         let w = self
@@ -1043,12 +1215,14 @@ impl PyTdFalcon {
         py: Python<'py>,
         channel: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        self.usable()?;
         let channel = channel_index(channel)?;
         weights_array(py, self.agent.network(), channel)
     }
 
     /// The Q value of a node (the agent's Q read-out).
     fn node_q(&self, node: isize) -> PyResult<f32> {
+        self.usable()?;
         let node = py_index(node, self.agent.node_count(), "node")?;
         self.agent.node_q(node).map_err(agent_error)
     }
@@ -1061,6 +1235,7 @@ impl PyTdFalcon {
         &self,
         node: isize,
     ) -> PyResult<(&'static str, Vec<(String, String, usize)>, Option<u64>)> {
+        self.usable()?;
         let node = py_index(node, self.agent.node_count(), "node")?;
         let p = self
             .agent
@@ -1081,8 +1256,9 @@ impl PyTdFalcon {
 
     /// A copy of the agent's network as a `FusionART`.
     #[getter]
-    fn network(&self) -> PyFusionArt {
-        PyFusionArt::from_network(self.agent.network().clone())
+    fn network(&self) -> PyResult<PyFusionArt> {
+        self.usable()?;
+        Ok(PyFusionArt::from_network(self.agent.network().clone()))
     }
 
     /// Save the agent in the `tdfalcon` command's agent file format (JSON for a `.json` path,
@@ -1090,9 +1266,21 @@ impl PyTdFalcon {
     /// the agent's own.
     #[pyo3(signature = (path, metadata=None))]
     fn save(&self, path: PathBuf, metadata: Option<Metadata>) -> PyResult<()> {
+        self.usable()?;
         let mut file = self.file();
         file.metadata.extend(metadata.unwrap_or_default());
-        file.save(&path).map_err(agent_file_error)
+        let failed = |problem| file_error(&path, problem);
+        let bytes = file.to_bytes(Format::from_path(&path)).map_err(&failed)?;
+        // What `load` would refuse is not written (the limit is the reader's).
+        if bytes.len() as u64 > MAX_AGENT_FILE_BYTES {
+            return Err(failed(FileProblem::Encode(format!(
+                "the file would be {} bytes, over the limit of {MAX_AGENT_FILE_BYTES} bytes \
+                 that load reads",
+                bytes.len()
+            ))));
+        }
+        tdfalcon::persist::write_atomically(&path, &bytes)
+            .map_err(|e| failed(FileProblem::Write(e)))
     }
 
     /// Load an agent file written by `save` or by the `tdfalcon` command (either form). A file
@@ -1100,6 +1288,7 @@ impl PyTdFalcon {
     /// `tdfalcon.AgentFileError` (a `ValueError`).
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
+        crate::files::regular_file(&path).map_err(|e| file_error(&path, FileProblem::Read(e)))?;
         AgentFile::load(&path)
             .map(Self::from_file)
             .map_err(agent_file_error)
@@ -1108,6 +1297,7 @@ impl PyTdFalcon {
     /// The agent file's bytes (binary form, or JSON with `json=True`).
     #[pyo3(signature = (json=false))]
     fn to_bytes<'py>(&self, py: Python<'py>, json: bool) -> PyResult<Bound<'py, PyBytes>> {
+        self.usable()?;
         let format = if json { Format::Json } else { Format::Binary };
         let bytes = self.file().to_bytes(format).map_err(value_error)?;
         Ok(PyBytes::new(py, &bytes))
@@ -1123,20 +1313,26 @@ impl PyTdFalcon {
 
     /// A copy of the agent (its random generator included: both go on identically, an
     /// episode of `begin_episode` / `step` included).
-    fn copy(&self) -> Self {
-        Self {
+    fn copy(&self) -> PyResult<Self> {
+        self.usable()?;
+        Ok(Self {
             agent: self.agent.clone(),
+            lent_to: None,
             metadata: self.metadata.clone(),
             inputs: StepInputs::default(),
-            episode: self.episode.clone(),
-        }
+            // The copy's episode goes on in whichever thread steps it first.
+            episode: OpenEpisode {
+                thread: None,
+                ..self.episode.clone()
+            },
+        })
     }
 
-    fn __copy__(&self) -> Self {
+    fn __copy__(&self) -> PyResult<Self> {
         self.copy()
     }
 
-    fn __deepcopy__(&self, _memo: &Bound<'_, PyDict>) -> Self {
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyDict>) -> PyResult<Self> {
         self.copy()
     }
 
@@ -1145,22 +1341,23 @@ impl PyTdFalcon {
         slf: &Bound<'py, Self>,
     ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
         let py = slf.py();
-        let bytes = slf.borrow().to_bytes(py, false)?;
+        let bytes = slf.try_borrow().map_err(|_| busy())?.to_bytes(py, false)?;
         Ok((slf.get_type().getattr("from_bytes")?, (bytes,)))
     }
 
-    fn __repr__(&self) -> String {
+    fn __repr__(&self) -> PyResult<String> {
+        self.usable()?;
         let preset = self
             .metadata
             .get(META_PRESET)
             .map_or("?", String::as_str)
             .to_string();
-        format!(
+        Ok(format!(
             "TDFalcon(preset={preset:?}, state_width={}, actions={}, nodes={}, epsilon={})",
             self.agent.state_width(),
             self.agent.action_count(),
             self.agent.node_count(),
             self.agent.epsilon()
-        )
+        ))
     }
 }

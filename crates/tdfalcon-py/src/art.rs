@@ -311,6 +311,8 @@ impl PyFusionArt {
                 ("vigilance", vigilance),
             ],
         )?;
+        let widths: Vec<usize> = channels.iter().map(|c| c.width).collect();
+        tdfalcon::limits::check_widths(&widths).map_err(PyValueError::new_err)?;
         let params = FusionArtParams {
             channels,
             tracked_channel,
@@ -554,7 +556,14 @@ impl PyFusionArt {
 
     /// Pickle support (through the JSON form).
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
-        let json = slf.borrow().to_json()?;
+        let json = slf
+            .try_borrow()
+            .map_err(|_| {
+                pyo3::exceptions::PyRuntimeError::new_err(
+                    "the network is in use by another call (another thread?)",
+                )
+            })?
+            .to_json()?;
         Ok((slf.get_type().getattr("from_json")?, (json,)))
     }
 

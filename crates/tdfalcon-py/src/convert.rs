@@ -329,9 +329,26 @@ pub fn mask_into(
     Ok(())
 }
 
+/// The deepest nesting [`py_to_json`] follows (parameters and sweep cells nest a few levels):
+/// a value that contains itself, or is nested deeper, is an error rather than a recursion that
+/// exhausts the stack.
+pub const MAX_JSON_DEPTH: usize = 64;
+
 /// A Python value as JSON (None, bool, int, float, str, dict with str keys, list, tuple, and
-/// numpy scalars); `path` names the value in error messages.
+/// numpy scalars); `path` names the value in error messages. Nesting deeper than
+/// [`MAX_JSON_DEPTH`] (a dict or list that contains itself, say) is a `ValueError`.
 pub fn py_to_json(obj: &Bound<'_, PyAny>, path: &str) -> PyResult<Value> {
+    to_json_within(obj, path, 0)
+}
+
+fn to_json_within(obj: &Bound<'_, PyAny>, path: &str, depth: usize) -> PyResult<Value> {
+    if depth > MAX_JSON_DEPTH {
+        return Err(PyValueError::new_err(format!(
+            "{}: nested more than {MAX_JSON_DEPTH} levels deep (does it contain itself?)",
+            if path.is_empty() { "the value" } else { path }
+        )));
+    }
+    let py_to_json = |v: &Bound<'_, PyAny>, here: &str| to_json_within(v, here, depth + 1);
     if obj.is_none() {
         return Ok(Value::Null);
     }

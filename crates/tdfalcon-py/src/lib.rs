@@ -8,6 +8,7 @@
 //! - [`errors`]: Rust errors as Python exceptions.
 //! - [`experiment`]: one run of the minefield experiment of `tdfalcon experiment`, and its
 //!   report, for the Ray sweep (`tdfalcon.sweep`).
+//! - [`files`]: the check that a file to read is a regular one.
 //! - [`gym`]: any Gymnasium environment as a Rust environment, for the library's agent loop.
 //! - [`schema`]: `Schema`, the attributes of any task, for rules and state vectors.
 
@@ -20,6 +21,7 @@ pub mod convert;
 pub mod env;
 pub mod errors;
 pub mod experiment;
+pub mod files;
 pub mod gym;
 pub mod schema;
 
@@ -91,6 +93,11 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experiment::minefield_report, m)?)?;
     m.add("RulesError", py.get_type::<errors::RulesError>())?;
     m.add("AgentFileError", py.get_type::<errors::AgentFileError>())?;
+    m.add("MAX_NETWORK_WIDTH", tdfalcon::limits::MAX_NETWORK_WIDTH)?;
+    m.add(
+        "MAX_AGENT_FILE_BYTES",
+        tdfalcon::limits::MAX_AGENT_FILE_BYTES,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

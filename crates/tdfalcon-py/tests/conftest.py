@@ -10,6 +10,18 @@ import pytest
 
 import tdfalcon
 
+try:
+    from hypothesis import HealthCheck, settings
+except ImportError:  # the property tests skip themselves
+    pass
+else:
+    # TDFALCON_HYPOTHESIS_PROFILE=thorough: 10 000 examples per property (a run of its own);
+    # the default keeps CI fast.
+    _quiet = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
+    settings.register_profile("ci", max_examples=200, deadline=None, suppress_health_check=_quiet)
+    settings.register_profile("thorough", max_examples=10_000, deadline=None, suppress_health_check=_quiet)
+    settings.load_profile(os.environ.get("TDFALCON_HYPOTHESIS_PROFILE", "ci"))
+
 
 def collect_observations(count=200, seed=0):
     """Observations and masks met by a random walk over several fields (fixed seeds)."""

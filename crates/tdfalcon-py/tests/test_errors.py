@@ -101,8 +101,8 @@ def test_bad_transitions(agent, kwargs, error, message):
         (dict(seed=-1), r"seed = -1 must be an integer in \[0, 2\*\*64\)"),
         (dict(seed=2**64), r"seed = 18446744073709551616 must be an integer in \[0, 2\*\*64\)"),
         (dict(seed=2**200), r"seed = \d+ must be an integer in \[0, 2\*\*64\)"),
-        (dict(state_width=-3), r"state_width = -3 must be an integer in \[1, 2\*\*64\)"),
-        (dict(state_width=0), "width must be at least 1"),
+        (dict(state_width=-3), r"state_width = -3 must be an integer in \[1, 16777216\]"),
+        (dict(state_width=0), r"state_width = 0 must be an integer in \[1, 16777216\]"),
     ],
 )
 def test_bad_agent_parameters(kwargs, message):

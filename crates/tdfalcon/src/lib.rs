@@ -67,7 +67,8 @@
 //! language, translation, insertion, extraction, refinement rows), [`agent`] (TD-FALCON, its
 //! variation points and presets, its rule record, episodes and training, saved agents).
 //! Beside them: [`env`] (the Gymnasium-shaped environment trait), [`overrides`] (parameter
-//! overrides), [`persist`] (atomic saves), [`synthetic`] (random networks for benchmarks),
+//! overrides), [`limits`] (the size limits shared by constructors, files and the command),
+//! [`persist`] (atomic saves), [`synthetic`] (random networks for benchmarks),
 //! [`alloc_count`] (a counting allocator, for tests that hold a loop to zero allocations).
 
 pub mod agent;
@@ -75,6 +76,7 @@ pub mod alloc_count;
 pub mod art;
 pub mod channels;
 pub mod env;
+pub mod limits;
 pub mod overrides;
 pub mod persist;
 pub mod rules;

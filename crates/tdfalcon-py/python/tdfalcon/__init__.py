@@ -27,12 +27,21 @@ Errors raised by the Rust library keep its messages: ``ValueError`` for bad para
 inputs (:class:`RulesError` and :class:`AgentFileError` are ``ValueError`` subclasses),
 ``TypeError`` for arguments of the wrong kind, ``OSError`` for files that cannot be read or
 written, ``IndexError`` for node or channel indices out of range.
+
+Size limits, shared with the agent file reader and the ``tdfalcon`` command, so that every
+agent made here saves and loads again: :data:`MAX_NETWORK_WIDTH` (2**24) elements a network's
+node may have (each channel, and their sum: ``state_width + actions + 2`` for an agent;
+``TDFalcon(actions=2**31)`` is a ``ValueError`` naming ``actions``), and
+:data:`MAX_AGENT_FILE_BYTES` (256 MiB), the largest agent file ``load`` reads and so ``save``
+writes. Agent and rule files must be regular files (a FIFO is refused, not waited on).
 """
 
 from __future__ import annotations
 
 from . import _tdfalcon
 from ._tdfalcon import (
+    MAX_AGENT_FILE_BYTES,
+    MAX_NETWORK_WIDTH,
     AgentFileError,
     FusionART,
     Minefield,
@@ -52,6 +61,8 @@ from .training import History, agent_for, evaluate, train
 __version__ = _tdfalcon.__version__
 
 __all__ = [
+    "MAX_AGENT_FILE_BYTES",
+    "MAX_NETWORK_WIDTH",
     "AgentFileError",
     "DiscountedMinMax",
     "FalconObservation",

@@ -287,7 +287,10 @@ def _fast_minefield(env: Any) -> Optional[MinefieldEnv]:
     return env if isinstance(env, MinefieldEnv) else None
 
 
-def run_episode(agent: "_tdfalcon.TDFalcon", env: Any, seed: Optional[int] = None, learn: bool = True) -> dict:
+def run_episode(
+    agent: "_tdfalcon.TDFalcon", env: Any, seed: Optional[int] = None, learn: bool = True,
+    max_steps: Optional[int] = None,
+) -> dict:
     """Run one episode of ``agent`` on ``env`` and return what happened.
 
     The episode runs in the Rust library's one agent loop (``TDFalcon.run_episode``). With
@@ -295,7 +298,12 @@ def run_episode(agent: "_tdfalcon.TDFalcon", env: Any, seed: Optional[int] = Non
     (epsilon decays); with ``learn=False`` it acts greedily and learns nothing: no random
     number is drawn and nothing is recorded, so evaluating never changes what the agent does
     next (where no node answers, the lowest feasible action is taken). ``seed`` is passed to
-    ``env.reset`` (``None``: the environment's own random stream).
+    ``env.reset`` (``None``: the environment's own random stream). ``max_steps`` (a positive
+    integer, or ``None`` for no bound) truncates the episode after that many steps, for
+    environments whose episodes may never end. Ctrl-C stops the episode
+    (``KeyboardInterrupt``); the agent keeps what it learned up to there and stays usable.
+    A ``Discrete(n, start)`` action space gets ``env.step(start + a)`` for the agent's action
+    ``a``.
 
     A :class:`MinefieldEnv` (bare or as made by ``gym.make``) runs the whole episode in Rust;
     any other Gymnasium environment with observations in [0, 1], rewards in [0, 1] and an
@@ -305,10 +313,16 @@ def run_episode(agent: "_tdfalcon.TDFalcon", env: Any, seed: Optional[int] = Non
     "start_distance", "normalized_step"}`` (``outcome`` and ``start_distance`` are ``None``
     for environments whose info does not carry them).
     """
+    if not isinstance(agent, _tdfalcon.TDFalcon):
+        raise TypeError(f"agent must be a tdfalcon.TDFalcon, got {type(agent).__name__}")
     fast = _fast_minefield(env)
     if fast is not None:
+        if seed is not None and (isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer))):
+            raise TypeError(f"seed must be an integer or None, got {type(seed).__name__}")
+        if seed is not None and not 0 <= int(seed) < 2**64:
+            raise ValueError(f"seed = {seed} must be an integer in [0, 2**64)")
         gym.Env.reset(fast, seed=seed)
-        result = agent.run_episode(fast, fast._field_seed(seed), learn)
+        result = agent.run_episode(fast, fast._field_seed(seed), learn, max_steps)
         fast._finished_by_rust(result["steps"])
         return result
-    return agent.run_episode(env, seed, learn)
+    return agent.run_episode(env, seed, learn, max_steps)

@@ -43,11 +43,18 @@ Bounds = Tuple[float, float]
 __all__ = ["SpaceEncoder", "encoder_for", "FalconObservation"]
 
 
+#: The rule language's keywords (read in any case), which cannot name an attribute.
+_KEYWORDS = {"IF", "THEN", "AND", "REWARD", "TRUE", "IN"}
+
+
 def _valid_name(name: str) -> str:
-    """A generated name made valid for the rule language (letters, digits, ``_``)."""
+    """A generated name made valid for the rule language (letters, digits, ``_``; a keyword
+    such as a ``Dict`` key ``"in"`` gets ``_k`` appended)."""
     cleaned = re.sub(r"[^A-Za-z0-9_]", "_", str(name))
-    if not cleaned or not cleaned[0].isalpha():
+    if not cleaned or not cleaned[0].isascii() or not cleaned[0].isalpha():
         cleaned = "a" + cleaned
+    if cleaned.upper() in _KEYWORDS:
+        cleaned += "_k"
     return cleaned
 
 

@@ -173,8 +173,36 @@ class SweepResult:
 
 
 def _folder_name(cell: str) -> str:
-    """A cell name as one folder name (path separators replaced)."""
-    return cell.replace(os.sep, "_").replace("/", "_") or "_"
+    """A cell name as one folder name: ``%``, path separators and NUL written as ``%XX``
+    (and the names ``""``, ``.``, ``..`` in full), so that distinct cells never share a
+    folder (``a/b`` is ``a%2Fb``, ``a_b`` stays ``a_b``)."""
+    special = {"%", "/", "\\", "\0", os.sep}
+    name = "".join(f"%{ord(c):02X}" if c in special else c for c in cell)
+    if name in ("", ".", ".."):
+        name = "".join(f"%{ord(c):02X}" for c in name) or "%"
+    return name
+
+
+class SweepOutputError(OSError):
+    """Writing a sweep's reports failed after every task ran: :attr:`result` holds the
+    results (write them elsewhere with ``error.result.write(other_folder)``)."""
+
+    def __init__(self, message: str, result: Any) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+def _write_or_keep(result, out, who: str):
+    """``result.write(out)``; when that fails, a :class:`SweepOutputError` carrying the
+    result, so that nothing computed is lost."""
+    try:
+        result.write(out)
+    except Exception as e:
+        raise SweepOutputError(
+            f"{who}: writing the reports into {os.fspath(out)} failed ({type(e).__name__}: {e}); "
+            "every run finished: the results are in this error's `result` "
+            "(error.result.write(another_folder) writes them)", result) from e
+    return result
 
 
 def _run(config, scheme, run, trials, seed, before_run):
@@ -225,7 +253,10 @@ def sweep(
     - ``schemes``, ``runs``, ``trials``, ``seed``: win over every cell's ``[experiment]``
       table, as the command's flags do.
     - ``out``: write each cell's report into ``out/CELL/`` (refused when that folder exists and
-      is not empty, unless ``force``).
+      is not empty, unless ``force``). ``out`` is checked, and made, before any task runs; a
+      cell's folder is its name with ``%``, ``/`` and ``\\`` written as ``%25``, ``%2F``,
+      ``%5C``, so distinct cells never share one. When writing fails after the runs, a
+      :class:`SweepOutputError` (an ``OSError``) carries the whole result in ``.result``.
     - ``address``: None starts Ray on this machine (``num_cpus`` workers, default all CPUs)
       unless Ray is already initialised; ``"auto"`` or ``"ray://HOST:PORT"`` joins a cluster.
     - ``max_retries``: how often a task whose worker died is run again.
@@ -236,9 +267,16 @@ def sweep(
     Runs are collected in (cell, scheme, run) order whatever order they finish in.
     """
     _ray()
+    _check_run_options("sweep", force=force, address=address, num_cpus=num_cpus,
+                       max_retries=max_retries, progress=progress, before_run=before_run)
     cells = _cells_of(cells)
     if not cells:
         raise ValueError("sweep: no cell to run")
+    if schemes is not None and (isinstance(schemes, (str, bytes)) or not isinstance(schemes, Iterable)):
+        raise TypeError(f"sweep: schemes must be a list of scheme names, got {schemes!r}")
+    for name, value in (("runs", runs), ("trials", trials), ("seed", seed)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Integral)):
+            raise TypeError(f"sweep: {name} must be an integer or None, got {value!r}")
     override = {"schemes": list(schemes) if schemes is not None else None,
                 "runs": runs, "trials": trials, "seed": seed}
     settings = {}
@@ -263,21 +301,53 @@ def sweep(
     workers = int(ray.cluster_resources().get("CPU", 0))
     result = SweepResult(dict(cells), settings, per_cell, wall_time, workers)
     if out is not None:
-        result.write(out)
+        _write_or_keep(result, out, "sweep")
     return result
 
 
 def _check_out_folders(out, names: Iterable[str], force: bool, who: str) -> None:
-    """Refuse, before any task runs, to write into a cell's folder that is not empty."""
-    if out is None or force:
+    """Before any task runs: ``out`` is (or is made as) a folder this process can write in,
+    no cell's folder is a file, and (unless ``force``) none holds anything."""
+    if out is None:
         return
+    if not isinstance(out, (str, os.PathLike)):
+        raise TypeError(f"{who}: out must be a path (str or os.PathLike) or None, got {type(out).__name__}")
+    out = os.fspath(out)
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise FileExistsError(f"{who}: the output folder {out} exists and is not a folder; give another out")
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as e:
+        raise type(e)(e.errno, f"{who}: cannot make the output folder {out}: {e.strerror}") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise PermissionError(f"{who}: cannot write into the output folder {out}")
     for name in names:
-        folder = os.path.join(os.fspath(out), _folder_name(name))
-        if os.path.isdir(folder) and os.listdir(folder):
+        folder = os.path.join(out, _folder_name(name))
+        if os.path.exists(folder) and not os.path.isdir(folder):
+            raise FileExistsError(f"{who}: the output folder {folder} of cell {name!r} exists and is not a folder")
+        if not force and os.path.isdir(folder) and os.listdir(folder):
             raise FileExistsError(
                 f"{who}: the output folder {folder} exists and is not empty; "
                 "give force=True to write the reports into it, or another out"
             )
+
+
+def _check_run_options(who: str, *, force, address, num_cpus, max_retries, progress, before_run) -> None:
+    """The options :func:`sweep` and :func:`gym_sweep` share, checked before Ray starts."""
+    for name, value in (("force", force), ("progress", progress)):
+        if not isinstance(value, bool):
+            raise TypeError(f"{who}: {name} must be a bool, got {value!r}")
+    if address is not None and not isinstance(address, str):
+        raise TypeError(f"{who}: address must be a string or None, got {address!r}")
+    for name, value, minimum in (("num_cpus", num_cpus, 1), ("max_retries", max_retries, 0)):
+        if value is None and name == "num_cpus":
+            continue
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise TypeError(f"{who}: {name} must be an integer, got {value!r}")
+        if value < minimum:
+            raise ValueError(f"{who}: {name} = {value} must be an integer >= {minimum}")
+    if before_run is not None and not callable(before_run):
+        raise TypeError(f"{who}: before_run must be callable or None, got {before_run!r}")
 
 
 def _start_ray(address: Optional[str], num_cpus: Optional[int]):
@@ -298,7 +368,7 @@ def _run_tasks(ray, body: Callable, tasks: Mapping[tuple, tuple], *, max_retries
                progress: bool) -> tuple[dict, float]:
     """``body(*args)`` for every ``key: args`` of ``tasks`` as one Ray task (1 CPU each, run
     again up to ``max_retries`` times when its worker dies), and ``({key: result}, seconds
-    from the first task submitted to the last result)``. ``key[0]`` is the task's cell, for
+    from the first task submitted to the last result)``. Ctrl-C cancels the tasks not done. ``key[0]`` is the task's cell, for
     the progress bar's count of cells done."""
     remote = ray.remote(num_cpus=1, max_retries=max_retries, retry_exceptions=False)(body)
     start = time.perf_counter()
@@ -310,7 +380,8 @@ def _run_tasks(ray, body: Callable, tasks: Mapping[tuple, tuple], *, max_retries
     cells_done = 0
     try:
         while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
+            # With a timeout, so that Ctrl-C is noticed within a second however long a task runs.
+            ready, pending = ray.wait(pending, num_returns=1, timeout=0.5)
             for ref in ready:
                 key = refs[ref]
                 results[key] = ray.get(ref)
@@ -320,6 +391,14 @@ def _run_tasks(ray, body: Callable, tasks: Mapping[tuple, tuple], *, max_retries
                 if bar is not None:
                     bar.set_postfix_str(f"cells {cells_done}/{len(left_in_cell)}", refresh=False)
                     bar.update(1)
+    except KeyboardInterrupt:
+        # Ctrl-C: stop the tasks still running or queued, rather than leave them to the cluster.
+        for ref in pending:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # already finished, or a cluster that refuses: nothing to stop
+                pass
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -724,6 +803,8 @@ def gym_sweep(
     rules, built once) before any task runs; a bad one is an error naming the cell.
     """
     _ray()
+    _check_run_options("gym_sweep", force=force, address=address, num_cpus=num_cpus,
+                       max_retries=max_retries, progress=progress, before_run=before_run)
     _check_env(env)
     cells = _cells_of(cells, GYM_CELL_KEYS)
     if not cells:
@@ -756,5 +837,5 @@ def gym_sweep(
     workers = int(ray.cluster_resources().get("CPU", 0))
     result = GymSweepResult(_env_name(env), checked, settings, per_cell, wall_time, workers)
     if out is not None:
-        result.write(out)
+        _write_or_keep(result, out, "gym_sweep")
     return result

@@ -186,9 +186,9 @@ pub enum FileProblem {
     },
 }
 
-/// The largest agent file [`AgentFile::load`] reads: 256 MiB (a network of about two million
-/// minefield nodes in the binary form). [`AgentFile::load_limited`] takes another limit.
-pub const DEFAULT_MAX_FILE_BYTES: u64 = 256 << 20;
+/// The largest agent file [`AgentFile::load`] reads: [`crate::limits::MAX_AGENT_FILE_BYTES`]
+/// (256 MiB). [`AgentFile::load_limited`] takes another limit.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = crate::limits::MAX_AGENT_FILE_BYTES;
 
 /// Deserialize the random generator's state, refusing states it cannot have: a PCG-64 MCG
 /// state is odd (it starts odd and is multiplied by an odd number), and an even one, 0 above
@@ -466,7 +466,12 @@ fn decode_binary(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileP
         return Err(FileProblem::Checksum { expected, found });
     }
     let (data, rest): (BinaryIn, &[u8]) =
-        postcard::take_from_bytes(payload).map_err(|e| FileProblem::Corrupt(e.to_string()))?;
+        postcard::take_from_bytes(payload).map_err(|e| match e {
+            postcard::Error::SerdeDeCustom => FileProblem::Inconsistent(
+                failed_check(payload).unwrap_or_else(|| "a value fails its check".into()),
+            ),
+            other => FileProblem::Corrupt(other.to_string()),
+        })?;
     if !rest.is_empty() {
         return Err(FileProblem::Corrupt(format!(
             "{} undecoded bytes at the end of the payload",
@@ -474,6 +479,57 @@ fn decode_binary(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileP
         )));
     }
     Ok((data.falcon, data.metadata, data.agent))
+}
+
+/// The binary payload decoded without the checks that run while decoding: the same wire
+/// layout as [`BinaryIn`], each checked type replaced by the unchecked one it is converted
+/// from. Postcard drops the messages of those checks ("Serde Deserialization Error"), so
+/// [`failed_check`] decodes this and runs the checks again through JSON, which keeps them.
+#[derive(Serialize, Deserialize)]
+struct UncheckedBinaryIn {
+    falcon: String,
+    metadata: Metadata,
+    agent: UncheckedAgent,
+}
+
+/// [`TdFalconData`]'s fields, unchecked.
+#[derive(Serialize, Deserialize)]
+struct UncheckedAgent {
+    params: super::TdFalconParams,
+    network: UncheckedNetwork,
+    rng: UncheckedRng,
+    epsilon: f32,
+    trials: u64,
+    selections: Vec<u64>,
+    rule_base: crate::rules::RuleBase,
+    node_since: Vec<Option<u64>>,
+}
+
+/// A serialized [`FusionArt`](crate::art::FusionArt), unchecked.
+#[derive(Serialize, Deserialize)]
+struct UncheckedNetwork {
+    params: crate::art::FusionArtParams,
+    nodes: usize,
+    weights: Vec<Vec<f32>>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct UncheckedRng {
+    state: u128,
+}
+
+/// The message of the check a binary payload fails while decoding, if it can be found.
+fn failed_check(payload: &[u8]) -> Option<String> {
+    let (raw, _): (UncheckedBinaryIn, &[u8]) = postcard::take_from_bytes(payload).ok()?;
+    let json = serde_json::to_vec(&raw.agent).ok()?;
+    let e = serde_json::from_slice::<TdFalconData>(&json)
+        .err()?
+        .to_string();
+    // The position is in the JSON made here, not in the file: leave it out.
+    Some(match e.rfind(" at line ") {
+        Some(at) => e[..at].to_string(),
+        None => e,
+    })
 }
 
 fn json_problem(e: serde_json::Error) -> FileProblem {
@@ -574,6 +630,19 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
         return Err(format!(
             "node {j}'s selection count {} is out of range (at most 2^62)",
             agent.selection_count(j)
+        ));
+    }
+    // Selection counts grow as nodes are first selected (never past the nodes); creation
+    // trials are recorded for every node, or for none (a file written before they were).
+    let (selections, since) = agent.record_lengths();
+    if selections > nodes {
+        return Err(format!(
+            "{selections} selection counts for {nodes} nodes (at most one per node)"
+        ));
+    }
+    if since != 0 && since != nodes {
+        return Err(format!(
+            "{since} node creation trials (`node_since`) for {nodes} nodes (one per node, or none)"
         ));
     }
     if let Some(e) = agent.rule_base().entries().iter().find(|e| e.node >= nodes) {
@@ -768,6 +837,69 @@ mod tests {
         assert!(packed.lines().all(|l| l.len() <= 20), "{packed}");
         let back: Vec<f32> = serde_json::from_str(&packed).unwrap();
         assert_eq!(back, vec![0.125; 30]);
+    }
+
+    /// A binary file with a valid checksum around `payload`.
+    fn binary_file(payload: &[u8]) -> Vec<u8> {
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&crc32(payload).to_le_bytes());
+        bytes.extend_from_slice(payload);
+        bytes
+    }
+
+    /// The binary payload of `agent()`, unchecked, for tests to edit.
+    fn unchecked() -> UncheckedBinaryIn {
+        let bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
+        let (raw, rest) = postcard::take_from_bytes(&bytes[BINARY_HEADER_LEN..]).unwrap();
+        assert!(
+            rest.is_empty(),
+            "the unchecked layout reads the whole payload"
+        );
+        raw
+    }
+
+    #[test]
+    fn a_binary_value_that_fails_its_check_is_named() {
+        let mut raw = unchecked();
+        raw.agent.network.params.channels[0].width = crate::limits::MAX_NETWORK_WIDTH + 1;
+        raw.agent.network.nodes = 0;
+        raw.agent.network.weights = vec![Vec::new(); 3];
+        let file = binary_file(&postcard::to_stdvec(&raw).unwrap());
+        let e = AgentFile::from_bytes(&file).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "the saved agent is inconsistent: invalid network data: channel 0: width 16777217 is \
+             over the limit of 16777216 elements"
+        );
+        let mut raw = unchecked();
+        raw.agent.rng.state = 4;
+        let file = binary_file(&postcard::to_stdvec(&raw).unwrap());
+        let e = AgentFile::from_bytes(&file).unwrap_err().to_string();
+        assert!(e.contains("random generator state 4 is even"), "{e}");
+    }
+
+    #[test]
+    fn per_node_records_longer_than_the_nodes_are_refused() {
+        let mut raw = unchecked();
+        raw.agent.selections = vec![0, 0];
+        let file = binary_file(&postcard::to_stdvec(&raw).unwrap());
+        let e = AgentFile::from_bytes(&file).unwrap_err().to_string();
+        assert!(e.contains("2 selection counts for 1 nodes"), "{e}");
+        let mut raw = unchecked();
+        raw.agent.node_since = vec![Some(0), None];
+        let file = binary_file(&postcard::to_stdvec(&raw).unwrap());
+        let e = AgentFile::from_bytes(&file).unwrap_err().to_string();
+        assert!(e.contains("2 node creation trials"), "{e}");
+        let mut raw = unchecked();
+        raw.agent.node_since = Vec::new();
+        raw.agent.selections = Vec::new();
+        let file = binary_file(&postcard::to_stdvec(&raw).unwrap());
+        assert!(
+            AgentFile::from_bytes(&file).is_ok(),
+            "no records at all is an older file"
+        );
     }
 
     #[test]

@@ -327,6 +327,12 @@ impl TdFalcon {
         self.state.node_since.get(node).copied().flatten()
     }
 
+    /// Lengths of the per-node records as held: (selection counts, creation trials), for the
+    /// file loader's check that they fit the nodes.
+    pub(super) fn record_lengths(&self) -> (usize, usize) {
+        (self.state.selections.len(), self.state.node_since.len())
+    }
+
     /// Record the creation trial of nodes committed since the last call.
     pub(super) fn note_new_nodes(&mut self) {
         let nodes = self.state.network.node_count();

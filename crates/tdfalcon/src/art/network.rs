@@ -1654,8 +1654,8 @@ impl FusionArt {
     }
 }
 
-/// The widest channel a saved network may have (2^24 elements).
-pub const MAX_SAVED_WIDTH: usize = 1 << 24;
+/// The widest channel a saved network may have: [`crate::limits::MAX_NETWORK_WIDTH`].
+pub const MAX_SAVED_WIDTH: usize = crate::limits::MAX_NETWORK_WIDTH;
 
 /// The serialized form: parameters and, per channel, the weights node after node.
 #[derive(Serialize, Deserialize)]
@@ -1702,15 +1702,11 @@ impl FusionArt {
                 widths.len()
             )));
         }
+        // A crafted width must not make later buffers (an all-ones vector of the channel, a
+        // block of LANES nodes) impossible to allocate, and `nodes × width` must not wrap
+        // around: the limits every constructor checks (crate::limits).
+        crate::limits::check_widths(&widths).map_err(ArtError::Data)?;
         for (k, (w, &width)) in data.weights.iter().zip(&widths).enumerate() {
-            // A crafted width must not make later buffers (an all-ones vector of the
-            // channel, a block of LANES nodes) impossible to allocate, and `nodes × width`
-            // must not wrap around.
-            if width > MAX_SAVED_WIDTH {
-                return Err(ArtError::Data(format!(
-                    "channel {k}: width {width} is over the limit of {MAX_SAVED_WIDTH} elements"
-                )));
-            }
             if data.nodes.checked_mul(width) != Some(w.len()) {
                 return Err(ArtError::Data(format!(
                     "channel {k}: {} weights for {} nodes of width {width}",

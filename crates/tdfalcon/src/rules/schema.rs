@@ -4,6 +4,8 @@
 //! vector. Both the environment's encoder ([`Schema::encode`]) and the rule translation use it,
 //! so a rule and an observation of the same situation always line up element by element.
 
+use std::collections::HashSet;
+
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -139,6 +141,13 @@ pub enum SchemaError {
     /// A name that cannot be written in the rule language.
     #[error("`{0}` is not a valid name: use letters, digits and `_`, starting with a letter")]
     BadName(String),
+    /// A name that is a keyword of the rule language (in any case), which rules could not
+    /// name.
+    #[error(
+        "`{0}` is a keyword of the rule language (IF, THEN, AND, REWARD, TRUE, in, in any \
+         case) and cannot name an attribute or a value"
+    )]
+    KeywordName(String),
     /// The schema has no state or no action attribute.
     #[error("a schema needs at least one state and one action attribute")]
     MissingChannel,
@@ -207,6 +216,8 @@ impl SchemaBuilder {
     /// Check the attributes and lay them out.
     pub fn build(self) -> Result<Schema, SchemaError> {
         let mut attributes: Vec<Attribute> = Vec::with_capacity(self.attributes.len());
+        // Names seen so far, for the duplicate checks in one pass (linear in the schema).
+        let mut names: HashSet<String> = HashSet::with_capacity(self.attributes.len());
         let (mut state_width, mut action_width) = (0, 0);
         for (name, role, kind, bounds) in self.attributes {
             check_name(&name)?;
@@ -219,7 +230,7 @@ impl SchemaBuilder {
                     high,
                 });
             }
-            if attributes.iter().any(|a| a.name == name) {
+            if !names.insert(name.clone()) {
                 return Err(SchemaError::DuplicateAttribute(name));
             }
             if let Kind::Categorical(values) = &kind {
@@ -229,9 +240,10 @@ impl SchemaBuilder {
                         problem: "a categorical attribute needs at least one value".into(),
                     });
                 }
-                for (i, v) in values.iter().enumerate() {
+                let mut seen: HashSet<&str> = HashSet::with_capacity(values.len());
+                for v in values {
                     check_name(v)?;
-                    if values[..i].contains(v) {
+                    if !seen.insert(v.as_str()) {
                         return Err(SchemaError::BadValues {
                             attribute: name,
                             problem: format!("value `{v}` is declared twice"),
@@ -264,14 +276,19 @@ impl SchemaBuilder {
     }
 }
 
+/// The rule language's keywords, which the parser reads in any case.
+const KEYWORDS: [&str; 6] = ["IF", "THEN", "AND", "REWARD", "TRUE", "in"];
+
 fn check_name(name: &str) -> Result<(), SchemaError> {
     let mut chars = name.chars();
     let starts_well = chars.next().is_some_and(|c| c.is_ascii_alphabetic());
-    if starts_well && chars.all(|c| c.is_ascii_alphanumeric() || c == '_') {
-        Ok(())
-    } else {
-        Err(SchemaError::BadName(name.to_string()))
+    if !(starts_well && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')) {
+        return Err(SchemaError::BadName(name.to_string()));
     }
+    if KEYWORDS.iter().any(|k| k.eq_ignore_ascii_case(name)) {
+        return Err(SchemaError::KeywordName(name.to_string()));
+    }
+    Ok(())
 }
 
 impl Schema {
