@@ -44,10 +44,10 @@ pub struct Limits {
 }
 
 impl Limits {
-    /// Default most runs per scheme.
-    pub const RUNS: usize = 10_000;
-    /// Default most trials per run: 10 million.
-    pub const TRIALS: usize = 10_000_000;
+    /// Default most runs per scheme: the library's ([`tdfalcon::limits::MAX_RUNS`]).
+    pub const RUNS: usize = tdfalcon::limits::MAX_RUNS;
+    /// Default most trials per run: 10 million ([`tdfalcon::limits::MAX_TRIALS`]).
+    pub const TRIALS: usize = tdfalcon::limits::MAX_TRIALS;
     /// Default most threads.
     pub const THREADS: usize = 256;
 }

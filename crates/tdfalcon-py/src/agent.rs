@@ -1,294 +1,32 @@
 //! `tdfalcon.TDFalcon`: the TD-FALCON agent, its rules and its files.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyList, PyString};
-use tdfalcon::agent::fidelity::{SampledState, fidelity, node_decisions};
+use pyo3::types::{PyBytes, PyDict};
 use tdfalcon::agent::{
-    ACTION, AgentError, AgentFile, Choice, Decision, Format, Metadata, Mode, Outcome, Preset,
-    REWARD, STATE, TdFalcon, TdFalconParams, Transition, learning_step, run_episode,
+    AgentFile, Choice, Decision, FileProblem, Format, Metadata, Preset, STATE, TdFalcon, Transition,
 };
-use tdfalcon::rules::{
-    Contradictions, ExtractOptions, InsertOptions, SimplifyOptions, VerdictThresholds, parse_rules,
-    render_refinement, render_rules, render_simplified, simplify,
-};
-
-use tdfalcon::agent::{AgentFileError, FileProblem};
 use tdfalcon::limits::{MAX_AGENT_FILE_BYTES, MAX_NETWORK_WIDTH};
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
-use crate::convert::{
-    json_to_py, mask, mask_into, py_to_json, shortest_f32, unit_vector, unit_vector_into,
-};
-use crate::env::{PyMinefield, outcome_name};
-use crate::errors::{agent_file_error, io_error, located_rules_error, rules_error, value_error};
-use crate::gym::{Interruptible, PyEnv};
+use crate::convert::{json_to_py, mask, mask_into, shortest_f32, unit_vector, unit_vector_into};
+use crate::errors::{agent_file_error, value_error};
 use crate::schema::PySchema;
+use args::{
+    action_index, agent_error, channel_index, choice_dict, file_error, int_arg, next_mask_into,
+    params_with, preset_by_name, unit_reward, width_arg,
+};
+
+mod args;
+mod episode;
+mod knowledge;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
-
-/// An agent error: a network error keeps its mapping, everything else is a `ValueError`.
-fn agent_error(e: AgentError) -> PyErr {
-    match e {
-        AgentError::Art(a) => art_error(a),
-        other => value_error(other),
-    }
-}
-
-/// A preset by name, with the names in the error.
-fn preset_by_name(name: &str) -> PyResult<Preset> {
-    name.parse().map_err(value_error)
-}
-
-/// The preset's parameters with `overrides` merged in (nested dicts for the channels), by
-/// the library's one override path ([`TdFalconParams::with_overrides`]): an unknown key or a
-/// value of the wrong type is an error naming it.
-fn params_with(preset: Preset, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<TdFalconParams> {
-    let mut params = preset.params();
-    if let Some(overrides) = overrides {
-        let over = py_to_json(overrides.as_any(), "")?;
-        params = params.with_overrides(over).map_err(value_error)?;
-    }
-    params.check().map_err(value_error)?;
-    Ok(params)
-}
-
-/// A TD-FALCON channel by index or by name (`"state"`, `"action"`, `"reward"`).
-fn channel_index(channel: &Bound<'_, PyAny>) -> PyResult<usize> {
-    if let Ok(name) = channel.cast::<PyString>() {
-        return match name.to_cow()?.as_ref() {
-            "state" => Ok(STATE),
-            "action" => Ok(ACTION),
-            "reward" => Ok(REWARD),
-            other => Err(PyValueError::new_err(format!(
-                "unknown channel `{other}` (expected state, action or reward, or 0, 1, 2)"
-            ))),
-        };
-    }
-    let index: isize = channel.extract().map_err(|_| {
-        PyTypeError::new_err("a channel is an index (0, 1, 2) or a name (state, action, reward)")
-    })?;
-    py_index(index, 3, "channel")
-}
-
-fn choice_dict<'py>(py: Python<'py>, choice: Choice) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let (how, node) = match choice {
-        Choice::Explored => (intern!(py, "explored"), None),
-        Choice::Exploited { node } => (intern!(py, "exploited"), Some(node)),
-        Choice::NoNode => (intern!(py, "no-node"), None),
-    };
-    d.set_item(intern!(py, "choice"), how)?;
-    d.set_item(intern!(py, "node"), node)?;
-    Ok(d)
-}
-
-/// Steps, total reward and success of an episode.
-struct EpisodeSummary {
-    steps: usize,
-    total_reward: f32,
-    success: bool,
-}
-
-fn episode_summary(steps: usize, total_reward: f32, success: bool) -> EpisodeSummary {
-    EpisodeSummary {
-        steps,
-        total_reward,
-        success,
-    }
-}
-
-/// The dict `run_episode` returns; `normalized_step` is steps / start distance on a success.
-fn episode_dict<'py>(
-    py: Python<'py>,
-    e: &EpisodeSummary,
-    terminated: bool,
-    truncated: bool,
-    (outcome, start): (Option<&str>, Option<u32>),
-) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("outcome", outcome)?;
-    d.set_item("success", e.success)?;
-    d.set_item("steps", e.steps)?;
-    d.set_item("total_reward", f64::from(e.total_reward))?;
-    d.set_item("terminated", terminated)?;
-    d.set_item("truncated", truncated)?;
-    d.set_item("start_distance", start)?;
-    let normalized = start
-        .filter(|&s| e.success && s > 0)
-        .map(|s| e.steps as f64 / f64::from(s));
-    d.set_item("normalized_step", normalized)?;
-    Ok(d)
-}
-
-/// An integer argument as `T`, the error naming the parameter: a `TypeError` for a non-integer
-/// (a bool included), a `ValueError` for one out of `T`'s range (`range` says which).
-pub fn int_arg<T: TryFrom<i128>>(obj: &Bound<'_, PyAny>, name: &str, range: &str) -> PyResult<T> {
-    let type_error = || {
-        let type_name = obj
-            .get_type()
-            .name()
-            .map_or_else(|_| "?".to_string(), |n| n.to_string());
-        PyTypeError::new_err(format!("{name} must be an integer, got {type_name}"))
-    };
-    if obj.is_instance_of::<pyo3::types::PyBool>() || !obj.is_instance_of::<pyo3::types::PyInt>() {
-        return Err(type_error());
-    }
-    obj.extract::<i128>()
-        .ok()
-        .and_then(|v| T::try_from(v).ok())
-        .ok_or_else(|| {
-            PyValueError::new_err(format!("{name} = {obj} must be an integer in {range}"))
-        })
-}
-
-/// A boolean argument: `bool` or `numpy.bool_` (not a string, a number or None), the error
-/// naming it.
-pub fn bool_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
-    if obj.is_instance_of::<pyo3::types::PyBool>() {
-        return obj.extract();
-    }
-    let type_name = obj.get_type().name()?.to_string();
-    if type_name == "bool" || type_name == "bool_" {
-        if let Ok(b) = obj.extract::<bool>() {
-            return Ok(b);
-        }
-    }
-    Err(PyTypeError::new_err(format!(
-        "{name} must be a bool, got {} of type {type_name}",
-        obj.repr()?
-    )))
-}
-
-/// An agent file problem as the Python error `load` and `save` raise.
-fn file_error(path: &Path, problem: FileProblem) -> PyErr {
-    agent_file_error(AgentFileError {
-        path: path.to_path_buf(),
-        problem,
-    })
-}
-
-/// A channel width argument: an integer in `[1, MAX_NETWORK_WIDTH]`, checked before anything
-/// is allocated (the limit agent files are read with, so that every agent made here loads).
-fn width_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
-    int_arg::<usize>(obj, name, &format!("[1, {MAX_NETWORK_WIDTH}]"))
-        .and_then(|w| {
-            if (1..=MAX_NETWORK_WIDTH).contains(&w) {
-                Ok(w)
-            } else {
-                Err(PyValueError::new_err(""))
-            }
-        })
-        .map_err(|e| {
-            if e.is_instance_of::<PyTypeError>(obj.py()) {
-                e
-            } else {
-                PyValueError::new_err(format!(
-                    "{name} = {obj} must be an integer in [1, {MAX_NETWORK_WIDTH}] (the widest \
-                     network channel an agent file holds)"
-                ))
-            }
-        })
-}
-
-/// A reward as the agent takes it: finite, in [0, 1].
-fn unit_reward(reward: f64) -> PyResult<f32> {
-    if reward.is_finite() && (0.0..=1.0).contains(&reward) {
-        Ok(reward as f32)
-    } else {
-        Err(PyValueError::new_err(format!(
-            "reward {reward} is not in [0, 1]"
-        )))
-    }
-}
-
-/// The feasibility in the next state, into `out`: every action at a terminal state, where it
-/// is not used (an all-false mask, as environments return there, is fine).
-fn next_mask_into(
-    next_action_mask: Option<&Bound<'_, PyAny>>,
-    terminated: bool,
-    count: usize,
-    out: &mut Vec<bool>,
-) -> PyResult<()> {
-    if terminated {
-        out.clear();
-        out.resize(count, true);
-        Ok(())
-    } else {
-        mask_into(next_action_mask, count, "next_action_mask", out)
-    }
-}
-
-fn action_index(action: i64, count: usize) -> PyResult<usize> {
-    usize::try_from(action)
-        .ok()
-        .filter(|&a| a < count)
-        .ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "action {action} is out of range: the agent has {count} actions"
-            ))
-        })
-}
-
-/// Where rule text comes from: a file (path-like, or a string naming an existing file), or
-/// the string itself.
-pub(crate) fn rule_source(
-    rules: &Bound<'_, PyAny>,
-    name: Option<String>,
-) -> PyResult<(String, String)> {
-    let read = |path: &Path| -> PyResult<(String, String)> {
-        let limit = tdfalcon_cli::config::MAX_TEXT_FILE_BYTES;
-        let cannot = |e: std::io::Error| {
-            io_error(&e, format!("cannot read rule file {}: {e}", path.display()))
-        };
-        // Only a regular file (a FIFO nobody writes would block for ever), and no further
-        // than the limit (a file of comments would exhaust memory), as the command line does.
-        crate::files::regular_file(path).map_err(cannot)?;
-        let bytes = tdfalcon::persist::read_bounded(path, limit)
-            .map_err(cannot)?
-            .ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "rule file {} is larger than the limit of {limit} bytes",
-                    path.display()
-                ))
-            })?;
-        let text = String::from_utf8(bytes)
-            .map_err(|e| cannot(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
-        Ok((
-            name.clone().unwrap_or_else(|| path.display().to_string()),
-            text,
-        ))
-    };
-    if let Ok(s) = rules.cast::<PyString>() {
-        let s: String = s.extract()?;
-        let s = s.as_str();
-        let path = Path::new(s);
-        let one_line = !s.contains('\n');
-        if one_line && !s.is_empty() && path.is_file() {
-            return read(path);
-        }
-        let looks_like_a_path = !s.trim().is_empty() && !s.trim().contains(char::is_whitespace);
-        if one_line && (s.trim_end().ends_with(".rules") || looks_like_a_path) {
-            // Looks like a file name (a rule always has spaces), but there is no such file:
-            // say so rather than reporting a syntax error in "p1.rules".
-            return read(path);
-        }
-        return Ok((name.unwrap_or_else(|| "<rules>".to_string()), s.to_string()));
-    }
-    if rules.hasattr("__fspath__")? {
-        let path: PathBuf = rules.extract()?;
-        return read(&path);
-    }
-    Err(PyTypeError::new_err(format!(
-        "rules must be rule text, a path string or an os.PathLike, got {}",
-        rules.get_type().name()?
-    )))
-}
 
 /// A TD-FALCON agent (SPEC section 2): a three-channel fusion ART network (state, action,
 /// reward) that learns Q values by temporal differences and takes IF-THEN rules.
@@ -407,47 +145,6 @@ impl PyTdFalcon {
             None => Ok(()),
             Some(thread) => Err(in_use(thread)),
         }
-    }
-
-    /// Observations (and masks, or every action feasible) as states to decide in.
-    fn sampled_states(
-        &self,
-        states: &Bound<'_, PyAny>,
-        action_masks: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Vec<SampledState>> {
-        let masks: Option<Vec<Bound<'_, PyAny>>> = action_masks
-            .filter(|m| !m.is_none())
-            .map(|m| m.try_iter()?.collect::<PyResult<_>>())
-            .transpose()?;
-        let mut out = Vec::new();
-        for (i, obs) in states.try_iter()?.enumerate() {
-            let state = unit_vector(&obs?, &format!("states[{i}]"))?;
-            self.agent
-                .network()
-                .check_channel(STATE, &state)
-                .map_err(|e| PyValueError::new_err(format!("states[{i}]: {e}")))?;
-            let m = match &masks {
-                Some(ms) => Some(ms.get(i).ok_or_else(|| {
-                    PyValueError::new_err(format!(
-                        "action_masks has {} entries, fewer than the states",
-                        ms.len()
-                    ))
-                })?),
-                None => None,
-            };
-            let mask = mask(m, self.agent.action_count(), &format!("action_masks[{i}]"))?;
-            out.push(SampledState { state, mask });
-        }
-        if let Some(ms) = &masks
-            && ms.len() != out.len()
-        {
-            return Err(PyValueError::new_err(format!(
-                "action_masks has {} entries for {} states",
-                ms.len(),
-                out.len()
-            )));
-        }
-        Ok(out)
     }
 
     fn file(&self) -> AgentFile {
@@ -715,22 +412,7 @@ impl PyTdFalcon {
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
-        self.usable()?;
-        let count = self.agent.action_count();
-        let inputs = &mut self.inputs;
-        // Read into the step's buffers first: a refused call leaves the open episode as it was.
-        unit_vector_into(obs, "obs", &mut inputs.state)?;
-        mask_into(action_mask, count, "action_mask", &mut inputs.mask)?;
-        let d = self
-            .agent
-            .act(&inputs.state, &inputs.mask)
-            .map_err(agent_error)?;
-        let episode = &mut self.episode;
-        std::mem::swap(&mut episode.state, &mut inputs.state);
-        episode.open = true;
-        episode.decision = d;
-        episode.thread = Some(std::thread::current().id());
-        Ok(d.action)
+        self.begin_episode_impl(obs, action_mask)
     }
 
     /// One step of the fused loop (see `begin_episode`): the transition from the episode's
@@ -751,61 +433,7 @@ impl PyTdFalcon {
         truncated: bool,
         next_action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
-        self.usable()?;
-        if !self.episode.open {
-            return Err(PyRuntimeError::new_err(
-                "step: no episode is open: call begin_episode(obs, action_mask) first \
-                 (an episode ends when step returns None)",
-            ));
-        }
-        let here = std::thread::current().id();
-        if self.episode.thread.is_some_and(|t| t != here) {
-            return Err(PyRuntimeError::new_err(
-                "step: agent in use by another thread: the open episode was begun by another \
-                 thread (one agent runs one episode at a time; give each thread its own agent, \
-                 e.g. agent.copy())",
-            ));
-        }
-        let count = self.agent.action_count();
-        let reward = unit_reward(reward)?;
-        let inputs = &mut self.inputs;
-        unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
-        next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
-        // Checked before `act` draws a random number, so that a bad width changes nothing
-        // whether or not the episode ends here (the values were checked in reading; the
-        // library's check, and message, only on a mismatch).
-        if inputs.next_state.len() != self.agent.state_width() {
-            self.agent
-                .network()
-                .check_channel(STATE, &inputs.next_state)
-                .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
-        }
-        let episode = &mut self.episode;
-        episode.thread = Some(here);
-        let next = learning_step(
-            &mut self.agent,
-            &episode.state,
-            episode.decision,
-            &Outcome {
-                reward,
-                next_state: &inputs.next_state,
-                next_mask: &inputs.next_mask,
-                terminated,
-                truncated,
-            },
-        )
-        .map_err(agent_error)?;
-        Ok(match next {
-            Some(d) => {
-                std::mem::swap(&mut episode.state, &mut inputs.next_state);
-                episode.decision = d;
-                Some(d.action)
-            }
-            None => {
-                episode.open = false;
-                None
-            }
-        })
+        self.step_impl(reward, next_obs, terminated, truncated, next_action_mask)
     }
 
     /// Decrease ε by `epsilon_decay`, never below `epsilon_floor`.
@@ -840,106 +468,7 @@ impl PyTdFalcon {
         learn: Option<&Bound<'py, PyAny>>,
         max_steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let seed = seed
-            .filter(|s| !s.is_none())
-            .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
-            .transpose()?;
-        let learn = learn.map_or(Ok(true), |l| bool_arg(l, "learn"))?;
-        let max_steps = max_steps
-            .filter(|s| !s.is_none())
-            .map(|s| int_arg::<usize>(s, "max_steps", "[1, 2**64)"))
-            .transpose()?;
-        if max_steps == Some(0) {
-            return Err(PyValueError::new_err(
-                "max_steps = 0 must be an integer in [1, 2**64) (or None)",
-            ));
-        }
-        let mode = if learn { Mode::Learn } else { Mode::Evaluate };
-        // A bare minefield with a field seed runs natively; anything else (wrappers
-        // included, which must see every step) through reset/step.
-        let native = match env.cast::<PyMinefield>() {
-            Ok(n) => Some(n.clone()),
-            Err(_) => env
-                .getattr("_native")
-                .ok()
-                .and_then(|n| n.cast_into::<PyMinefield>().ok()),
-        };
-        if let (Some(native), Some(seed)) = (native, seed) {
-            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
-            this.usable()?;
-            let mut native = native.try_borrow_mut().map_err(|_| {
-                PyRuntimeError::new_err("the minefield is in use by another call (another thread?)")
-            })?;
-            let mut env = Interruptible::new(py, &mut native.env, max_steps);
-            let result = run_episode(&mut this.agent, &mut env, seed, mode, |_| {});
-            if let Some(e) = env.take_error() {
-                return Err(e);
-            }
-            let episode = result.map_err(agent_error)?;
-            let info = episode.last_info;
-            let success = info.outcome == Some(minefield::Outcome::Success);
-            return episode_dict(
-                py,
-                &episode_summary(episode.steps, episode.total_reward, success),
-                episode.terminated,
-                episode.truncated,
-                (outcome_name(info.outcome), Some(info.start_distance)),
-            );
-        }
-        // The environment's Python code may let other threads in: lend the agent to the
-        // episode rather than hold this object, so that their calls are refused clearly.
-        let placeholder = TdFalcon::new(TdFalconParams::default(), 1, 1, 0).map_err(agent_error)?;
-        let (mut agent, width, actions) = {
-            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
-            this.usable()?;
-            let shape = (this.agent.state_width(), this.agent.action_count());
-            this.lent_to = Some(std::thread::current().id());
-            (
-                std::mem::replace(&mut this.agent, placeholder),
-                shape.0,
-                shape.1,
-            )
-        };
-        let mut gym = PyEnv::new(env.clone(), seed, (width, actions), max_steps);
-        let result = run_episode(&mut agent, &mut gym, seed.unwrap_or(0), mode, |_| {});
-        // Give it back (waiting out a call of another thread that holds this object for the
-        // moment it takes to be refused).
-        loop {
-            match slf.try_borrow_mut() {
-                Ok(mut this) => {
-                    this.agent = agent;
-                    this.lent_to = None;
-                    break;
-                }
-                Err(_) => py.detach(std::thread::yield_now),
-            }
-        }
-        if let Some(e) = gym.take_error() {
-            return Err(e);
-        }
-        let episode = result.map_err(agent_error)?;
-        let last = episode.last_info.0.bind(py).clone();
-        let first = episode.first_info.0.bind(py).clone();
-        let get = |d: &Bound<'py, PyAny>, key: &str| -> Option<Bound<'py, PyAny>> {
-            d.cast::<PyDict>()
-                .ok()?
-                .get_item(key)
-                .ok()
-                .flatten()
-                .filter(|v| !v.is_none())
-        };
-        let outcome: Option<String> = get(&last, "outcome").and_then(|o| o.extract().ok());
-        let start: Option<u32> = get(&last, "start_distance")
-            .or_else(|| get(&first, "start_distance"))
-            .and_then(|s| s.extract().ok());
-        let success = outcome.as_deref() == Some("success");
-        episode_dict(
-            py,
-            &episode_summary(episode.steps, episode.total_reward, success),
-            episode.terminated,
-            episode.truncated,
-            (outcome.as_deref(), start),
-        )
+        Self::run_episode_impl(slf, py, env, seed, learn, max_steps)
     }
 
     /// Insert IF-THEN rules (SPEC 3.4) parsed against `schema` (a `tdfalcon.Schema`; the
@@ -963,53 +492,7 @@ impl PyTdFalcon {
         name: Option<String>,
         schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.usable()?;
-        let base =
-            preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);
-        let mut translation = base.translation;
-        if let Some(m) = not_equal_margin {
-            translation.not_equal_margin = m;
-        }
-        let options = InsertOptions {
-            contradictions: if later_wins {
-                Contradictions::LaterWins
-            } else {
-                Contradictions::Refuse
-            },
-            translation,
-        };
-        options
-            .check()
-            .map_err(|e| PyValueError::new_err(format!("not_equal_margin: {e}")))?;
-        let (file, text) = rule_source(rules, name)?;
-        let schema = self.schema(schema.as_deref());
-        let parsed = parse_rules(&schema, &file, &text).map_err(|e| located_rules_error(py, &e))?;
-        let report = self
-            .agent
-            .insert_rules(&schema, &parsed, &options)
-            .map_err(rules_error)?;
-        let list = PyList::empty(py);
-        for r in &report.inserted {
-            let d = PyDict::new(py);
-            d.set_item("label", &r.rule.label)?;
-            d.set_item("file", &r.rule.file)?;
-            d.set_item("line", r.rule.line)?;
-            d.set_item("node", r.node)?;
-            d.set_item("committed", r.committed)?;
-            list.append(d)?;
-        }
-        let out = PyDict::new(py);
-        out.set_item("committed", report.committed)?;
-        out.set_item("rules", list)?;
-        out.set_item(
-            "superseded",
-            report
-                .superseded
-                .iter()
-                .map(ToString::to_string)
-                .collect::<Vec<_>>(),
-        )?;
-        Ok(out)
+        self.insert_rules_impl(py, rules, not_equal_margin, later_wins, name, schema)
     }
 
     /// Every node read back as a rule (SPEC 3.5), as a rule file's text (`N1` is node 0).
@@ -1045,70 +528,23 @@ impl PyTdFalcon {
         top: Option<usize>,
         schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.usable()?;
-        let base = if exact {
-            ExtractOptions::exact()
-        } else {
-            ExtractOptions::default()
-        };
-        let options = ExtractOptions {
-            decimals: decimals.unwrap_or(base.decimals),
+        self.extract_rules_impl(
+            py,
+            as_list,
+            exact,
+            decimals,
             dont_care_tolerance,
             category_threshold,
             zero_below,
             widen_bounds,
-            ..base
-        };
-        options.check().map_err(value_error)?;
-        let schema = self.schema(schema.as_deref());
-        let rules = self
-            .agent
-            .extract_rules(&schema, &options)
-            .map_err(value_error)?;
-        let Some(states) = states else {
-            if prune || merge || top.is_some() {
-                return Err(PyValueError::new_err(
-                    "prune, merge and top rank the rules by their decisions: give states",
-                ));
-            }
-            if !as_list {
-                return Ok(render_rules(&rules).into_pyobject(py)?.into_any());
-            }
-            let list = PyList::empty(py);
-            for r in &rules {
-                let d = PyDict::new(py);
-                d.set_item("node", r.node)?;
-                d.set_item("rule", r.rule.to_string())?;
-                d.set_item("exact", r.exact)?;
-                d.set_item("notes", r.notes.clone())?;
-                list.append(d)?;
-            }
-            return Ok(list.into_any());
-        };
-        let sampled = self.sampled_states(states, action_masks)?;
-        let simplify_options = SimplifyOptions {
-            prune_unused: prune,
+            states,
+            action_masks,
+            prune,
             merge,
             merge_reward_tolerance,
-            decimals: options.decimals,
-            rank: true,
             top,
-        };
-        let decided = node_decisions(&self.agent, &sampled).map_err(agent_error)?;
-        let simplified =
-            simplify(&rules, &decided, &schema, &simplify_options).map_err(value_error)?;
-        if !as_list {
-            return Ok(render_simplified(&simplified).into_pyobject(py)?.into_any());
-        }
-        let list = PyList::empty(py);
-        for r in &simplified {
-            let d = PyDict::new(py);
-            d.set_item("nodes", r.nodes.clone())?;
-            d.set_item("rule", r.rule.to_string())?;
-            d.set_item("decided", r.decided)?;
-            list.append(d)?;
-        }
-        Ok(list.into_any())
+            schema,
+        )
     }
 
     /// How faithfully `rules` (rule text or a rule file) reproduce this agent's greedy
@@ -1126,35 +562,7 @@ impl PyTdFalcon {
         action_masks: Option<&Bound<'py, PyAny>>,
         schema: Option<PyRef<'py, PySchema>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.usable()?;
-        let (file, text) = rule_source(rules, None)?;
-        let schema = self.schema(schema.as_deref());
-        let parsed = parse_rules(&schema, &file, &text).map_err(|e| located_rules_error(py, &e))?;
-        let sampled = self.sampled_states(states, action_masks)?;
-        let base =
-            preset_of(&self.metadata).map_or_else(InsertOptions::default, Preset::insert_options);
-        let options = InsertOptions {
-            contradictions: Contradictions::LaterWins,
-            ..base
-        };
-        let report =
-            fidelity(&self.agent, &schema, &parsed, &options, &sampled).map_err(rules_error)?;
-        let list = PyList::empty(py);
-        for r in &report.rules {
-            let d = PyDict::new(py);
-            d.set_item("label", &r.label)?;
-            d.set_item("decided", r.decided)?;
-            d.set_item("agreed", r.agreed)?;
-            list.append(d)?;
-        }
-        let out = PyDict::new(py);
-        out.set_item("states", report.states)?;
-        out.set_item("agreed", report.agreed)?;
-        out.set_item("agreement", report.agreement())?;
-        out.set_item("undecided", report.undecided)?;
-        out.set_item("network_undecided", report.network_undecided)?;
-        out.set_item("rules", list)?;
-        Ok(out)
+        self.rule_fidelity_impl(py, rules, states, action_masks, schema)
     }
 
     /// What learning did to every inserted rule: a list of `{"rule", "file", "line", "node",
@@ -1166,29 +574,7 @@ impl PyTdFalcon {
         py: Python<'py>,
         as_text: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.usable()?;
-        let rows = self
-            .agent
-            .refinement_report(&VerdictThresholds::default())
-            .map_err(agent_error)?;
-        if as_text {
-            return Ok(render_refinement(&rows).into_pyobject(py)?.into_any());
-        }
-        let list = PyList::empty(py);
-        for r in &rows {
-            let d = PyDict::new(py);
-            d.set_item("rule", &r.rule.label)?;
-            d.set_item("file", &r.rule.file)?;
-            d.set_item("line", r.rule.line)?;
-            d.set_item("node", r.node)?;
-            d.set_item("reward", r.reward)?;
-            d.set_item("q", r.q)?;
-            d.set_item("selections", r.selections)?;
-            d.set_item("action_changed", r.action_changed)?;
-            d.set_item("verdict", r.verdict.to_string())?;
-            list.append(d)?;
-        }
-        Ok(list.into_any())
+        self.refinement_report_impl(py, as_text)
     }
 
     /// A node's weights on a channel (an index or `"state"`, `"action"`, `"reward"`).

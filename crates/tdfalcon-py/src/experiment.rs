@@ -60,9 +60,21 @@ fn config_with(config: &Bound<'_, PyAny>, settings: Settings) -> PyResult<Config
     Ok(config)
 }
 
-/// The experiment a configuration describes, checked as `tdfalcon experiment` checks it.
+/// The experiment a configuration describes, checked as `tdfalcon experiment` checks it
+/// (its runs and trials within the command's default limits, [`tdfalcon::limits`]).
 fn spec_of(config: &Config) -> PyResult<ExperimentSpec> {
+    use tdfalcon::limits::{MAX_RUNS, MAX_TRIALS};
     let spec = ExperimentSpec::from_config(config).map_err(|e| value_error(format!("{e:#}")))?;
+    for (what, value, limit) in [
+        ("runs", spec.runs, MAX_RUNS),
+        ("trials", spec.trials, MAX_TRIALS),
+    ] {
+        if value > limit {
+            return Err(value_error(format!(
+                "{what} {value} is over the limit of {limit}"
+            )));
+        }
+    }
     spec.check().map_err(|e| value_error(format!("{e:#}")))?;
     Ok(spec)
 }

@@ -8,7 +8,8 @@
 //! - [`errors`]: Rust errors as Python exceptions.
 //! - [`experiment`]: one run of the minefield experiment of `tdfalcon experiment`, and its
 //!   report, for the Ray sweep (`tdfalcon.sweep`).
-//! - [`files`]: the check that a file to read is a regular one.
+//! - [`files`]: rule text from a file or a string, and the check that a file to read is a
+//!   regular one.
 //! - [`gym`]: any Gymnasium environment as a Rust environment, for the library's agent loop.
 //! - [`schema`]: `Schema`, the attributes of any task, for rules and state vectors.
 

@@ -12,8 +12,8 @@ use tdfalcon::rules::{
     AttrValue, Attribute, Kind, Role, Rule, Schema, SchemaBuilder, TranslateOptions, parse_rules,
 };
 
-use crate::agent::rule_source;
 use crate::errors::{located_rules_error, value_error};
+use crate::files::rule_source;
 
 /// The attributes of a task: state attributes (numeric with bounds, or categorical with their
 /// values) and one categorical action attribute whose values are the agent's actions.

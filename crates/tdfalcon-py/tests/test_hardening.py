@@ -81,6 +81,13 @@ def test_absurd_sizes_are_value_errors_before_anything_is_allocated(kwargs, mess
         tdfalcon.TDFalcon(**kwargs)
 
 
+def test_experiment_runs_and_trials_over_the_command_s_limits_are_value_errors():
+    with pytest.raises(ValueError, match="trials 1000000000000 is over the limit of 10000000"):
+        tdfalcon._tdfalcon.minefield_run({}, "AV", 0, trials=10**12)
+    with pytest.raises(ValueError, match="runs 20000 is over the limit of 10000"):
+        tdfalcon._tdfalcon.minefield_experiment({}, runs=20_000)
+
+
 def test_fusion_art_widths_over_the_limit_are_value_errors():
     with pytest.raises(ValueError, match=r"channel 1: width 4611686018427387904 is over the limit of 16777216"):
         tdfalcon.FusionART(widths=[4, 2**62])
@@ -447,3 +454,19 @@ def test_a_sweep_that_cannot_write_its_reports_keeps_its_results(tmp_path, ray_l
     assert set(result.runs) == {"a/b", "a_b"} and all(len(r) == 2 for r in result.runs.values())
     result.write(tmp_path / "elsewhere")
     assert sorted(os.listdir(tmp_path / "elsewhere")) == ["a%2Fb", "a_b"]
+
+
+def test_ctrl_c_gets_out_of_a_sweep_within_a_second(ray_local):
+    def slow(*task):
+        time.sleep(60)
+
+    sent, timer = interrupt_after(3.0)
+    start = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sweep_module.sweep({"a": SMALL_CELL}, runs=2, trials=200, schemes=["AV"], progress=False,
+                               before_run=slow)
+        caught = time.monotonic()
+    finally:
+        timer.cancel()
+    assert caught - sent[0] < 1.0 and caught - start < 30

@@ -6,6 +6,8 @@
 //! |---|---|---|
 //! | [`MAX_NETWORK_WIDTH`] | 2^24 elements | `channel K: width W is over the limit of 16777216 elements` (or the total) |
 //! | [`MAX_AGENT_FILE_BYTES`] | 256 MiB | `the file is larger than the limit of 268435456 bytes` (load), the same limit named by save |
+//! | [`MAX_RUNS`] | 10 000 | `runs 20000 is over the limit of 10000` (the command: `raise it with --max-runs N`) |
+//! | [`MAX_TRIALS`] | 10 000 000 | `trials 20000000 is over the limit of 10000000` (the command: `--max-trials N`) |
 //!
 //! The width limit bounds one node's weights (64 MiB of `f32`), so that a typo such as
 //! `actions=2**31` is refused before anything is allocated rather than exhausting memory.
@@ -17,6 +19,14 @@ pub const MAX_NETWORK_WIDTH: usize = 1 << 24;
 /// The largest agent file the reader accepts by default, in bytes (256 MiB: a network of
 /// about two million minefield nodes in the binary form).
 pub const MAX_AGENT_FILE_BYTES: u64 = 256 << 20;
+
+/// The most runs per scheme an experiment may ask for (the `tdfalcon` command's
+/// `--max-runs` default, and the Python sweep's limit).
+pub const MAX_RUNS: usize = 10_000;
+
+/// The most trials per run an experiment may ask for: 10 million (the command's
+/// `--max-trials` default, and the Python sweep's limit).
+pub const MAX_TRIALS: usize = 10_000_000;
 
 /// Check channel widths against [`MAX_NETWORK_WIDTH`]: each channel and their sum. The
 /// message names the channel (by index) that is over.

@@ -33,6 +33,9 @@ __all__ = ["RewardScaling", "Unit", "MinMax", "DiscountedMinMax", "RunningMinMax
 
 
 def _check_bounds(low: float, high: float) -> tuple:
+    for name, value in (("low", low), ("high", high)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
+            raise TypeError(f"reward bound {name} must be a number, got {value!r}")
     low, high = float(low), float(high)
     if not (math.isfinite(low) and math.isfinite(high) and low < high):
         raise ValueError(f"reward bounds [{low}, {high}] must be finite with low < high")

@@ -58,6 +58,17 @@ def _valid_name(name: str) -> str:
     return cleaned
 
 
+def _check_strings(value: Any, name: str) -> None:
+    """``value`` is None or a list (tuple, ...) of strings, else a ``TypeError`` naming it."""
+    if value is None:
+        return
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise TypeError(f"{name} must be a list of strings, got {type(value).__name__}")
+    for i, item in enumerate(value):
+        if not isinstance(item, str):
+            raise TypeError(f"{name}[{i}] must be a string, got {item!r}")
+
+
 def _value_name(k: int) -> str:
     return f"v{k}" if k >= 0 else f"vm{-k}"
 
@@ -177,6 +188,14 @@ class SpaceEncoder:
         bounds: Union[None, Mapping[str, Bounds], Sequence[Bounds]] = None,
         values: Optional[Mapping[str, Sequence[str]]] = None,
     ) -> None:
+        _check_strings(names, "names")
+        if bounds is not None and (isinstance(bounds, (str, bytes)) or not isinstance(bounds, (Mapping, Sequence))):
+            raise TypeError(f"bounds must be a dict {{name: (low, high)}} or a list of pairs, got {type(bounds).__name__}")
+        if values is not None:
+            if not isinstance(values, Mapping):
+                raise TypeError(f"values must be a dict {{name: [value, ...]}}, got {type(values).__name__}")
+            for key, names_of in values.items():
+                _check_strings(names_of, f"values[{key!r}]")
         self.space = space
         self._leaves: List[Any] = []
         self._width = 0
@@ -332,7 +351,8 @@ def _action_names(space: gym.Space, actions: Optional[Sequence[str]]) -> List[st
     n = int(space.n)
     if actions is None:
         return [_value_name(int(space.start) + k) for k in range(n)]
-    actions = [str(a) for a in actions]
+    _check_strings(actions, "actions")
+    actions = list(actions)
     if len(actions) != n:
         raise ValueError(f"actions: the action space has {n} actions, got {len(actions)} names")
     return actions
@@ -366,6 +386,10 @@ class FalconObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs)
         actions: Optional[Sequence[str]] = None,
         action_name: str = "Action",
     ) -> None:
+        if not isinstance(env, gym.Env):
+            raise TypeError(f"env must be a gymnasium.Env, got {type(env).__name__}")
+        if not isinstance(action_name, str):
+            raise TypeError(f"action_name must be a string, got {action_name!r}")
         gym.utils.RecordConstructorArgs.__init__(
             self, names=names, bounds=bounds, values=values, actions=actions, action_name=action_name
         )

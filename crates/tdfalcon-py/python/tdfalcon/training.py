@@ -138,6 +138,11 @@ def _check_agent(agent: Any) -> None:
         raise TypeError(f"agent must be a tdfalcon.TDFalcon, got {type(agent).__name__}")
 
 
+def _check_env(env: Any, name: str = "env") -> None:
+    if not (callable(getattr(env, "reset", None)) and callable(getattr(env, "step", None))):
+        raise TypeError(f"{name} must be a Gymnasium environment (with reset and step), got {type(env).__name__}")
+
+
 def _success(info: Dict[str, Any]) -> Optional[bool]:
     for key in ("success", "is_success"):
         if key in info and info[key] is not None:
@@ -174,6 +179,7 @@ def evaluate(
     (``no_node_steps`` counts them here).
     """
     _check_agent(agent)
+    _check_env(env)
     episodes = _count(episodes, "episodes", 0)
     seed = _seed(seed)
     max_steps = _count(max_steps, "max_steps", 1, optional=True)
@@ -276,6 +282,9 @@ def train(
     The same seeds give the same history (wall times aside).
     """
     _check_agent(agent)
+    _check_env(env)
+    if eval_env is not None:
+        _check_env(eval_env, "eval_env")
     episodes = _count(episodes, "episodes", 0)
     eval_every = _count(eval_every, "eval_every", 1, optional=True)
     eval_episodes = _count(eval_episodes, "eval_episodes", 0)

@@ -1,0 +1,217 @@
+//! `TDFalcon`'s episodes: the fused loop of `begin_episode` / `step`, and `run_episode`, one
+//! episode by the library's agent loop, natively on a minefield, through `reset` / `step` on
+//! any other Gymnasium environment (the agent lent to the episode meanwhile, see
+//! `PyTdFalcon::lent_to`).
+
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use tdfalcon::agent::{Mode, Outcome, STATE, TdFalcon, TdFalconParams, learning_step, run_episode};
+
+use super::args::{
+    agent_error, bool_arg, episode_dict, episode_summary, int_arg, next_mask_into, unit_reward,
+};
+use super::{PyTdFalcon, busy};
+use crate::convert::{mask_into, unit_vector_into};
+use crate::env::{PyMinefield, outcome_name};
+use crate::gym::{Interruptible, PyEnv};
+
+impl PyTdFalcon {
+    pub(super) fn run_episode_impl<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        env: &Bound<'py, PyAny>,
+        seed: Option<&Bound<'py, PyAny>>,
+        learn: Option<&Bound<'py, PyAny>>,
+        max_steps: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let seed = seed
+            .filter(|s| !s.is_none())
+            .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
+            .transpose()?;
+        let learn = learn.map_or(Ok(true), |l| bool_arg(l, "learn"))?;
+        let max_steps = max_steps
+            .filter(|s| !s.is_none())
+            .map(|s| int_arg::<usize>(s, "max_steps", "[1, 2**64)"))
+            .transpose()?;
+        if max_steps == Some(0) {
+            return Err(PyValueError::new_err(
+                "max_steps = 0 must be an integer in [1, 2**64) (or None)",
+            ));
+        }
+        let mode = if learn { Mode::Learn } else { Mode::Evaluate };
+        // A bare minefield with a field seed runs natively; anything else (wrappers
+        // included, which must see every step) through reset/step.
+        let native = match env.cast::<PyMinefield>() {
+            Ok(n) => Some(n.clone()),
+            Err(_) => env
+                .getattr("_native")
+                .ok()
+                .and_then(|n| n.cast_into::<PyMinefield>().ok()),
+        };
+        if let (Some(native), Some(seed)) = (native, seed) {
+            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+            this.usable()?;
+            let mut native = native.try_borrow_mut().map_err(|_| {
+                PyRuntimeError::new_err("the minefield is in use by another call (another thread?)")
+            })?;
+            let mut env = Interruptible::new(py, &mut native.env, max_steps);
+            let result = run_episode(&mut this.agent, &mut env, seed, mode, |_| {});
+            if let Some(e) = env.take_error() {
+                return Err(e);
+            }
+            let episode = result.map_err(agent_error)?;
+            let info = episode.last_info;
+            let success = info.outcome == Some(minefield::Outcome::Success);
+            return episode_dict(
+                py,
+                &episode_summary(episode.steps, episode.total_reward, success),
+                episode.terminated,
+                episode.truncated,
+                (outcome_name(info.outcome), Some(info.start_distance)),
+            );
+        }
+        // The environment's Python code may let other threads in: lend the agent to the
+        // episode rather than hold this object, so that their calls are refused clearly.
+        let placeholder = TdFalcon::new(TdFalconParams::default(), 1, 1, 0).map_err(agent_error)?;
+        let (mut agent, width, actions) = {
+            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+            this.usable()?;
+            let shape = (this.agent.state_width(), this.agent.action_count());
+            this.lent_to = Some(std::thread::current().id());
+            (
+                std::mem::replace(&mut this.agent, placeholder),
+                shape.0,
+                shape.1,
+            )
+        };
+        let mut gym = PyEnv::new(env.clone(), seed, (width, actions), max_steps);
+        let result = run_episode(&mut agent, &mut gym, seed.unwrap_or(0), mode, |_| {});
+        // Give it back (waiting out a call of another thread that holds this object for the
+        // moment it takes to be refused).
+        loop {
+            match slf.try_borrow_mut() {
+                Ok(mut this) => {
+                    this.agent = agent;
+                    this.lent_to = None;
+                    break;
+                }
+                Err(_) => py.detach(std::thread::yield_now),
+            }
+        }
+        if let Some(e) = gym.take_error() {
+            return Err(e);
+        }
+        let episode = result.map_err(agent_error)?;
+        let last = episode.last_info.0.bind(py).clone();
+        let first = episode.first_info.0.bind(py).clone();
+        let get = |d: &Bound<'py, PyAny>, key: &str| -> Option<Bound<'py, PyAny>> {
+            d.cast::<PyDict>()
+                .ok()?
+                .get_item(key)
+                .ok()
+                .flatten()
+                .filter(|v| !v.is_none())
+        };
+        let outcome: Option<String> = get(&last, "outcome").and_then(|o| o.extract().ok());
+        let start: Option<u32> = get(&last, "start_distance")
+            .or_else(|| get(&first, "start_distance"))
+            .and_then(|s| s.extract().ok());
+        let success = outcome.as_deref() == Some("success");
+        episode_dict(
+            py,
+            &episode_summary(episode.steps, episode.total_reward, success),
+            episode.terminated,
+            episode.truncated,
+            (outcome.as_deref(), start),
+        )
+    }
+
+    pub(super) fn begin_episode_impl(
+        &mut self,
+        obs: &Bound<'_, PyAny>,
+        action_mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<usize> {
+        self.usable()?;
+        let count = self.agent.action_count();
+        let inputs = &mut self.inputs;
+        // Read into the step's buffers first: a refused call leaves the open episode as it was.
+        unit_vector_into(obs, "obs", &mut inputs.state)?;
+        mask_into(action_mask, count, "action_mask", &mut inputs.mask)?;
+        let d = self
+            .agent
+            .act(&inputs.state, &inputs.mask)
+            .map_err(agent_error)?;
+        let episode = &mut self.episode;
+        std::mem::swap(&mut episode.state, &mut inputs.state);
+        episode.open = true;
+        episode.decision = d;
+        episode.thread = Some(std::thread::current().id());
+        Ok(d.action)
+    }
+
+    pub(super) fn step_impl(
+        &mut self,
+        reward: f64,
+        next_obs: &Bound<'_, PyAny>,
+        terminated: bool,
+        truncated: bool,
+        next_action_mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Option<usize>> {
+        self.usable()?;
+        if !self.episode.open {
+            return Err(PyRuntimeError::new_err(
+                "step: no episode is open: call begin_episode(obs, action_mask) first \
+                 (an episode ends when step returns None)",
+            ));
+        }
+        let here = std::thread::current().id();
+        if self.episode.thread.is_some_and(|t| t != here) {
+            return Err(PyRuntimeError::new_err(
+                "step: agent in use by another thread: the open episode was begun by another \
+                 thread (one agent runs one episode at a time; give each thread its own agent, \
+                 e.g. agent.copy())",
+            ));
+        }
+        let count = self.agent.action_count();
+        let reward = unit_reward(reward)?;
+        let inputs = &mut self.inputs;
+        unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
+        next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
+        // Checked before `act` draws a random number, so that a bad width changes nothing
+        // whether or not the episode ends here (the values were checked in reading; the
+        // library's check, and message, only on a mismatch).
+        if inputs.next_state.len() != self.agent.state_width() {
+            self.agent
+                .network()
+                .check_channel(STATE, &inputs.next_state)
+                .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
+        }
+        let episode = &mut self.episode;
+        episode.thread = Some(here);
+        let next = learning_step(
+            &mut self.agent,
+            &episode.state,
+            episode.decision,
+            &Outcome {
+                reward,
+                next_state: &inputs.next_state,
+                next_mask: &inputs.next_mask,
+                terminated,
+                truncated,
+            },
+        )
+        .map_err(agent_error)?;
+        Ok(match next {
+            Some(d) => {
+                std::mem::swap(&mut episode.state, &mut inputs.next_state);
+                episode.decision = d;
+                Some(d.action)
+            }
+            None => {
+                episode.open = false;
+                None
+            }
+        })
+    }
+}
