@@ -67,13 +67,15 @@
 //! language, translation, insertion, extraction, refinement rows), [`agent`] (TD-FALCON, its
 //! variation points and presets, its rule record, episodes and training, saved agents).
 //! Beside them: [`env`] (the Gymnasium-shaped environment trait), [`overrides`] (parameter
-//! overrides), [`persist`] (atomic saves), and, with the cargo feature `synthetic`, `synthetic`
+//! overrides), [`limits`] (the size limits shared by constructors, files and the command),
+//! [`persist`] (atomic saves), and, with the cargo feature `synthetic`, `synthetic`
 //! (random networks of a chosen size, for benchmarks).
 
 pub mod agent;
 pub mod art;
 pub mod channels;
 pub mod env;
+pub mod limits;
 pub mod overrides;
 pub mod persist;
 pub mod rules;

@@ -150,6 +150,12 @@ class RulesError(ValueError):
     line: Optional[int]
     column: Optional[int]
 
+MAX_NETWORK_WIDTH: int
+"""The widest channel a network (and so an agent's state or action channel) may have, in
+elements; the constructors, ``load`` and ``pickle.loads`` all enforce it."""
+MAX_AGENT_FILE_BYTES: int
+"""The largest agent file ``TDFalcon.load`` reads, in bytes."""
+
 class AgentFileError(ValueError):
     """An agent file whose content is wrong: truncated, corrupt (bad checksum, undecodable,
     trailing bytes), of another format or version, or holding an inconsistent agent. The
@@ -561,7 +567,7 @@ class TDFalcon:
         """Decrease ε by ``epsilon_decay``, never below ``epsilon_floor``."""
     def end_trial(self) -> None:
         """End a trial: count it and, when ε decays per trial, decay ε."""
-    def run_episode(self, env: Any, seed: Optional[int] = None, learn: bool = True) -> Dict[str, Any]:
+    def run_episode(self, env: Any, seed: Optional[int] = None, learn: bool = True, max_steps: Optional[int] = None) -> Dict[str, Any]:
         """Run one episode in the Rust library's agent loop.
 
         ε-greedy with learning and ``end_trial`` when ``learn``; greedy otherwise (no random
@@ -579,6 +585,9 @@ class TDFalcon:
             The episode's seed.
         learn : bool
             Learn (ε-greedy), or act greedily and learn nothing.
+        max_steps : int, optional
+            Truncate the episode after this many steps (``None``: only the environment
+            ends it).
 
         Returns
         -------
