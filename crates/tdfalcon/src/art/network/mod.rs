@@ -6,7 +6,7 @@
 //! [`FusionArt::search`], ...); only [`FusionArt::learn`], [`FusionArt::commit`],
 //! [`FusionArt::overwrite`] and [`FusionArt::present`] change the network.
 //!
-//! One file per responsibility: [`types`] (the network, its inputs, options, results and
+//! One file per responsibility: `types` (the network, its inputs, options, results and
 //! errors), `query` (queries and direct code access), `evaluate` (per-action evaluation),
 //! `search` (the resonance search), `learn` (learning and presentation), `saved` (the saved
 //! form).
@@ -23,7 +23,7 @@ mod learn;
 mod query;
 mod saved;
 mod search;
-pub mod types;
+mod types;
 
 pub use saved::MAX_SAVED_WIDTH;
 pub(crate) use search::PrefixPass;
