@@ -66,7 +66,7 @@
 //! [`channels`] (FALCON's state/action/reward layout and Q read-out), [`rules`] (schema,
 //! language, translation, insertion, extraction, refinement rows), [`agent`] (TD-FALCON, its
 //! variation points and presets, its rule record, episodes and training, saved agents).
-//! Beside them: [`env`] (the Gymnasium-shaped environment trait), [`overrides`] (parameter
+//! Beside them: [`env`](mod@env) (the Gymnasium-shaped environment trait), [`overrides`] (parameter
 //! overrides), [`persist`] (atomic saves), and, with the cargo feature `synthetic`, `synthetic`
 //! (random networks of a chosen size, for benchmarks).
 

@@ -36,7 +36,7 @@ pub enum RuleErrorKind {
     /// A test the attribute's kind does not allow (`<=` on a categorical attribute, numeric
     /// `!= 0.5`, strict `<`, ...).
     Unsupported,
-    /// A line or a file over a [`ParseLimits`] limit.
+    /// A line or a file over a [`ParseLimits`](super::ParseLimits) limit.
     Limit,
     /// Bytes that are not UTF-8.
     Encoding,
