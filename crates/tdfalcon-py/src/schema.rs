@@ -118,6 +118,8 @@ impl PySchema {
     fn new(state: &Bound<'_, PyAny>, actions: Vec<String>, action_name: &str) -> PyResult<Self> {
         let mut builder = Schema::builder();
         for (i, spec) in state.try_iter()?.enumerate() {
+            // An endless iterator written in C runs no bytecode: let Ctrl-C through.
+            state.py().check_signals()?;
             builder = add_state_attribute(builder, &spec?, i)?;
         }
         let actions: Vec<&str> = actions.iter().map(String::as_str).collect();
@@ -186,6 +188,12 @@ impl PySchema {
         let attrs: Vec<&Attribute> = self.schema.attributes_of(Role::State).collect();
         let mut out = Vec::with_capacity(attrs.len());
         for (i, v) in values.try_iter()?.enumerate() {
+            if i == attrs.len() {
+                return Err(PyValueError::new_err(format!(
+                    "values: more than the {} state attributes",
+                    attrs.len()
+                )));
+            }
             let v = v?;
             let value = match attrs.get(i).map(|a| &a.kind) {
                 Some(Kind::Categorical(names)) => {

@@ -1,10 +1,12 @@
 """Inputs that once took the interpreter down, hung it or lost work: each is now a clean error,
 bounded, or kept."""
 
-import _thread
+import itertools
 import json
 import os
 import pickle
+import subprocess
+import sys
 import threading
 import time
 
@@ -162,17 +164,12 @@ def fifo(tmp_path, name):
 
 def unblock_later(path, seconds=3.0):
     """If the call under test opens the FIFO and waits for a writer, one comes after
-    `seconds` (so that the test fails rather than hangs on code that blocks)."""
-    def write():
-        time.sleep(seconds)
-        try:
-            fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
-        except OSError:  # nobody reading: the call did not block
-            return
-        os.close(fd)
-    thread = threading.Thread(target=write, daemon=True)
-    thread.start()
-    return thread
+    `seconds`, from another process (a thread could not run while the call holds the
+    interpreter), so that the test fails rather than hangs on code that blocks."""
+    code = ("import os, sys, time; time.sleep(float(sys.argv[2]))\n"
+            "try: os.close(os.open(sys.argv[1], os.O_WRONLY | os.O_NONBLOCK))\n"
+            "except OSError: pass")
+    return subprocess.Popen([sys.executable, "-c", code, str(path), str(seconds)])
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
@@ -196,18 +193,26 @@ def test_agent_and_rule_files_that_are_fifos_are_refused_at_once(tmp_path):
         tdfalcon.TDFalcon.load(tmp_path)
 
 
-def interrupt_after(seconds):
-    """Send the main thread a KeyboardInterrupt (as Ctrl-C does) after `seconds`; returns the
-    time it was sent (a one-element list, filled in then)."""
-    sent = []
+class Interrupter:
+    """Ctrl-C from outside: another process sends this one SIGINT after `seconds` (a thread
+    could not run while a Rust loop holds the interpreter) and reports when it did."""
 
-    def fire():
-        sent.append(time.monotonic())
-        _thread.interrupt_main()
+    def __init__(self, seconds):
+        code = ("import os, signal, sys, time; time.sleep(float(sys.argv[2])); print(time.time(), flush=True); "
+                "os.kill(int(sys.argv[1]), signal.SIGINT)")
+        self.process = subprocess.Popen([sys.executable, "-c", code, str(os.getpid()), str(seconds)],
+                                        stdout=subprocess.PIPE, text=True)
 
-    timer = threading.Timer(seconds, fire)
-    timer.start()
-    return sent, timer
+    def latency(self, caught):
+        """Seconds from the signal to `caught` (a `time.time()`)."""
+        sent = float(self.process.stdout.readline())
+        self.process.wait()
+        return caught - sent
+
+    def cancel(self):
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
 
 
 def assert_usable(agent, width):
@@ -227,15 +232,31 @@ def test_ctrl_c_gets_out_of_every_loop_within_a_second_and_leaves_the_agent_usab
         "run_episode": lambda: tdfalcon.run_episode(agent, env, seed=0),
         "run_episode_greedy": lambda: tdfalcon.run_episode(agent, env, seed=0, learn=False),
     }
-    sent, timer = interrupt_after(0.5)
+    interrupter = Interrupter(0.5)
     try:
         with pytest.raises(KeyboardInterrupt):
             calls[loop]()
-        caught = time.monotonic()
+        caught = time.time()
     finally:
-        timer.cancel()
-    assert caught - sent[0] < 1.0
+        interrupter.cancel()
+    assert interrupter.latency(caught) < 1.0
     assert_usable(agent, 4)
+
+
+def test_ctrl_c_gets_out_of_reading_an_endless_iterator_written_in_c():
+    agent = tdfalcon.TDFalcon()
+    agent.learn(np.full(18, 0.5), 0, 1.0, np.full(18, 0.5), True)
+    interrupter = Interrupter(0.5)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            agent.extract_rules(states=itertools.repeat(np.full(18, 0.5)), prune=True)
+        caught = time.time()
+    finally:
+        interrupter.cancel()
+    assert interrupter.latency(caught) < 1.0
+    schema = tdfalcon.Schema([("x", None)], ["a"])
+    with pytest.raises(ValueError, match="values: more than the 1 state attributes"):
+        schema.encode(itertools.repeat(0.5))
 
 
 # ---------------------------------------------------------------- actions, episodes, threads
@@ -460,13 +481,13 @@ def test_ctrl_c_gets_out_of_a_sweep_within_a_second(ray_local):
     def slow(*task):
         time.sleep(60)
 
-    sent, timer = interrupt_after(3.0)
-    start = time.monotonic()
+    interrupter = Interrupter(3.0)
+    start = time.time()
     try:
         with pytest.raises(KeyboardInterrupt):
             sweep_module.sweep({"a": SMALL_CELL}, runs=2, trials=200, schemes=["AV"], progress=False,
                                before_run=slow)
-        caught = time.monotonic()
+        caught = time.time()
     finally:
-        timer.cancel()
-    assert caught - sent[0] < 1.0 and caught - start < 30
+        interrupter.cancel()
+    assert interrupter.latency(caught) < 1.0 and caught - start < 30

@@ -241,10 +241,16 @@ impl PyTdFalcon {
     ) -> PyResult<Vec<SampledState>> {
         let masks: Option<Vec<Bound<'_, PyAny>>> = action_masks
             .filter(|m| !m.is_none())
-            .map(|m| m.try_iter()?.collect::<PyResult<_>>())
+            .map(|m| {
+                m.try_iter()?
+                    .map(|item| m.py().check_signals().and(item))
+                    .collect::<PyResult<_>>()
+            })
             .transpose()?;
         let mut out = Vec::new();
         for (i, obs) in states.try_iter()?.enumerate() {
+            // An endless iterator written in C runs no bytecode: let Ctrl-C through.
+            states.py().check_signals()?;
             let state = unit_vector(&obs?, &format!("states[{i}]"))?;
             self.agent
                 .network()
