@@ -1,41 +1,47 @@
-"""TD-FALCON (with and without rules) against tabular Q-learning and Stable-Baselines3 DQN.
+"""TD-FALCON (without rules, with rules) against baselines set up as their authors publish them.
 
-Same tasks, same environment-step budgets, same greedy evaluations, 10 seeds each:
+    pip install -r scripts/requirements-compare.txt
+    pip install --no-build-isolation ./crates/tdfalcon-py
+    python scripts/compare_gym.py --out docs/gymnasium/baselines-runs.jsonl  # everything, seeds 0-9
+    python scripts/compare_gym.py --tasks cartpole --algos dqn,ppo --seed-list 0
+    python scripts/compare_gym.py --check-zoo PATH/TO/rl-baselines3-zoo  # the copies below
 
-    pip install -r scripts/requirements-compare.txt   # stable-baselines3, torch (CPU), matplotlib
-    pip install ./crates/tdfalcon-py
-    python scripts/compare_gym.py --out compare-gym                     # everything
-    python scripts/compare_gym.py --algos falcon,falcon-rules,qlearning  # no torch needed
-    python scripts/compare_gym.py --tasks cartpole --seeds 1 --scale 0.02 --algos dqn  # smoke
+Algorithms (docs/results/gymnasium-baselines.md):
 
-Tasks and their budgets, FALCON's settings and rule sets are those of
-``crates/tdfalcon-py/examples/gym_tasks.py``. Budgets are the rl-baselines3-zoo DQN
-``n_timesteps`` where the zoo has the task (CartPole-v1 2e5, MountainCar-v0 1.2e5), and the
-example's otherwise. DQN uses the zoo's hyperparameters for CartPole-v1 and MountainCar-v0
-(``hyperparams/dqn.yml``); the zoo has no DQN entry for CliffWalking or FrozenLake, so those
-run with SB3's DQN defaults (the one-hot observation SB3 makes of a Discrete space).
-Tabular Q-learning (discrete tasks only): alpha 0.1, gamma 0.99, epsilon from 1 to 0.05
-linearly over the first half of the budget, Q initialised to 0.
+- ``falcon``, ``falcon-rules``, ``falcon-rules-keep``: TD-FALCON with the settings and
+  budgets of ``crates/tdfalcon-py/examples/gym_tasks.py`` (docs/gymnasium.md); Taxi-v4
+  (Gymnasium 1.4's Taxi; v3 is deprecated there) added here with the same settings rule as
+  the other one-hot tasks, and no rule set. A rules run also records ``rules_alone``, the
+  rule set's greedy return over ``--final-episodes`` episodes before any learning step; that
+  evaluation is never counted as reaching the threshold.
+- ``dqn``, ``ppo``: Stable-Baselines3 with rl-baselines3-zoo's hyperparameters where the zoo
+  has the task (:data:`ZOO`, copied from the zoo's ``hyperparams/*.yml`` at
+  :data:`ZOO_COMMIT`; ``n_timesteps`` is the budget, ``n_envs`` and ``normalize`` build the
+  vectorised environment the zoo builds). Elsewhere DQN takes the setting chosen by
+  ``scripts/tune_baselines.py`` on the tuning seeds (:data:`TUNED`).
+- ``qlearning`` (discrete tasks): tabular Q-learning, Q initialised to 0, ties between
+  equal values broken uniformly at random (acting and evaluating), ε linear from 1 to 0.05
+  over a fraction of the budget; learning rate and that fraction from :data:`TUNED`.
 
-Every ``budget / points`` steps each learner is evaluated greedily for ``--eval-episodes``
-episodes from the same starts (``tdfalcon.training.EVAL_SEED_OFFSET``); the last evaluation
-has ``--final-episodes`` (100). Written to ``--out``: ``runs.jsonl`` (one line per run: the
-curve, final return, steps to the threshold, wall time, model size), ``table.md`` and, with
-matplotlib, ``curves-<task>.png``.
-
-Wall time counts training and the evaluations. Model size: FALCON's agent file (binary),
-the Q table as float64, DQN's parameters as float32 (online network only).
+Every ``EVAL_EVERY[task]`` environment steps (the same grid for every algorithm of a task)
+the greedy policy is evaluated for ``--eval-episodes`` episodes from fixed starts
+(``seed + tdfalcon.training.EVAL_SEED_OFFSET + k``); after the budget, for
+``--final-episodes``. "Steps to threshold" is the first evaluation after learning began at or
+above the task's threshold. Each run appends one line to ``--out`` (a JSON-lines file): the curve,
+final return, the algorithm's hyperparameters, where they come from, and package versions;
+``scripts/baselines_table.py`` makes the table of it.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
+import os
 import pathlib
+import platform
 import sys
 import time
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import gymnasium as gym
 import numpy as np
@@ -45,53 +51,116 @@ sys.path.insert(0, str(HERE.parent / "crates" / "tdfalcon-py" / "examples"))
 
 import gym_tasks  # noqa: E402
 import tdfalcon  # noqa: E402
+from tdfalcon.rewards import DiscountedMinMax  # noqa: E402
 from tdfalcon.training import EVAL_SEED_OFFSET  # noqa: E402
 
-ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "falcon-rules-refine", "qlearning", "dqn"]
+#: The rl-baselines3-zoo commit the entries of ZOO are copied from.
+ZOO_COMMIT = "22e3ff2450fd92033f7f032915e1f64894a09584"
 
-#: FALCON's variants: (rules inserted, settings on top of the task's).
-FALCON_VARIANTS: Dict[str, Any] = {
+#: (algorithm, env id) -> the zoo's entry, as written in hyperparams/<algo>.yml (strings kept as
+#: the zoo writes them: "lin_X" is a linear schedule from X to 0, policy_kwargs is evaluated).
+ZOO: Dict[Tuple[str, str], Dict[str, Any]] = {
+    ("dqn", "CartPole-v1"): {
+        "n_timesteps": 5e4, "policy": "MlpPolicy", "learning_rate": 2.3e-3, "batch_size": 64,
+        "buffer_size": 100000, "learning_starts": 1000, "gamma": 0.99, "target_update_interval": 10,
+        "train_freq": 256, "gradient_steps": 128, "exploration_fraction": 0.16,
+        "exploration_final_eps": 0.04, "policy_kwargs": "dict(net_arch=[256, 256])",
+    },
+    ("dqn", "MountainCar-v0"): {
+        "n_timesteps": 1.2e5, "policy": "MlpPolicy", "learning_rate": 4e-3, "batch_size": 128,
+        "buffer_size": 10000, "learning_starts": 1000, "gamma": 0.98, "target_update_interval": 600,
+        "train_freq": 16, "gradient_steps": 8, "exploration_fraction": 0.2,
+        "exploration_final_eps": 0.07, "policy_kwargs": "dict(net_arch=[256, 256])",
+    },
+    ("ppo", "CartPole-v1"): {
+        "n_envs": 8, "n_timesteps": 1e5, "policy": "MlpPolicy", "n_steps": 32, "batch_size": 256,
+        "gae_lambda": 0.8, "gamma": 0.98, "n_epochs": 20, "ent_coef": 0.0,
+        "learning_rate": "lin_0.001", "clip_range": "lin_0.2",
+    },
+}
+
+#: The DQN settings tried on the tasks the zoo has no entry for (scripts/tune_baselines.py).
+#: Each is a whole SB3 DQN configuration: SB3's defaults, and the zoo's entries for the small
+#: discrete-action tasks (CartPole-v1; Acrobot-v1, the same as LunarLander-v3), with their
+#: exploration stretched over half the budget as in tabular Q-learning's first schedule.
+DQN_GRID: Dict[str, Dict[str, Any]] = {
+    "sb3-default": {"policy": "MlpPolicy"},
+    "zoo-cartpole": {k: v for k, v in ZOO[("dqn", "CartPole-v1")].items() if k != "n_timesteps"},
+    "zoo-cartpole-explore-half": dict(
+        {k: v for k, v in ZOO[("dqn", "CartPole-v1")].items() if k != "n_timesteps"},
+        exploration_fraction=0.5, exploration_final_eps=0.05,
+    ),
+    "zoo-acrobot": {
+        "policy": "MlpPolicy", "learning_rate": 6.3e-4, "batch_size": 128, "buffer_size": 50000,
+        "learning_starts": 0, "gamma": 0.99, "target_update_interval": 250, "train_freq": 4,
+        "gradient_steps": -1, "exploration_fraction": 0.12, "exploration_final_eps": 0.1,
+        "policy_kwargs": "dict(net_arch=[256, 256])",
+    },
+}
+
+#: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
+#: from 1 to 0.05). "a0.1-f0.5" is the baseline docs/gymnasium.md used before tuning.
+QLEARNING_GRID: Dict[str, Dict[str, float]] = {
+    f"a{a}-f{f}": {"alpha": a, "gamma": 0.99, "epsilon_start": 1.0, "epsilon_final": 0.05, "epsilon_fraction": f}
+    for a in (0.1, 0.5)
+    for f in (0.1, 0.5)
+}
+
+#: The settings scripts/tune_baselines.py chose on the tuning seeds 100-104
+#: (docs/gymnasium/baselines-tuning.jsonl): task -> {algorithm: setting name}.
+TUNED: Dict[str, Dict[str, str]] = {}
+
+#: Seeds reserved for tuning: never reported.
+TUNING_SEEDS = range(100, 105)
+
+TAXI = gym_tasks.Task(
+    "Taxi-v4",
+    {},
+    dict(names=["State"], actions=["South", "North", "East", "West", "Pickup", "Dropoff"], action_name="Taxi"),
+    lambda: DiscountedMinMax(-10.0, 20.0),
+    gym_tasks.tabular(100_000),
+    gym_tasks.tabular_rules(100_000),
+    "",  # no rule set
+    8.0,  # gymnasium.spec("Taxi-v4").reward_threshold
+    100_000,
+    True,
+)
+TASKS: Dict[str, gym_tasks.Task] = dict(gym_tasks.TASKS, taxi=TAXI)
+
+#: Evaluation interval per task: the smallest budget of any algorithm on it / 20.
+EVAL_EVERY = {
+    "cartpole": 2_500,
+    "mountaincar": 6_000,
+    "cliffwalking": 2_500,
+    "frozenlake": 1_000,
+    "frozenlake-slippery": 5_000,
+    "taxi": 5_000,
+}
+
+ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
+FALCON_VARIANTS: Dict[str, Tuple[bool, Dict[str, Any]]] = {
     "falcon": (False, {}),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
-    "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
-}
-
-#: rl-baselines3-zoo hyperparams/dqn.yml (policy MlpPolicy).
-ZOO_DQN: Dict[str, Dict[str, Any]] = {
-    "CartPole-v1": dict(
-        learning_rate=2.5e-4, batch_size=512, buffer_size=100_000, learning_starts=0, gamma=0.99,
-        target_update_interval=5000, train_freq=16, gradient_steps=4, exploration_fraction=0.06,
-        exploration_final_eps=0.11,
-    ),
-    "MountainCar-v0": dict(
-        learning_rate=4e-3, batch_size=128, buffer_size=10_000, learning_starts=1000, gamma=0.98,
-        target_update_interval=5000, train_freq=16, gradient_steps=8, exploration_fraction=0.2,
-        exploration_final_eps=0.07, policy_kwargs=dict(net_arch=[256, 256]),
-    ),
 }
 
 
-def greedy_eval(policy: Callable[[Any, Dict[str, Any]], int], env: gym.Env, episodes: int, seed: int, max_steps: int = 10_000) -> float:
-    """Mean return of ``policy(obs, info)`` over ``episodes`` greedy episodes from fixed starts."""
-    total = []
-    for k in range(episodes):
-        obs, info = env.reset(seed=seed + EVAL_SEED_OFFSET + k)
-        ret, steps, done = 0.0, 0, False
-        while not done:
-            obs, r, term, trunc, info = env.step(policy(obs, info))
-            ret += float(r)
-            steps += 1
-            done = term or trunc or steps >= max_steps
-        total.append(ret)
-    return float(np.mean(total))
+def versions() -> Dict[str, Optional[str]]:
+    """Package versions of this run (None: not installed)."""
+    out: Dict[str, Optional[str]] = {"python": platform.python_version(), "gymnasium": gym.__version__, "numpy": np.__version__, "tdfalcon": tdfalcon.__version__}
+    for name, module in [("stable_baselines3", "stable_baselines3"), ("torch", "torch")]:
+        try:
+            out[name] = __import__(module).__version__
+        except ImportError:
+            out[name] = None
+    return out
 
 
-class Schedule:
-    """When to evaluate: every ``budget / points`` steps, and at the end."""
+class Marks:
+    """The evaluation grid: every ``every`` steps below ``budget``."""
 
-    def __init__(self, budget: int, points: int) -> None:
-        self.marks = [int(round(budget * (i + 1) / points)) for i in range(points)]
+    def __init__(self, every: int, budget: int) -> None:
+        self.marks = list(range(every, budget, every))
         self.next = 0
 
     def due(self, steps: int) -> bool:
@@ -102,82 +171,209 @@ class Schedule:
         return False
 
 
-def run_falcon(task, seed, budget, points, eval_episodes, final_episodes, rules: bool, extra=None):
-    env = task.make()
-    eval_env = task.make()
+def greedy_eval(policy: Callable[[Any, Dict[str, Any], np.random.Generator], int], env: gym.Env, episodes: int, seed: int) -> float:
+    """Mean return of ``policy(obs, info, rng)`` over ``episodes`` episodes from the fixed
+    starts; ``rng`` is seeded for the episode alone (as ``tdfalcon.evaluate`` does)."""
+    total = []
+    for k in range(episodes):
+        rng = np.random.default_rng((seed, k))
+        obs, info = env.reset(seed=seed + EVAL_SEED_OFFSET + k)
+        ret, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(obs, info, rng))
+            ret += float(r)
+            done = term or trunc
+        total.append(ret)
+    return float(np.mean(total))
+
+
+def batched_eval(act: Callable[[np.ndarray], np.ndarray], env_fn: Callable[[], gym.Env], episodes: int, seed: int) -> float:
+    """:func:`greedy_eval` for a deterministic batched policy ``act(observations) -> actions``:
+    the episodes run side by side, one call per step for all of them."""
+    envs = [env_fn() for _ in range(episodes)]
+    obs = [e.reset(seed=seed + EVAL_SEED_OFFSET + k)[0] for k, e in enumerate(envs)]
+    returns = np.zeros(episodes)
+    live = list(range(episodes))
+    while live:
+        actions = act(np.stack([obs[i] for i in live]))
+        still = []
+        for i, a in zip(live, actions):
+            obs[i], r, term, trunc, _ = envs[i].step(int(a))
+            returns[i] += float(r)
+            if not (term or trunc):
+                still.append(i)
+        live = still
+    return float(returns.mean())
+
+
+def random_argmax(values: np.ndarray, rng: np.random.Generator) -> int:
+    """An index of the largest value, uniform among ties."""
+    best = np.flatnonzero(values == values.max())
+    return int(best[0] if best.size == 1 else best[rng.integers(best.size)])
+
+
+# ----------------------------------------------------------------------------- FALCON
+
+
+def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str) -> Dict[str, Any]:
+    rules, extra = FALCON_VARIANTS[variant]
+    env, eval_env = task.make(), task.make()
     agent = task.make_agent(env, seed, rules, extra)
-    curve: List[List[float]] = []
-    schedule = Schedule(budget, points)
+    out: Dict[str, Any] = {}
     if rules:
-        # What the rules alone do, before any training step.
-        curve.append([0, tdfalcon.evaluate(agent, eval_env, eval_episodes, seed=seed)["mean_return"]])
+        out["rules_alone"] = tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]
+    curve: List[List[float]] = []
+    marks = Marks(every, budget)
 
     def on_record(record):
-        if record["kind"] == "episode" and schedule.due(record["env_steps"]):
-            n = final_episodes if record["env_steps"] >= budget else eval_episodes
-            curve.append([record["env_steps"], tdfalcon.evaluate(agent, eval_env, n, seed=seed)["mean_return"]])
+        if record["kind"] == "episode" and record["env_steps"] < budget and marks.due(record["env_steps"]):
+            curve.append([record["env_steps"], tdfalcon.evaluate(agent, eval_env, eval_episodes, seed=seed)["mean_return"]])
 
+    settings = dict(task.rules_agent if rules else task.agent, **extra)
     start = time.perf_counter()
     tdfalcon.train(agent, env, 10**9, eval_episodes=0, callbacks=[on_record], reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False)
     seconds = time.perf_counter() - start
-    return curve, seconds, len(agent.to_bytes()), {"nodes": agent.node_count}
+    curve.append([budget, tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]])
+    out.update(
+        curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
+        hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rules if rules else None),
+        source="crates/tdfalcon-py/examples/gym_tasks.py (docs/gymnasium.md)" if task is not TAXI else "scripts/compare_gym.py TAXI (gym_tasks.tabular)",
+    )
+    return out
 
 
-def run_qlearning(task, seed, budget, points, eval_episodes, final_episodes):
+# ----------------------------------------------------------------------------- Q-learning
+
+
+def run_qlearning(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, setting: str) -> Dict[str, Any]:
+    hp = QLEARNING_GRID[setting]
     env = gym.make(task.env_id, **task.make_kwargs)
     eval_env = gym.make(task.env_id, **task.make_kwargs)
     n_s, n_a = env.observation_space.n, env.action_space.n
     q = np.zeros((n_s, n_a))
     rng = np.random.default_rng(seed)
-    alpha, gamma = 0.1, 0.99
+    alpha, gamma = hp["alpha"], hp["gamma"]
+    eps0, eps1, decay_steps = hp["epsilon_start"], hp["epsilon_final"], hp["epsilon_fraction"] * budget
     curve: List[List[float]] = []
-    schedule = Schedule(budget, points)
-    policy = lambda obs, info: int(np.argmax(q[obs]))  # noqa: E731
+    marks = Marks(every, budget)
+
+    def policy(obs, info, eval_rng):
+        return random_argmax(q[obs], eval_rng)
+
     steps = 0
     start = time.perf_counter()
-    obs, info = env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
     while steps < budget:
-        eps = max(0.05, 1.0 - 0.95 * steps / (0.5 * budget))
-        a = int(rng.integers(n_a)) if rng.random() < eps else int(np.argmax(q[obs]))
-        nxt, r, term, trunc, info = env.step(a)
+        eps = max(eps1, eps0 - (eps0 - eps1) * steps / decay_steps)
+        a = int(rng.integers(n_a)) if rng.random() < eps else random_argmax(q[obs], rng)
+        nxt, r, term, trunc, _ = env.step(a)
         steps += 1
         target = r if term else r + gamma * q[nxt].max()
         q[obs, a] += alpha * (target - q[obs, a])
         obs = nxt
-        if term or trunc or steps >= budget:
-            if schedule.due(steps):
-                n = final_episodes if steps >= budget else eval_episodes
-                curve.append([steps, greedy_eval(policy, eval_env, n, seed)])
-            obs, info = env.reset()
-    return curve, time.perf_counter() - start, q.nbytes, {}
+        if term or trunc:
+            if steps < budget and marks.due(steps):
+                curve.append([steps, greedy_eval(policy, eval_env, eval_episodes, seed)])
+            obs, _ = env.reset()
+    seconds = time.perf_counter() - start
+    curve.append([budget, greedy_eval(policy, eval_env, final_episodes, seed)])
+    return dict(curve=curve, seconds=seconds, model_bytes=q.nbytes, hyperparams=dict(hp, setting=setting, q_init=0.0, tie_breaking="uniform random"))
 
 
-def run_dqn(task, seed, budget, points, eval_episodes, final_episodes):
-    from stable_baselines3 import DQN
+# ----------------------------------------------------------------------------- SB3
+
+
+def sb3_kwargs(entry: Dict[str, Any]) -> Tuple[Dict[str, Any], int, Any]:
+    """The zoo's preprocessing of one hyperparameter entry: the model's keyword arguments,
+    n_envs, and the normalize setting (False, or VecNormalize's keyword arguments)."""
+    kwargs = dict(entry)
+    kwargs.pop("n_timesteps", None)
+    n_envs = int(kwargs.pop("n_envs", 1))
+    normalize = kwargs.pop("normalize", False)
+    for unsupported in ("env_wrapper", "frame_stack", "vec_env_wrapper", "callback"):
+        if unsupported in kwargs:
+            raise SystemExit(f"zoo entry uses {unsupported}, which compare_gym.py does not build")
+    for key in ("learning_rate", "clip_range", "clip_range_vf"):
+        if isinstance(kwargs.get(key), str):
+            kind, initial = kwargs[key].split("_")
+            if kind != "lin":
+                raise SystemExit(f"unknown schedule {kwargs[key]!r} for {key}")
+            kwargs[key] = (lambda x: lambda progress_remaining: progress_remaining * x)(float(initial))
+    if isinstance(kwargs.get("policy_kwargs"), str):
+        kwargs["policy_kwargs"] = eval(kwargs["policy_kwargs"], {"__builtins__": {}}, {"dict": dict})
+    if isinstance(normalize, str):
+        normalize = eval(normalize, {"__builtins__": {}}, {"dict": dict})
+    if normalize is True:
+        normalize = {}
+    if isinstance(normalize, dict) and "gamma" in kwargs:
+        normalize = dict(normalize, gamma=kwargs["gamma"])
+    return kwargs, n_envs, normalize
+
+
+def sb3_entry(algo: str, task_name: str, task: gym_tasks.Task) -> Tuple[Dict[str, Any], str, Optional[int]]:
+    """(hyperparameter entry, its source, budget or None for the task's)."""
+    if (algo, task.env_id) in ZOO:
+        entry = ZOO[(algo, task.env_id)]
+        return entry, f"rl-baselines3-zoo hyperparams/{algo}.yml @ {ZOO_COMMIT}", int(entry["n_timesteps"])
+    if algo == "dqn" and task_name in TUNED and "dqn" in TUNED[task_name]:
+        name = TUNED[task_name]["dqn"]
+        return DQN_GRID[name], f"tuned: {name} (scripts/tune_baselines.py)", None
+    raise SystemExit(f"no {algo} setting for {task_name}: neither a zoo entry nor a tuned one")
+
+
+def run_sb3(algo: str, task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, entry: Dict[str, Any], source: str) -> Dict[str, Any]:
+    import torch
+    from stable_baselines3 import DQN, PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
 
-    env = gym.make(task.env_id, **task.make_kwargs)
-    eval_env = gym.make(task.env_id, **task.make_kwargs)
-    params = dict(ZOO_DQN.get(task.env_id, {}))
-    model = DQN("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **params)
+    torch.set_num_threads(1)
+    kwargs, n_envs, normalize = sb3_kwargs(entry)
+    policy = kwargs.pop("policy")
+    env_fn = lambda: gym.make(task.env_id, **task.make_kwargs)  # noqa: E731
+    env = make_vec_env(env_fn, n_envs=n_envs, seed=seed)
+    if normalize is not False:
+        env = VecNormalize(env, **normalize)
+    model = {"dqn": DQN, "ppo": PPO}[algo](policy, env, seed=seed, verbose=0, device="cpu", **kwargs)
+    discrete_obs = isinstance(env.observation_space, gym.spaces.Discrete)
+
+    def evaluate(episodes: int) -> float:
+        if discrete_obs:
+            # The greedy action of every state at once (what predict(deterministic=True) gives).
+            table = model.predict(np.arange(env.observation_space.n), deterministic=True)[0]
+            return greedy_eval(lambda obs, info, rng: int(table[obs]), eval_env, episodes, seed)
+
+        def act(obs):
+            if normalize is not False:
+                obs = env.normalize_obs(obs)
+            return model.predict(obs, deterministic=True)[0]
+
+        return batched_eval(act, env_fn, episodes, seed)
+
+    eval_env = env_fn()
     curve: List[List[float]] = []
-    schedule = Schedule(budget, points)
-
-    def policy(obs, info):
-        return int(model.predict(obs, deterministic=True)[0])
+    marks = Marks(every, budget)
 
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
-            if schedule.due(self.num_timesteps):
-                n = final_episodes if self.num_timesteps >= budget else eval_episodes
-                curve.append([self.num_timesteps, greedy_eval(policy, eval_env, n, seed)])
+            if self.num_timesteps < budget and marks.due(self.num_timesteps):
+                curve.append([self.num_timesteps, evaluate(eval_episodes)])
             return True
 
     start = time.perf_counter()
     model.learn(total_timesteps=budget, callback=Evaluate())
     seconds = time.perf_counter() - start
-    size = 4 * sum(p.numel() for p in model.q_net.parameters())
-    return curve, seconds, size, {"zoo": task.env_id in ZOO_DQN}
+    curve.append([int(model.num_timesteps), evaluate(final_episodes)])
+    net = model.q_net if algo == "dqn" else model.policy
+    return dict(
+        curve=curve, seconds=seconds, model_bytes=4 * sum(p.numel() for p in net.parameters()),
+        hyperparams=dict(entry, n_timesteps=budget, torch_threads=torch.get_num_threads()), source=source,
+    )
+
+
+# ----------------------------------------------------------------------------- driver
 
 
 def steps_to(curve: List[List[float]], threshold: float) -> Optional[int]:
@@ -187,116 +383,111 @@ def steps_to(curve: List[List[float]], threshold: float) -> Optional[int]:
     return None
 
 
-def auc(curve: List[List[float]], budget: int) -> float:
-    """Mean greedy return over training (trapezoid over env steps, from the first point)."""
-    if len(curve) < 2:
-        return curve[0][1] if curve else float("nan")
-    xs = np.array([c[0] for c in curve], dtype=float)
-    ys = np.array([c[1] for c in curve], dtype=float)
-    return float(np.trapezoid(ys, xs) / (xs[-1] - xs[0])) if xs[-1] > xs[0] else float(ys[-1])
+def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes: int, setting: Optional[str] = None, scale: float = 1.0) -> Dict[str, Any]:
+    """One run of ``algo`` on task ``name``; ``setting`` picks a grid setting (tuning)."""
+    task = TASKS[name]
+    every = max(1, int(EVAL_EVERY[name] * scale))
+    if algo in FALCON_VARIANTS:
+        if FALCON_VARIANTS[algo][0] and not task.rules:
+            raise SystemExit(f"{name} has no rule set")
+        budget = max(1, int(task.steps * scale))
+        result = run_falcon(task, seed, budget, every, eval_episodes, final_episodes, algo)
+    elif algo == "qlearning":
+        budget = max(1, int(task.steps * scale))
+        chosen = setting or TUNED[name]["qlearning"]
+        result = run_qlearning(task, seed, budget, every, eval_episodes, final_episodes, chosen)
+        result["source"] = f"grid: {chosen}" if setting else f"tuned: {chosen} (scripts/tune_baselines.py)"
+    elif algo in ("dqn", "ppo"):
+        if setting is not None:
+            entry, source, zoo_budget = DQN_GRID[setting], f"grid: {setting}", None
+        else:
+            entry, source, zoo_budget = sb3_entry(algo, name, task)
+        budget = max(1, int((zoo_budget or task.steps) * scale))
+        result = run_sb3(algo, task, seed, budget, every, eval_episodes, final_episodes, entry, source)
+        result["hyperparams"]["setting"] = setting or TUNED.get(name, {}).get(algo)
+    else:
+        raise SystemExit(f"unknown algorithm {algo} (expected {', '.join(ALGOS)})")
+    curve = result["curve"]
+    return dict(
+        task=name, env_id=task.env_id, make_kwargs=task.make_kwargs, algo=algo, seed=seed, budget=budget,
+        eval_every=every, eval_episodes=eval_episodes, final_episodes=final_episodes,
+        final=curve[-1][1], steps_to_threshold=steps_to(curve, task.threshold), threshold=task.threshold,
+        **result, versions=versions(),
+    )
+
+
+def append_line(path: pathlib.Path, record: Dict[str, Any]) -> None:
+    """Append one JSON line in a single write, so that processes can share the file."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, (json.dumps(record) + "\n").encode())
+    finally:
+        os.close(fd)
+
+
+def check_zoo(path: pathlib.Path) -> None:
+    """Compare :data:`ZOO` with the zoo checkout's hyperparameter files."""
+    import yaml
+
+    bad = 0
+    for (algo, env_id), entry in ZOO.items():
+        theirs = yaml.safe_load((path / "hyperparams" / f"{algo}.yml").read_text())[env_id]
+        if theirs != entry:
+            bad += 1
+            print(f"{algo} {env_id}: differs\n  zoo:  {theirs}\n  here: {entry}")
+    print(f"{len(ZOO) - bad} of {len(ZOO)} entries match {path}")
+    if bad:
+        raise SystemExit(1)
+
+
+def applicable(name: str, algo: str) -> bool:
+    task = TASKS[name]
+    if algo == "qlearning":
+        return task.discrete
+    if algo == "ppo":
+        return (algo, task.env_id) in ZOO
+    if algo == "dqn":
+        return (algo, task.env_id) in ZOO or "dqn" in TUNED.get(name, {})
+    if algo in FALCON_VARIANTS and FALCON_VARIANTS[algo][0]:
+        return bool(task.rules)
+    return True
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(gym_tasks.TASKS))
+    p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--algos", default=",".join(ALGOS))
-    p.add_argument("--seeds", type=int, default=10)
-    p.add_argument("--seed-list", help="comma-separated seeds to run instead of 0..seeds-1 (to split a task's seeds between processes)")
-    p.add_argument("--scale", type=float, default=1.0, help="fraction of each budget (smoke tests)")
-    p.add_argument("--points", type=int, default=20, help="evaluations per run")
+    p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1")
+    p.add_argument("--seed-list", help="comma-separated seeds instead of 0..N-1")
+    p.add_argument("--scale", type=float, default=1.0, help="fraction of each budget and evaluation interval (smoke tests)")
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--final-episodes", type=int, default=100)
-    p.add_argument("--out", default="compare-gym")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("baselines-runs.jsonl"), help="the runs file (appended to; runs already in it are skipped)")
+    p.add_argument("--check-zoo", type=pathlib.Path, help="compare the zoo entries with this rl-baselines3-zoo checkout and exit")
     args = p.parse_args()
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    runs_path = out / "runs.jsonl"
+    if args.check_zoo:
+        check_zoo(args.check_zoo)
+        return
+    seeds = [int(s) for s in args.seed_list.split(",")] if args.seed_list else list(range(args.seeds))
+    reported = [s for s in seeds if s in TUNING_SEEDS]
+    if reported:
+        raise SystemExit(f"seeds {reported} are tuning seeds (scripts/tune_baselines.py); report others")
+    runs_path = args.out
     done = set()
     if runs_path.exists():
         for line in runs_path.read_text().splitlines():
             r = json.loads(line)
-            done.add((r["task"], r["algo"], r["seed"], r["budget"]))
-    seeds = [int(s) for s in args.seed_list.split(",")] if args.seed_list else list(range(args.seeds))
+            done.add((r["task"], r["algo"], r["seed"]))
     for name in args.tasks.split(","):
-        task = gym_tasks.TASKS[name]
-        budget = max(1, int(task.steps * args.scale))
         for algo in args.algos.split(","):
-            if algo == "qlearning" and not task.discrete:
+            if not applicable(name, algo):
                 continue
             for seed in seeds:
-                if (name, algo, seed, budget) in done:
+                if (name, algo, seed) in done:
                     continue
-                if algo in FALCON_VARIANTS:
-                    rules, extra = FALCON_VARIANTS[algo]
-                    result = run_falcon(task, seed, budget, args.points, args.eval_episodes, args.final_episodes, rules, extra)
-                elif algo == "qlearning":
-                    result = run_qlearning(task, seed, budget, args.points, args.eval_episodes, args.final_episodes)
-                elif algo == "dqn":
-                    result = run_dqn(task, seed, budget, args.points, args.eval_episodes, args.final_episodes)
-                else:
-                    raise SystemExit(f"unknown algorithm {algo} (expected {', '.join(ALGOS)})")
-                curve, seconds, size, extra = result
-                record = dict(
-                    task=name, env_id=task.env_id, algo=algo, seed=seed, budget=budget, curve=curve,
-                    final=curve[-1][1] if curve else None, auc=auc(curve, budget),
-                    steps_to_threshold=steps_to(curve, task.threshold), threshold=task.threshold,
-                    seconds=seconds, model_bytes=size, **extra,
-                )
-                with runs_path.open("a") as f:
-                    f.write(json.dumps(record) + "\n")
-                print(f"{name:20} {algo:13} seed {seed}: final {record['final']:.3f}, to threshold {record['steps_to_threshold']}, {seconds:.1f} s", flush=True)
-    summarise(runs_path, out)
-
-
-def summarise(runs_path: pathlib.Path, out: pathlib.Path) -> None:
-    runs = [json.loads(line) for line in runs_path.read_text().splitlines()]
-    groups: Dict[tuple, List[dict]] = {}
-    for r in runs:
-        groups.setdefault((r["task"], r["algo"], r["budget"]), []).append(r)
-    lines = [
-        "| task | algorithm | seeds | budget | final return (mean ± sd) | AUC | solved (seeds) | steps to threshold (median of solved) | wall time s (mean) | model size (bytes, mean) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for (task, algo, budget), rs in sorted(groups.items()):
-        finals = np.array([r["final"] for r in rs], dtype=float)
-        solved = [r["steps_to_threshold"] for r in rs if r["steps_to_threshold"] is not None]
-        med = f"{int(np.median(solved))}" if solved else "—"
-        lines.append(
-            f"| {task} | {algo} | {len(rs)} | {budget} | {finals.mean():.3f} ± {finals.std():.3f} | "
-            f"{np.mean([r['auc'] for r in rs]):.3f} | {len(solved)}/{len(rs)} (≥ {rs[0]['threshold']}) | {med} | "
-            f"{np.mean([r['seconds'] for r in rs]):.1f} | {int(np.mean([r['model_bytes'] for r in rs]))} |"
-        )
-    (out / "table.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("(matplotlib not installed: no plots)")
-        return
-    for task in sorted({k[0] for k in groups}):
-        fig, ax = plt.subplots(figsize=(6, 4))
-        threshold = None
-        for (t, algo, budget), rs in sorted(groups.items()):
-            if t != task:
-                continue
-            threshold = rs[0]["threshold"]
-            xs = sorted({c[0] for r in rs for c in r["curve"]})
-            grid = np.array(xs, dtype=float)
-            ys = np.array([np.interp(grid, [c[0] for c in r["curve"]], [c[1] for c in r["curve"]]) for r in rs])
-            mean, sd = ys.mean(axis=0), ys.std(axis=0)
-            ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
-            ax.fill_between(grid, mean - sd, mean + sd, alpha=0.2)
-        ax.axhline(threshold, color="grey", linestyle=":", linewidth=1, label="threshold")
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel("greedy return")
-        ax.set_title(task)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / f"curves-{task}.png", dpi=120)
-        plt.close(fig)
+                record = run_one(name, algo, seed, args.eval_episodes, args.final_episodes, scale=args.scale)
+                append_line(runs_path, record)
+                print(f"{name:20} {algo:18} seed {seed}: final {record['final']:.3f}, to threshold {record['steps_to_threshold']}, {record['seconds']:.1f} s", flush=True)
 
 
 if __name__ == "__main__":

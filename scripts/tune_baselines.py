@@ -1,0 +1,88 @@
+"""The tuning sweep of the baselines on the tasks rl-baselines3-zoo has no entry for.
+
+    python scripts/tune_baselines.py --out docs/gymnasium/baselines-tuning.jsonl
+    python scripts/tune_baselines.py --algos qlearning --tasks taxi
+
+Every setting of ``compare_gym.QLEARNING_GRID`` (tabular Q-learning) and
+``compare_gym.DQN_GRID`` (SB3 DQN) runs on the tuning seeds (``compare_gym.TUNING_SEEDS``,
+100-104, never reported) with the task's budget and evaluations, one line per run in
+``--out``. The choice per task and algorithm: the largest mean final return over the tuning
+seeds, ties broken by the smaller median steps to threshold (a seed that never reached it
+counts as never). The choices are printed as ``compare_gym.TUNED``, where they are copied.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import statistics
+from typing import Dict, List
+
+import compare_gym
+
+DISCRETE = [name for name, task in compare_gym.TASKS.items() if task.discrete]
+GRIDS = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_GRID}
+
+
+def median_steps(runs: List[dict]) -> float:
+    """Median steps to threshold over runs, a run that never reached it counting as never."""
+    return statistics.median(r["steps_to_threshold"] if r["steps_to_threshold"] is not None else float("inf") for r in runs)
+
+
+def choose(runs: List[dict]) -> Dict[str, Dict[str, str]]:
+    groups: Dict[tuple, List[dict]] = {}
+    for r in runs:
+        groups.setdefault((r["task"], r["algo"], r["hyperparams"]["setting"]), []).append(r)
+    best: Dict[tuple, tuple] = {}
+    print("| task | algorithm | setting | seeds | final (mean) | reached | median steps to threshold |")
+    print("|---|---|---|---|---|---|---|")
+    for (task, algo, setting), rs in sorted(groups.items()):
+        mean = statistics.fmean(r["final"] for r in rs)
+        med = median_steps(rs)
+        reached = sum(r["steps_to_threshold"] is not None for r in rs)
+        print(f"| {task} | {algo} | {setting} | {len(rs)} | {mean:.3f} | {reached}/{len(rs)} | {med if med != float('inf') else 'never'} |")
+        key = (-round(mean, 9), med)
+        if (task, algo) not in best or key < best[(task, algo)][0]:
+            best[(task, algo)] = (key, setting)
+    tuned: Dict[str, Dict[str, str]] = {}
+    for (task, algo), (_, setting) in sorted(best.items()):
+        tuned.setdefault(task, {})[algo] = setting
+    return tuned
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", default=",".join(DISCRETE))
+    p.add_argument("--algos", default="qlearning,dqn")
+    p.add_argument("--settings", help="comma-separated grid settings (default: the whole grid)")
+    p.add_argument("--seed-list", default=",".join(str(s) for s in compare_gym.TUNING_SEEDS))
+    p.add_argument("--eval-episodes", type=int, default=20)
+    p.add_argument("--final-episodes", type=int, default=100)
+    p.add_argument("--out", default="baselines-tuning.jsonl")
+    p.add_argument("--summary", action="store_true", help="only print the table and the choices of --out")
+    args = p.parse_args()
+    out = pathlib.Path(args.out)
+    seeds = [int(s) for s in args.seed_list.split(",")]
+    if any(s not in compare_gym.TUNING_SEEDS for s in seeds):
+        raise SystemExit(f"tuning seeds are {list(compare_gym.TUNING_SEEDS)}")
+    runs = [json.loads(line) for line in out.read_text().splitlines()] if out.exists() else []
+    done = {(r["task"], r["algo"], r["hyperparams"]["setting"], r["seed"]) for r in runs}
+    if not args.summary:
+        for task in args.tasks.split(","):
+            for algo in args.algos.split(","):
+                settings = args.settings.split(",") if args.settings else list(GRIDS[algo])
+                for setting in settings:
+                    for seed in seeds:
+                        if (task, algo, setting, seed) in done:
+                            continue
+                        r = compare_gym.run_one(task, algo, seed, args.eval_episodes, args.final_episodes, setting=setting)
+                        compare_gym.append_line(out, r)
+                        runs.append(r)
+                        print(f"{task:20} {algo:10} {setting:26} seed {seed}: final {r['final']:.3f}, to threshold {r['steps_to_threshold']}, {r['seconds']:.1f} s", flush=True)
+    tuned = choose(runs)
+    print("\nTUNED =", json.dumps(tuned, indent=4))
+
+
+if __name__ == "__main__":
+    main()
