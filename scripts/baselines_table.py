@@ -1,13 +1,18 @@
-"""The table of docs/results/gymnasium-baselines.md from compare_gym.py's runs.jsonl.
+"""The table of docs/results/gymnasium-baselines.md from compare_gym.py's runs files.
 
-    python scripts/baselines_table.py docs/gymnasium/baselines-runs.jsonl
+    python scripts/baselines_table.py docs/gymnasium/baselines-runs.jsonl \
+        --stored docs/gymnasium/runs.jsonl --per-seed
 
 One row per task and algorithm: seeds, budget, final greedy return (mean ± sd over seeds,
-``--final-episodes`` episodes each), how many seeds reached the threshold after learning began,
-the median over all seeds of the steps to it (a seed that never reached it counts as never, so
-the median is "never" when fewer than half did), the rule set's return before learning (its
-own column, never counted as reaching the threshold), mean wall time, and where the settings
-come from. ``--per-seed`` adds a table of every seed's final return.
+100 episodes each), how many seeds reached the threshold after learning began (an evaluation
+at step 0, the rules alone, never counts), the median over all seeds of the steps to it (a
+seed that never reached it counts as never, so the median is "never" when fewer than half
+did), the rule set's return before learning (its own column), mean wall time, and where the
+settings come from.
+
+``--stored FILE``: TD-FALCON's rows of the tasks FILE has are taken from it, all seeds (the
+records docs/gymnasium.md reports, same settings and seeds); the runs of the first file with
+the same task, algorithm and seed are printed beside them as a reproduction check.
 """
 
 from __future__ import annotations
@@ -16,27 +21,61 @@ import argparse
 import json
 import pathlib
 import statistics
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 ORDER = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
 
 
+def load(path: pathlib.Path, seeds: int) -> List[dict]:
+    return [r for r in map(json.loads, path.read_text().splitlines()) if r["seed"] < seeds]
+
+
+def steps_to_threshold(r: dict) -> Optional[int]:
+    """First evaluation after learning began at or above the threshold."""
+    for steps, value in r["curve"]:
+        if steps > 0 and value >= r["threshold"]:
+            return int(steps)
+    return None
+
+
+def rules_alone(r: dict) -> Optional[float]:
+    if "rules_alone" in r:
+        return r["rules_alone"]
+    if r["algo"].startswith("falcon-rules") and r["curve"] and r["curve"][0][0] == 0:
+        return r["curve"][0][1]  # stored records: the 20-episode evaluation at step 0
+    return None
+
+
 def median_steps(rs: List[dict]) -> str:
-    values = sorted(r["steps_to_threshold"] if r["steps_to_threshold"] is not None else float("inf") for r in rs)
-    m = statistics.median(values)
+    m = statistics.median(s if s is not None else float("inf") for s in map(steps_to_threshold, rs))
     return "never" if m == float("inf") else f"{m:.0f}"
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", type=pathlib.Path)
+    p.add_argument("--stored", type=pathlib.Path)
     p.add_argument("--per-seed", action="store_true")
+    p.add_argument("--seeds", type=int, default=10, help="only seeds 0..N-1 (the reported ones)")
     args = p.parse_args()
-    runs = [json.loads(line) for line in args.runs.read_text().splitlines() if line.strip()]
+    runs = load(args.runs, args.seeds)
     groups: Dict[tuple, List[dict]] = {}
     for r in runs:
         groups.setdefault((r["task"], r["algo"]), []).append(r)
-    tasks = list(dict.fromkeys(r["task"] for r in runs))
+    checks = []
+    if args.stored:
+        stored: Dict[tuple, List[dict]] = {}
+        for r in load(args.stored, args.seeds):
+            if r["algo"].startswith("falcon"):
+                stored.setdefault((r["task"], r["algo"]), []).append(dict(r, source="stored: " + str(args.stored)))
+        for key, rs in stored.items():
+            by_seed = {r["seed"]: r for r in rs}
+            for fresh in groups.get(key, []):
+                old = by_seed.get(fresh["seed"])
+                checks.append((key, fresh["seed"], fresh["final"], old["final"] if old else None))
+            if key[1] in ORDER:
+                groups[key] = rs
+    tasks = list(dict.fromkeys(r["task"] for rs in groups.values() for r in rs))
     print("| task | algorithm | seeds | budget | final return (mean ± sd) | reached threshold | median steps to threshold | rules alone (mean) | wall s (mean) | settings |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for task in tasks:
@@ -45,24 +84,28 @@ def main() -> None:
             if not rs:
                 continue
             finals = [r["final"] for r in rs]
-            sd = statistics.pstdev(finals)
-            reached = sum(r["steps_to_threshold"] is not None for r in rs)
-            alone = [r["rules_alone"] for r in rs if "rules_alone" in r]
+            reached = sum(steps_to_threshold(r) is not None for r in rs)
+            alone = [a for a in map(rules_alone, rs) if a is not None]
             budgets = sorted({r["budget"] for r in rs})
             print(
-                f"| {task} | {algo} | {len(rs)} | {'/'.join(str(b) for b in budgets)} | {statistics.fmean(finals):.3f} ± {sd:.3f} | "
+                f"| {task} | {algo} | {len(rs)} | {'/'.join(str(b) for b in budgets)} | {statistics.fmean(finals):.3f} ± {statistics.pstdev(finals):.3f} | "
                 f"{reached}/{len(rs)} (≥ {rs[0]['threshold']:g}) | {median_steps(rs)} | "
-                f"{f'{statistics.fmean(alone):.3f}' if alone else '—'} | {statistics.fmean(r['seconds'] for r in rs):.1f} | {rs[0]['source'].split(' @ ')[0]} |"
+                f"{f'{statistics.fmean(alone):.3f}' if alone else '—'} | {statistics.fmean(r['seconds'] for r in rs):.1f} | {rs[0].get('source', '').split(' @ ')[0]} |"
             )
     if args.per_seed:
-        print("\n| task | algorithm | final return by seed |")
+        print("\n| task | algorithm | final return by seed (steps to threshold) |")
         print("|---|---|---|")
         for task in tasks:
             for algo in ORDER:
                 rs = sorted(groups.get((task, algo), []), key=lambda r: r["seed"])
                 if rs:
-                    values = " ".join(f"{r['seed']}: {r['final']:.3g}" for r in rs)
+                    values = ", ".join(f"{r['seed']}: {r['final']:.3g} ({steps_to_threshold(r) or 'never'})" for r in rs)
                     print(f"| {task} | {algo} | {values} |")
+    if checks:
+        print("\n| task | algorithm | seed | final, run again | final, stored |")
+        print("|---|---|---|---|---|")
+        for (task, algo), seed, new, old in sorted(checks):
+            print(f"| {task} | {algo} | {seed} | {new:.3f} | {'—' if old is None else f'{old:.3f}'} |")
 
 
 if __name__ == "__main__":

@@ -108,7 +108,11 @@ QLEARNING_GRID: Dict[str, Dict[str, float]] = {
 
 #: The settings scripts/tune_baselines.py chose on the tuning seeds 100-104
 #: (docs/gymnasium/baselines-tuning.jsonl): task -> {algorithm: setting name}.
-TUNED: Dict[str, Dict[str, str]] = {}
+TUNED: Dict[str, Dict[str, str]] = {
+    "cliffwalking": {"qlearning": "a0.5-f0.1"},
+    "frozenlake": {"qlearning": "a0.5-f0.5"},
+    "frozenlake-slippery": {"qlearning": "a0.1-f0.1"},
+}
 
 #: Seeds reserved for tuning: never reported.
 TUNING_SEEDS = range(100, 105)
@@ -142,6 +146,7 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Dict[str, Any]]] = {
     "falcon": (False, {}),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
+    "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
 }
 
 
@@ -416,6 +421,14 @@ def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes:
     )
 
 
+def done_runs(path: pathlib.Path) -> set:
+    """(task, algorithm, seed) of the runs in ``path``, read afresh: several processes may
+    share the file, each skipping what another has done."""
+    if not path.exists():
+        return set()
+    return {(r["task"], r["algo"], r["seed"]) for r in map(json.loads, path.read_text().splitlines())}
+
+
 def append_line(path: pathlib.Path, record: Dict[str, Any]) -> None:
     """Append one JSON line in a single write, so that processes can share the file."""
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -462,7 +475,7 @@ def main() -> None:
     p.add_argument("--scale", type=float, default=1.0, help="fraction of each budget and evaluation interval (smoke tests)")
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--final-episodes", type=int, default=100)
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("baselines-runs.jsonl"), help="the runs file (appended to; runs already in it are skipped)")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("baselines-runs.jsonl"), help="the runs file (appended to; runs already in it are skipped); a folder: its runs.jsonl")
     p.add_argument("--check-zoo", type=pathlib.Path, help="compare the zoo entries with this rl-baselines3-zoo checkout and exit")
     args = p.parse_args()
     if args.check_zoo:
@@ -472,18 +485,13 @@ def main() -> None:
     reported = [s for s in seeds if s in TUNING_SEEDS]
     if reported:
         raise SystemExit(f"seeds {reported} are tuning seeds (scripts/tune_baselines.py); report others")
-    runs_path = args.out
-    done = set()
-    if runs_path.exists():
-        for line in runs_path.read_text().splitlines():
-            r = json.loads(line)
-            done.add((r["task"], r["algo"], r["seed"]))
+    runs_path = args.out / "runs.jsonl" if args.out.is_dir() else args.out
     for name in args.tasks.split(","):
         for algo in args.algos.split(","):
             if not applicable(name, algo):
                 continue
             for seed in seeds:
-                if (name, algo, seed) in done:
+                if (name, algo, seed) in done_runs(runs_path):
                     continue
                 record = run_one(name, algo, seed, args.eval_episodes, args.final_episodes, scale=args.scale)
                 append_line(runs_path, record)
