@@ -112,6 +112,7 @@ TUNED: Dict[str, Dict[str, str]] = {
     "cliffwalking": {"qlearning": "a0.5-f0.1"},
     "frozenlake": {"qlearning": "a0.5-f0.5"},
     "frozenlake-slippery": {"qlearning": "a0.1-f0.1"},
+    "taxi": {"qlearning": "a0.5-f0.5"},
 }
 
 #: Seeds reserved for tuning: never reported.
