@@ -121,8 +121,11 @@ nav:
   - Results:
       - results/reproduction.md
       - results/knowledge.md
+      - results/imperfect-knowledge.md
+      - results/per-action.md
       - results/rule-extraction.md
       - results/gymnasium.md
+      - results/gymnasium-baselines.md
       - results/ablation.md
       - results/speed.md
       - results/limitations.md
