@@ -57,7 +57,7 @@ pub struct BenchArgs {
     /// memory's bandwidth: the floor under a selection that reads every weight.
     #[arg(long, value_delimiter = ',')]
     pub only: Option<Vec<String>>,
-    /// Parameter preset of the agents: paper, java-lineage, default or knowledge.
+    /// Parameter preset of the agents: paper, java-lineage, default, knowledge or trust.
     #[arg(long)]
     pub preset: Option<String>,
 }

@@ -69,7 +69,7 @@ struct ExperimentArgs {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Parameter preset: paper, java-lineage, default or knowledge.
+    /// Parameter preset: paper, java-lineage, default, knowledge or trust.
     #[arg(long)]
     preset: Option<String>,
     /// TOML file with any parameter (see docs/cli.md, "Configuration").

@@ -26,7 +26,7 @@ pub struct TrainArgs {
     /// Save the agent here: JSON for a `.json` path, the compact binary form otherwise.
     #[arg(long, value_name = "PATH")]
     pub save: Option<PathBuf>,
-    /// Parameter preset: paper, java-lineage, default or knowledge.
+    /// Parameter preset: paper, java-lineage, default, knowledge or trust.
     #[arg(long)]
     pub preset: Option<String>,
     /// TOML file with any parameter (see docs/cli.md, "Configuration").

@@ -86,7 +86,7 @@ def test_bad_transitions(agent, kwargs, error, message):
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(preset="papr"), r"unknown preset `papr` \(expected one of paper, java-lineage, default, knowledge\)"),
+        (dict(preset="papr"), r"unknown preset `papr` \(expected one of paper, java-lineage, default, knowledge, trust\)"),
         (dict(learning_rat=0.5), r"unknown parameter `learning_rat`"),
         (dict(state={"vigilanc": 0.2}), r"unknown parameter `state.vigilanc` \(expected one of alpha, beta, gamma, vigilance\)"),
         (dict(state={"vigilance": 2}), r"vigilance = 2 must be in \[0, 1\]"),

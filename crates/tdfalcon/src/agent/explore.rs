@@ -275,7 +275,14 @@ impl TdFalcon {
         let ones = vec![1.0; self.action_count()];
         let reward = [1.0, 0.0];
         let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
-        let rule_bonus = |node: usize| if self.is_rule_node(node) { bonus } else { 0.0 };
+        // With rule trust, a rule is preferred as strongly as it is trusted.
+        let rule_bonus = |node: usize| {
+            if self.is_rule_node(node) {
+                bonus * self.trust(node)
+            } else {
+                0.0
+            }
+        };
         let mut best = winner.map(|w| Winner {
             node: w.node,
             choice: w.choice + rule_bonus(w.node),
@@ -299,7 +306,7 @@ impl TdFalcon {
             if !passes {
                 continue;
             }
-            let choice = self.node_choice(node, &input, None)? + bonus;
+            let choice = self.node_choice(node, &input, None)? + rule_bonus(node);
             if best.is_none_or(|b| choice > b.choice) {
                 best = Some(Winner { node, choice });
             }
@@ -311,7 +318,7 @@ impl TdFalcon {
     /// `Q ≥ greedy_exploitation_q`, to be followed without ε exploration.
     pub(super) fn follows_rule(&self, greedy: Option<GreedyAction>) -> Result<bool, AgentError> {
         match greedy {
-            Some(g) if self.is_rule_node(g.node) => {
+            Some(g) if self.is_rule_node(g.node) && self.trusted(g.node) => {
                 Ok(self.node_q(g.node)? >= self.params().greedy_exploitation_q)
             }
             _ => Ok(false),
@@ -339,7 +346,7 @@ impl TdFalcon {
             predicted.push(w.map(|w| self.node_q(w.node)).transpose()?);
         }
         for node in self.rule_nodes() {
-            if !self.satisfies_rule(state, node)? {
+            if !self.trusted(node) || !self.satisfies_rule(state, node)? {
                 continue;
             }
             let q = self.node_q(node)?;

@@ -7,6 +7,7 @@ pub mod file;
 mod knowledge;
 pub mod params;
 pub mod td_falcon;
+mod trust;
 
 pub use episode::{
     Episode, EpisodeRunner, Mode, Outcome, StepRecord, TrialError, learning_step, run_episode,
@@ -23,3 +24,4 @@ pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,
     TdFalcon, TdFalconData, TdTarget, Transition,
 };
+pub use trust::TrustState;

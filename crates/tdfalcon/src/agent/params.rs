@@ -180,6 +180,21 @@ fn default_greedy_exploitation_q() -> f32 {
 fn default_rule_coverage() -> f32 {
     1.0
 }
+fn default_true() -> bool {
+    true
+}
+fn default_rule_trust_consistency() -> f32 {
+    0.8
+}
+fn default_rule_trust_prior() -> f32 {
+    2.0
+}
+fn default_rule_trust_threshold() -> f32 {
+    0.5
+}
+fn default_rule_trust_success_reward() -> f32 {
+    0.5
+}
 
 /// All of TD-FALCON's parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -301,6 +316,42 @@ pub struct TdFalconParams {
     /// claiming a learning presentation gets it too against the learning search's winner.
     #[serde(default)]
     pub rule_choice_bonus: f32,
+    /// Trust that follows evidence (our design after policy shaping's consistency estimate,
+    /// Griffith et al. 2013; docs/results/imperfect-knowledge.md): every exploited decision of
+    /// a rule node is a label, positive when its trial ends in success, negative otherwise;
+    /// the node's trust is `C^Δ / (C^Δ + (1 − C)^Δ)` with `Δ` the prior plus the labels' sum.
+    /// A rule node whose trust is below `rule_trust_threshold` loses its say: greedy
+    /// exploitation and knowledge-based exploration no longer follow it, its choice bonus is
+    /// scaled by its trust, and decision tracking treats it as a learned node.
+    #[serde(default)]
+    pub rule_trust: bool,
+    /// The consistency `C` in (0.5, 1) of rule trust: how much one label moves it.
+    #[serde(default = "default_rule_trust_consistency")]
+    pub rule_trust_consistency: f32,
+    /// The labels' sum a rule starts with (its author's confidence, in labels).
+    #[serde(default = "default_rule_trust_prior")]
+    pub rule_trust_prior: f32,
+    /// The least trust for a rule node to have a say.
+    #[serde(default = "default_rule_trust_threshold")]
+    pub rule_trust_threshold: f32,
+    /// A trial is a success, for rule trust, when it ends in an absorbing state with at least
+    /// this reward (a time limit or a lower final reward is a failure).
+    #[serde(default = "default_rule_trust_success_reward")]
+    pub rule_trust_success_reward: f32,
+    /// Decision tracking (our design; docs/results/imperfect-knowledge.md): at every
+    /// transition that is not terminal, the node that chose the exploited action (when
+    /// another node learned the target) moves its Q towards the TD target by this rate; `None`
+    /// leaves it to `credit_deciding_node`. The value a node answers with in direct code
+    /// access is the `max Q(s')` of the transitions into the states it decides in, but the
+    /// targets of its own decisions go to the nodes that resonate with `(S, a)`: without it a
+    /// node deciding in a loop that ends in a time limit keeps its value forever.
+    #[serde(default)]
+    pub decision_tracking_rate: Option<f32>,
+    /// Whether decision tracking also moves rule nodes (false: learned nodes only, so a
+    /// rule keeps the value its author gave it until a terminal credit or rule trust says
+    /// otherwise).
+    #[serde(default = "default_true")]
+    pub decision_tracking_rules: bool,
 }
 
 /// Named parameter sets.
@@ -318,15 +369,20 @@ pub enum Preset {
     /// nodes. Not the default: it lifts most cells but moves a few entries of the default
     /// table beyond their confidence intervals (docs/knowledge.md).
     Knowledge,
+    /// The knowledge preset with trust that follows evidence
+    /// (docs/results/imperfect-knowledge.md): learned nodes, and rules that lost their trust,
+    /// track the targets of their decisions; greedy exploitation follows trusted rules only.
+    Trust,
 }
 
 impl Preset {
     /// Every preset, for listings.
-    pub const ALL: [Preset; 4] = [
+    pub const ALL: [Preset; 5] = [
         Preset::Paper,
         Preset::JavaLineage,
         Preset::Default,
         Preset::Knowledge,
+        Preset::Trust,
     ];
 
     /// The preset's name as written on the command line and in config files.
@@ -336,6 +392,7 @@ impl Preset {
             Preset::JavaLineage => "java-lineage",
             Preset::Default => "default",
             Preset::Knowledge => "knowledge",
+            Preset::Trust => "trust",
         }
     }
 
@@ -350,7 +407,7 @@ impl Preset {
     /// readings are 1 or at most 0.5, like the minefield's sonar).
     pub fn insert_options(self) -> InsertOptions {
         let mut options = InsertOptions::default();
-        if matches!(self, Preset::Default | Preset::Knowledge) {
+        if matches!(self, Preset::Default | Preset::Knowledge | Preset::Trust) {
             options.translation.not_equal_margin = 0.5;
         }
         options
@@ -363,13 +420,14 @@ impl Preset {
             Preset::JavaLineage => TdFalconParams::java_lineage(),
             Preset::Default => TdFalconParams::project_default(),
             Preset::Knowledge => TdFalconParams::knowledge(),
+            Preset::Trust => TdFalconParams::trust(),
         }
     }
 }
 
 /// An unknown preset name.
 #[derive(Debug, Error, Clone, PartialEq, Eq)]
-#[error("unknown preset `{name}` (expected one of paper, java-lineage, default, knowledge)")]
+#[error("unknown preset `{name}` (expected one of paper, java-lineage, default, knowledge, trust)")]
 pub struct UnknownPreset {
     /// The name given.
     pub name: String,
@@ -451,6 +509,13 @@ impl TdFalconParams {
             rule_learning_match: RuleMatch::Input,
             rule_state_learning_rate: None,
             rule_choice_bonus: 0.0,
+            rule_trust: false,
+            rule_trust_consistency: default_rule_trust_consistency(),
+            rule_trust_prior: default_rule_trust_prior(),
+            rule_trust_threshold: default_rule_trust_threshold(),
+            rule_trust_success_reward: default_rule_trust_success_reward(),
+            decision_tracking_rate: None,
+            decision_tracking_rules: true,
         }
     }
 
@@ -498,6 +563,17 @@ impl TdFalconParams {
         p.exploration_choice = ExplorationChoice::KnowledgeBased;
         p.exploration_favourable_q = Some(0.5);
         p.greedy_exploitation = true;
+        p
+    }
+
+    /// The knowledge preset with trust that follows evidence: rule trust (prior 2 labels,
+    /// consistency 0.8, threshold 0.5) and decision tracking at rate 0.05 for learned nodes
+    /// and for rules whose trust fell below the threshold.
+    pub fn trust() -> Self {
+        let mut p = Self::knowledge();
+        p.rule_trust = true;
+        p.decision_tracking_rate = Some(0.05);
+        p.decision_tracking_rules = false;
         p
     }
 
@@ -563,6 +639,8 @@ impl TdFalconParams {
             ),
             ("greedy_exploitation_q", self.greedy_exploitation_q),
             ("rule_coverage", self.rule_coverage),
+            ("rule_trust_threshold", self.rule_trust_threshold),
+            ("rule_trust_success_reward", self.rule_trust_success_reward),
             (
                 "per_action_action_vigilance",
                 self.per_action_action_vigilance,
@@ -580,6 +658,7 @@ impl TdFalconParams {
             ),
             ("exploration_favourable_q", self.exploration_favourable_q),
             ("rule_state_learning_rate", self.rule_state_learning_rate),
+            ("decision_tracking_rate", self.decision_tracking_rate),
         ];
         for (name, value) in optional {
             if let Some(value) = value
@@ -592,6 +671,15 @@ impl TdFalconParams {
             return Err(AgentParamError::NotNonNegative {
                 name: "rule_choice_bonus",
                 value: self.rule_choice_bonus,
+            });
+        }
+        if !(self.rule_trust_consistency > 0.5 && self.rule_trust_consistency < 1.0) {
+            return Err(AgentParamError::Consistency(self.rule_trust_consistency));
+        }
+        if !self.rule_trust_prior.is_finite() {
+            return Err(AgentParamError::NotFinite {
+                name: "rule_trust_prior",
+                value: self.rule_trust_prior,
             });
         }
         if self.epsilon_floor > self.epsilon_start {
@@ -662,6 +750,17 @@ pub enum AgentParamError {
         /// The value given.
         value: f32,
     },
+    /// A value that must be a finite number.
+    #[error("{name} = {value} must be a finite number")]
+    NotFinite {
+        /// The parameter's name (as in config files).
+        name: &'static str,
+        /// The value given.
+        value: f32,
+    },
+    /// The consistency of rule trust outside (0.5, 1).
+    #[error("rule_trust_consistency = {0} must be above 0.5 and below 1")]
+    Consistency(f32),
     /// The ε floor above the start.
     #[error("epsilon_floor = {floor} is above epsilon_start = {start}")]
     EpsilonFloor {

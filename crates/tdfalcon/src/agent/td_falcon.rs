@@ -263,6 +263,9 @@ pub struct TdFalconData {
     /// base); `None` for nodes of an agent saved before this was recorded.
     #[serde(default)]
     node_since: Vec<Option<u64>>,
+    /// The evidence of rule trust (`rule_trust`).
+    #[serde(default)]
+    trust: super::trust::TrustState,
 }
 
 impl Serialize for TdFalcon {
@@ -300,6 +303,7 @@ impl TdFalcon {
             selections: Vec::new(),
             rule_base: RuleBase::default(),
             node_since: Vec::new(),
+            trust: Default::default(),
         }))
     }
 
@@ -320,6 +324,16 @@ impl TdFalcon {
             greedy_cache: GreedyCache::default(),
             sa_pass: PrefixPass::default(),
         }
+    }
+
+    /// The evidence of rule trust.
+    pub(super) fn trust_state(&self) -> &super::trust::TrustState {
+        &self.state.trust
+    }
+
+    /// The evidence of rule trust, to change it.
+    pub(super) fn trust_state_mut(&mut self) -> &mut super::trust::TrustState {
+        &mut self.state.trust
     }
 
     /// The trials finished when node `node` was created, if recorded.
@@ -411,6 +425,10 @@ impl TdFalcon {
 
     /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.
     pub fn end_trial(&mut self) {
+        if self.state.params.rule_trust {
+            self.label_trial();
+            self.greedy_cache.valid = false;
+        }
         self.state.trials += 1;
         if self.state.params.epsilon_decay_unit == DecayUnit::Trial {
             self.decay_epsilon();
@@ -767,6 +785,7 @@ impl TdFalcon {
             self.state.selections.resize(node + 1, 0);
         }
         self.state.selections[node] += 1;
+        self.note_decision(node);
         Decision {
             action,
             choice: Choice::Exploited { node },
@@ -921,10 +940,14 @@ impl TdFalcon {
             }
         };
         let target = self.td_target_from(t, q_old)?;
+        if t.terminated {
+            self.note_terminal(t.reward);
+        }
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();
         self.credit_decision(t, target.q_new, learned.node)?;
+        self.track_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;
         Ok(LearnReport {
             q_old: target.q_old,

@@ -1,0 +1,204 @@
+//! Rule trust and decision tracking (docs/results/imperfect-knowledge.md), checked on
+//! hand-built minefield states with worked-out values.
+
+use minefield::{Bearing, Move, encode_state};
+use tdfalcon::agent::{Choice, Preset, TdFalcon, TdFalconParams, Transition};
+use tdfalcon::rules::parse_rules;
+
+/// A fresh agent of the default preset with `change` applied and the rules `text` inserted.
+fn agent_with(text: &str, change: impl FnOnce(&mut TdFalconParams)) -> TdFalcon {
+    let schema = minefield::schema();
+    let mut params = TdFalconParams::project_default();
+    change(&mut params);
+    let mut agent = TdFalcon::new(params, minefield::STATE_WIDTH, Move::COUNT, 3).unwrap();
+    let rules = parse_rules(&schema, "t.rules", text).unwrap();
+    agent
+        .insert_rules(&schema, &rules, &Preset::Default.insert_options())
+        .unwrap();
+    agent
+}
+
+const ALL_FEASIBLE: [bool; Move::COUNT] = [true; Move::COUNT];
+const FRONT_RULE: &str = "R: IF FrontSonar != 1 AND TargetBearing = Front THEN Move Right";
+
+fn clear_front() -> [f32; minefield::STATE_WIDTH] {
+    encode_state(&[0.1, 0.1, 0.1, 0.1, 0.1], Bearing::Front)
+}
+
+/// ε = 0 and greedy exploitation: the rule decides every step, no random draw needed.
+fn greedy(p: &mut TdFalconParams) {
+    p.epsilon_start = 0.0;
+    p.epsilon_floor = 0.0;
+    p.greedy_exploitation = true;
+    p.rule_trust = true;
+}
+
+/// A trial of `decisions` steps in `state`, each decided by the network, that ends in a
+/// time limit (no absorbing transition: a failure for rule trust).
+fn failed_trial(agent: &mut TdFalcon, state: &[f32], decisions: usize) {
+    for _ in 0..decisions {
+        let d = agent.act(state, &ALL_FEASIBLE).unwrap();
+        assert!(matches!(d.choice, Choice::Exploited { .. }));
+    }
+    agent.end_trial();
+}
+
+#[test]
+fn trust_is_policy_shapings_consistency_of_the_labels() {
+    let mut agent = agent_with(FRONT_RULE, greedy);
+    // Prior Δ = 2, C = 0.8: 0.8² / (0.8² + 0.2²) = 0.64 / 0.68.
+    assert!((agent.trust(0) - 0.64 / 0.68).abs() < 1e-6);
+    assert!(agent.trusted(0));
+    // Three decisions in a failed trial: Δ = 2 − 3 = −1, trust 0.2 / (0.2 + 0.8) = 0.2.
+    failed_trial(&mut agent, &clear_front(), 3);
+    assert!((agent.trust(0) - 0.2).abs() < 1e-6);
+    assert!(!agent.trusted(0));
+    // A distrusted rule is not followed by greedy exploitation; with ε = 0 the step is the ε
+    // draw's exploitation, which the rule still decides in direct code access (its Q is 1).
+    let d = agent.act(&clear_front(), &ALL_FEASIBLE).unwrap();
+    assert_eq!(d.choice, Choice::Exploited { node: 0 });
+    // That decision's trial ends in success (an absorbing transition with reward 1): +1.
+    let s = clear_front();
+    agent
+        .learn(&Transition {
+            state: &s,
+            action: Move::Right.index(),
+            reward: 1.0,
+            next_state: &s,
+            next_mask: &ALL_FEASIBLE,
+            terminated: true,
+            next_action: None,
+            decided_by: Some(0),
+        })
+        .unwrap();
+    agent.end_trial();
+    // Δ = −1 + 1 = 0: trust 1/2.
+    assert!((agent.trust(0) - 0.5).abs() < 1e-6);
+}
+
+#[test]
+fn learned_nodes_and_agents_without_rule_trust_are_fully_trusted() {
+    let mut agent = agent_with(FRONT_RULE, |p| {
+        greedy(p);
+        p.rule_trust = false;
+    });
+    failed_trial(&mut agent, &clear_front(), 5);
+    assert_eq!(agent.trust(0), 1.0);
+    let mut agent = agent_with(FRONT_RULE, greedy);
+    let learned = agent
+        .learn_value(&encode_state(&[0.2; 5], Bearing::Back), 0, 0.7)
+        .unwrap();
+    assert_eq!(agent.trust(learned.node), 1.0);
+}
+
+#[test]
+fn trust_is_saved_with_the_agent_and_old_files_load_without_it() {
+    let mut agent = agent_with(FRONT_RULE, greedy);
+    failed_trial(&mut agent, &clear_front(), 3);
+    let json = serde_json::to_value(&agent).unwrap();
+    let back: TdFalcon = serde_json::from_value(json.clone()).unwrap();
+    assert_eq!(back.trust(0), agent.trust(0));
+    let mut old = json;
+    old.as_object_mut().unwrap().remove("trust");
+    let old: TdFalcon = serde_json::from_value(old).unwrap();
+    assert!((old.trust(0) - 0.64 / 0.68).abs() < 1e-6);
+}
+
+#[test]
+fn decision_tracking_moves_the_deciding_nodes_q_towards_the_target() {
+    // A learned node with Q 0.8 decides; the transition's target goes to another node.
+    let mut agent = agent_with("", |p| {
+        p.decision_tracking_rate = Some(0.25);
+    });
+    let s = encode_state(&[0.1; 5], Bearing::Front);
+    let decider = agent
+        .learn_value(&s, Move::Front.index(), 0.8)
+        .unwrap()
+        .node;
+    let other = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
+    let t = Transition {
+        state: &other,
+        action: Move::Left.index(),
+        reward: 0.0,
+        next_state: &other,
+        next_mask: &ALL_FEASIBLE,
+        terminated: false,
+        next_action: None,
+        decided_by: Some(decider),
+    };
+    let report = agent.learn(&t).unwrap();
+    assert_ne!(report.node, decider);
+    // Q ← 0.8 + 0.25 (q_new − 0.8).
+    let expected = 0.8 + 0.25 * (report.q_new - 0.8);
+    assert!((agent.node_q(decider).unwrap() - expected).abs() < 1e-6);
+    // Without the option the decider keeps its value (no terminal transition).
+    let mut plain = agent_with("", |_| {});
+    let decider = plain
+        .learn_value(&s, Move::Front.index(), 0.8)
+        .unwrap()
+        .node;
+    plain
+        .learn(&Transition {
+            decided_by: Some(decider),
+            ..t
+        })
+        .unwrap();
+    assert!((plain.node_q(decider).unwrap() - 0.8).abs() < 1e-6);
+}
+
+#[test]
+fn trusted_rules_are_exempt_from_decision_tracking_when_asked() {
+    let change = |p: &mut TdFalconParams| {
+        greedy(p);
+        p.decision_tracking_rate = Some(0.5);
+        p.decision_tracking_rules = false;
+    };
+    let mut agent = agent_with(FRONT_RULE, change);
+    let s = clear_front();
+    let other = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
+    let t = Transition {
+        state: &other,
+        action: Move::Left.index(),
+        reward: 0.0,
+        next_state: &other,
+        next_mask: &ALL_FEASIBLE,
+        terminated: false,
+        next_action: None,
+        decided_by: Some(0),
+    };
+    agent.learn(&t).unwrap();
+    assert_eq!(agent.node_q(0).unwrap(), 1.0);
+    // Once distrusted it is tracked like a learned node.
+    failed_trial(&mut agent, &s, 3);
+    let report = agent.learn(&t).unwrap();
+    let expected = 1.0 + 0.5 * (report.q_new - 1.0);
+    assert!((agent.node_q(0).unwrap() - expected).abs() < 1e-6);
+}
+
+#[test]
+fn bad_trust_parameters_are_refused_by_name() {
+    for (change, name) in [
+        (
+            Box::new(|p: &mut TdFalconParams| p.rule_trust_consistency = 0.5)
+                as Box<dyn Fn(&mut TdFalconParams)>,
+            "rule_trust_consistency",
+        ),
+        (
+            Box::new(|p| p.rule_trust_prior = f32::NAN),
+            "rule_trust_prior",
+        ),
+        (
+            Box::new(|p| p.rule_trust_threshold = 1.5),
+            "rule_trust_threshold",
+        ),
+        (
+            Box::new(|p| p.decision_tracking_rate = Some(-0.1)),
+            "decision_tracking_rate",
+        ),
+    ] {
+        let mut p = TdFalconParams::project_default();
+        change(&mut p);
+        let err = p.check().unwrap_err().to_string();
+        assert!(err.contains(name), "{err}");
+    }
+}

@@ -1,0 +1,113 @@
+//! Evidence from how decisions turn out (our designs; docs/results/imperfect-knowledge.md):
+//! rule trust (`rule_trust`, after policy shaping's consistency estimate, Griffith et al.
+//! 2013) and decision tracking (`decision_tracking_rate`).
+//!
+//! **Rule trust.** A rule node's every exploited decision is a label on its rule: positive
+//! when the trial it was made in ends in success, negative otherwise. With `Δ` the rule's
+//! prior plus the sum of its labels and `C` the consistency, its trust is
+//! `C^Δ / (C^Δ + (1 − C)^Δ)`, policy shaping's probability that the advice is right. A rule
+//! node below the trust threshold loses its say: greedy exploitation and knowledge-based
+//! exploration no longer follow it, its choice bonus is scaled by its trust, and decision
+//! tracking treats it as a learned node.
+//!
+//! **Decision tracking.** In direct code access the node that decides in a state gives that
+//! state's `max Q(s')`, but the TD target of its own decision goes to the node that resonates
+//! with `(S, a)`, usually another one; only a terminal transition credits the decider. A node
+//! that leads the agent round in a loop ending in a time limit is therefore never corrected
+//! (docs/results/imperfect-knowledge.md traces such runs). With tracking, the decider of a
+//! non-terminal transition moves its Q towards the target: a looping node's value decays
+//! with the discount until it stops answering.
+
+use serde::{Deserialize, Serialize};
+
+use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition};
+
+/// The evidence of rule trust, saved with the agent (old files load with none).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrustState {
+    /// Per node, the sum of its labels so far (without the prior).
+    pub labels: Vec<f32>,
+    /// The rule nodes that decided in the running trial, once per exploited decision.
+    pub decisions: Vec<usize>,
+    /// The reward of the running trial's absorbing transition, once it is learned.
+    pub terminal_reward: Option<f32>,
+}
+
+impl TdFalcon {
+    /// The trust of node `node` in [0, 1]: 1 for a learned node or with `rule_trust` off.
+    pub fn trust(&self, node: usize) -> f32 {
+        let p = self.params();
+        if !p.rule_trust || !self.is_rule_node(node) {
+            return 1.0;
+        }
+        let labels = self.trust_state().labels.get(node).copied().unwrap_or(0.0);
+        let delta = p.rule_trust_prior + labels;
+        let c = p.rule_trust_consistency;
+        // C^Δ / (C^Δ + (1 − C)^Δ) = 1 / (1 + ((1 − C) / C)^Δ), which cannot overflow to NaN.
+        1.0 / (1.0 + ((1.0 - c) / c).powf(delta))
+    }
+
+    /// Whether node `node` has a say (a learned node always has).
+    pub fn trusted(&self, node: usize) -> bool {
+        self.trust(node) >= self.params().rule_trust_threshold
+    }
+
+    /// Note an exploited decision of node `node` (a label once the trial ends).
+    pub(super) fn note_decision(&mut self, node: usize) {
+        if self.params().rule_trust && self.is_rule_node(node) {
+            self.trust_state_mut().decisions.push(node);
+        }
+    }
+
+    /// Note the reward of an absorbing transition (the trial's outcome).
+    pub(super) fn note_terminal(&mut self, reward: f32) {
+        if self.params().rule_trust {
+            self.trust_state_mut().terminal_reward = Some(reward);
+        }
+    }
+
+    /// At the end of a trial: label every decision a rule node made in it.
+    pub(super) fn label_trial(&mut self) {
+        let nodes = self.node_count();
+        let success_reward = self.params().rule_trust_success_reward;
+        let ts = self.trust_state_mut();
+        let success = ts
+            .terminal_reward
+            .take()
+            .is_some_and(|r| r >= success_reward);
+        let label = if success { 1.0 } else { -1.0 };
+        if ts.labels.len() < nodes {
+            ts.labels.resize(nodes, 0.0);
+        }
+        for node in std::mem::take(&mut ts.decisions) {
+            if let Some(l) = ts.labels.get_mut(node) {
+                *l += label;
+            }
+        }
+    }
+
+    /// Decision tracking (`decision_tracking_rate`): the deciding node of a non-terminal
+    /// transition, when it is not the node that learned, moves its Q towards the target.
+    pub(super) fn track_decision(
+        &mut self,
+        t: &Transition<'_>,
+        q_new: f32,
+        learner: usize,
+    ) -> Result<(), AgentError> {
+        let Some(rate) = self.params().decision_tracking_rate else {
+            return Ok(());
+        };
+        if let (false, Some(node)) = (t.terminated, t.decided_by)
+            && node != learner
+            && node < self.node_count()
+            && (self.params().decision_tracking_rules
+                || !self.is_rule_node(node)
+                || !self.trusted(node))
+        {
+            let q = self.node_q(node)?;
+            let q = (q + rate * (q_new - q)).clamp(0.0, 1.0);
+            self.network_mut().overwrite(node, REWARD, &[q, 1.0 - q])?;
+        }
+        Ok(())
+    }
+}
