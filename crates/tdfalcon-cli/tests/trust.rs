@@ -95,12 +95,12 @@ fn learned_nodes_and_agents_without_rule_trust_are_fully_trusted() {
 fn trust_is_saved_with_the_agent_and_old_files_load_without_it() {
     let mut agent = agent_with(FRONT_RULE, greedy);
     failed_trial(&mut agent, &clear_front(), 3);
-    let json = serde_json::to_value(&agent).unwrap();
-    let back: TdFalcon = serde_json::from_value(json.clone()).unwrap();
+    let json = serde_json::to_string(&agent).unwrap();
+    let back: TdFalcon = serde_json::from_str(&json).unwrap();
     assert_eq!(back.trust(0), agent.trust(0));
-    let mut old = json;
-    old.as_object_mut().unwrap().remove("trust");
-    let old: TdFalcon = serde_json::from_value(old).unwrap();
+    // The evidence is the last field: an agent written before it existed ends before it.
+    let cut = json.rfind(",\"trust\":").unwrap();
+    let old: TdFalcon = serde_json::from_str(&format!("{}}}", &json[..cut])).unwrap();
     assert!((old.trust(0) - 0.64 / 0.68).abs() < 1e-6);
 }
 
