@@ -18,6 +18,7 @@ use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
 use tdfalcon::rules::{Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions};
 
 use crate::config::Config;
+pub use crate::seeds::derive_seed;
 pub use crate::scheme::Scheme;
 
 /// What an experiment runs.
@@ -85,16 +86,6 @@ pub fn minefield_agent(params: TdFalconParams, seed: u64) -> Result<TdFalcon> {
         minefield::Move::COUNT,
         seed,
     )?)
-}
-
-/// SplitMix64: derives independent seeds from (seed, stream, index).
-pub fn derive_seed(seed: u64, stream: u64, index: u64) -> u64 {
-    let mut z = seed
-        .wrapping_add(stream.wrapping_mul(0x9E37_79B9_7F4A_7C15))
-        .wrapping_add(index.wrapping_mul(0xD1B5_4A32_D192_ED03));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 const STREAM_AGENT: u64 = 1;

@@ -9,3 +9,4 @@ pub mod experiment;
 pub mod render;
 pub mod report;
 pub mod scheme;
+pub mod seeds;
