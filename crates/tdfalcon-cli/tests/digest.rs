@@ -1,10 +1,23 @@
 //! Results pinned to the bit: the curves of a short experiment under every preset (and under
 //! per-action evaluation) hash to the values the code gave when they were written down. A
 //! speed change must keep them; a change meant to alter results updates them and says why.
+//!
+//! Short runs do not see every change: a change that moves a trajectory only after a few
+//! hundred trials (a weight flushed to 0 once it is tiny, say) passes them. So each preset's
+//! five schemes are also pinned over one whole run of 3000 trials, and per-action evaluation
+//! (whose collapse-prone runs magnify any change) over two such runs. The full experiments,
+//! 30 runs × 3000 trials, are compared with the results stored in docs/ by `#[ignore]`d tests
+//! (a few minutes in a release build):
+//!
+//! ```sh
+//! cargo test --release -p tdfalcon-cli --test digest -- --ignored
+//! ```
+
+use std::path::{Path, PathBuf};
 
 use tdfalcon::agent::{Preset, Selection};
 use tdfalcon_cli::config::Config;
-use tdfalcon_cli::experiment::{ExperimentSpec, Scheme};
+use tdfalcon_cli::experiment::{ExperimentResult, ExperimentSpec, Scheme};
 
 /// FNV-1a, 64 bits: small, fixed, and enough to tell two CSV texts apart.
 fn fnv1a(text: &str) -> u64 {
@@ -98,4 +111,151 @@ fn benchmark_and_learned_rule_scheme_curves_are_pinned() {
         let text = curves_of(preset, None, &schemes);
         check_text(&format!("{preset:?} (W, H, P1W, X-AV)"), &text, expected);
     }
+}
+
+/// A file of the repository's docs folder.
+fn docs(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs")
+        .join(path)
+}
+
+/// The experiment of `config` over `schemes`: `runs` runs of `trials` trials, checkpoints
+/// every 200, seed `seed`.
+fn experiment(
+    config: &Config,
+    schemes: &[Scheme],
+    runs: usize,
+    trials: usize,
+    seed: u64,
+) -> ExperimentResult {
+    let spec = ExperimentSpec {
+        agent: config.agent.clone(),
+        insert: config.rules,
+        minefield: config.minefield.clone(),
+        schemes: schemes.to_vec(),
+        runs,
+        trials,
+        checkpoint: 200,
+        seed,
+    };
+    spec.run(0, false).expect("the experiment runs")
+}
+
+/// The configuration file `docs/<path>`.
+fn config_file(path: &str) -> Config {
+    Config::load(&docs(path), None).expect("the config file loads")
+}
+
+/// One whole run (3000 trials, seed 1) of the paper's five schemes under each preset.
+#[test]
+fn whole_runs_of_every_preset_are_pinned() {
+    for (preset, expected) in [
+        (Preset::Default, 0x447d_9be7_11c1_075f),
+        (Preset::Paper, 0x116d_a75f_6125_6cab),
+        (Preset::JavaLineage, 0x2c82_8c18_df1f_eb5d),
+        (Preset::Knowledge, 0xdb8e_7a86_8ee0_eddd),
+    ] {
+        let config = Config::from_preset(preset);
+        let text = experiment(&config, &Scheme::ALL, 1, 3000, 1).curves_csv();
+        check_text(
+            &format!("{preset:?}, one run of 3000 trials"),
+            &text,
+            expected,
+        );
+    }
+}
+
+/// Two whole runs of per-action evaluation with the action-channel vigilance
+/// (`docs/knowledge/configs/peract-av1.toml`), AV and P1-AV: the second AV run is one that the
+/// subnormal flush of learning moved after trial 400.
+#[test]
+fn whole_per_action_runs_are_pinned() {
+    let config = config_file("knowledge/configs/peract-av1.toml");
+    let text = experiment(&config, &[Scheme::Av, Scheme::P1Av], 2, 3000, 1).curves_csv();
+    check_text(
+        "peract-av1, two runs of 3000 trials",
+        &text,
+        0xc5f1_d972_4239_81b7,
+    );
+}
+
+/// The full experiment of a preset (30 runs × 3000 trials, seed 1) gives the curves stored in
+/// `docs/reproduction/<preset>/curves.csv`, byte for byte.
+fn check_stored_curves(preset: Preset) {
+    let config = Config::from_preset(preset);
+    let got = experiment(&config, &Scheme::ALL, 30, 3000, 1).curves_csv();
+    let path = docs(&format!("reproduction/{}/curves.csv", preset.name()));
+    let stored = std::fs::read_to_string(&path).expect("the stored curves are readable");
+    assert!(
+        got == stored,
+        "the full {preset:?} experiment no longer gives {}",
+        path.display()
+    );
+}
+
+/// The full experiment of a config over the given schemes and seed gives the summary stored
+/// in `docs/<stored>/summary.csv`, byte for byte.
+fn check_stored_summary(config: &Config, schemes: &[Scheme], seed: u64, stored: &str) {
+    let got = experiment(config, schemes, 30, 3000, seed).summary_csv();
+    let path = docs(&format!("{stored}/summary.csv"));
+    let text = std::fs::read_to_string(&path).expect("the stored summary is readable");
+    assert!(
+        got == text,
+        "the full experiment no longer gives {}:\n{got}",
+        path.display()
+    );
+}
+
+/// The eight schemes of docs/knowledge.md.
+const KNOWLEDGE_SCHEMES: [Scheme; 8] = [
+    Scheme::Av,
+    Scheme::P1Av,
+    Scheme::P1P2Av,
+    Scheme::NAv,
+    Scheme::P1NAv,
+    Scheme::WAv,
+    Scheme::HAv,
+    Scheme::P1WAv,
+];
+
+#[test]
+#[ignore = "the full experiment: run with --release -- --ignored"]
+fn full_default_experiment_gives_the_stored_curves() {
+    check_stored_curves(Preset::Default);
+}
+
+#[test]
+#[ignore = "the full experiment: run with --release -- --ignored"]
+fn full_paper_experiment_gives_the_stored_curves() {
+    check_stored_curves(Preset::Paper);
+}
+
+#[test]
+#[ignore = "the full experiment: run with --release -- --ignored"]
+fn full_java_lineage_experiment_gives_the_stored_curves() {
+    check_stored_curves(Preset::JavaLineage);
+}
+
+/// `--preset knowledge` is `docs/knowledge/configs/kbxf-greedy.toml`.
+#[test]
+#[ignore = "the full experiment: run with --release -- --ignored"]
+fn full_knowledge_experiment_gives_the_stored_summary() {
+    check_stored_summary(
+        &Config::from_preset(Preset::Knowledge),
+        &KNOWLEDGE_SCHEMES,
+        1,
+        "knowledge/results/kbxf-greedy.s1",
+    );
+}
+
+#[test]
+#[ignore = "the full experiment: run with --release -- --ignored"]
+fn full_per_action_experiment_gives_the_stored_summary() {
+    check_stored_summary(
+        &config_file("knowledge/configs/peract-av1.toml"),
+        &KNOWLEDGE_SCHEMES,
+        1,
+        "knowledge/results/peract-av1.s1",
+    );
 }
