@@ -1,6 +1,6 @@
 //! Diagnose one run: train a scheme's run under a config and print, at chosen trials, the
 //! window's outcomes, the network as rules and one greedy episode.
-//! usage: cargo run --release -p tdfalcon-cli --example diagnose -- CONFIG SCHEME RUN TRIAL [TRIAL...]
+//! usage: cargo run --release -p tdfalcon-experiment --example diagnose -- CONFIG SCHEME RUN TRIAL [TRIAL...]
 use minefield::{Minefield, Outcome};
 use tdfalcon::agent::{Mode, TdFalcon, run_episode, train};
 use tdfalcon::rules::Schema;

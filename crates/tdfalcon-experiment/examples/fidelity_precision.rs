@@ -6,7 +6,7 @@
 //! Writes `fidelity.csv` and `fidelity.svg` into the directory given (default: the current one).
 //!
 //! ```sh
-//! cargo run --release -p tdfalcon-cli --example fidelity_precision -- docs/rules 10
+//! cargo run --release -p tdfalcon-experiment --example fidelity_precision -- docs/rules 10
 //! ```
 
 use std::path::PathBuf;

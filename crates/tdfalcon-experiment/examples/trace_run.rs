@@ -1,7 +1,7 @@
 //! Trace one run of a scheme trial by trial: the outcome, who decided the steps (rule nodes,
 //! learned nodes, exploration, no node) and, at chosen trials, every step of the trial with
 //! the deciding node's provenance and Q, and the Q and trust of every rule node.
-//! usage: cargo run --release -p tdfalcon-cli --example trace_run -- CONFIG SCHEME RUN TRIALS [TRACED...]
+//! usage: cargo run --release -p tdfalcon-experiment --example trace_run -- CONFIG SCHEME RUN TRIALS [TRACED...]
 //! (RUN counts from 1, as in `report.md`; TRACED are trial numbers counting from 1.)
 use minefield::{Minefield, Move, Outcome};
 use tdfalcon::agent::{Choice, Mode, TdFalcon, run_episode};
