@@ -12,11 +12,11 @@ By default the cells run on Ray through the Python package's sweep API (`tdfalco
 or on a cluster with `--address auto` (a cluster started with `ray start`) or
 `--address ray://HOST:10001`. `--engine cli` runs the cells one after another with the
 `tdfalcon` binary instead (the same runs, byte for byte). Without `--runs`, a cell runs as
-many runs as its last row in the results file says (the run counts of docs/ablation.md;
+many runs as its last row in the results file says (the run counts of docs/results/ablation.md;
 8 for a new cell), so `scripts/ablate.py --all` redoes the whole table.
 
 Rows are appended to docs/ablation/results.jsonl (one JSON object per cell and run count);
-scripts/ablation_table.py turns them into docs/ablation.md.
+scripts/ablation_table.py turns them into docs/results/ablation.md.
 """
 import argparse, csv, collections, io, json, os, subprocess, sys, time
 

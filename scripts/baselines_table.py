@@ -11,7 +11,7 @@ did), the rule set's return before learning (its own column), mean wall time, an
 settings come from.
 
 ``--stored FILE``: TD-FALCON's rows of the tasks FILE has are taken from it, all seeds (the
-records docs/gymnasium.md reports, same settings and seeds); the runs of the first file with
+records docs/results/gymnasium.md reports, same settings and seeds); the runs of the first file with
 the same task, algorithm and seed are printed beside them as a reproduction check.
 """
 

@@ -9,7 +9,7 @@
 Algorithms (docs/results/gymnasium-baselines.md):
 
 - ``falcon``, ``falcon-rules``, ``falcon-rules-keep``: TD-FALCON with the settings and
-  budgets of ``crates/tdfalcon-py/examples/gym_tasks.py`` (docs/gymnasium.md); Taxi-v4
+  budgets of ``crates/tdfalcon-py/examples/gym_tasks.py`` (docs/results/gymnasium.md); Taxi-v4
   (Gymnasium 1.4's Taxi; v3 is deprecated there) added here with the same settings rule as
   the other one-hot tasks, and no rule set. A rules run also records ``rules_alone``, the
   rule set's greedy return over ``--final-episodes`` episodes before any learning step; that
@@ -99,7 +99,7 @@ DQN_GRID: Dict[str, Dict[str, Any]] = {
 }
 
 #: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
-#: from 1 to 0.05). "a0.1-f0.5" is the baseline docs/gymnasium.md used before tuning.
+#: from 1 to 0.05). "a0.1-f0.5" is the baseline docs/results/gymnasium.md used before tuning.
 QLEARNING_GRID: Dict[str, Dict[str, float]] = {
     f"a{a}-f{f}": {"alpha": a, "gamma": 0.99, "epsilon_start": 1.0, "epsilon_final": 0.05, "epsilon_fraction": f}
     for a in (0.1, 0.5)
@@ -243,7 +243,7 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
     out.update(
         curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
         hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rules if rules else None),
-        source="crates/tdfalcon-py/examples/gym_tasks.py (docs/gymnasium.md)" if task is not TAXI else "scripts/compare_gym.py TAXI (gym_tasks.tabular)",
+        source="crates/tdfalcon-py/examples/gym_tasks.py (docs/results/gymnasium.md)" if task is not TAXI else "scripts/compare_gym.py TAXI (gym_tasks.tabular)",
     )
     return out
 

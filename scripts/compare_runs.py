@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Compare two `tdfalcon experiment` output folders entry by entry (docs/knowledge.md).
+"""Compare two `tdfalcon experiment` output folders entry by entry (docs/results/knowledge.md).
 
 For every scheme present in both and every checkpoint of the reproduction table (200, 600,
 1000, 2000, 3000), print success %, normalized step and nodes of OLD and NEW, each mean ± 95 %

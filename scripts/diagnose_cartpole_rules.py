@@ -11,7 +11,7 @@ draws never touch the trained agent), recording for every greedy step which node
 (rule or learned, by ``provenance``), whether a learned node's action agrees with what the rules
 alone would do in that state, and the Q of the deciding learned nodes. Also counts the
 learning presentations each kind of node took. Prints one line per seed and checkpoint
-(docs/gymnasium.md, "Keeping the rules").
+(docs/results/gymnasium.md, "Keeping the rules").
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ pub struct RuleSet {
     pub name: &'static str,
     /// File name, e.g. `p1.rules` (for messages).
     pub file: &'static str,
-    /// The rules, in the language of `docs/rules.md`.
+    /// The rules, in the language of `docs/reference/rule-language.md`.
     pub text: &'static str,
     /// What the set is.
     pub description: &'static str,

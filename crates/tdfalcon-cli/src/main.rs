@@ -1,6 +1,6 @@
 //! `tdfalcon`: the paper's experiment, training, evaluation, rules, replay and benchmarks.
 //!
-//! Every subcommand is described in `docs/cli.md`. Every failure prints `error: ...` on
+//! Every subcommand is described in `docs/reference/cli.md`. Every failure prints `error: ...` on
 //! standard error and exits with status 1 (2 for bad command-line arguments).
 
 #[macro_use]
@@ -54,8 +54,8 @@ enum Command {
 #[derive(Args)]
 struct ExperimentArgs {
     /// Comma-separated schemes: the paper's AV, P1-AV, P1P2-AV, N-AV, P1N-AV (the default), the
-    /// rule-integration benchmark's W-AV, H-AV, P1W-AV (docs/knowledge.md), and X-AV, whose rules
-    /// are extracted from agents trained beforehand (docs/rules.md).
+    /// rule-integration benchmark's W-AV, H-AV, P1W-AV (docs/results/knowledge.md), and X-AV, whose rules
+    /// are extracted from agents trained beforehand (docs/reference/rule-language.md).
     #[arg(long, value_delimiter = ',')]
     schemes: Option<Vec<String>>,
     /// Independent runs per scheme [default: 30].
@@ -73,7 +73,7 @@ struct ExperimentArgs {
     /// Parameter preset: paper, java-lineage, default, knowledge or trust.
     #[arg(long)]
     preset: Option<String>,
-    /// TOML file with any parameter (see docs/cli.md, "Configuration").
+    /// TOML file with any parameter (see docs/reference/cli.md, "Configuration").
     #[arg(long)]
     config: Option<PathBuf>,
     /// Output folder (refused when it exists and is not empty, unless --force).

@@ -29,7 +29,7 @@ pub struct TrainArgs {
     /// Parameter preset: paper, java-lineage, default, knowledge or trust.
     #[arg(long)]
     pub preset: Option<String>,
-    /// TOML file with any parameter (see docs/cli.md, "Configuration").
+    /// TOML file with any parameter (see docs/reference/cli.md, "Configuration").
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Continue training a saved agent (its parameters and task come from the file).

@@ -1,4 +1,4 @@
-//! The paper's experiment (SPEC 4.5): five rule-initialisation schemes, many independent runs
+//! The paper's experiment (docs/concepts/minefield.md §4.5): five rule-initialisation schemes, many independent runs
 //! of TD-FALCON on the minefield, success rate / normalized step / node count per checkpoint.
 //!
 //! Reproducibility: every run draws its agent seed and the seed of each trial's field from the
@@ -18,8 +18,8 @@ use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
 use tdfalcon::rules::{Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions};
 
 use crate::config::Config;
-pub use crate::seeds::derive_seed;
 pub use crate::scheme::Scheme;
+pub use crate::seeds::derive_seed;
 
 /// What an experiment runs.
 #[derive(Debug, Clone)]
@@ -178,7 +178,7 @@ impl ExperimentSpec {
     /// by how often their node decided on [`SOURCE_STATES`] states of greedy episodes (fields
     /// of a third stream). Not pruned: the rules that never decide in greedy episodes cover
     /// the states exploration meets, and pruning them measurably hurts the new agent
-    /// (docs/rules.md).
+    /// (docs/reference/rule-language.md).
     pub fn learned_rules(&self, run: usize) -> Result<Vec<Rule>> {
         let seed = |stream| derive_seed(self.seed, stream, run as u64);
         let mut source = minefield_agent(self.agent.clone(), seed(STREAM_SOURCE_AGENT))?;

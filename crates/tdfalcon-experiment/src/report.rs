@@ -9,7 +9,7 @@ use plotters::prelude::*;
 
 use crate::experiment::{ExperimentResult, Scheme, SummaryRow};
 
-/// The paper's success rates (Fig. 3, SPEC 6) where the text gives them, in %.
+/// The paper's success rates (Fig. 3, docs/concepts/minefield.md §6) where the text gives them, in %.
 pub fn paper_success(scheme: Scheme, trial: usize) -> Option<&'static str> {
     match (scheme, trial) {
         (Scheme::Av, 200) => Some("19.3"),
@@ -264,7 +264,7 @@ pub fn report_markdown(result: &ExperimentResult, ctx: &ReportContext<'_>) -> St
     out
 }
 
-/// The checkpoints of the rule-integration benchmark (docs/knowledge.md).
+/// The checkpoints of the rule-integration benchmark (docs/results/knowledge.md).
 const BENCHMARK_CHECKPOINTS: [usize; 4] = [200, 600, 1000, 3000];
 /// The trials the area under the success curve is taken over.
 const AREA_TRIALS: usize = 1000;

@@ -207,7 +207,7 @@ fn check_stored_summary(config: &Config, schemes: &[Scheme], seed: u64, stored: 
     );
 }
 
-/// The eight schemes of docs/knowledge.md.
+/// The eight schemes of docs/results/knowledge.md.
 const KNOWLEDGE_SCHEMES: [Scheme; 8] = [
     Scheme::Av,
     Scheme::P1Av,

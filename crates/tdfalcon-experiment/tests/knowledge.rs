@@ -1,4 +1,4 @@
-//! The mechanisms that put inserted knowledge to use (docs/knowledge.md): provenance,
+//! The mechanisms that put inserted knowledge to use (docs/results/knowledge.md): provenance,
 //! vigilance adaptation, greedy exploitation, knowledge-based exploration and the action
 //! vigilance of per-action evaluation, each checked on hand-built minefield states.
 
@@ -164,7 +164,7 @@ fn favourable_actions_are_explored_with_the_untried_ones() {
     assert!(!picks(None).contains(&Move::Front.index()));
 }
 
-/// Rule refinement and the rule choice bonus (docs/gymnasium.md, "Keeping the rules"): a
+/// Rule refinement and the rule choice bonus (docs/results/gymnasium.md, "Keeping the rules"): a
 /// CartPole-like task of four attributes in [0, 1] and two actions, a rule on two of them, and
 /// the fine state vigilance of the continuous Gymnasium tasks (0.85), above the rule's match
 /// `|S ∧ w| / |S|` = 1/4 wherever it holds.

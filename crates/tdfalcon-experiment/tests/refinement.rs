@@ -1,5 +1,5 @@
 //! Rules stay refinable: a deliberately wrong rule inserted with REWARD 1 is driven down by
-//! learning and stops being followed (docs/reproduction.md, "Refining rules").
+//! learning and stops being followed (docs/results/reproduction.md, "Refining rules").
 
 use minefield::{Minefield, MinefieldConfig};
 use tdfalcon::agent::{Credit, Mode, Preset, TdFalcon, TdFalconParams, Transition, run_episode};

@@ -1,4 +1,4 @@
-"""TD-FALCON on Gymnasium tasks, without rules and with a short rule set (docs/gymnasium.md).
+"""TD-FALCON on Gymnasium tasks, without rules and with a short rule set (docs/results/gymnasium.md).
 
     python examples/gym_tasks.py cartpole --rules --episodes 300
     python examples/gym_tasks.py frozenlake-slippery --steps 20000 --seed 3
@@ -60,7 +60,7 @@ CONTINUOUS = dict(state={"vigilance": 0.85}, discount=0.9, epsilon_decay=0.0001)
 CONTINUOUS_RULES = dict(CONTINUOUS, performance_vigilance_state=0.0)
 
 
-# Keeping inserted rules while learning (docs/gymnasium.md, "Keeping the rules"). Without
+# Keeping inserted rules while learning (docs/results/gymnasium.md, "Keeping the rules"). Without
 # these, the small specific nodes that learning commits out-compete the broad rule boxes in
 # direct code access (every Q is near 1, so the choice function's preference for specific
 # templates decides), and on CartPole and MountainCar learning destroys what the rules knew.

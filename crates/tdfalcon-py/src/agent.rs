@@ -28,7 +28,7 @@ mod knowledge;
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
 
-/// A TD-FALCON agent (SPEC section 2): a three-channel fusion ART network (state, action,
+/// A TD-FALCON agent (docs/concepts/td-falcon.md §2): a three-channel fusion ART network (state, action,
 /// reward) that learns Q values by temporal differences and takes IF-THEN rules.
 ///
 /// ```python
@@ -36,7 +36,7 @@ const META_PRESET: &str = "preset";
 ///                         state={"vigilance": 0.2})
 /// ```
 ///
-/// `preset` is `"default"`, `"paper"`, `"java-lineage"` or `"knowledge"`; any keyword overrides a field of
+/// `preset` is `"default"`, `"paper"`, `"java-lineage"`, `"knowledge"` or `"trust"`; any keyword overrides a field of
 /// the preset's parameters (nested dicts for the `state`, `action`, `reward` channels), as the
 /// `[agent]` section of a `tdfalcon` config file does. Unknown keys and out-of-range values are a
 /// `ValueError` naming them. `state_width` and `actions` size the network (18 and 5 for the
@@ -330,7 +330,7 @@ impl PyTdFalcon {
         ))
     }
 
-    /// Learn one transition (SPEC 2.3): the TD target from `reward` and `next_obs` (not
+    /// Learn one transition (docs/concepts/td-falcon.md §2.3): the TD target from `reward` and `next_obs` (not
     /// bootstrapped when `terminated`), then a learning presentation of `(obs, action,
     /// Q_new)`. `next_action_mask` is the feasibility in `next_obs` (`None`: all feasible);
     /// `next_action` is the action taken next, for SARSA. `decided_by` is the node whose
@@ -471,7 +471,7 @@ impl PyTdFalcon {
         Self::run_episode_impl(slf, py, env, seed, learn, max_steps)
     }
 
-    /// Insert IF-THEN rules (SPEC 3.4) parsed against `schema` (a `tdfalcon.Schema`; the
+    /// Insert IF-THEN rules (docs/concepts/rules.md §3.4) parsed against `schema` (a `tdfalcon.Schema`; the
     /// minefield's when `None`): `rules` is a
     /// path (an `os.PathLike`, or a string naming an existing file) or rule text. Every
     /// vigilance is 1 during insertion. `not_equal_margin` (in [0, 1]) sets how numeric
@@ -495,11 +495,11 @@ impl PyTdFalcon {
         self.insert_rules_impl(py, rules, not_equal_margin, later_wins, name, schema)
     }
 
-    /// Every node read back as a rule (SPEC 3.5), as a rule file's text (`N1` is node 0).
+    /// Every node read back as a rule (docs/concepts/rules.md §3.5), as a rule file's text (`N1` is node 0).
     /// With `as_list=True`, a list of `{"node", "rule", "exact", "notes"}` instead (with
     /// `states`: `{"nodes", "rule", "decided"}`).
     ///
-    /// The options are those of `tdfalcon rules extract` (docs/rules.md): the readable form
+    /// The options are those of `tdfalcon rules extract` (docs/reference/rule-language.md): the readable form
     /// by default (`decimals` 2, `dont_care_tolerance`, `category_threshold`, `zero_below`,
     /// `widen_bounds`),
     /// the exact one with `exact=True` (`decimals` 3). Given `states` (observations, with

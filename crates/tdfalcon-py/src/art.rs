@@ -244,7 +244,7 @@ fn options_of<'a>(
     }
 }
 
-/// A fusion ART network with any number of input channels (SPEC section 1).
+/// A fusion ART network with any number of input channels (docs/concepts/fusion-art.md §1).
 ///
 /// ```python
 /// net = tdfalcon.FusionART(widths=[4, 2], gamma=[0.5, 0.5], vigilance=[0.8, 0.0])

@@ -40,7 +40,7 @@ fn rules_text(name: &str) -> PyResult<&'static str> {
         })
 }
 
-/// Complement coding (SPEC 1.1): `x` followed by `1 - x` (float32), the input form fuzzy ART
+/// Complement coding (docs/concepts/fusion-art.md §1.1): `x` followed by `1 - x` (float32), the input form fuzzy ART
 /// needs so that categories are boxes; `x` is a 1-D array of values in [0, 1].
 #[pyfunction]
 fn complement_code<'py>(

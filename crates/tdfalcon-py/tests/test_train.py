@@ -60,7 +60,7 @@ def test_training_on_cartpole_beats_a_random_policy():
     history = tdfalcon.train(agent, env, 1000, eval_episodes=20, reward_scaling=DiscountedMinMax(0, 1), max_env_steps=6000, progress=False)
     assert history.env_steps == 6000
     learned = history.evaluations[-1]["mean_return"]
-    # One fixed seed; across seeds the return after 6000 steps varies widely (docs/gymnasium.md).
+    # One fixed seed; across seeds the return after 6000 steps varies widely (docs/results/gymnasium.md).
     assert learned > 1.5 * random_policy_return(env, 20, seed=0), learned
 
 

@@ -129,7 +129,7 @@ fn bounded_q_update_by_hand() {
     let r = agent.learn(&t).unwrap();
     close(r.q_new, 0.4875 + 0.5 * 0.5125 * 0.5125);
     // Reward match (0.4875 + 0.381172)/1 = 0.868672 ≥ 0.5: the node resonates, and fuzzy AND
-    // keeps w₁ = min(0.618828, 0.4875) = 0.4875: the ratchet of SPEC 2.4 mechanism 1.
+    // keeps w₁ = min(0.618828, 0.4875) = 0.4875: the ratchet of docs/concepts/td-falcon.md §2.4 mechanism 1.
     assert!(!r.committed);
     close(agent.node_q(0).unwrap(), 0.4875);
     // The other update rules on the same first transition.

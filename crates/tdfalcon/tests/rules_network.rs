@@ -1,4 +1,4 @@
-//! Rule insertion (SPEC 3.4), extraction (3.5) and the refinement report, on the paper's
+//! Rule insertion (docs/concepts/rules.md §3.4), extraction (3.5) and the refinement report, on the paper's
 //! rule sets.
 
 mod rules_support;
@@ -203,7 +203,7 @@ fn another_action_in_the_same_situation_is_a_new_node() {
     let mut a = agent();
     a.insert_rules(&schema, &load("n.rules"), &InsertOptions::default())
         .unwrap();
-    // Same antecedent as NR3, another action: not a contradiction (SPEC 3.4).
+    // Same antecedent as NR3, another action: not a contradiction (docs/concepts/rules.md §3.4).
     let set = rules("IF FrontSonar = 1 THEN Move Left (REWARD = 0.7)");
     let report = a
         .insert_rules(&schema, &set, &InsertOptions::default())

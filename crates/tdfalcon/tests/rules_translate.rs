@@ -1,5 +1,5 @@
 //! The paper's rules (Tables III, IV and our reconstruction of V) translate to the vectors of
-//! SPEC 3.3, checked element by element; plus the other forms of the language.
+//! docs/concepts/rules.md §3.3, checked element by element; plus the other forms of the language.
 
 mod rules_support;
 

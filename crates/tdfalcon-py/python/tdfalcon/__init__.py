@@ -11,7 +11,7 @@ Python bindings of the Rust library of the same name (Teng, Tan & Tan, IJCNN 200
 - :func:`run_episode` -- one episode of an agent on an environment.
 - :func:`rules_text` -- the rule sets shipped with the project (``"p1"``, ``"n"``, ``"p2"``).
 
-Any other task (see ``docs/gymnasium.md``):
+Any other task (see ``docs/results/gymnasium.md``):
 
 - :class:`Schema` -- a task's attributes (numeric with bounds, categorical with values) and
   actions; rules are parsed and checked against it and inserted with

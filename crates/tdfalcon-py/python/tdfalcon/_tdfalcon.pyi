@@ -25,9 +25,10 @@ Inputs = Sequence[Optional[ArrayLike]]
 RuleSource = Union[str, "PathLike[str]"]
 StrPath = Union[str, "PathLike[str]"]
 
-Preset = Literal["default", "paper", "java-lineage", "knowledge"]
+Preset = Literal["default", "paper", "java-lineage", "knowledge", "trust"]
 """The parameter presets (concepts §2.4): the project's measured defaults, the paper read
-literally, the Java-lineage combination, and the defaults with the knowledge mechanisms."""
+literally, the Java-lineage combination, the defaults with the knowledge mechanisms, and the
+knowledge preset with rule trust and decision tracking (for rules of unknown quality)."""
 
 RuleSetName = Literal["p1", "n", "p2", "h", "w"]
 """The rule sets shipped in ``rules/`` (case-insensitive)."""
@@ -126,6 +127,20 @@ class AgentOverrides(TypedDict, total=False):
     """β of rule nodes' state templates (None: the state channel's β; 0 keeps a rule's box)."""
     rule_choice_bonus: float
     """Added to an answering rule node's choice value in direct code access (≥ 1: rules decide over learned nodes)."""
+    rule_trust: bool
+    """Trust that follows evidence: a rule node whose decisions end in failure loses its say (greedy exploitation, knowledge-based exploration, its choice bonus)."""
+    rule_trust_consistency: float
+    """The consistency C in (0.5, 1) of rule trust: how much one label moves it."""
+    rule_trust_prior: float
+    """The labels' sum a rule starts with (its author's confidence, in labels)."""
+    rule_trust_threshold: float
+    """The least trust for a rule node to have a say."""
+    rule_trust_success_reward: float
+    """The least final reward of a trial that counts as a success for rule trust."""
+    decision_tracking_rate: Optional[float]
+    """Rate at which the node that decided moves its Q towards the TD target at non-terminal transitions (None: off)."""
+    decision_tracking_rules: bool
+    """Whether decision tracking also moves rule nodes."""
 
 class RulesError(ValueError):
     """Rule text that does not parse or check, or rules that contradict each other.
@@ -392,7 +407,7 @@ class TDFalcon:
     ----------
     preset : str
         The parameter set to start from (concepts §2.4): ``"default"``, ``"paper"``,
-        ``"java-lineage"`` or ``"knowledge"``.
+        ``"java-lineage"``, ``"knowledge"`` or ``"trust"``.
     state_width : int
         Width of the state channel (18 for the minefield).
     actions : int

@@ -1,4 +1,4 @@
-//! The knowledge methods of `TDFalcon` (SPEC 3): rule insertion, extraction, fidelity and the
+//! The knowledge methods of `TDFalcon` (docs/concepts/rules.md §3): rule insertion, extraction, fidelity and the
 //! refinement report, and the sampled states extraction and fidelity read; the `#[pymethods]`
 //! in [`super`] call these.
 

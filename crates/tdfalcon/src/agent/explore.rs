@@ -1,8 +1,8 @@
 //! The mechanisms that put inserted knowledge to use during learning (our designs after
 //! Teng, Tan & Zurada, TNNLS 2015, and Teng & Tan, WI-IAT 2012, whose full texts we do not
-//! have; docs/knowledge.md): vigilance adaptation for rule nodes, greedy exploitation,
+//! have; docs/results/knowledge.md): vigilance adaptation for rule nodes, greedy exploitation,
 //! knowledge-based exploration, each node's provenance, and (ours, from the Gymnasium tasks,
-//! docs/gymnasium.md) rule refinement, a separate state learning rate for rule nodes and a
+//! docs/results/gymnasium.md) rule refinement, a separate state learning rate for rule nodes and a
 //! choice bonus for them. Each is a named variation point
 //! of [`TdFalconParams`](super::TdFalconParams) that is off in every preset, so the paper's
 //! and the project's numbers are unchanged unless a configuration asks for one.

@@ -82,7 +82,7 @@ use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon, TdFalconData};
 pub const FORMAT_NAME: &str = "falcon-agent";
 
 /// The format version this library writes and reads. Version 2 added the knowledge options
-/// and node provenance of docs/knowledge.md to the agent; the binary form (postcard, not
+/// and node provenance of docs/results/knowledge.md to the agent; the binary form (postcard, not
 /// self-describing) changed with them, so only version-2 binary files are read. A version-1
 /// JSON file is still read: the fields added in version 2 take their defaults.
 pub const FORMAT_VERSION: u32 = 2;

@@ -1,4 +1,4 @@
-//! TD-FALCON: reinforcement learning over a three-channel fusion ART network (SPEC section 2).
+//! TD-FALCON: reinforcement learning over a three-channel fusion ART network (docs/concepts/td-falcon.md §2).
 
 pub mod episode;
 mod explore;

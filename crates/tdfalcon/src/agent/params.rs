@@ -1,4 +1,4 @@
-//! TD-FALCON's parameters and the variation points of SPEC 2.4, each a named option.
+//! TD-FALCON's parameters and the variation points of docs/concepts/td-falcon.md §2.4, each a named option.
 //!
 //! Every field has a default through a preset ([`Preset`]); the struct (de)serializes with
 //! unknown keys refused, so a TOML file can set any subset of it on top of a preset.
@@ -35,7 +35,7 @@ pub enum Selection {
     /// Present `S` with each feasible one-hot action, read each winner's Q (no vigilance test),
     /// take the best (Tan, Lu & Xiao 2008).
     PerActionEvaluation,
-    /// Direct code access as SPEC 1.6 reads it: the same presentation as
+    /// Direct code access as docs/concepts/fusion-art.md §1.6 reads it: the same presentation as
     /// [`Selection::DirectCodeAccess`], found by the full resonance search (nodes in
     /// decreasing choice; a node failing a performance vigilance or the coverage is reset and
     /// match tracking raises the state vigilance to `m + ε`; a perfect mismatch, or a
@@ -78,7 +78,7 @@ pub enum TerminalUpdate {
     Direct,
 }
 
-/// What a learning presentation does after a perfect mismatch (SPEC 1.7).
+/// What a learning presentation does after a perfect mismatch (docs/concepts/fusion-art.md §1.7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MismatchLearning {
@@ -129,7 +129,7 @@ pub enum Credit {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DecayUnit {
-    /// After every trial (SPEC 2.2's reading of the paper).
+    /// After every trial (docs/concepts/td-falcon.md §2.2's reading of the paper).
     #[default]
     Trial,
     /// After every learning step (the paper does not say which; a variation point of ours).
@@ -137,7 +137,7 @@ pub enum DecayUnit {
 }
 
 /// How an exploring step (and a step where no node answers) picks among the feasible actions
-/// (our design after Teng & Tan, WI-IAT 2012; docs/knowledge.md).
+/// (our design after Teng & Tan, WI-IAT 2012; docs/results/knowledge.md).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ExplorationChoice {
@@ -155,7 +155,7 @@ pub enum ExplorationChoice {
 }
 
 /// How a rule node's state match is computed in action selection (vigilance adaptation, our
-/// design after Teng, Tan & Zurada, TNNLS 2015; docs/knowledge.md).
+/// design after Teng, Tan & Zurada, TNNLS 2015; docs/results/knowledge.md).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RuleMatch {
@@ -229,7 +229,7 @@ pub struct TdFalconParams {
     /// Whether the reward channel counts in the choice function of learning presentations.
     pub reward_in_learning_choice: bool,
     /// When the node that chose an exploited action also learns the TD target on its reward
-    /// weights (a variation point of ours, docs/ablation.md). Literal (`never`): only the node
+    /// weights (a variation point of ours, docs/results/ablation.md). Literal (`never`): only the node
     /// that resonates with `(S, a, R)` learns, which may never be the node that keeps
     /// choosing `a` (a reward reset sends a target far from its value to another node), so an
     /// over-valued node, a wrong rule among them, can answer forever.
@@ -245,7 +245,7 @@ pub struct TdFalconParams {
     /// Performance vigilance on the reward channel (0.5: only nodes predicting success count).
     pub performance_vigilance_reward: f32,
     /// Least coverage `|S ∧ w| / |w|` of a node's state template for it to answer in action
-    /// selection and `max Q(s')` (a variation point of ours, docs/ablation.md): 0 is the
+    /// selection and `max Q(s')` (a variation point of ours, docs/results/ablation.md): 0 is the
     /// paper (any node may answer, however little of its box the state lies in); 1 lets a
     /// node answer only for states inside its box, so a rule answers only where its
     /// conditions hold.
@@ -262,7 +262,7 @@ pub struct TdFalconParams {
     pub epsilon_decay_unit: DecayUnit,
     /// The form of ε-greedy.
     pub exploration: Exploration,
-    /// How exploring steps choose their action (our design, docs/knowledge.md).
+    /// How exploring steps choose their action (our design, docs/results/knowledge.md).
     #[serde(default)]
     pub exploration_choice: ExplorationChoice,
     /// Knowledge-based exploration: an action whose predicted Q is below this is avoided.
@@ -276,7 +276,7 @@ pub struct TdFalconParams {
     /// query.
     #[serde(default = "default_exploration_state_vigilance")]
     pub exploration_state_vigilance: f32,
-    /// Greedy exploitation (our design, docs/knowledge.md): while a rule node answers for the
+    /// Greedy exploitation (our design, docs/results/knowledge.md): while a rule node answers for the
     /// state with `Q ≥ greedy_exploitation_q`, follow it without ε exploration.
     #[serde(default)]
     pub greedy_exploitation: bool,
@@ -295,7 +295,7 @@ pub struct TdFalconParams {
     #[serde(default)]
     pub per_action_action_vigilance: f32,
     /// How a rule node's state match is computed in learning presentations (rule refinement,
-    /// our design; docs/knowledge.md). With [`RuleMatch::Constrained`] a rule node whose
+    /// our design; docs/results/knowledge.md). With [`RuleMatch::Constrained`] a rule node whose
     /// antecedent the state satisfies passes the state vigilance of learning, so a transition
     /// inside a rule's region that takes the rule's action refines the rule (when its reward
     /// passes the reward vigilance) instead of committing a learned node beside it. Without it
@@ -358,16 +358,16 @@ pub struct TdFalconParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
-    /// The literal reading of SPEC 1–2 with the paper's parameters.
+    /// The literal reading of docs/concepts §1–§2 with the paper's parameters.
     Paper,
-    /// The combination of the Java implementation of the authors' lineage (SPEC 2.4).
+    /// The combination of the Java implementation of the authors' lineage (docs/concepts/td-falcon.md §2.4).
     JavaLineage,
-    /// The project's defaults, settled by measurement (docs/ablation.md).
+    /// The project's defaults, settled by measurement (docs/results/ablation.md).
     Default,
-    /// The defaults with inserted knowledge put to use (docs/knowledge.md): knowledge-based
+    /// The defaults with inserted knowledge put to use (docs/results/knowledge.md): knowledge-based
     /// exploration (favourable and untried actions preferred) and greedy exploitation of rule
     /// nodes. Not the default: it lifts most cells but moves a few entries of the default
-    /// table beyond their confidence intervals (docs/knowledge.md).
+    /// table beyond their confidence intervals (docs/results/knowledge.md).
     Knowledge,
     /// The knowledge preset with trust that follows evidence
     /// (docs/results/imperfect-knowledge.md): learned nodes, and rules that lost their trust,
@@ -403,7 +403,7 @@ impl Preset {
 
     /// How rules are translated and inserted under this preset: the paper's translation
     /// (`!= 1 → (0, 1)`) for `paper` and `java-lineage`; for the project's `default`, a `!=`
-    /// margin of 0.5 (docs/ablation.md: it covers every reading below 1 of a sensor whose
+    /// margin of 0.5 (docs/results/ablation.md: it covers every reading below 1 of a sensor whose
     /// readings are 1 or at most 0.5, like the minefield's sonar).
     pub fn insert_options(self) -> InsertOptions {
         let mut options = InsertOptions::default();
@@ -453,7 +453,7 @@ impl Default for TdFalconParams {
 }
 
 impl TdFalconParams {
-    /// The paper's parameters read literally (SPEC 1, 2).
+    /// The paper's parameters read literally (docs/concepts §1, §2).
     pub fn paper() -> Self {
         let third = 1.0 / 3.0;
         Self {
@@ -519,7 +519,7 @@ impl TdFalconParams {
         }
     }
 
-    /// The Java-lineage combination described in SPEC 2.4.
+    /// The Java-lineage combination described in docs/concepts/td-falcon.md §2.4.
     pub fn java_lineage() -> Self {
         let mut p = Self::paper();
         p.state.vigilance = 0.2;
@@ -534,7 +534,7 @@ impl TdFalconParams {
         p
     }
 
-    /// The project's defaults, settled by the ablation in docs/ablation.md: the paper's
+    /// The project's defaults, settled by the ablation in docs/results/ablation.md: the paper's
     /// parameters with a direct terminal update, the unbounded (clamped) Q update, reward
     /// vigilance 0.7, state vigilance 0.2 with slow learning (β = 0.5), ε decaying per step, a
     /// reward performance vigilance of 0.5, a state coverage of 0.9 for answering nodes, and
@@ -554,7 +554,7 @@ impl TdFalconParams {
         p
     }
 
-    /// The project's defaults with inserted knowledge put to use (docs/knowledge.md):
+    /// The project's defaults with inserted knowledge put to use (docs/results/knowledge.md):
     /// knowledge-based exploration preferring untried and favourable (predicted Q ≥ 0.5)
     /// actions and avoiding those predicted to fail (Q < 0.2 at state vigilance 0.1), and
     /// greedy exploitation of rule nodes with Q ≥ 0.5.

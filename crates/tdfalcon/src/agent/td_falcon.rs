@@ -1,5 +1,5 @@
 //! The TD-FALCON agent: ε-greedy action selection over a fusion ART network, and TD learning
-//! of Q values in its reward channel (SPEC section 2).
+//! of Q values in its reward channel (docs/concepts/td-falcon.md §2).
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -124,7 +124,7 @@ pub struct Transition<'a> {
     pub decided_by: Option<usize>,
 }
 
-/// The TD target of a transition (SPEC 2.3).
+/// The TD target of a transition (docs/concepts/td-falcon.md §2.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TdTarget {
     /// `Q(s, a)` before the update.
@@ -576,7 +576,7 @@ impl TdFalcon {
     /// Direct code access: the winner for `S`, `A = (1,…,1)`, `R = (1, 0)` under the
     /// performance vigilances, or `None` when no node resonates. With
     /// [`Selection::DirectCodeAccess`] it is the best node meeting the fixed vigilances; with
-    /// [`Selection::DirectCodeAccessMatchTracking`] the full resonance search of SPEC 1.6
+    /// [`Selection::DirectCodeAccessMatchTracking`] the full resonance search of docs/concepts/fusion-art.md §1.6
     /// (match tracking on the state channel, ending at a perfect mismatch).
     pub fn direct_access(&self, state: &[f32]) -> Result<Option<usize>, AgentError> {
         self.state.network.check_channel(STATE, state)?;
@@ -818,7 +818,7 @@ impl TdFalcon {
         })
     }
 
-    /// The TD target `Q_new` for a transition (SPEC 2.3 and the options of 2.4).
+    /// The TD target `Q_new` for a transition (docs/concepts/td-falcon.md §2.3 and the options of 2.4).
     pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
         self.check_transition(t)?;
         let q = self.q_value(t.state, t.action)?;
@@ -998,7 +998,7 @@ impl TdFalcon {
     }
 
     /// Present `(S, one-hot a, (q, 1 − q))` for learning, with the variation points of
-    /// SPEC 2.4 (reward in the choice, reward learning, perfect-mismatch handling).
+    /// docs/concepts/td-falcon.md §2.4 (reward in the choice, reward learning, perfect-mismatch handling).
     pub fn learn_value(
         &mut self,
         state: &[f32],

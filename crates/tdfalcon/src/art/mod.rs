@@ -1,4 +1,4 @@
-//! Fusion ART: a self-organizing network over several input channels (SPEC section 1).
+//! Fusion ART: a self-organizing network over several input channels (docs/concepts/fusion-art.md §1).
 //!
 //! - [`params`]: channel parameters and their validation.
 //! - `store` (private): the blocked weight layout and the vectorized scan (the hot loop).

@@ -1,4 +1,4 @@
-//! Rule extraction (SPEC 3.5): any node read back as a rule in the same language.
+//! Rule extraction (docs/concepts/rules.md §3.5): any node read back as a rule in the same language.
 //!
 //! Two forms ([`ExtractOptions`]):
 //!

@@ -1,4 +1,4 @@
-//! Rule insertion (SPEC 3.4): each translated rule is presented with every vigilance at 1
+//! Rule insertion (docs/concepts/rules.md §3.4): each translated rule is presented with every vigilance at 1
 //! and learned with the fusion ART dynamics, before learning or at any point during it.
 //!
 //! At vigilance 1 a rule resonates with a node only when its vectors are element-wise ≤ the
@@ -262,7 +262,7 @@ struct IndexedNetwork {
 }
 
 impl IndexedNetwork {
-    /// Learn one rule's vectors at vigilance 1 (SPEC 3.4) and keep the index and the count
+    /// Learn one rule's vectors at vigilance 1 (docs/concepts/rules.md §3.4) and keep the index and the count
     /// of committed nodes true.
     fn learn_rule(&mut self, t: &TranslatedRule) -> Result<Presentation, ArtError> {
         let p = self.net.present_untraced(&t.input(), &rule_vigilance())?;

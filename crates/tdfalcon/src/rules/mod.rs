@@ -1,5 +1,5 @@
 //! Symbolic IF-THEN rules: schema, language, translation, insertion, extraction and the
-//! refinement report (SPEC section 3; the language reference is `docs/rules.md`).
+//! refinement report (docs/concepts/rules.md §3; the language reference is `docs/reference/rule-language.md`).
 //!
 //! ```
 //! use tdfalcon::rules::{Role, Schema, parse_rules};

@@ -1,4 +1,4 @@
-//! Translation of rules into FALCON's channel vectors (SPEC 3.3, the paper's equation 6
+//! Translation of rules into FALCON's channel vectors (docs/concepts/rules.md §3.3, the paper's equation 6
 //! extended to boxes).
 //!
 //! Every attribute occupies its slot of the channel given by the [`Schema`]; a slot the rule
@@ -53,7 +53,7 @@ impl TranslatedRule {
 pub struct TranslateOptions {
     /// `m` in [0, 1]: numeric `!= 1` becomes `<= 1 − m`, i.e. `(0, m)`, and `!= 0` becomes
     /// `>= m`, i.e. `(m, 0)`. The paper's translation is `m = 1` (the default): `!= 1` is
-    /// `(0, 1)`, the point 0. SPEC 2.4 item 4 notes that a real sonar reading is never 0, so
+    /// `(0, 1)`, the point 0. docs/concepts/td-falcon.md §2.4 item 4 notes that a real sonar reading is never 0, so
     /// such a slot only partly matches it; a smaller margin (e.g. 0.5 for the minefield's
     /// sonar, whose readings below 1 are at most 0.5) covers the readings the rule means.
     pub not_equal_margin: f32,
@@ -564,7 +564,7 @@ impl Rule {
         self.translate_with(schema, &TranslateOptions::default())
     }
 
-    /// Translate the rule into channel vectors (SPEC 3.3), checking it against the schema;
+    /// Translate the rule into channel vectors (docs/concepts/rules.md §3.3), checking it against the schema;
     /// the first problem found is returned.
     pub fn translate_with(
         &self,

@@ -1,4 +1,4 @@
-//! A plain scalar fusion ART, written straight from SPEC 1 with `Vec<Vec<f32>>` weights, to
+//! A plain scalar fusion ART, written straight from docs/concepts/fusion-art.md §1 with `Vec<Vec<f32>>` weights, to
 //! check the blocked fast path against (same summation order, so results must be identical).
 #![allow(dead_code)]
 

@@ -29,7 +29,7 @@ pub const BEARINGS: [&str; 8] = [
 /// Moves, in schema order.
 pub const MOVES: [&str; 5] = ["Left", "DiagonalLeft", "Front", "DiagonalRight", "Right"];
 
-/// The minefield's schema (SPEC 4.3): five numeric sonars, the categorical bearing, and the
+/// The minefield's schema (docs/concepts/minefield.md §4.3): five numeric sonars, the categorical bearing, and the
 /// categorical move. State width 18, action width 5.
 pub fn minefield_schema() -> Schema {
     let mut b = Schema::builder();

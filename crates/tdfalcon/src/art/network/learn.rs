@@ -15,7 +15,7 @@ impl FusionArt {
         Ok(())
     }
 
-    /// Template learning (equation 6 of SPEC 1): `w ← (1 − β) w + β (x ∧ w)` on every present
+    /// Template learning (equation 6 of docs/concepts/fusion-art.md §1): `w ← (1 − β) w + β (x ∧ w)` on every present
     /// channel. A weight that would become subnormal (below `f32::MIN_POSITIVE`, left by slow
     /// learning shrinking a weight towards 0 step after step) is set to 0, so the network never
     /// holds subnormal weights: they are slow on x86 and unreadable as rules.

@@ -1,5 +1,5 @@
 //! The fusion ART network: choice, competition, match, resonance search with match tracking,
-//! template learning (SPEC section 1).
+//! template learning (docs/concepts/fusion-art.md §1).
 //!
 //! Asking and learning are kept apart: every `&self` method is a query that changes nothing
 //! ([`FusionArt::choice_values`], [`FusionArt::best_match`], [`FusionArt::evaluate_one_hot`],

@@ -97,7 +97,7 @@ pub struct Winner {
 /// Whether a resonance search raises the tracked channel's vigilance after a reset.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum MatchTracking {
-    /// After a reset, the tracked channel's vigilance becomes `m + ε` (SPEC 1.6; FALCON).
+    /// After a reset, the tracked channel's vigilance becomes `m + ε` (docs/concepts/fusion-art.md §1.6; FALCON).
     #[default]
     On,
     /// A reset node is only excluded; the vigilances stay as given, and there is no perfect
@@ -184,7 +184,7 @@ pub struct ResetEvent {
     pub vigilance: f32,
 }
 
-/// The perfect-mismatch condition of SPEC 1.7: a node failed a channel's vigilance although it
+/// The perfect-mismatch condition of docs/concepts/fusion-art.md §1.7: a node failed a channel's vigilance although it
 /// matches the tracked channel perfectly (`m = 1`), so match tracking would need a vigilance
 /// above 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -297,7 +297,7 @@ pub(super) fn arg_max_avx2(values: &[f32]) -> Option<(usize, f32)> {
     Some((j, values[j]))
 }
 
-/// Complement coding (SPEC 1.1): `x` followed by `1 − x`, so every input of the result has the
+/// Complement coding (docs/concepts/fusion-art.md §1.1): `x` followed by `1 − x`, so every input of the result has the
 /// same norm (its length) and a template learns a box `[u, v]` rather than only a lower
 /// bound. Fuzzy ART on raw inputs in [0, 1] needs it to keep categories from shrinking
 /// toward 0; FALCON's state channel uses it for each numeric reading.

@@ -1,4 +1,4 @@
-//! The rule language (SPEC 3.2): lexer (winnow), parser and error reporting.
+//! The rule language (docs/concepts/rules.md §3.2): lexer (winnow), parser and error reporting.
 //!
 //! ```text
 //! # a comment
