@@ -64,6 +64,7 @@ MODULE_LAYERS = {
         "env": 0,
         "overrides": 0,
         "persist": 0,
+        "limits": 0,
         "channels": 2,
         "rules": 3,
         "agent": 4,
@@ -71,16 +72,16 @@ MODULE_LAYERS = {
     },
     "tdfalcon-experiment": {
         "render": 0,
-        "scheme": 0,
-        "config": 1,
-        "experiment": 2,
-        "report": 3,
+        "seeds": 0,
+        "scheme": 1,
+        "config": 2,
+        "experiment": 3,
+        "report": 4,
     },
 }
 
 # Circles known and left as they are, each with its reason; reported on every run.
 KNOWN_CIRCLES = {
-    ("tdfalcon-py", frozenset({"agent", "schema"})): "the Python crate's split is still to come",
 }
 
 PATH_RE = re.compile(r"\b(crate|super|self)((?:::[A-Za-z_][A-Za-z0-9_]*)+)(::\{)?")

@@ -20,8 +20,8 @@ pub use params::{
     MismatchLearning, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm,
     TdFalconParams, TerminalUpdate, UnknownPreset, ValidTdFalconParams,
 };
+pub use td_falcon::TrustState;
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,
     TdFalcon, TdFalconData, TdTarget, Transition,
 };
-pub use trust::TrustState;

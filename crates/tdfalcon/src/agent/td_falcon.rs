@@ -124,6 +124,18 @@ pub struct Transition<'a> {
     pub decided_by: Option<usize>,
 }
 
+/// The evidence of rule trust (`agent::trust`), saved with the agent (old files load with
+/// none).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrustState {
+    /// Per node, the sum of its labels so far (without the prior).
+    pub labels: Vec<f32>,
+    /// The rule nodes that decided in the running trial, once per exploited decision.
+    pub decisions: Vec<usize>,
+    /// The reward of the running trial's absorbing transition, once it is learned.
+    pub terminal_reward: Option<f32>,
+}
+
 /// The TD target of a transition (docs/concepts/td-falcon.md §2.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TdTarget {
@@ -265,7 +277,7 @@ pub struct TdFalconData {
     node_since: Vec<Option<u64>>,
     /// The evidence of rule trust (`rule_trust`).
     #[serde(default)]
-    trust: super::trust::TrustState,
+    trust: TrustState,
 }
 
 impl Serialize for TdFalcon {
@@ -327,12 +339,12 @@ impl TdFalcon {
     }
 
     /// The evidence of rule trust.
-    pub(super) fn trust_state(&self) -> &super::trust::TrustState {
+    pub(super) fn trust_state(&self) -> &TrustState {
         &self.state.trust
     }
 
     /// The evidence of rule trust, to change it.
-    pub(super) fn trust_state_mut(&mut self) -> &mut super::trust::TrustState {
+    pub(super) fn trust_state_mut(&mut self) -> &mut TrustState {
         &mut self.state.trust
     }
 

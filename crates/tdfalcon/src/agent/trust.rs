@@ -18,20 +18,7 @@
 //! non-terminal transition moves its Q towards the target: a looping node's value decays
 //! with the discount until it stops answering.
 
-use serde::{Deserialize, Serialize};
-
-use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition};
-
-/// The evidence of rule trust, saved with the agent (old files load with none).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct TrustState {
-    /// Per node, the sum of its labels so far (without the prior).
-    pub labels: Vec<f32>,
-    /// The rule nodes that decided in the running trial, once per exploited decision.
-    pub decisions: Vec<usize>,
-    /// The reward of the running trial's absorbing transition, once it is learned.
-    pub terminal_reward: Option<f32>,
-}
+use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition, TrustState};
 
 impl TdFalcon {
     /// The trust of node `node` in [0, 1]: 1 for a learned node or with `rule_trust` off.
