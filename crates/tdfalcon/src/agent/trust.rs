@@ -18,7 +18,7 @@
 //! non-terminal transition moves its Q towards the target: a looping node's value decays
 //! with the discount until it stops answering.
 
-use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition, TrustState};
+use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition};
 
 impl TdFalcon {
     /// The trust of node `node` in [0, 1]: 1 for a learned node or with `rule_trust` off.
