@@ -492,7 +492,8 @@ struct UncheckedBinaryIn {
     agent: UncheckedAgent,
 }
 
-/// [`TdFalconData`]'s fields, unchecked.
+/// [`TdFalconData`]'s fields, unchecked (the same fields in the same order: the test
+/// `unchecked` checks that this layout reads a whole payload).
 #[derive(Serialize, Deserialize)]
 struct UncheckedAgent {
     params: super::TdFalconParams,
@@ -503,6 +504,7 @@ struct UncheckedAgent {
     selections: Vec<u64>,
     rule_base: crate::rules::RuleBase,
     node_since: Vec<Option<u64>>,
+    trust: super::TrustState,
 }
 
 /// A serialized [`FusionArt`](crate::art::FusionArt), unchecked.
