@@ -50,11 +50,18 @@ def exported_names():
 
 
 def definitions(tree):
-    return {
+    found = {
         node.name: node
         for node in tree.body
         if isinstance(node, (ast.ClassDef, ast.FunctionDef))
     }
+    # A constant (`NAME: int`) documented by the string literal after it, as Python and
+    # mkdocstrings read attribute docstrings: kept as a module node with that docstring.
+    for node, after in zip(tree.body, tree.body[1:] + [None]):
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            doc = after if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) else None
+            found[node.target.id] = ast.Module(body=[doc] if doc else [], type_ignores=[])
+    return found
 
 
 def test_every_exported_name_is_defined_with_a_docstring():
