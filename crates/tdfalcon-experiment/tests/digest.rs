@@ -155,6 +155,7 @@ fn whole_runs_of_every_preset_are_pinned() {
         (Preset::Paper, 0x116d_a75f_6125_6cab),
         (Preset::JavaLineage, 0x2c82_8c18_df1f_eb5d),
         (Preset::Knowledge, 0xdb8e_7a86_8ee0_eddd),
+        (Preset::Trust, 0x929c_bebb_f68b_94e2),
     ] {
         let config = Config::from_preset(preset);
         let text = experiment(&config, &Scheme::ALL, 1, 3000, 1).curves_csv();
@@ -177,6 +178,19 @@ fn whole_per_action_runs_are_pinned() {
         "peract-av1, two runs of 3000 trials",
         &text,
         0xc5f1_d972_4239_81b7,
+    );
+}
+
+/// Two runs of 1000 trials of the per-action configuration that learns
+/// (`docs/knowledge/configs/per-action.toml`), AV and P1-AV.
+#[test]
+fn per_action_configuration_runs_are_pinned() {
+    let config = config_file("knowledge/configs/per-action.toml");
+    let text = experiment(&config, &[Scheme::Av, Scheme::P1Av], 2, 1000, 1).curves_csv();
+    check_text(
+        "per-action.toml, two runs of 1000 trials",
+        &text,
+        0x2852_22d0_77f4_7932,
     );
 }
 
@@ -257,5 +271,16 @@ fn full_per_action_experiment_gives_the_stored_summary() {
         &KNOWLEDGE_SCHEMES,
         1,
         "knowledge/results/peract-av1.s1",
+    );
+}
+
+#[test]
+#[ignore = "the full experiment: run with --release -- --ignored"]
+fn full_per_action_configuration_gives_the_stored_summary() {
+    check_stored_summary(
+        &config_file("knowledge/configs/per-action.toml"),
+        &KNOWLEDGE_SCHEMES,
+        2,
+        "knowledge/results/per-action.s2",
     );
 }
