@@ -221,17 +221,11 @@ fn check_stored_summary(config: &Config, schemes: &[Scheme], seed: u64, stored: 
     );
 }
 
-/// The eight schemes of docs/results/knowledge.md.
-const KNOWLEDGE_SCHEMES: [Scheme; 8] = [
-    Scheme::Av,
-    Scheme::P1Av,
-    Scheme::P1P2Av,
-    Scheme::NAv,
-    Scheme::P1NAv,
-    Scheme::WAv,
-    Scheme::HAv,
-    Scheme::P1WAv,
-];
+/// The eight schemes of docs/results/knowledge.md: every known scheme but the learned-rules
+/// one (X-AV).
+fn knowledge_schemes() -> &'static [Scheme] {
+    &Scheme::KNOWN[..8]
+}
 
 #[test]
 #[ignore = "the full experiment: run with --release -- --ignored"]
@@ -257,7 +251,7 @@ fn full_java_lineage_experiment_gives_the_stored_curves() {
 fn full_knowledge_experiment_gives_the_stored_summary() {
     check_stored_summary(
         &Config::from_preset(Preset::Knowledge),
-        &KNOWLEDGE_SCHEMES,
+        knowledge_schemes(),
         1,
         "knowledge/results/kbxf-greedy.s1",
     );
@@ -268,7 +262,7 @@ fn full_knowledge_experiment_gives_the_stored_summary() {
 fn full_per_action_experiment_gives_the_stored_summary() {
     check_stored_summary(
         &config_file("knowledge/configs/peract-av1.toml"),
-        &KNOWLEDGE_SCHEMES,
+        knowledge_schemes(),
         1,
         "knowledge/results/peract-av1.s1",
     );
@@ -279,7 +273,7 @@ fn full_per_action_experiment_gives_the_stored_summary() {
 fn full_per_action_configuration_gives_the_stored_summary() {
     check_stored_summary(
         &config_file("knowledge/configs/per-action.toml"),
-        &KNOWLEDGE_SCHEMES,
+        knowledge_schemes(),
         2,
         "knowledge/results/per-action.s2",
     );
