@@ -66,7 +66,9 @@ impl TdFalcon {
         if ts.labels.len() < nodes {
             ts.labels.resize(nodes, 0.0);
         }
-        for node in std::mem::take(&mut ts.decisions) {
+        // drain, not take: the list keeps its capacity, so trials after the first allocate
+        // nothing here.
+        for node in ts.decisions.drain(..) {
             if let Some(l) = ts.labels.get_mut(node) {
                 *l += label;
             }
