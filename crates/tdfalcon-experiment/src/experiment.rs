@@ -7,6 +7,7 @@
 //! schemes), and results do not depend on the thread count or on scheduling: runs are
 //! collected in (scheme, run) order whatever order they finish in.
 
+use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
@@ -14,7 +15,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use minefield::{Minefield, MinefieldConfig, Outcome};
 use rayon::prelude::*;
 use tdfalcon::agent::fidelity::{evaluation_states, extract_and_simplify};
-use tdfalcon::agent::{TdFalcon, TdFalconParams, train};
+use tdfalcon::agent::{TdFalcon, TdFalconParams, train, train_while};
 use tdfalcon::rules::{Contradictions, ExtractOptions, InsertOptions, Rule, SimplifyOptions};
 
 use crate::config::Config;
@@ -230,15 +231,22 @@ impl ExperimentSpec {
         Ok(agent)
     }
 
-    /// Run one scheme's run `run`; `progress` is told after every trial.
-    pub fn run_one(&self, scheme: Scheme, run: usize, progress: &dyn Fn()) -> Result<RunResult> {
+    /// Run one scheme's run `run`; `progress` is told after every trial, and may stop the run
+    /// ([`ControlFlow::Break`], for example on Ctrl-C): the result is then an
+    /// [`Interrupted`] error.
+    pub fn run_one(
+        &self,
+        scheme: Scheme,
+        run: usize,
+        progress: &dyn Fn() -> ControlFlow<()>,
+    ) -> Result<RunResult> {
         let mut agent = self.agent(scheme, run)?;
         let initial_nodes = agent.node_count();
         let mut env = Minefield::new(self.minefield.clone())?;
         let mut checkpoints = Vec::with_capacity(self.trials / self.checkpoint);
         let (mut successes, mut step_sum, mut step_count) = (0usize, 0.0f64, 0usize);
         let seed_of = |trial| field_seed(self.seed, run, trial);
-        train(
+        let done = train_while(
             &mut agent,
             &mut env,
             self.trials,
@@ -252,7 +260,6 @@ impl ExperimentSpec {
                         step_count += 1;
                     }
                 }
-                progress();
                 if (trial + 1) % self.checkpoint == 0 {
                     checkpoints.push(Checkpoint {
                         trial: trial + 1,
@@ -262,9 +269,13 @@ impl ExperimentSpec {
                     });
                     (successes, step_sum, step_count) = (0, 0.0, 0);
                 }
+                progress()
             },
         )
         .with_context(|| format!("{} run {run}", scheme.name()))?;
+        if done < self.trials {
+            return Err(Interrupted { trials: done }.into());
+        }
         Ok(RunResult {
             scheme,
             run,
@@ -308,6 +319,7 @@ impl ExperimentSpec {
             if n.is_multiple_of(Progress::EVERY) {
                 observe(progress(n));
             }
+            ControlFlow::Continue(())
         };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -329,6 +341,21 @@ impl ExperimentSpec {
         })
     }
 }
+
+/// The error of a run its progress callback stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Interrupted {
+    /// Trials that ran.
+    pub trials: usize,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "interrupted after {} trials", self.trials)
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// How far a running experiment is (see [`ExperimentSpec::run`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

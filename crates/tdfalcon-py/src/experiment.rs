@@ -6,8 +6,10 @@
 //! writers for `curves.csv`, `summary.csv`, the plots and `report.md`. So a run made here is
 //! the run `tdfalcon experiment` makes with the same configuration, seed and run index.
 
+use std::cell::{Cell, RefCell};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -131,6 +133,9 @@ pub fn minefield_experiment<'py>(
     Ok(out)
 }
 
+/// How often a run without the interpreter lock lets Python check for Ctrl-C.
+const SIGNAL_CHECK_INTERVAL: Duration = Duration::from_millis(50);
+
 /// Run `run` (0-based) of `scheme` of the experiment `config` describes, exactly as
 /// `tdfalcon experiment` runs it, and return its checkpoints as columns: `scheme`, `run`
 /// (1-based, as in `curves.csv`), `initial_nodes`, and the lists `trial`, `success_rate`,
@@ -153,9 +158,30 @@ pub fn minefield_run<'py>(
     };
     let spec = spec_of(&config_with(config, settings)?)?;
     let scheme = Scheme::from_name(scheme).map_err(|e| value_error(format!("{e:#}")))?;
-    let result = py
-        .detach(|| spec.run_one(scheme, run, &|| {}))
-        .map_err(|e| value_error(format!("{e:#}")))?;
+    let (result, interrupt) = py.detach(|| {
+        // The run holds no interpreter lock, so Python cannot see Ctrl-C until it returns:
+        // take the lock now and then to let it check, and stop the run if it was pressed.
+        let interrupt = RefCell::new(None);
+        let last_check = Cell::new(Instant::now());
+        let result = spec.run_one(scheme, run, &|| {
+            if last_check.get().elapsed() < SIGNAL_CHECK_INTERVAL {
+                return ControlFlow::Continue(());
+            }
+            last_check.set(Instant::now());
+            match Python::attach(|py| py.check_signals()) {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    *interrupt.borrow_mut() = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        });
+        (result, interrupt.into_inner())
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let result = result.map_err(|e| value_error(format!("{e:#}")))?;
     let out = PyDict::new(py);
     out.set_item("scheme", scheme.name())?;
     out.set_item("run", result.run + 1)?;

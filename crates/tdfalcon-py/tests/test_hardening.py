@@ -243,6 +243,22 @@ def test_ctrl_c_gets_out_of_every_loop_within_a_second_and_leaves_the_agent_usab
     assert_usable(agent, 4)
 
 
+def test_ctrl_c_gets_out_of_a_minefield_run_that_holds_no_interpreter_lock():
+    # Ten million trials would take minutes; the run lets Python check for Ctrl-C as it goes.
+    interrupter = Interrupter(0.5)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            tdfalcon._tdfalcon.minefield_run({}, "AV", 0, trials=10**7)
+        caught = time.time()
+    finally:
+        interrupter.cancel()
+    assert interrupter.latency(caught) < 1.0
+    # The next run is unaffected: the same numbers as an uninterrupted one.
+    a = tdfalcon._tdfalcon.minefield_run({}, "AV", 0, trials=200)
+    b = tdfalcon._tdfalcon.minefield_run({}, "AV", 0, trials=200)
+    assert a == b and a["trial"][-1] == 200
+
+
 def test_ctrl_c_gets_out_of_reading_an_endless_iterator_written_in_c():
     agent = tdfalcon.TDFalcon()
     agent.learn(np.full(18, 0.5), 0, 1.0, np.full(18, 0.5), True)

@@ -31,6 +31,38 @@ fn zero_width() {
 }
 
 #[test]
+fn widths_over_the_shared_limit_are_refused_before_anything_is_allocated() {
+    use tdfalcon::limits::MAX_NETWORK_WIDTH;
+    assert!(
+        two(ChannelParams::new(MAX_NETWORK_WIDTH - 2).gamma(0.5))
+            .check()
+            .is_ok()
+    );
+    let e = two(ChannelParams::new(MAX_NETWORK_WIDTH + 1).gamma(0.5))
+        .check()
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "channel 0: width 16777217 is over the limit of 16777216 elements"
+    );
+    // Each channel within the limit, their sum over it.
+    let e = two(ChannelParams::new(MAX_NETWORK_WIDTH - 1).gamma(0.5))
+        .check()
+        .unwrap_err();
+    assert!(e.to_string().contains("add up to more than"), "{e}");
+    // The agent's constructor goes through the same check: an absurd size is an error, not
+    // an abort on a failed allocation or a capacity-overflow panic.
+    for (state_width, actions) in [
+        (MAX_NETWORK_WIDTH + 1, 5),
+        (18, 1 << 31),
+        (1 << 62, 1 << 62),
+    ] {
+        let e = TdFalcon::new(TdFalconParams::default(), state_width, actions, 1).unwrap_err();
+        assert!(e.to_string().contains("over the limit"), "{e}");
+    }
+}
+
+#[test]
 fn alpha_not_positive() {
     for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
         let e = two(ok_channel().alpha(bad)).check().unwrap_err();

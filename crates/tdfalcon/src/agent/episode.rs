@@ -2,6 +2,8 @@
 //! training episodes. This is the one agent loop of the project: the `tdfalcon` command, its
 //! examples and the Python binding all call it.
 
+use std::ops::ControlFlow;
+
 use thiserror::Error;
 
 use super::td_falcon::{AgentError, Choice, Decision, TdFalcon, Transition};
@@ -223,15 +225,33 @@ pub fn train<E: Environment>(
     agent: &mut TdFalcon,
     env: &mut E,
     trials: usize,
-    mut seed_of: impl FnMut(usize) -> u64,
+    seed_of: impl FnMut(usize) -> u64,
     mut after: impl FnMut(usize, &Episode<E::Info>, &TdFalcon),
 ) -> Result<(), TrialError> {
+    train_while(agent, env, trials, seed_of, |trial, episode, agent| {
+        after(trial, episode, agent);
+        ControlFlow::Continue(())
+    })
+    .map(|_| ())
+}
+
+/// [`train`] that `after` may stop early (for a caller that is interrupted or cancelled):
+/// returns how many trials ran, `trials` unless `after` returned [`ControlFlow::Break`].
+pub fn train_while<E: Environment>(
+    agent: &mut TdFalcon,
+    env: &mut E,
+    trials: usize,
+    mut seed_of: impl FnMut(usize) -> u64,
+    mut after: impl FnMut(usize, &Episode<E::Info>, &TdFalcon) -> ControlFlow<()>,
+) -> Result<usize, TrialError> {
     let mut runner = EpisodeRunner::new();
     for trial in 0..trials {
         let episode = runner
             .run(agent, env, seed_of(trial), Mode::Learn, |_| {})
             .map_err(|source| TrialError { trial, source })?;
-        after(trial, &episode, agent);
+        if after(trial, &episode, agent).is_break() {
+            return Ok(trial + 1);
+        }
     }
-    Ok(())
+    Ok(trials)
 }

@@ -11,7 +11,7 @@ mod trust;
 
 pub use episode::{
     Episode, EpisodeRunner, Mode, Outcome, StepRecord, TrialError, learning_step, run_episode,
-    train,
+    train, train_while,
 };
 pub use explore::{Origin, Provenance};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};

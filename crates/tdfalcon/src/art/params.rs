@@ -121,6 +121,9 @@ impl FusionArtParams {
                 count: self.channels.len(),
             });
         }
+        // The shared limit, so that whatever is made here can be saved and loaded again.
+        let widths: Vec<usize> = self.channels.iter().map(|c| c.width).collect();
+        crate::limits::check_widths(&widths).map_err(ParamError::Width)?;
         let unit = |v: f32| (0.0..=1.0).contains(&v);
         for (channel, c) in self.channels.iter().enumerate() {
             if c.width == 0 {
@@ -221,6 +224,9 @@ pub enum ParamError {
         /// Channels given.
         count: usize,
     },
+    /// A channel, or all together, wider than [`crate::limits::MAX_NETWORK_WIDTH`].
+    #[error("{0}")]
+    Width(String),
     /// A channel of width 0.
     #[error("channel {channel}: width must be at least 1")]
     ZeroWidth {
