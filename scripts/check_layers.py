@@ -48,7 +48,7 @@ CRATES = [
 CRATE_LAYERS = {
     "tdfalcon-testkit": 0,
     "tdfalcon": 0,
-    "minefield": 1,
+    "tdfalcon-minefield": 1,
     "tdfalcon-experiment": 2,
     "tdfalcon-cli": 3,
     "tdfalcon-py": 3,
@@ -260,12 +260,16 @@ def check_crates(problems, verbose):
     for rel in CRATES:
         manifest = tomllib.loads((ROOT / rel / "Cargo.toml").read_text(encoding="utf-8"))
         manifests[manifest["package"]["name"]] = (rel, manifest)
+    root = tomllib.loads((ROOT / "Cargo.toml").read_text(encoding="utf-8"))
+    inherited = root["workspace"].get("dependencies", {})
     arrows = set()
     for name, (rel, manifest) in manifests.items():
         if name not in CRATE_LAYERS:
             problems.append(f"crate {name} ({rel}) has no layer in CRATE_LAYERS")
             continue
         for dep, spec in manifest.get("dependencies", {}).items():
+            if isinstance(spec, dict) and spec.get("workspace") is True:
+                spec = inherited.get(dep, spec)  # `dep = { workspace = true }`: the root's entry
             if isinstance(spec, dict) and "path" in spec:
                 target = spec.get("package", dep)
                 arrows.add((name, target))

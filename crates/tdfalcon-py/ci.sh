@@ -26,11 +26,32 @@ echo "== tdfalcon-py: the tdfalcon command (the sweep tests compare with it)"
 cargo build --quiet --release -p tdfalcon-cli --bin tdfalcon --target-dir "$root/target"
 export TDFALCON_BIN="$root/target/release/tdfalcon"
 
-echo "== tdfalcon-py: pip install ./crates/tdfalcon-py[ray]"
+echo "== tdfalcon-py: the abi3 wheel and the sdist (maturin)"
 # Keep the Rust build out of the source tree, and reuse it between runs when CARGO_TARGET_DIR
 # is set by the caller.
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target/tdfalcon-py}"
-"$venv/bin/python" -m pip install --quiet --no-build-isolation "./crates/tdfalcon-py[ray]"
+dist="$venv/dist"
+maturin build --quiet --release --manifest-path "$here/Cargo.toml" --out "$dist"
+maturin sdist --manifest-path "$here/Cargo.toml" --out "$dist"
+wheel=$(ls "$dist"/tdfalcon-*-abi3-*.whl)
+sdist=$(ls "$dist"/tdfalcon-*.tar.gz)
+# The sdist must build anywhere: its crates and the rule files they include are in it.
+tar -tzf "$sdist" | grep -q '/rules/p1.rules$'
+echo "   $(basename "$wheel"), $(basename "$sdist")"
+
+echo "== tdfalcon-py: the wheel in a fresh virtual environment, no Rust toolchain on the PATH"
+smoke="$venv/smoke"
+"$python" -m venv "$smoke"
+"$smoke/bin/python" -m pip install --quiet "$wheel"
+no_rust_path="$smoke/bin"
+IFS=: read -r -a dirs <<< "$PATH"
+for d in "${dirs[@]}"; do
+    [[ -x "$d/cargo" || -x "$d/rustc" || "$d" == "$venv/bin" ]] || no_rust_path="$no_rust_path:$d"
+done
+(cd "$venv" && env PATH="$no_rust_path" "$smoke/bin/python" "$here/smoke.py")
+
+echo "== tdfalcon-py: the wheel with the [ray] extra, for the tests"
+"$venv/bin/python" -m pip install --quiet "$wheel[ray]"
 
 echo "== tdfalcon-py: pytest"
 cd "$here"

@@ -21,31 +21,31 @@ const RULE_SETS: [RuleSet; 5] = [
     RuleSet {
         name: "p1",
         file: "p1.rules",
-        text: include_str!("../../../rules/p1.rules"),
+        text: include_str!("../rules/p1.rules"),
         description: "Table IV of the paper: the best move for each target bearing",
     },
     RuleSet {
         name: "n",
         file: "n.rules",
-        text: include_str!("../../../rules/n.rules"),
+        text: include_str!("../rules/n.rules"),
         description: "Table III of the paper: moving towards an adjacent mine fails",
     },
     RuleSet {
         name: "p2",
         file: "p2.rules",
-        text: include_str!("../../../rules/p2.rules"),
+        text: include_str!("../rules/p2.rules"),
         description: "our reconstruction of the lost Table V: the second-best moves",
     },
     RuleSet {
         name: "h",
         file: "h.rules",
-        text: include_str!("../../../rules/h.rules"),
+        text: include_str!("../rules/h.rules"),
         description: "half of Table IV (4 of the 8 P1 rules): partial knowledge",
     },
     RuleSet {
         name: "w",
         file: "w.rules",
-        text: include_str!("../../../rules/w.rules"),
+        text: include_str!("../rules/w.rules"),
         description: "deliberately wrong rules (REWARD 1 for bad moves), for the benchmark",
     },
 ];
