@@ -21,7 +21,7 @@ NO_MKDOCS_2_WARNING=1 "$venv/bin/mkdocs" build --strict --site-dir "$root/site"
 
 if [ "${1:-}" = "--rustdoc" ]; then
   echo "== docs: cargo doc (tdfalcon, minefield) into site/rustdoc"
-  cargo doc --no-deps -p tdfalcon -p minefield
+  cargo doc --no-deps -p tdfalcon -p tdfalcon-minefield
   rm -rf "$root/site/rustdoc"
   cp -r "${CARGO_TARGET_DIR:-$root/target}/doc" "$root/site/rustdoc"
 fi

@@ -2,7 +2,10 @@
 """Summarise `tdfalcon experiment` folders (curves.csv): per scheme, success % (mean ± 95 % CI
 over runs) at 200, 1000 and 3000 trials, the area under the success curve over trials 1-1000,
 the runs below 80 % at the last checkpoint, and the per-run finals.
-usage: scripts/knowledge_table.py FOLDER [FOLDER...] [--finals]"""
+usage: scripts/knowledge_table.py FOLDER [FOLDER...] [--finals] [--label HEADER=VALUE]
+
+--label names the first column HEADER and fills it with VALUE instead of the folder's name
+(the tables of docs/results/imperfect-knowledge.md use `--label 'preset=`trust`'`)."""
 import csv
 import math
 import sys
@@ -34,9 +37,16 @@ def load(folder):
 
 
 def main():
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    finals = "--finals" in sys.argv
-    print("| folder | scheme | 200 | 1000 | 3000 | AUC 1-1000 | collapsed (<80 %) | worst |")
+    argv = sys.argv[1:]
+    label = None
+    if "--label" in argv:
+        i = argv.index("--label")
+        header, _, value = argv[i + 1].partition("=")
+        label = (header, value)
+        del argv[i:i + 2]
+    args = [a for a in argv if not a.startswith("--")]
+    finals = "--finals" in argv
+    print(f"| {label[0] if label else 'folder'} | scheme | 200 | 1000 | 3000 | AUC 1-1000 | collapsed (<80 %) | worst |")
     print("|---|---|---|---|---|---|---|---|")
     for folder in args:
         order, runs = load(folder)
@@ -55,7 +65,8 @@ def main():
             m, c = mean_ci(auc)
             fin = [r[last] for r in per_run.values()]
             collapsed = sum(1 for v in fin if v < 80)
-            print(f"| {folder.rstrip('/').split('/')[-1]} | {s} | {' | '.join(cells)} | {m:.1f} ± {c:.1f} "
+            first = label[1] if label else folder.rstrip("/").split("/")[-1]
+            print(f"| {first} | {s} | {' | '.join(cells)} | {m:.1f} ± {c:.1f} "
                   f"| {collapsed} of {len(fin)} | {min(fin):.1f} |")
             if finals:
                 print("  finals: " + " ".join(f"{k}:{per_run[k][last]:.0f}" for k in sorted(per_run)))

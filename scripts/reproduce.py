@@ -8,11 +8,10 @@ Two kinds of stored result, each with its command recorded beside it:
   names the command that made it (its ``Command:`` line). The folder's ``curves.csv``,
   ``summary.csv`` and figures are that command's output; ``report.md`` too, apart from its
   wall-time and command lines.
-- **Generated blocks and files**: a Markdown block between
-  ``<!-- generated: COMMAND -->`` and ``<!-- end generated -->`` is COMMAND's standard
-  output; a file listed in ``GENERATED_FILES`` below is written by its command.
-  Generated blocks and files are made from the experiment folders, so they are regenerated
-  after them.
+- **Generated blocks**: a Markdown block between ``<!-- generated: COMMAND -->`` and
+  ``<!-- end generated -->`` is COMMAND's standard output (run at the root); figures the
+  command writes besides are listed in ``GENERATED_FILES`` below. Blocks are made from the
+  experiment folders, so they are regenerated after them.
 
 Usage (from anywhere; the commands run at the repository's root)::
 
@@ -20,6 +19,7 @@ Usage (from anywhere; the commands run at the repository's root)::
     scripts/reproduce.py check [NAME...]         # rerun into a scratch folder and compare
     scripts/reproduce.py check --sample          # the shortened sample CI runs
     scripts/reproduce.py write [NAME...]         # rerun and overwrite the stored results
+    scripts/reproduce.py excerpt REPORT HEADING  # the first table under a report's heading
 
 NAME selects results whose path contains it (``reproduction/default``, ``per-action``).
 ``--bin PATH`` names the ``tdfalcon`` binary (default ``target/release/tdfalcon``; build it
@@ -48,8 +48,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 
-# Files written by a command that is not `tdfalcon experiment`, with that command (run at
-# the root). Listed here because a figure cannot carry its own command.
+# Files that the command of a generated block writes besides its output (a figure cannot
+# carry its own command): checked and rewritten with the block.
 GENERATED_FILES = {
     "docs/results/degradation-trust-s1.svg": "scripts/degradation_plot.py "
     "docs/knowledge/results/degradation-trust.s1 docs/results/degradation-trust-s1.svg "
@@ -193,25 +193,65 @@ def check_experiment(e, binary, schemes=None, trials=None):
         return compare(e.folder, out, schemes, trials)
 
 
-def block_problems(page, command):
-    text = page.read_text(encoding="utf-8")
-    for m in BLOCK.finditer(text):
+def generated_commands(patterns):
+    """Every command of a generated block or file whose page or file matches `patterns`:
+    {command: (pages, files)}."""
+    commands = {}
+    for page, command in blocks():
+        if selected(str(page.relative_to(ROOT)), patterns):
+            commands.setdefault(command, (set(), set()))[0].add(page)
+    for path, command in GENERATED_FILES.items():
+        if selected(path, patterns) or command in commands:
+            commands.setdefault(command, (set(), set()))[1].add(ROOT / path)
+    return commands
+
+
+def body_of(page, command):
+    for m in BLOCK.finditer(page.read_text(encoding="utf-8")):
         if m.group("command") == command:
-            fresh = run(["bash", "-c", command])
-            if fresh != m.group("body"):
-                return [f"the block of `{command}` differs"]
-    return []
+            return m.group("body")
+    raise SystemExit(f"{page}: no block of `{command}`")
 
 
-def write_block(page, command):
-    text = page.read_text(encoding="utf-8")
-    fresh = run(["bash", "-c", command])
-    out = BLOCK.sub(
-        lambda m: m.group(0) if m.group("command") != command
-        else m.group(1) + fresh + m.group(4),
-        text,
-    )
-    page.write_text(out, encoding="utf-8")
+def check_generated(command, pages, files):
+    """Run `command` and compare its output with its blocks and the files it writes (which
+    are put back as they were)."""
+    before = {f: f.read_bytes() for f in files}
+    try:
+        output = run(["bash", "-c", command])
+        problems = [f"the block in {p.relative_to(ROOT)} differs" for p in sorted(pages)
+                    if body_of(p, command) != output]
+        problems += [f"{f.relative_to(ROOT)} differs" for f in sorted(files)
+                     if f.read_bytes() != before[f]]
+    finally:
+        for f, data in before.items():
+            f.write_bytes(data)
+    return problems
+
+
+def write_generated(command, pages):
+    output = run(["bash", "-c", command])
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        page.write_text(BLOCK.sub(
+            lambda m: m.group(0) if m.group("command") != command
+            else m.group(1) + output + m.group(4), text), encoding="utf-8")
+
+
+def excerpt(report, heading):
+    """The first table under the heading of `report` that starts with `heading`."""
+    lines = Path(report).read_text(encoding="utf-8").splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith("#")
+                  and line.lstrip("#").strip().startswith(heading)), None)
+    if start is None:
+        raise SystemExit(f"{report}: no heading starting with {heading!r}")
+    table = []
+    for line in lines[start + 1:]:
+        if line.startswith("|"):
+            table.append(line)
+        elif table or line.startswith("#"):
+            break
+    return "\n".join(table) + "\n"
 
 
 def selected(name, patterns):
@@ -220,11 +260,16 @@ def selected(name, patterns):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("action", choices=["list", "check", "write"])
+    parser.add_argument("action", choices=["list", "check", "write", "excerpt"])
     parser.add_argument("names", nargs="*", help="results whose path contains one of these")
     parser.add_argument("--bin", default=str(ROOT / "target/release/tdfalcon"))
     parser.add_argument("--sample", action="store_true", help="the shortened sample (check only)")
     args = parser.parse_args()
+    if args.action == "excerpt":
+        if len(args.names) != 2:
+            raise SystemExit("usage: reproduce.py excerpt REPORT HEADING")
+        sys.stdout.write(excerpt(*args.names))
+        return 0
     binary = Path(args.bin).resolve()
     found = experiments()
     if args.action == "list":
@@ -249,11 +294,10 @@ def main():
             short = f" (schemes {schemes}, {trials} trials)" if schemes or trials else ""
             print(f"{'FAIL' if problems else 'ok  '} {folder}{short}" + "".join(f"\n     {p}" for p in problems))
             failed += bool(problems)
-        for page, command in blocks():
-            if selected(str(page), args.names):
-                problems = block_problems(page, command)
-                print(f"{'FAIL' if problems else 'ok  '} {page.relative_to(ROOT)}: {command}")
-                failed += bool(problems)
+        for command, (pages, files) in generated_commands(args.names).items():
+            problems = check_generated(command, pages, files)
+            print(f"{'FAIL' if problems else 'ok  '} {command}" + "".join(f"\n     {p}" for p in problems))
+            failed += bool(problems)
         return 1 if failed else 0
     for e in found:
         if not selected(e.name, args.names):
@@ -265,29 +309,13 @@ def main():
             problems = check_experiment(e, binary)
             print(f"{'FAIL' if problems else 'ok  '} {e.name}" + "".join(f"\n     {p}" for p in problems))
             failed += bool(problems)
-    for path, command in GENERATED_FILES.items():
-        if not selected(path, args.names):
-            continue
+    for command, (pages, files) in generated_commands(args.names).items():
         if args.action == "write":
-            run(["bash", "-c", command])
-            print(f"wrote {path}")
+            write_generated(command, pages)
+            print(f"wrote {command}")
         else:
-            before = (ROOT / path).read_bytes()
-            run(["bash", "-c", command])
-            same = (ROOT / path).read_bytes() == before
-            if not same:
-                (ROOT / path).write_bytes(before)
-            print(f"{'ok  ' if same else 'FAIL'} {path}")
-            failed += not same
-    for page, command in blocks():
-        if not selected(str(page), args.names):
-            continue
-        if args.action == "write":
-            write_block(page, command)
-            print(f"wrote {page.relative_to(ROOT)}: {command}")
-        else:
-            problems = block_problems(page, command)
-            print(f"{'FAIL' if problems else 'ok  '} {page.relative_to(ROOT)}: {command}")
+            problems = check_generated(command, pages, files)
+            print(f"{'FAIL' if problems else 'ok  '} {command}" + "".join(f"\n     {p}" for p in problems))
             failed += bool(problems)
     return 1 if failed else 0
 
