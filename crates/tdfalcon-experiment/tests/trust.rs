@@ -202,3 +202,31 @@ fn bad_trust_parameters_are_refused_by_name() {
         assert!(err.contains(name), "{err}");
     }
 }
+
+#[test]
+fn a_rules_confidence_is_its_trust_before_any_evidence_and_evidence_moves_it() {
+    // CONFIDENCE 0.3 under C = 0.8: Δ = logit(0.3) / logit(0.8) = ln(3/7) / ln 4 ≈ −0.611,
+    // and 1 / (1 + (1/4)^Δ) = 1 / (1 + 7/3) = 0.3: below the threshold 0.5 from the start.
+    let doubtful = format!("{FRONT_RULE} (CONFIDENCE = 0.3)");
+    let agent = agent_with(&doubtful, greedy);
+    assert!((agent.trust(0) - 0.3).abs() < 1e-6, "{}", agent.trust(0));
+    assert!(!agent.trusted(0));
+    // CONFIDENCE 0.99: Δ₀ = ln 99 / ln 4; three failed decisions leave Δ₀ − 3, trust
+    // 1 / (1 + (1/4)^(Δ₀ − 3)) ≈ 0.607, still above the threshold (the prior's 0.94 would
+    // have fallen to 0.2, as in the test above).
+    let sure = format!("{FRONT_RULE} (CONFIDENCE = 0.99)");
+    let mut agent = agent_with(&sure, greedy);
+    assert!((agent.trust(0) - 0.99).abs() < 1e-6, "{}", agent.trust(0));
+    failed_trial(&mut agent, &clear_front(), 3);
+    let delta = 99f32.ln() / 4f32.ln() - 3.0;
+    let expected = 1.0 / (1.0 + 0.25f32.powf(delta));
+    assert!(
+        (agent.trust(0) - expected).abs() < 1e-5,
+        "{} vs {expected}",
+        agent.trust(0)
+    );
+    assert!((expected - 0.607).abs() < 1e-3);
+    assert!(agent.trusted(0));
+    // A rule without CONFIDENCE starts at the prior's trust.
+    assert!((agent_with(FRONT_RULE, greedy).trust(0) - 0.64 / 0.68).abs() < 1e-6);
+}

@@ -244,3 +244,14 @@ fn unreadable_file() {
             .starts_with("cannot read /nonexistent/x.rules")
     );
 }
+
+error_case!(
+    confidence_out_of_range,
+    RuleErrorKind::OutOfRange,
+    "R: IF FrontSonar = 1 THEN Move Front (REWARD = 0) (CONFIDENCE = 1)"
+);
+error_case!(
+    syntax_annotation_given_twice,
+    RuleErrorKind::Syntax,
+    "R: IF FrontSonar = 1 THEN Move Front (CONFIDENCE = 0.5) REWARD 0 (CONFIDENCE = 0.6)"
+);

@@ -23,6 +23,13 @@ impl TdFalcon {
         let result = base.insert(self.network_mut(), schema, rules, options);
         *self.rule_base_mut() = base;
         self.note_new_nodes();
+        if let Ok(report) = &result {
+            for entry in &report.inserted {
+                if let Some(confidence) = entry.rule.confidence {
+                    self.start_trust_at(entry.node, confidence);
+                }
+            }
+        }
         result
     }
 

@@ -39,6 +39,23 @@ impl TdFalcon {
         self.trust(node) >= self.params().rule_trust_threshold
     }
 
+    /// Give rule node `node` the trust `confidence` before any decision (its rule's
+    /// `CONFIDENCE`): its labels start at the evidence `Δ − prior` for which
+    /// `C^Δ / (C^Δ + (1 − C)^Δ) = confidence`, `Δ = logit(confidence) / logit(C)`, so that
+    /// later labels move it as they move any rule's trust. With the consistency C of the
+    /// parameters at insertion.
+    pub(super) fn start_trust_at(&mut self, node: usize, confidence: f32) {
+        let p = self.params();
+        let logit = |x: f32| (x / (1.0 - x)).ln();
+        let evidence = logit(confidence) / logit(p.rule_trust_consistency) - p.rule_trust_prior;
+        let nodes = self.node_count();
+        let labels = &mut self.trust_state_mut().labels;
+        if labels.len() < nodes {
+            labels.resize(nodes, 0.0);
+        }
+        labels[node] = evidence;
+    }
+
     /// Note an exploited decision of node `node` (a label once the trial ends).
     pub(super) fn note_decision(&mut self, node: usize) {
         if self.params().rule_trust && self.is_rule_node(node) {

@@ -78,6 +78,13 @@ pub struct Rule {
     pub consequents: Vec<Consequent>,
     /// The reward factor in [0, 1] (1 when the rule does not say).
     pub reward: f32,
+    /// How sure the rule's author is, in (0, 1) (`CONFIDENCE = c`); `None` when the rule
+    /// does not say. Under rule trust it is the rule's trust before any evidence
+    /// (docs/results/imperfect-knowledge.md); otherwise it has no effect. Not saved with an
+    /// agent's rule base: its effect is in the agent's trust evidence, and `source` keeps
+    /// the text.
+    #[serde(skip)]
+    pub confidence: Option<f32>,
 }
 
 /// A short reference to a rule for messages: its label and, when it has one, where it was
@@ -129,9 +136,18 @@ impl Rule {
             conditions,
             consequents,
             reward,
+            confidence: None,
         };
         rule.source = rule.to_string();
         rule
+    }
+
+    /// This rule with its author's confidence `confidence` (in (0, 1); checked when the
+    /// rule is translated).
+    pub fn with_confidence(mut self, confidence: f32) -> Self {
+        self.confidence = Some(confidence);
+        self.source = self.to_string();
+        self
     }
 
     /// The rule's label and location, for messages.
@@ -232,6 +248,12 @@ impl fmt::Display for Rule {
         }
         f.write_str(" (REWARD = ")?;
         write_number(f, self.reward)?;
-        f.write_str(")")
+        f.write_str(")")?;
+        if let Some(confidence) = self.confidence {
+            f.write_str(" (CONFIDENCE = ")?;
+            write_number(f, confidence)?;
+            f.write_str(")")?;
+        }
+        Ok(())
     }
 }

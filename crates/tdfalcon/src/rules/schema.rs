@@ -144,7 +144,7 @@ pub enum SchemaError {
     /// A name that is a keyword of the rule language (in any case), which rules could not
     /// name.
     #[error(
-        "`{0}` is a keyword of the rule language (IF, THEN, AND, REWARD, TRUE, in, in any \
+        "`{0}` is a keyword of the rule language (IF, THEN, AND, REWARD, CONFIDENCE, TRUE, in, in any \
          case) and cannot name an attribute or a value"
     )]
     KeywordName(String),
@@ -277,7 +277,7 @@ impl SchemaBuilder {
 }
 
 /// The rule language's keywords, which the parser reads in any case.
-const KEYWORDS: [&str; 6] = ["IF", "THEN", "AND", "REWARD", "TRUE", "in"];
+const KEYWORDS: [&str; 7] = ["IF", "THEN", "AND", "REWARD", "CONFIDENCE", "TRUE", "in"];
 
 fn check_name(name: &str) -> Result<(), SchemaError> {
     let mut chars = name.chars();

@@ -148,6 +148,14 @@ pub enum TranslateError {
         /// The reward.
         value: f32,
     },
+    /// A confidence outside (0, 1) (or NaN).
+    #[error(
+        "CONFIDENCE {value} is outside (0, 1): a rule's confidence is a probability strictly between 0 and 1"
+    )]
+    ConfidenceOutOfRange {
+        /// The confidence.
+        value: f32,
+    },
     /// A state attribute after `THEN` or an action attribute before it.
     #[error("{}", wrong_channel(.attribute, *.role))]
     WrongChannel {
@@ -520,6 +528,16 @@ pub(crate) fn check_consequent<'s>(
 }
 
 /// Check a reward factor.
+/// A rule's confidence must lie strictly between 0 and 1: it is a probability that the rule
+/// is right, and 0 or 1 would be certainty no evidence could move.
+pub(crate) fn check_confidence(confidence: f32) -> Result<f32, TranslateError> {
+    if confidence > 0.0 && confidence < 1.0 {
+        Ok(confidence)
+    } else {
+        Err(TranslateError::ConfidenceOutOfRange { value: confidence })
+    }
+}
+
 pub(crate) fn check_reward(reward: f32) -> Result<[f32; 2], TranslateError> {
     if (0.0..=1.0).contains(&reward) {
         let reward = positive_zero(reward);
@@ -603,6 +621,9 @@ impl Rule {
             });
         }
         let reward = check_reward(self.reward)?;
+        if let Some(confidence) = self.confidence {
+            check_confidence(confidence)?;
+        }
         Ok(TranslatedRule {
             state,
             action,

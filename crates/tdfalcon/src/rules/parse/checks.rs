@@ -8,7 +8,8 @@ use super::grammar::*;
 use crate::rules::rule::{Condition, Consequent};
 use crate::rules::schema::Schema;
 use crate::rules::translate::{
-    Part, TranslateError, check_condition, check_consequent, check_reward, missing_consequents,
+    Part, TranslateError, check_condition, check_confidence, check_consequent, check_reward,
+    missing_consequents,
 };
 
 pub(super) fn span_of(part: Part, attribute: Span, operator: Span, values: &[Span]) -> Span {
@@ -38,6 +39,11 @@ pub(super) fn check(schema: &Schema, raw: &RawRule, errors: &mut Vec<LineError>)
     check_missing_consequents(schema, &raw.consequents, &valid, errors);
     if let Some((reward, span)) = raw.reward
         && let Err(e) = check_reward(reward)
+    {
+        errors.push(checking_error(e, span));
+    }
+    if let Some((confidence, span)) = raw.confidence
+        && let Err(e) = check_confidence(confidence)
     {
         errors.push(checking_error(e, span));
     }

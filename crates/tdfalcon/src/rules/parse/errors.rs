@@ -72,6 +72,7 @@ pub(super) fn kind_of(error: &TranslateError) -> RuleErrorKind {
             RuleErrorKind::OutOfRange
         }
         TranslateError::RewardOutOfRange { .. } => RuleErrorKind::RewardOutOfRange,
+        TranslateError::ConfidenceOutOfRange { .. } => RuleErrorKind::OutOfRange,
         TranslateError::WrongChannel { .. } => RuleErrorKind::WrongChannel,
         TranslateError::DuplicateCondition { .. } => RuleErrorKind::DuplicateCondition,
         TranslateError::DuplicateConsequent { .. } => RuleErrorKind::DuplicateConsequent,

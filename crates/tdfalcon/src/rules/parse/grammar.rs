@@ -37,7 +37,12 @@ pub(super) struct RawRule {
     pub(super) conditions: Vec<RawCondition>,
     pub(super) consequents: Vec<RawConsequent>,
     pub(super) reward: Option<(f32, Span)>,
+    pub(super) confidence: Option<(f32, Span)>,
 }
+
+/// What may follow a rule's consequents, each at most once and in any order:
+/// `(KEY [=] v)` or `KEY [=] v`.
+const ANNOTATIONS: [&str; 2] = ["REWARD", "CONFIDENCE"];
 
 pub(super) struct LineParser<'t, 's> {
     pub(super) schema: &'t Schema,
@@ -89,6 +94,13 @@ impl<'t, 's> LineParser<'t, 's> {
 
     pub(super) fn at_keyword(&self, keyword: &str) -> bool {
         self.peek().is_some_and(|t| is_keyword(&t.tok, keyword))
+    }
+
+    /// Whether the token at `pos` is `keyword`.
+    fn keyword_at(&self, pos: usize, keyword: &str) -> bool {
+        self.tokens
+            .get(pos)
+            .is_some_and(|t| is_keyword(&t.tok, keyword))
     }
 
     pub(super) fn here(&self) -> Span {
@@ -169,7 +181,7 @@ impl<'t, 's> LineParser<'t, 's> {
         }
     }
 
-    /// A value (a number or a name). `THEN`, `AND` and `REWARD` are not taken as values, so
+    /// A value (a number or a name). `THEN`, `AND`, `REWARD` and `CONFIDENCE` are not taken as values, so
     /// that a forgotten value is reported where it is missing.
     pub(super) fn value(&mut self, what: &str, line: &str) -> Result<(Value, Span), LineError> {
         match self.peek().map(|t| t.tok) {
@@ -178,7 +190,7 @@ impl<'t, 's> LineParser<'t, 's> {
                 Ok((Value::Number(v), span))
             }
             Some(tok @ Tok::Word(_))
-                if !["THEN", "AND", "REWARD"]
+                if !["THEN", "AND", "REWARD", "CONFIDENCE"]
                     .iter()
                     .any(|k| is_keyword(&tok, k)) =>
             {
@@ -336,11 +348,16 @@ impl<'t, 's> LineParser<'t, 's> {
         })
     }
 
-    pub(super) fn reward_value(&mut self, line: &str) -> Result<(f32, Span), LineError> {
+    /// The number of an annotation (`REWARD`, `CONFIDENCE`), after an optional `=`.
+    pub(super) fn annotation_value(
+        &mut self,
+        key: &str,
+        line: &str,
+    ) -> Result<(f32, Span), LineError> {
         if self.peek().is_some_and(|t| t.tok == Tok::Eq) {
             self.bump();
         }
-        self.number("a number after `REWARD`", line)
+        self.number(&format!("a number after `{key}`"), line)
     }
 
     pub(super) fn rule(&mut self, line: &str) -> Result<RawRule, LineError> {
@@ -357,15 +374,17 @@ impl<'t, 's> LineParser<'t, 's> {
         let conditions = self.antecedent(line)?;
         self.bump(); // THEN
         let consequents = self.consequents(line)?;
-        let reward = self.reward(line)?;
+        let [reward, confidence] = self.annotations(line)?;
         if self.peek().is_some() {
-            return Err(self.trailing(reward.is_some(), &consequents, line));
+            let annotated = reward.is_some() || confidence.is_some();
+            return Err(self.trailing(annotated, &consequents, line));
         }
         Ok(RawRule {
             label,
             conditions,
             consequents,
             reward,
+            confidence,
         })
     }
 
@@ -442,22 +461,38 @@ impl<'t, 's> LineParser<'t, 's> {
         Ok(consequents)
     }
 
-    /// An optional reward: `(REWARD [=] r)` or `REWARD [=] r`.
-    pub(super) fn reward(&mut self, line: &str) -> Result<Option<(f32, Span)>, LineError> {
-        if self.peek().is_some_and(|t| t.tok == Tok::LParen) {
-            self.bump();
-            if !self.at_keyword("REWARD") {
-                return Err(self.expected("`REWARD`", line));
+    /// The optional annotations after the consequents, in the order of [`ANNOTATIONS`]:
+    /// each `(KEY [=] v)` or `KEY [=] v`, at most once, in any order.
+    pub(super) fn annotations(
+        &mut self,
+        line: &str,
+    ) -> Result<[Option<(f32, Span)>; 2], LineError> {
+        let mut found = [None, None];
+        loop {
+            let parenthesised = self.peek().is_some_and(|t| t.tok == Tok::LParen);
+            let key_at = self.pos + usize::from(parenthesised);
+            let Some(k) = ANNOTATIONS
+                .iter()
+                .position(|key| self.keyword_at(key_at, key))
+            else {
+                if parenthesised {
+                    self.bump();
+                    return Err(self.expected("`REWARD` or `CONFIDENCE`", line));
+                }
+                return Ok(found);
+            };
+            if found[k].is_some() {
+                self.pos = key_at;
+                return Err(self.expected(
+                    &format!("the end of the rule (`{}` is given once)", ANNOTATIONS[k]),
+                    line,
+                ));
             }
-            self.bump();
-            let reward = self.reward_value(line)?;
-            self.punct(Tok::RParen, "`)`", line)?;
-            Ok(Some(reward))
-        } else if self.at_keyword("REWARD") {
-            self.bump();
-            Ok(Some(self.reward_value(line)?))
-        } else {
-            Ok(None)
+            self.pos = key_at + 1;
+            found[k] = Some(self.annotation_value(ANNOTATIONS[k], line)?);
+            if parenthesised {
+                self.punct(Tok::RParen, "`)`", line)?;
+            }
         }
     }
 
@@ -472,7 +507,7 @@ impl<'t, 's> LineParser<'t, 's> {
         if had_reward {
             return self.expected("the end of the rule", line);
         }
-        let e = self.expected("`AND`, `REWARD` or the end of the rule", line);
+        let e = self.expected("`AND`, `REWARD`, `CONFIDENCE` or the end of the rule", line);
         match consequents.last() {
             Some(c) => self.joined_hint(&c.attribute, &c.value, e),
             None => e,

@@ -325,6 +325,7 @@ impl RawRule {
                 })
                 .collect(),
             reward: self.reward.map_or(1.0, |(r, _)| r),
+            confidence: self.confidence.map(|(c, _)| c),
         }
     }
 }
