@@ -11,7 +11,8 @@ Two kinds of stored result, each with its command recorded beside it:
 - **Generated blocks**: a Markdown block between ``<!-- generated: COMMAND -->`` and
   ``<!-- end generated -->`` is COMMAND's standard output (run at the root); figures the
   command writes besides are listed in ``GENERATED_FILES`` below. Blocks are made from the
-  experiment folders, so they are regenerated after them.
+  experiment folders, so they are regenerated after them. ``<!-- generated, long: ... -->``
+  marks a command that builds or runs an experiment itself; the sample leaves those out.
 
 Usage (from anywhere; the commands run at the repository's root)::
 
@@ -78,7 +79,8 @@ SAMPLE = [
 # command itself (its --out).
 VOLATILE = re.compile(r"^(tdfalcon \S+ · .* wall time .*|Command: `.*`)$")
 BLOCK = re.compile(
-    r"(<!-- generated: (?P<command>.+?) -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S
+    r"(<!-- generated(?P<long>, long)?: (?P<command>.+?) -->\n)(?P<body>.*?)(<!-- end generated -->)",
+    re.S,
 )
 
 
@@ -129,12 +131,14 @@ def experiments():
     return found
 
 
-def blocks():
-    """(page, command) of every generated block under docs/."""
+def blocks(quick_only=False):
+    """(page, command) of every generated block under docs/; with `quick_only`, not those
+    marked `generated, long` (commands that build or run an experiment)."""
     found = []
     for page in sorted(DOCS.rglob("*.md")):
         for m in BLOCK.finditer(page.read_text(encoding="utf-8")):
-            found.append((page, m.group("command")))
+            if not (quick_only and m.group("long")):
+                found.append((page, m.group("command")))
     return found
 
 
@@ -193,11 +197,11 @@ def check_experiment(e, binary, schemes=None, trials=None):
         return compare(e.folder, out, schemes, trials)
 
 
-def generated_commands(patterns):
+def generated_commands(patterns, quick_only=False):
     """Every command of a generated block or file whose page or file matches `patterns`:
     {command: (pages, files)}."""
     commands = {}
-    for page, command in blocks():
+    for page, command in blocks(quick_only):
         if selected(str(page.relative_to(ROOT)), patterns):
             commands.setdefault(command, (set(), set()))[0].add(page)
     for path, command in GENERATED_FILES.items():
@@ -294,7 +298,7 @@ def main():
             short = f" (schemes {schemes}, {trials} trials)" if schemes or trials else ""
             print(f"{'FAIL' if problems else 'ok  '} {folder}{short}" + "".join(f"\n     {p}" for p in problems))
             failed += bool(problems)
-        for command, (pages, files) in generated_commands(args.names).items():
+        for command, (pages, files) in generated_commands(args.names, quick_only=True).items():
             problems = check_generated(command, pages, files)
             print(f"{'FAIL' if problems else 'ok  '} {command}" + "".join(f"\n     {p}" for p in problems))
             failed += bool(problems)

@@ -240,7 +240,19 @@ impl ExperimentSpec {
         run: usize,
         progress: &dyn Fn() -> ControlFlow<()>,
     ) -> Result<RunResult> {
-        let mut agent = self.agent(scheme, run)?;
+        self.run_agent(self.agent(scheme, run)?, scheme, run, progress)
+    }
+
+    /// Train `agent` as run `run` of the experiment (the run's fields, trials and
+    /// checkpoints), recorded under `scheme`: [`ExperimentSpec::run_one`] with an agent made
+    /// elsewhere, for example with rules of one's own.
+    pub fn run_agent(
+        &self,
+        mut agent: TdFalcon,
+        scheme: Scheme,
+        run: usize,
+        progress: &dyn Fn() -> ControlFlow<()>,
+    ) -> Result<RunResult> {
         let initial_nodes = agent.node_count();
         let mut env = Minefield::new(self.minefield.clone())?;
         let mut checkpoints = Vec::with_capacity(self.trials / self.checkpoint);
