@@ -9,9 +9,9 @@ use minefield::Minefield;
 use tdfalcon::agent::fidelity::{Fidelity, evaluation_states, fidelity, node_decisions};
 use tdfalcon::persist::write_atomically;
 use tdfalcon::rules::{
-    Contradictions, ExtractOptions, InsertOptions, Role, Rule, Schema, SimplifyOptions,
-    TranslatedRule, Verdict, VerdictThresholds, render_refinement, render_rules, render_simplified,
-    simplify,
+    Contradictions, ExtractOptions, InsertOptions, RefinementRow, Role, Rule, Schema,
+    SimplifyOptions, TranslatedRule, Verdict, VerdictThresholds, render_refinement, render_rules,
+    render_simplified, simplify,
 };
 use tdfalcon_experiment::experiment::{derive_seed, minefield_agent};
 
@@ -250,6 +250,49 @@ fn check(args: CheckArgs) -> Result<()> {
 /// The most evaluation episodes `rules extract` runs to collect its states.
 const MAX_EVAL_EPISODES: usize = 1_000_000;
 
+/// The exceptions of the agent's inserted rules as comment lines after extracted rules
+/// (nothing when it has none), so the output still reads as a rule file.
+fn exception_comments(agent: &tdfalcon::agent::TdFalcon) -> Result<String> {
+    let rows = agent.refinement_report(&VerdictThresholds::default())?;
+    let mut out = String::new();
+    for row in rows.iter().filter(|r| !r.exceptions.is_empty()) {
+        if out.is_empty() {
+            out += "# exceptions: learned nodes (N…, the rules above) inside an inserted rule's box that choose another action\n";
+        }
+        let nodes: Vec<String> = row
+            .exceptions
+            .iter()
+            .map(|n| format!("N{}", n + 1))
+            .collect();
+        out += &format!("#   {}: {}\n", row.rule.label, nodes.join(" "));
+    }
+    Ok(out)
+}
+
+/// Each rule's exceptions as the rules their nodes read back as, with how often they decided.
+fn exception_lines(agent: &tdfalcon::agent::TdFalcon, rows: &[RefinementRow]) -> Result<String> {
+    if rows.iter().all(|r| r.exceptions.is_empty()) {
+        return Ok(
+            "no exceptions (no learned node inside a rule's box chooses another action)\n".into(),
+        );
+    }
+    let extracted = agent.extract_rules(&minefield::schema(), &ExtractOptions::default())?;
+    let mut out = String::from(
+        "exceptions (learned nodes inside a rule's box that choose another action; exploiting selections decided):\n",
+    );
+    for row in rows.iter().filter(|r| !r.exceptions.is_empty()) {
+        out += &format!("  {}:\n", row.rule.label);
+        for &node in &row.exceptions {
+            out += &format!(
+                "    {}; decided {}\n",
+                extracted[node].rule,
+                agent.selection_count(node)
+            );
+        }
+    }
+    Ok(out)
+}
+
 /// One line per rule node: its provenance and how many exploiting selections it decided.
 fn provenance_lines(agent: &tdfalcon::agent::TdFalcon) -> String {
     let mut out = String::from("rule nodes (provenance; exploiting selections decided):\n");
@@ -319,11 +362,12 @@ fn extract(args: ExtractArgs) -> Result<()> {
     let decided = node_decisions(agent, &states)?;
     let simplified = simplify(&extracted, &decided, &schema, &simplify_options)?;
     let unsimplified = !args.prune && !args.merge && args.top.is_none();
-    let text = if unsimplified && !simplify_options.rank {
+    let mut text = if unsimplified && !simplify_options.rank {
         render_rules(&extracted)
     } else {
         render_simplified(&simplified)
     };
+    text += &exception_comments(agent)?;
     if args.exact {
         let inexact = extracted.iter().filter(|r| !r.exact).count();
         if inexact > 0 {
@@ -449,6 +493,7 @@ fn refine(args: RefineArgs) -> Result<()> {
         agent.node_count()
     );
     out += &render_refinement(&rows);
+    out += &exception_lines(&agent, &rows)?;
     out += &provenance_lines(&agent);
     out += &format!(
         "{} kept, {} strengthened, {} weakened, {} overruled, {} superseded\n",

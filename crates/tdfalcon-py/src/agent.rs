@@ -566,8 +566,10 @@ impl PyTdFalcon {
     }
 
     /// What learning did to every inserted rule: a list of `{"rule", "file", "line", "node",
-    /// "reward", "q", "selections", "action_changed", "verdict"}` (verdict: kept,
-    /// strengthened, weakened, overruled, superseded), or the text table with `as_text=True`.
+    /// "reward", "q", "selections", "action_changed", "verdict", "exceptions"}` (verdict:
+    /// kept, strengthened, weakened, overruled, superseded; exceptions: the learned nodes
+    /// inside the rule's box that choose another action), or the text table with
+    /// `as_text=True`.
     #[pyo3(signature = (as_text=false))]
     fn refinement_report<'py>(
         &self,

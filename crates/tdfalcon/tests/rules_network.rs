@@ -449,3 +449,54 @@ fn the_rule_base_survives_serialization() {
     let back: TdFalcon = serde_json::from_str(&json).unwrap();
     assert_eq!(back.rule_base(), a.rule_base());
 }
+
+#[test]
+fn exceptions_are_learned_nodes_inside_a_rules_box_that_choose_another_action() {
+    let schema = minefield_schema();
+    let mut a: TdFalcon = agent();
+    let rule = parse_rules(
+        &schema,
+        "e.rules",
+        "R: IF FrontSonar <= 0.5 THEN Move Front",
+    )
+    .unwrap();
+    a.insert_rules(&schema, &rule, &InsertOptions::default())
+        .unwrap();
+    // The rule's box: FrontSonar (elements 4, 5) coded (0, 1 − 0.5); everything else free.
+    // Learned nodes at single points (complement-coded states, bearing Front):
+    let point = |front: f32| {
+        let mut s = vec![0.0; 18];
+        for k in 0..5 {
+            s[2 * k] = 0.5;
+            s[2 * k + 1] = 0.5;
+        }
+        s[4] = front;
+        s[5] = 1.0 - front;
+        s[10] = 1.0;
+        s
+    };
+    let left = [1.0, 0.0, 0.0, 0.0, 0.0];
+    let front = [0.0, 0.0, 1.0, 0.0, 0.0];
+    let net = a.network_mut();
+    // Inside (0.3 ≥ 0 and 0.7 ≥ 0.5) choosing Left: an exception.
+    let inside_left = net
+        .commit(&[Some(&point(0.3)), Some(&left), Some(&[0.8, 0.2])])
+        .unwrap();
+    // Inside choosing the rule's own action: a refinement, not an exception.
+    net.commit(&[Some(&point(0.2)), Some(&front), Some(&[0.9, 0.1])])
+        .unwrap();
+    // Outside (1 − 0.8 = 0.2 < 0.5) choosing Left: not the rule's business.
+    net.commit(&[Some(&point(0.8)), Some(&left), Some(&[0.8, 0.2])])
+        .unwrap();
+    let rows = a.refinement_report(&VerdictThresholds::default()).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].exceptions, vec![inside_left]);
+    assert_eq!(inside_left, 1);
+    assert!(
+        render_refinement(&rows)
+            .lines()
+            .nth(1)
+            .unwrap()
+            .ends_with("N2")
+    );
+}

@@ -776,8 +776,10 @@ class TDFalcon:
         -------
         list of dict or str
             One ``{"rule", "file", "line", "node", "reward", "q", "selections",
-            "action_changed", "verdict"}`` per rule (verdict: kept, strengthened, weakened,
-            overruled, superseded), or the text table with ``as_text=True``.
+            "action_changed", "verdict", "exceptions"}`` per rule (verdict: kept,
+            strengthened, weakened, overruled, superseded; exceptions: the learned nodes
+            inside the rule's box that choose another action), or the text table with
+            ``as_text=True``.
         """
     def weights(self, node: int, channel: Channel) -> npt.NDArray[np.float32]:
         """A node's weights on a channel (an index or ``"state"``, ``"action"``,

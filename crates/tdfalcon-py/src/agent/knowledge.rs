@@ -228,6 +228,7 @@ impl PyTdFalcon {
             d.set_item("selections", r.selections)?;
             d.set_item("action_changed", r.action_changed)?;
             d.set_item("verdict", r.verdict.to_string())?;
+            d.set_item("exceptions", &r.exceptions)?;
             list.append(d)?;
         }
         Ok(list.into_any())

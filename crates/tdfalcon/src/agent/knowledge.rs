@@ -2,10 +2,12 @@
 //! reading its nodes back as rules, and the refinement report. The rules layer knows FALCON
 //! networks, not agents; the agent uses it (`rules ← agent`, never the reverse).
 
-use super::td_falcon::{ACTION, AgentError, TdFalcon};
+use super::td_falcon::{ACTION, AgentError, STATE, TdFalcon};
+use crate::art::arg_max;
 use crate::rules::{
     ExtractError, ExtractOptions, ExtractedRule, InsertError, InsertOptions, InsertReport,
-    RefinementRow, Rule, Schema, VerdictThresholds, extract_network, refinement_row,
+    InsertedRule, RefinementRow, Rule, Schema, VerdictThresholds, box_inside, extract_network,
+    refinement_row,
 };
 
 impl TdFalcon {
@@ -49,7 +51,7 @@ impl TdFalcon {
     }
 
     /// The refinement report of every inserted rule ([`crate::rules::refine`]), in order of
-    /// insertion.
+    /// insertion, with each rule's exceptions.
     pub fn refinement_report(
         &self,
         thresholds: &VerdictThresholds,
@@ -61,8 +63,31 @@ impl TdFalcon {
                 let q = self.node_q(e.node)?;
                 let action = self.network().weights(e.node, ACTION)?;
                 let selections = self.selection_count(e.node);
-                Ok(refinement_row(e, q, &action, selections, thresholds))
+                let mut row = refinement_row(e, q, &action, selections, thresholds);
+                row.exceptions = self.exceptions_of(e)?;
+                Ok(row)
             })
             .collect()
+    }
+
+    /// The learned nodes whose state box lies inside `entry`'s box as inserted and whose
+    /// arg-max action is not the rule's.
+    fn exceptions_of(&self, entry: &InsertedRule) -> Result<Vec<usize>, AgentError> {
+        let rule_action = arg_max(entry.translated.action.iter().copied().enumerate());
+        let mut exceptions = Vec::new();
+        for node in 0..self.node_count() {
+            if self.is_rule_node(node) {
+                continue;
+            }
+            let state = self.network().weights(node, STATE)?;
+            let action = self.network().weights(node, ACTION)?;
+            let best = arg_max(action.iter().copied().enumerate());
+            if box_inside(&state, &entry.translated.state)
+                && best.map(|(a, _)| a) != rule_action.map(|(a, _)| a)
+            {
+                exceptions.push(node);
+            }
+        }
+        Ok(exceptions)
     }
 }

@@ -45,7 +45,9 @@ pub use parse::{
     ParseLimits, ReadRulesError, RuleError, RuleErrorKind, RuleErrors, parse_rules,
     parse_rules_limited, read_rules, rule_text,
 };
-pub use refine::{RefinementRow, Verdict, VerdictThresholds, refinement_row, render_refinement};
+pub use refine::{
+    RefinementRow, Verdict, VerdictThresholds, box_inside, refinement_row, render_refinement,
+};
 pub use rule::{Condition, Consequent, Rule, RuleRef, Test, Value, is_valid_label};
 pub use schema::{AttrValue, Attribute, Kind, Role, Schema, SchemaBuilder, SchemaError};
 pub use simplify::{SimplifiedRule, SimplifyError, SimplifyOptions, render_simplified, simplify};

@@ -14,6 +14,12 @@
 //! | strengthened | `d > tolerance` (0.1) |
 //! | weakened | `d < −tolerance` |
 //! | kept | `|d| ≤ tolerance` |
+//!
+//! Each row also lists the rule's **exceptions**: learned nodes whose state box lies inside
+//! the rule's box as inserted and whose arg-max action is another one. In direct code access
+//! a smaller box has the larger choice value, so such a node decides in its part of the rule's
+//! box: it is where learning found another action better than the rule's
+//! ([`TdFalcon::refinement_report`](crate::agent::TdFalcon::refinement_report)).
 
 use std::fmt;
 
@@ -105,6 +111,16 @@ pub struct RefinementRow {
     pub action_changed: bool,
     /// The verdict.
     pub verdict: Verdict,
+    /// Learned nodes inside the rule's box that choose another action, in node order.
+    #[serde(default)]
+    pub exceptions: Vec<usize>,
+}
+
+/// Whether the box of state template `inner` lies inside the box of `outer`: with complement
+/// coding (and one-hot values, whose 0 means "any"), `inner ⊆ outer` exactly when every
+/// element of `inner` is at least `outer`'s.
+pub fn box_inside(inner: &[f32], outer: &[f32]) -> bool {
+    inner.len() == outer.len() && inner.iter().zip(outer).all(|(i, o)| i >= o)
 }
 
 /// The row of one inserted rule, given its node's current value `q`, action weights and
@@ -135,6 +151,7 @@ pub fn refinement_row(
         selections,
         action_changed,
         verdict,
+        exceptions: Vec::new(),
     }
 }
 
@@ -146,9 +163,16 @@ pub fn refinement_row(
 /// ```
 pub fn render_refinement(rows: &[RefinementRow]) -> String {
     let header = [
-        "rule", "where", "node", "REWARD", "Q now", "selected", "verdict",
+        "rule",
+        "where",
+        "node",
+        "REWARD",
+        "Q now",
+        "selected",
+        "verdict",
+        "exceptions",
     ];
-    let mut table: Vec<[String; 7]> = vec![header.map(String::from)];
+    let mut table: Vec<[String; 8]> = vec![header.map(String::from)];
     for r in rows {
         let place = if r.rule.file.is_empty() {
             if r.rule.line == 0 {
@@ -171,9 +195,14 @@ pub fn render_refinement(rows: &[RefinementRow]) -> String {
             format!("{:.3}", r.q),
             r.selections.to_string(),
             verdict,
+            r.exceptions
+                .iter()
+                .map(|n| format!("N{}", n + 1))
+                .collect::<Vec<_>>()
+                .join(" "),
         ]);
     }
-    let mut widths = [0usize; 7];
+    let mut widths = [0usize; 8];
     for row in &table {
         for (w, cell) in widths.iter_mut().zip(row) {
             *w = (*w).max(cell.chars().count());
