@@ -5,6 +5,7 @@
 //! - [`env`]: `Minefield`, the native minefield (the Gymnasium `MinefieldEnv` wraps it in
 //!   Python).
 //! - [`convert`]: numpy arrays and parameter dicts to Rust values, with their checks.
+//! - [`encode`]: `NativeEncoder`, Gymnasium observations to state vectors in Rust.
 //! - [`errors`]: Rust errors as Python exceptions.
 //! - [`experiment`]: one run of the minefield experiment of `tdfalcon experiment`, and its
 //!   report, for the Ray sweep (`tdfalcon.sweep`).
@@ -19,6 +20,7 @@ use pyo3::prelude::*;
 pub mod agent;
 pub mod art;
 pub mod convert;
+pub mod encode;
 pub mod env;
 pub mod errors;
 pub mod experiment;
@@ -82,6 +84,7 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agent::PyTdFalcon>()?;
     m.add_class::<env::PyMinefield>()?;
     m.add_class::<schema::PySchema>()?;
+    m.add_class::<encode::PyEncoder>()?;
     m.add_function(wrap_pyfunction!(rules_text, m)?)?;
     m.add_function(wrap_pyfunction!(complement_code, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;

@@ -226,6 +226,19 @@ def test_any_space_encodes_its_samples_into_the_unit_interval_or_is_refused(spac
     assert schema.state_width == encoder.width
 
 
+@given(space=any_space, seed=st.integers(0, 2**32 - 1))
+def test_the_native_encoder_gives_the_reference_s_bytes_on_any_space(space, seed):
+    try:
+        encoder = tdfalcon.SpaceEncoder(space)
+    except REFUSED:
+        return
+    space.seed(seed)
+    sample = space.sample()
+    x, clipped = encoder.encode_counting(sample)
+    y, native_clipped = encoder.native.encode(sample)
+    assert y.tobytes() == x.tobytes() and native_clipped == clipped
+
+
 @given(names=st.lists(st.text(max_size=6), min_size=1, max_size=4),
        values=st.lists(st.text(max_size=6), min_size=1, max_size=4),
        actions=st.lists(st.text(max_size=6), min_size=1, max_size=3),

@@ -18,7 +18,8 @@ Any other task (see ``docs/results/gymnasium.md``):
   ``TDFalcon.insert_rules(rules, schema=...)``.
 - :class:`FalconObservation` -- a Gymnasium wrapper turning ``Box``, ``Discrete``,
   ``MultiBinary``, ``MultiDiscrete``, ``Tuple`` and ``Dict`` observations into state vectors,
-  with the matching schema (:class:`SpaceEncoder` does the encoding).
+  with the matching schema (:class:`SpaceEncoder` does the encoding, :class:`NativeEncoder`
+  the same in Rust).
 - :mod:`tdfalcon.rewards` -- reward scalings into [0, 1] (:class:`MinMax`,
   :class:`DiscountedMinMax`, :class:`RunningMinMax`).
 - :func:`train`, :func:`evaluate`, :class:`History`, :func:`agent_for` -- the training driver.
@@ -45,6 +46,7 @@ from ._tdfalcon import (
     AgentFileError,
     FusionART,
     Minefield,
+    NativeEncoder,
     RulesError,
     Schema,
     TDFalcon,
@@ -77,6 +79,7 @@ __all__ = [
     "FusionART",
     "Minefield",
     "MinefieldEnv",
+    "NativeEncoder",
     "RulesError",
     "Schema",
     "TDFalcon",

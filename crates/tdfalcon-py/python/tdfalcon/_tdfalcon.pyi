@@ -988,3 +988,26 @@ class Schema:
     @staticmethod
     def from_json(text: str) -> "Schema":
         """A schema from ``to_json``'s text (checked again)."""
+
+
+class NativeEncoder:
+    """A ``SpaceEncoder``'s encoding in Rust (``SpaceEncoder(space).native``): the same
+    float32 bytes, the same clipping count and the same errors, without a numpy call for
+    contiguous float32 / float64 / int64 arrays and Python ints. The training loops hand it the
+    raw observation of every step. Pickles and copies."""
+
+    def __init__(self, spec: List[Tuple[str, Tuple[Any, ...], int, List[str], Any]]) -> None:
+        """Made from the parts of a ``SpaceEncoder``: ``(kind, path, offset, names, extra)``,
+        ``kind`` ``"box"`` (``extra`` = ``(low, high)``), ``"categorical"`` (``(sizes,
+        starts)``) or ``"binary"`` (``None``)."""
+    @property
+    def width(self) -> int:
+        """Width of the state vector."""
+    def encode(self, obs: Any) -> Tuple[npt.NDArray[np.float32], int]:
+        """``(state, clipped)`` of one observation: the state vector and how many ``Box``
+        values were clipped to their bounds. ``ValueError`` / ``TypeError`` naming the part
+        or attribute for an observation outside the space."""
+    def encode_batch(self, obs: Any, n: int) -> Tuple[npt.NDArray[np.float32], List[int]]:
+        """``(states, clipped)`` of a vector environment's batch of ``n`` observations (every
+        part with the copies on its first axis): a ``(n, width)`` array, a count per copy;
+        errors name the copy."""

@@ -36,7 +36,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._tdfalcon import Schema
+from ._tdfalcon import NativeEncoder, Schema
 
 Bounds = Tuple[float, float]
 
@@ -119,6 +119,9 @@ class _BoxLeaf(_Leaf):
     def _where(self) -> str:
         return "/".join(map(str, self.path)) or "(the observation)"
 
+    def native_spec(self) -> Tuple[Any, ...]:
+        return ("box", self.path, self.offset, self.names, ([float(v) for v in self.low], [float(v) for v in self.high]))
+
 
 class _DiscreteLeaf(_Leaf):
     """One or more categorical attributes (a ``Discrete``, or each element of a ``MultiDiscrete``)."""
@@ -142,6 +145,9 @@ class _DiscreteLeaf(_Leaf):
         out[self.offsets + k] = 1.0
         return 0
 
+    def native_spec(self) -> Tuple[Any, ...]:
+        return ("categorical", self.path, self.offset, self.names, (list(self.sizes), [int(s) for s in self.starts]))
+
 
 class _BinaryLeaf(_Leaf):
     def __init__(self, path, offset, names: List[str]) -> None:
@@ -160,6 +166,9 @@ class _BinaryLeaf(_Leaf):
         out[self.offset : end : 2] = b
         out[self.offset + 1 : end : 2] = 1.0 - b
         return 0
+
+    def native_spec(self) -> Tuple[Any, ...]:
+        return ("binary", self.path, self.offset, self.names, None)
 
 
 class SpaceEncoder:
@@ -216,6 +225,9 @@ class SpaceEncoder:
         # The Rust schema checks names, values and bounds again; actions are set by the wrapper.
         self.attributes: List[Tuple[str, Any]] = attributes
         Schema(attributes, ["A"])  # raises a ValueError naming a bad attribute
+        #: The same encoding in Rust (:class:`tdfalcon.NativeEncoder`): the bytes of
+        #: :meth:`encode` with no numpy call; what the wrapper and the training loops use.
+        self.native = NativeEncoder([leaf.native_spec() for leaf in self._leaves])
 
     # -- layout -------------------------------------------------------------------------
 
@@ -328,11 +340,13 @@ class SpaceEncoder:
         return Schema(self.attributes, list(actions), action_name=action_name)
 
     def encode(self, obs: Any) -> np.ndarray:
-        """The state vector (float32) of one observation."""
+        """The state vector (float32) of one observation (numpy; :attr:`native` gives the
+        same bytes faster)."""
         return self.encode_counting(obs)[0]
 
     def encode_counting(self, obs: Any) -> Tuple[np.ndarray, int]:
-        """The state vector and how many ``Box`` values were clipped to their bounds."""
+        """The state vector and how many ``Box`` values were clipped to their bounds (the
+        reference implementation of :attr:`native`'s ``encode``)."""
         out = np.zeros(self._width, dtype=np.float32)
         clipped = 0
         for leaf in self._leaves:
@@ -402,7 +416,7 @@ class FalconObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs)
         self._last_clipped = 0
 
     def observation(self, observation: Any) -> np.ndarray:
-        x, clipped = self.encoder.encode_counting(observation)
+        x, clipped = self.encoder.native.encode(observation)
         self.clipped += clipped
         self._last_clipped = clipped
         return x

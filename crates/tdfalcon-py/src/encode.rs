@@ -1,0 +1,427 @@
+//! `NativeEncoder`: Gymnasium observations (numpy arrays, ints, tuples, dicts) to FALCON's
+//! complement-coded state vector, in Rust, with the bytes of the Python `SpaceEncoder` that
+//! describes it (`tdfalcon/spaces.py`, the reference). The training loops hand it the raw
+//! observation of every step, so a step costs no numpy call.
+//!
+//! The arithmetic is numpy's: values read as float64 (or int64 for categorical parts), a
+//! `Box` element `u = (x - low) / (high - low)` in float64, clipped to [0, 1], then `u` and
+//! `1 - u` rounded to float32. Contiguous float32 / float64 / int64 arrays and Python ints are
+//! read in place; anything else is converted by `numpy.ascontiguousarray(value, dtype=...)`,
+//! the conversion (and the errors) of the reference's `numpy.asarray`.
+//!
+//! A batch (the observations of a vector environment, one row per copy) is read row by row:
+//! every part is an array whose first axis is the copy.
+
+use numpy::npyffi::NPY_TYPES;
+use numpy::prelude::*;
+use numpy::{Element, PyArray1, PyArrayDyn, PyUntypedArray};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyInt, PyTuple};
+
+/// How one part of the observation is coded.
+enum Coding {
+    /// Numeric elements: `(u, 1 - u)` each.
+    Box { low: Vec<f64>, span: Vec<f64> },
+    /// One categorical attribute per element: one-hot each (`offsets` into the part).
+    Categorical {
+        sizes: Vec<i64>,
+        starts: Vec<i64>,
+        offsets: Vec<usize>,
+    },
+    /// 0 / 1 elements: `(b, 1 - b)` each.
+    Binary,
+}
+
+/// One part of the observation that is not a container.
+struct Part {
+    /// The keys (`Tuple` indices, `Dict` keys) from the observation to the part.
+    path: Vec<Py<PyAny>>,
+    /// The path as the reference writes it in messages.
+    place: String,
+    /// Where its elements start in the state vector.
+    offset: usize,
+    /// Its attributes' names.
+    names: Vec<String>,
+    coding: Coding,
+}
+
+impl Part {
+    /// Elements read from the observation (one per name).
+    fn len(&self) -> usize {
+        self.names.len()
+    }
+}
+
+/// Encodes observations of one Gymnasium space into the state vector (the native form of a
+/// `tdfalcon.SpaceEncoder`, which makes it: `SpaceEncoder(space).native`).
+#[pyclass(name = "NativeEncoder", module = "tdfalcon", frozen)]
+pub struct PyEncoder {
+    parts: Vec<Part>,
+    width: usize,
+    /// What it was made from (for pickling).
+    spec: Py<PyAny>,
+}
+
+/// Which element type a numpy array holds, for the in-place reads.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Dtype {
+    F32,
+    F64,
+    I64,
+}
+
+/// `obj` as a C-contiguous numpy array of native byte order holding `f32`, `f64` or `i64`.
+fn contiguous_array<'a, 'py>(obj: &'a Bound<'py, PyAny>) -> Option<(&'a Bound<'py, PyUntypedArray>, Dtype)> {
+    let array = obj.cast::<PyUntypedArray>().ok()?;
+    if !array.is_c_contiguous() {
+        return None;
+    }
+    let dtype = array.dtype();
+    if dtype.is_native_byteorder() == Some(false) {
+        return None;
+    }
+    let num = dtype.num();
+    [
+        (NPY_TYPES::NPY_FLOAT, Dtype::F32),
+        (NPY_TYPES::NPY_DOUBLE, Dtype::F64),
+        (NPY_TYPES::NPY_LONG, Dtype::I64),
+        (NPY_TYPES::NPY_LONGLONG, Dtype::I64),
+    ]
+    .into_iter()
+    .find(|&(n, _)| n as i32 == num)
+    .filter(|&(_, d)| d != Dtype::I64 || dtype.itemsize() == 8)
+    .map(|(_, d)| (array, d))
+}
+
+/// The elements of a contiguous array [`contiguous_array`] found to hold `T`s, in place.
+fn elements<'a, T: Element>(array: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [T]> {
+    // SAFETY: `contiguous_array` checked the dtype (`T`'s number, size and native byte order)
+    // and that the array is C-contiguous, so its data is `len` `T`s in a row. The slice is
+    // only read, and copied out before control returns to Python (the GIL held, no Python
+    // call in between), as in `convert::in_place`.
+    let flat = unsafe { array.cast_unchecked::<PyArrayDyn<T>>() };
+    unsafe { flat.as_slice() }.ok()
+}
+
+/// The rows of a batch: `n` rows of the array's first axis.
+fn row_of<'a, T>(values: &'a [T], shape: &[usize], n: usize, row: usize) -> Option<&'a [T]> {
+    if shape.first() != Some(&n) {
+        return None;
+    }
+    let per_row = values.len() / n.max(1);
+    values.get(row * per_row..(row + 1) * per_row)
+}
+
+/// Where a value is read from: one observation, or row `row` of a batch of `n`.
+#[derive(Clone, Copy)]
+pub enum Source {
+    /// The observation itself.
+    One,
+    /// Row `row` of a batch of `n` (every part's first axis is the copy).
+    Row {
+        /// The copy.
+        row: usize,
+        /// How many copies the batch holds.
+        n: usize,
+    },
+}
+
+impl PyEncoder {
+    /// Width of the state vector.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Encode `obs` (one observation, or a row of a batch) into `out`; returns how many
+    /// `Box` values were clipped to their bounds. `out` holds garbage after an error.
+    pub fn encode_into(&self, obs: &Bound<'_, PyAny>, source: Source, out: &mut Vec<f32>, scratch: &mut Scratch) -> PyResult<u64> {
+        out.clear();
+        out.resize(self.width, 0.0);
+        let mut clipped = 0;
+        for part in &self.parts {
+            let mut value = obs.clone();
+            for key in &part.path {
+                value = value.get_item(key.bind(obs.py()))?;
+            }
+            let at = &mut out[part.offset..];
+            clipped += match &part.coding {
+                Coding::Box { low, span } => {
+                    let x = reals(&value, source, scratch)?;
+                    let x = match x {
+                        Some(x) if x.len() == part.len() => x,
+                        _ => {
+                            let got = x.map_or_else(|| "no row per copy".to_string(), |x| format!("{} elements", x.len()));
+                            return Err(PyValueError::new_err(format!(
+                                "{}observation part {} has {got}, expected {}",
+                                copy_prefix(source),
+                                part.place,
+                                part.len()
+                            )));
+                        }
+                    };
+                    if let Some(i) = x.iter().position(|v| v.is_nan()) {
+                        return Err(PyValueError::new_err(format!(
+                            "{}observation value of `{}` is NaN",
+                            copy_prefix(source),
+                            part.names[i]
+                        )));
+                    }
+                    let mut clipped = 0;
+                    for (i, ((&x, &low), &span)) in x.iter().zip(low).zip(span).enumerate() {
+                        let u = (x - low) / span;
+                        clipped += u64::from(!(0.0..=1.0).contains(&u));
+                        let u = u.clamp(0.0, 1.0);
+                        at[2 * i] = u as f32;
+                        at[2 * i + 1] = (1.0 - u) as f32;
+                    }
+                    clipped
+                }
+                Coding::Binary => {
+                    let b = reals(&value, source, scratch)?.unwrap_or_default();
+                    if b.len() != part.len() || !b.iter().all(|&v| v == 0.0 || v == 1.0) {
+                        return Err(not_binary(&value, source, part));
+                    }
+                    for (i, &b) in b.iter().enumerate() {
+                        at[2 * i] = b as f32;
+                        at[2 * i + 1] = (1.0 - b) as f32;
+                    }
+                    0
+                }
+                Coding::Categorical { sizes, starts, offsets } => {
+                    let k = integers(&value, source, scratch)?;
+                    let outside = || {
+                        let shown = match source {
+                            Source::One => value.repr(),
+                            Source::Row { row, .. } => value.get_item(row).and_then(|v| v.repr()),
+                        };
+                        PyValueError::new_err(format!(
+                            "{}observation {} is not in the space of {}",
+                            copy_prefix(source),
+                            shown.map_or_else(|_| "?".into(), |r| r.to_string()),
+                            part.names.join(", ")
+                        ))
+                    };
+                    // One value stands for every element (numpy broadcasts it against the
+                    // starts in the reference).
+                    if k.len() != part.len() && k.len() != 1 {
+                        return Err(outside());
+                    }
+                    for j in 0..part.len() {
+                        let v = if k.len() == 1 { k[0] } else { k[j] };
+                        let k = v.wrapping_sub(starts[j]);
+                        if !(0..sizes[j]).contains(&k) {
+                            return Err(outside());
+                        }
+                        at[offsets[j] + k as usize] = 1.0;
+                    }
+                    0
+                }
+            };
+        }
+        Ok(clipped)
+    }
+}
+
+/// `"copy i: "` for a row of a batch (the copy of the vector environment), else nothing.
+fn copy_prefix(source: Source) -> String {
+    match source {
+        Source::One => String::new(),
+        Source::Row { row, .. } => format!("copy {row}: "),
+    }
+}
+
+fn not_binary(value: &Bound<'_, PyAny>, source: Source, part: &Part) -> PyErr {
+    let shown = match source {
+        Source::One => value.repr(),
+        Source::Row { row, .. } => value.get_item(row).and_then(|v| v.repr()),
+    };
+    PyValueError::new_err(format!(
+        "{}observation {} is not binary for {}",
+        copy_prefix(source),
+        shown.map_or_else(|_| "?".into(), |r| r.to_string()),
+        part.names.join(", ")
+    ))
+}
+
+/// Buffers the reads convert into (kept by the caller, so that a warm step allocates nothing).
+#[derive(Default)]
+pub struct Scratch {
+    reals: Vec<f64>,
+    integers: Vec<i64>,
+}
+
+/// The float64 values of a numeric part (its elements flattened, or a row's); `None` for a
+/// batch whose first axis is not the copies.
+fn reals<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scratch) -> PyResult<Option<&'s [f64]>> {
+    let out = &mut scratch.reals;
+    out.clear();
+    let read = |array: &Bound<'_, PyUntypedArray>, dtype: Dtype, out: &mut Vec<f64>| -> Option<()> {
+        let shape = array.shape();
+        match dtype {
+            Dtype::F32 => out.extend(pick(elements::<f32>(array)?, shape, source)?.iter().map(|&v| f64::from(v))),
+            Dtype::F64 => out.extend_from_slice(pick(elements::<f64>(array)?, shape, source)?),
+            Dtype::I64 => out.extend(pick(elements::<i64>(array)?, shape, source)?.iter().map(|&v| v as f64)),
+        }
+        Some(())
+    };
+    if let Some((array, dtype)) = contiguous_array(value) {
+        if read(array, dtype, out).is_some() {
+            return Ok(Some(&scratch.reals));
+        }
+        out.clear();
+    }
+    let converted = ascontiguous(value, "float64")?;
+    let found = contiguous_array(&converted).and_then(|(array, dtype)| read(array, dtype, out));
+    Ok(found.map(|()| &scratch.reals[..]))
+}
+
+/// The elements of one observation, or of row `row` of a batch (whose first axis must be
+/// the copies).
+fn pick<'a, T>(all: &'a [T], shape: &[usize], source: Source) -> Option<&'a [T]> {
+    match source {
+        Source::One => Some(all),
+        Source::Row { row, n } => row_of(all, shape, n, row),
+    }
+}
+
+/// The int64 values of a categorical part.
+fn integers<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scratch) -> PyResult<&'s [i64]> {
+    let out = &mut scratch.integers;
+    out.clear();
+    if let Source::One = source {
+        if value.is_exact_instance_of::<PyInt>() {
+            if let Ok(v) = value.extract::<i64>() {
+                out.push(v);
+                return Ok(&scratch.integers);
+            }
+        }
+    }
+    let read = |array: &Bound<'_, PyUntypedArray>, out: &mut Vec<i64>| -> Option<()> {
+        let all = elements::<i64>(array)?;
+        out.extend_from_slice(pick(all, array.shape(), source)?);
+        Some(())
+    };
+    if let Some((array, Dtype::I64)) = contiguous_array(value) {
+        if read(array, out).is_some() {
+            return Ok(&scratch.integers);
+        }
+    }
+    let converted = ascontiguous(value, "int64")?;
+    if let Some((array, Dtype::I64)) = contiguous_array(&converted) {
+        if read(array, out).is_some() {
+            return Ok(&scratch.integers);
+        }
+    }
+    // A batch without a row per copy: as many values as none (refused by the caller).
+    out.clear();
+    Ok(&scratch.integers)
+}
+
+/// `numpy.ascontiguousarray(value, dtype=dtype)`.
+fn ascontiguous<'py>(value: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'py, PyAny>> {
+    let py = value.py();
+    let kwargs = pyo3::types::PyDict::new(py);
+    kwargs.set_item("dtype", dtype)?;
+    py.import("numpy")?.getattr("ascontiguousarray")?.call((value,), Some(&kwargs))
+}
+
+#[pymethods]
+impl PyEncoder {
+    /// Made from the parts of a `SpaceEncoder`: a list of `(kind, path, offset, names,
+    /// extra)`, `kind` `"box"` (`extra` = `(low, high)`, float lists), `"categorical"`
+    /// (`extra` = `(sizes, starts)`) or `"binary"` (`extra` = `None`).
+    #[new]
+    fn new(spec: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let mut parts = Vec::new();
+        let mut width = 0;
+        for item in spec.try_iter()? {
+            let item = item?;
+            let (kind, path, offset, names, extra): (String, Bound<'_, PyTuple>, usize, Vec<String>, Bound<'_, PyAny>) =
+                item.extract()?;
+            let n = names.len();
+            let (coding, part_width) = match kind.as_str() {
+                "box" => {
+                    let (low, high): (Vec<f64>, Vec<f64>) = extra.extract()?;
+                    if low.len() != n || high.len() != n {
+                        return Err(PyValueError::new_err("NativeEncoder: one (low, high) per box element"));
+                    }
+                    let span = low.iter().zip(&high).map(|(l, h)| h - l).collect();
+                    (Coding::Box { low, span }, 2 * n)
+                }
+                "categorical" => {
+                    let (sizes, starts): (Vec<i64>, Vec<i64>) = extra.extract()?;
+                    if sizes.len() != n || starts.len() != n || sizes.iter().any(|&s| s < 1) {
+                        return Err(PyValueError::new_err("NativeEncoder: one size >= 1 and start per categorical element"));
+                    }
+                    let mut offsets = Vec::with_capacity(n);
+                    let mut at = 0usize;
+                    for &s in &sizes {
+                        offsets.push(at);
+                        at += s as usize;
+                    }
+                    (Coding::Categorical { sizes, starts, offsets }, at)
+                }
+                "binary" => (Coding::Binary, 2 * n),
+                other => return Err(PyValueError::new_err(format!("NativeEncoder: unknown part kind `{other}`"))),
+            };
+            if offset != width {
+                return Err(PyValueError::new_err(format!(
+                    "NativeEncoder: part at offset {offset}, expected {width}"
+                )));
+            }
+            let keys: Vec<Py<PyAny>> = path.iter().map(Bound::unbind).collect();
+            let place = if keys.is_empty() {
+                "(the observation)".to_string()
+            } else {
+                path.iter().map(|k| k.str().map(|s| s.to_string())).collect::<PyResult<Vec<_>>>()?.join("/")
+            };
+            parts.push(Part { path: keys, place, offset, names, coding });
+            width += part_width;
+        }
+        Ok(Self { parts, width, spec: spec.clone().unbind() })
+    }
+
+    /// Width of the state vector.
+    #[getter(width)]
+    fn width_py(&self) -> usize {
+        self.width
+    }
+
+    /// `(state, clipped)`: the state vector (float32) of one observation and how many `Box`
+    /// values were clipped to their bounds.
+    fn encode<'py>(&self, py: Python<'py>, obs: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray1<f32>>, u64)> {
+        let mut out = Vec::new();
+        let clipped = self.encode_into(obs, Source::One, &mut out, &mut Scratch::default())?;
+        Ok((PyArray1::from_vec(py, out), clipped))
+    }
+
+    /// `(states, clipped)` of a batch of `n` observations (a vector environment's, every part
+    /// with the copies on its first axis): a `(n, width)` float32 array and a list of counts.
+    fn encode_batch<'py>(
+        &self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+        n: usize,
+    ) -> PyResult<(Bound<'py, PyAny>, Vec<u64>)> {
+        let mut all = Vec::with_capacity(n * self.width);
+        let mut counts = Vec::with_capacity(n);
+        let mut row_buf = Vec::new();
+        let mut scratch = Scratch::default();
+        for row in 0..n {
+            counts.push(self.encode_into(obs, Source::Row { row, n }, &mut row_buf, &mut scratch)?);
+            all.extend_from_slice(&row_buf);
+        }
+        let flat = PyArray1::from_vec(py, all);
+        Ok((flat.reshape([n, self.width])?.into_any(), counts))
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
+        let spec = slf.get().spec.bind(slf.py()).clone();
+        Ok((slf.get_type().into_any(), (spec,)))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("NativeEncoder(parts={}, width={})", self.parts.len(), self.width)
+    }
+}
