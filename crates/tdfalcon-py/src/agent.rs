@@ -13,7 +13,7 @@ use tdfalcon::agent::{
 use tdfalcon::limits::{MAX_AGENT_FILE_BYTES, MAX_NETWORK_WIDTH};
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
-use crate::convert::{json_to_py, mask, mask_into, shortest_f32, unit_vector, unit_vector_into};
+use crate::convert::{json_to_py, mask_into, shortest_f32, unit_vector_into};
 use crate::errors::{agent_file_error, value_error};
 use crate::schema::PySchema;
 use args::{
@@ -24,6 +24,9 @@ use args::{
 mod args;
 mod episode;
 mod knowledge;
+mod loops;
+
+pub use loops::PyVectorLoop;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
@@ -293,20 +296,26 @@ impl PyTdFalcon {
     /// state (an empty network, say). Draws no random number and learns nothing.
     #[pyo3(signature = (obs, action_mask=None))]
     fn greedy(
-        &self,
+        &mut self,
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
         self.usable()?;
-        let state = unit_vector(obs, "obs")?;
-        let mask = mask(action_mask, self.agent.action_count(), "action_mask")?;
+        let inputs = &mut self.inputs;
+        unit_vector_into(obs, "obs", &mut inputs.state)?;
+        mask_into(
+            action_mask,
+            self.agent.action_count(),
+            "action_mask",
+            &mut inputs.mask,
+        )?;
         self.agent
             .network()
-            .check_channel(STATE, &state)
+            .check_channel(STATE, &inputs.state)
             .map_err(art_error)?;
         let g = self
             .agent
-            .greedy_action(&state, &mask)
+            .greedy_action(&inputs.state, &inputs.mask)
             .map_err(agent_error)?;
         Ok(g.map(|g| g.action))
     }
@@ -314,19 +323,20 @@ impl PyTdFalcon {
     /// `Q(s, a)` of every action by per-action evaluation (float32, one per action; the
     /// initial Q where no node answers).
     fn q_values<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         self.usable()?;
-        let state = unit_vector(obs, "obs")?;
+        unit_vector_into(obs, "obs", &mut self.inputs.state)?;
         let initial = self.agent.params().initial_q;
-        let q = self.agent.q_values(&state).map_err(agent_error)?;
-        Ok(PyArray1::from_vec(
+        let q = self
+            .agent
+            .q_values(&self.inputs.state)
+            .map_err(agent_error)?;
+        Ok(PyArray1::from_iter(
             py,
-            q.into_iter()
-                .map(|v| v.map_or(initial, |(_, q)| q))
-                .collect(),
+            q.into_iter().map(|v| v.map_or(initial, |(_, q)| q)),
         ))
     }
 
@@ -434,6 +444,39 @@ impl PyTdFalcon {
         next_action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
         self.step_impl(reward, next_obs, terminated, truncated, next_action_mask)
+    }
+
+    /// One training episode of `train` in one call: `begin_episode(obs, info's mask)`, then
+    /// `step(start + action)` (the environment's bound `step`) and the fused `step` of the
+    /// agent until the episode ends, with rewards scaled by `scaling` (`("unit",)`,
+    /// `("minmax", low, high)`, `("discounted", low, high, discount)` or a callable) and the
+    /// episode truncated after `max_steps` steps. With `encoder` (a `NativeEncoder`) the
+    /// observations are raw and encoded here (masks read as `FalconObservation` passes them
+    /// on). Returns `(return, length, terminated, truncated, clipped, last_info)`.
+    #[pyo3(signature = (step, obs, info, encoder, scaling, action_start=0, max_steps=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _train_episode<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        step: &Bound<'py, PyAny>,
+        obs: &Bound<'py, PyAny>,
+        info: &Bound<'py, PyDict>,
+        encoder: Option<&Bound<'py, crate::encode::PyEncoder>>,
+        scaling: &Bound<'py, PyAny>,
+        action_start: i64,
+        max_steps: Option<usize>,
+    ) -> PyResult<(f64, usize, bool, bool, u64, Bound<'py, PyDict>)> {
+        Self::train_episode_impl(
+            slf,
+            py,
+            step,
+            obs,
+            info,
+            encoder,
+            scaling,
+            action_start,
+            max_steps,
+        )
     }
 
     /// Decrease ε by `epsilon_decay`, never below `epsilon_floor`.

@@ -470,3 +470,52 @@ pub fn shortest_f32(value: &mut Value) {
         _ => {}
     }
 }
+
+/// An environment's raw action mask read as `numpy.asarray(mask).astype(bool)` reads it
+/// (what `FalconObservation` passes on: any nonzero entry is feasible), into `out`; row `row`
+/// of a `(copies, actions)` array when `row` is given. bool and int8 arrays are read in place.
+pub fn truthy_mask_into(
+    obj: &Bound<'_, PyAny>,
+    row: Option<usize>,
+    count: usize,
+    what: &str,
+    out: &mut Vec<bool>,
+) -> PyResult<()> {
+    out.clear();
+    let wanted = |len: usize| match row {
+        None => Some(0..len),
+        Some(r) => Some(r * count..(r + 1) * count).filter(|range| range.end <= len),
+    };
+    if let Ok(array) = obj.cast::<PyUntypedArray>() {
+        let ndim_fits = array.ndim() == if row.is_some() { 2 } else { 1 };
+        let shape_fits = ndim_fits && array.shape().last() == Some(&count);
+        if shape_fits && array.is_c_contiguous() {
+            let dtype = array.dtype();
+            let byte = dtype.itemsize() == 1 && matches!(dtype.kind(), b'b' | b'i' | b'u');
+            if byte {
+                // SAFETY: a C-contiguous array of one-byte elements; read as bytes (any byte
+                // is a valid u8), copied out before control returns to Python (see
+                // `in_place`).
+                let flat = unsafe { array.cast_unchecked::<PyArrayDyn<u8>>() };
+                if let Ok(bytes) = unsafe { flat.as_slice() } {
+                    if let Some(range) = wanted(bytes.len()) {
+                        out.extend(bytes[range].iter().map(|&b| b != 0));
+                        return Ok(());
+                    }
+                }
+            }
+        }
+    }
+    let as_bool = obj
+        .py()
+        .import("numpy")?
+        .call_method1("asarray", (obj,))?
+        .call_method1("astype", ("bool",))?;
+    let as_bool = match row {
+        None => as_bool,
+        Some(r) => as_bool.get_item(r).map_err(|_| {
+            PyValueError::new_err(format!("{what}: no row for copy {r}"))
+        })?,
+    };
+    mask_into(Some(&as_bool), count, what, out)
+}

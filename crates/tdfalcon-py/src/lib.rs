@@ -85,6 +85,7 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyMinefield>()?;
     m.add_class::<schema::PySchema>()?;
     m.add_class::<encode::PyEncoder>()?;
+    m.add_class::<agent::PyVectorLoop>()?;
     m.add_function(wrap_pyfunction!(rules_text, m)?)?;
     m.add_function(wrap_pyfunction!(complement_code, m)?)?;
     m.add_function(wrap_pyfunction!(minefield_schema, m)?)?;

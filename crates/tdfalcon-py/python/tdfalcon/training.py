@@ -4,6 +4,9 @@
 greedy policy every ``eval_every`` episodes, and returns a :class:`History` that loads into
 pandas. :func:`evaluate` runs the greedy evaluation alone.
 
+:func:`train` also drives a ``gymnasium.vector.VectorEnv`` (one library call per vector
+step for all its copies).
+
 Evaluation draws no random number from the agent and learns nothing: actions come from
 ``agent.greedy`` (the arg-max over the feasible actions, ties to the first); where no node
 answers (an empty network, or a state no node covers), the action is drawn uniformly among the
@@ -23,9 +26,12 @@ import gymnasium as gym
 import numpy as np
 
 from . import _tdfalcon
-from .rewards import RewardScaling, scaling_for
+from .rewards import DiscountedMinMax, MinMax, RewardScaling, Unit, scaling_for
+from .spaces import FalconObservation, SpaceEncoder
 
 __all__ = ["History", "train", "evaluate", "agent_for", "EVAL_SEED_OFFSET", "EVAL_MAX_STEPS"]
+
+VectorEnv = gym.vector.VectorEnv
 
 #: Evaluation episode ``k`` resets the environment with ``seed + EVAL_SEED_OFFSET + k``, so
 #: that every evaluation sees the same starts and none is a training start.
@@ -150,6 +156,73 @@ def _success(info: Dict[str, Any]) -> Optional[bool]:
     return None
 
 
+def _native_scaling(scale: RewardScaling) -> Any:
+    """What the native loops take for ``scale``: the description of a scaling they compute
+    themselves (with Python's float arithmetic: the same rewards), else the scaling to call."""
+    if type(scale) is Unit:
+        return ("unit",)
+    if type(scale) is MinMax:
+        return ("minmax", scale.low, scale.high)
+    if type(scale) is DiscountedMinMax and scale.discount is not None:
+        return ("discounted", scale.low, scale.high, scale.discount)
+    return scale
+
+
+def _stepped(env: Any) -> Any:
+    """``(environment to step, native encoder)``: a :class:`FalconObservation` (exactly that
+    class) is stepped through the environment it wraps, its raw observations encoded in the
+    training loop by the wrapper's encoder, to the same bytes; any other as it is."""
+    if type(env) is FalconObservation:
+        return env.env, env.encoder.native
+    return env, None
+
+
+def _native_encoder(envs: Any, encoder: Any) -> "_tdfalcon.NativeEncoder":
+    """The native encoder of a vector environment's observations (``encoder``: a
+    :class:`SpaceEncoder`, a :class:`tdfalcon.NativeEncoder` or ``None`` for
+    ``SpaceEncoder(envs.single_observation_space)``)."""
+    if encoder is None:
+        encoder = SpaceEncoder(envs.single_observation_space)
+    if isinstance(encoder, SpaceEncoder):
+        return encoder.native
+    if isinstance(encoder, _tdfalcon.NativeEncoder):
+        return encoder
+    raise TypeError(f"encoder must be a tdfalcon.SpaceEncoder or NativeEncoder, got {type(encoder).__name__}")
+
+
+def _check_vector_env(envs: Any, name: str = "env") -> int:
+    """The number of copies of a Gymnasium vector environment whose autoreset is the
+    next-step mode (the default), else an error naming ``name``."""
+    mode = envs.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+    if mode != gym.vector.AutoresetMode.NEXT_STEP and str(mode) != str(gym.vector.AutoresetMode.NEXT_STEP):
+        raise ValueError(
+            f"{name}: autoreset_mode {mode} is not supported: make the vector environment with "
+            "gymnasium.vector.AutoresetMode.NEXT_STEP (the default)"
+        )
+    if not isinstance(envs.single_action_space, gym.spaces.Discrete):
+        raise TypeError(f"{name}: FALCON chooses among discrete actions, got {envs.single_action_space}")
+    return int(envs.num_envs)
+
+
+def _row_info(infos: Dict[str, Any], key: str, i: int) -> Any:
+    """``infos[key]`` of copy ``i`` of a vector environment's infos (``None`` when that copy
+    has none: ``infos["_" + key]`` false)."""
+    if key not in infos:
+        return None
+    present = infos.get("_" + key)
+    if present is not None and not bool(present[i]):
+        return None
+    return infos[key][i]
+
+
+def _vector_success(infos: Dict[str, Any], i: int) -> Optional[bool]:
+    for key in ("success", "is_success"):
+        value = _row_info(infos, key, i)
+        if value is not None:
+            return bool(value)
+    return None
+
+
 def _fallback(mask: Optional[np.ndarray], n: int, rng: np.random.Generator) -> int:
     feasible = np.arange(n) if mask is None else np.flatnonzero(np.asarray(mask, dtype=bool))
     if feasible.size == 0:
@@ -164,9 +237,16 @@ def evaluate(
     *,
     seed: int = 0,
     max_steps: Optional[int] = EVAL_MAX_STEPS,
+    encoder: Any = None,
 ) -> Dict[str, Any]:
     """Greedy episodes of ``agent`` on ``env``, learning nothing and drawing nothing from the
     agent (see the module docs). Episode ``k`` resets with ``seed + EVAL_SEED_OFFSET + k``.
+
+    ``env`` may be a ``gymnasium.vector.VectorEnv`` of ``N`` copies (raw observations,
+    encoded by ``encoder`` as :func:`train` does): the episodes then run ``N`` at a time, the
+    copies reset together with ``seed + EVAL_SEED_OFFSET + k`` for the first episode ``k`` of
+    the wave (Gymnasium seeds copy ``i`` with that ``+ i``), so that one copy evaluates as
+    one environment does.
     An episode is cut after ``max_steps`` steps (:data:`EVAL_MAX_STEPS` by default; ``None``:
     only the environment ends it). Ctrl-C stops the evaluation (``KeyboardInterrupt``) and
     leaves the agent as it was.
@@ -179,6 +259,8 @@ def evaluate(
     (``no_node_steps`` counts them here).
     """
     _check_agent(agent)
+    if isinstance(env, VectorEnv):
+        return _evaluate_vector(agent, env, episodes, seed, max_steps, encoder)
     _check_env(env)
     episodes = _count(episodes, "episodes", 0)
     seed = _seed(seed)
@@ -213,6 +295,10 @@ def evaluate(
         s = _success(info)
         if s is not None:
             successes.append(s)
+    return _evaluation(returns, lengths, successes, no_node)
+
+
+def _evaluation(returns: List[float], lengths: List[int], successes: List[bool], no_node: int) -> Dict[str, Any]:
     return {
         "mean_return": float(np.mean(returns)) if returns else float("nan"),
         "std_return": float(np.std(returns)) if returns else float("nan"),
@@ -224,12 +310,58 @@ def evaluate(
     }
 
 
-def _eval_env(env: Any, eval_env: Any) -> Any:
+def _evaluate_vector(agent, envs, episodes, seed, max_steps, encoder) -> Dict[str, Any]:
+    """:func:`evaluate` on a vector environment (see there); the results in episode order."""
+    n = _check_vector_env(envs)
+    episodes = _count(episodes, "episodes", 0)
+    seed = _seed(seed)
+    max_steps = _count(max_steps, "max_steps", 1, optional=True)
+    native = _native_encoder(envs, encoder)
+    start = int(envs.single_action_space.start)
+    count = agent.action_count
+    loop = _tdfalcon.VectorLoop(n, native, ("unit",), start)
+    returns: List[float] = []
+    lengths: List[int] = []
+    successes: List[bool] = []
+    no_node = 0
+    for first in range(0, episodes, n):
+        wave = min(n, episodes - first)
+        rngs = [np.random.default_rng((seed, first + i)) for i in range(wave)]
+        obs, infos = envs.reset(seed=seed + EVAL_SEED_OFFSET + first)
+        totals = [0.0] * wave
+        steps = [0] * wave
+        success: List[Optional[bool]] = [None] * wave
+        running = set(range(wave))
+        while running:
+            for i in loop.greedy(agent, obs, infos):
+                if i in running:
+                    no_node += 1
+                    loop.actions[i] = start + _fallback(_row_info(infos, "action_mask", i), count, rngs[i])
+            obs, rewards, terminations, truncations, infos = envs.step(loop.actions)
+            for i in sorted(running):
+                totals[i] += float(rewards[i])
+                steps[i] += 1
+                if bool(terminations[i]) or bool(truncations[i]) or (max_steps is not None and steps[i] >= max_steps):
+                    success[i] = _vector_success(infos, i)
+                    running.discard(i)
+        returns += totals
+        lengths += steps
+        successes += [s for s in success if s is not None]
+    return _evaluation(returns, lengths, successes, no_node)
+
+
+def _eval_env(env: Any, eval_env: Any, vector: bool = False) -> Any:
     if eval_env is not None:
         return eval_env
     try:
         return copy.deepcopy(env)
     except Exception:  # an environment that cannot be copied is evaluated in place
+        if vector:
+            # Evaluating in place would reset the copies in the middle of their episodes.
+            raise ValueError(
+                f"cannot copy the vector environment ({type(env).__name__}) to evaluate on: "
+                "give eval_env (a vector environment of the same task, or a single wrapped one)"
+            ) from None
         return env
 
 
@@ -247,6 +379,7 @@ def train(
     max_env_steps: Optional[int] = None,
     eval_env: Any = None,
     max_episode_steps: Optional[int] = None,
+    encoder: Any = None,
 ) -> History:
     """Train ``agent`` on ``env`` for ``episodes`` episodes and return the :class:`History`.
 
@@ -274,6 +407,29 @@ def train(
         max_episode_steps: cut every episode, training and evaluation, after this many steps
             (a positive integer; counts as truncated). ``None``: training episodes end when
             the environment ends them, evaluation episodes after :data:`EVAL_MAX_STEPS`.
+        encoder: for a vector environment, how its raw observations become state vectors:
+            a :class:`SpaceEncoder` of ``env.single_observation_space`` (names, bounds), or
+            ``None`` for ``SpaceEncoder(env.single_observation_space)``.
+
+    **Vector environments.** ``env`` may be a ``gymnasium.vector.VectorEnv`` of ``N`` copies
+    (``SyncVectorEnv``, ``AsyncVectorEnv``, ``gymnasium.make_vec(...)``, autoreset in the
+    default next-step mode) giving raw observations. One call into the library per vector
+    step acts for all ``N`` copies and learns all ``N`` transitions, copy 0 first; each copy
+    has its own episode (the state and decision its next transition starts from), the agent
+    is one. The step after a copy's episode ends returns its reset observation, which begins
+    its next episode (that step's reward is not a transition). ``episodes`` counts finished
+    episodes of any copy, in the order they finish (``end_trial`` for each); training stops
+    when that many have finished (the episodes under way are dropped) or after
+    ``max_env_steps`` transitions (the last one truncated, its episode recorded). The first
+    reset is ``env.reset(seed=seed)`` (Gymnasium seeds copy ``i`` with ``seed + i``).
+    Evaluations run on ``eval_env`` (default: a copy of ``env``; a vector environment that
+    cannot be copied needs one), ``N`` episodes at a time (see :func:`evaluate`). With one
+    copy, the agent and the history are those of ``train`` on the single environment wrapped
+    in a :class:`FalconObservation` with the same encoder.
+
+    A :class:`FalconObservation` given as ``env`` is stepped through the environment it wraps,
+    its encoder (:attr:`SpaceEncoder.native`) encoding the raw observations inside the
+    library's step call: the same state vectors, without the wrapper's per-step Python work.
 
     Counts must be integers (a bool, float or string is a ``TypeError``), of the sign given;
     ``env.step`` must return bools for ``terminated`` and ``truncated``. A ``Discrete(n,
@@ -282,8 +438,15 @@ def train(
     The same seeds give the same history (wall times aside).
     """
     _check_agent(agent)
-    _check_env(env)
-    if eval_env is not None:
+    vector = isinstance(env, VectorEnv)
+    if vector:
+        copies = _check_vector_env(env)
+        native = _native_encoder(env, encoder)
+    else:
+        _check_env(env)
+        if encoder is not None:
+            raise TypeError("encoder is for a vector environment: wrap a single one in tdfalcon.FalconObservation")
+    if eval_env is not None and not isinstance(eval_env, VectorEnv):
         _check_env(eval_env, "eval_env")
     episodes = _count(episodes, "episodes", 0)
     eval_every = _count(eval_every, "eval_every", 1, optional=True)
@@ -297,9 +460,9 @@ def train(
     callbacks = list(callbacks)
     if not isinstance(progress, (bool, np.bool_)):
         raise TypeError(f"progress must be a bool, got {type(progress).__name__}")
-    start_action = _action_start(env)
+    start_action = int(env.single_action_space.start) if vector else _action_start(env)
     scale = scaling_for(reward_scaling, float(agent.params["discount"]))
-    evaluation_env = _eval_env(env, eval_env) if eval_episodes > 0 else None
+    evaluation_env = _eval_env(env, eval_env, vector) if eval_episodes > 0 else None
     history = History()
     env_steps = 0
     start = time.perf_counter()
@@ -320,7 +483,10 @@ def train(
         return stop
 
     def run_evaluation(after: int) -> bool:
-        result = evaluate(agent, evaluation_env, eval_episodes, seed=seed, max_steps=eval_max_steps)
+        result = evaluate(
+            agent, evaluation_env, eval_episodes, seed=seed, max_steps=eval_max_steps,
+            encoder=native if vector and isinstance(evaluation_env, VectorEnv) else None,
+        )
         record = {
             "kind": "eval",
             "episode": after,
@@ -332,65 +498,74 @@ def train(
         history.evaluations.append({k: v for k, v in record.items() if k != "kind"})
         return emit(record)
 
-    stop = False
+    def record_episode(totals, success: Optional[bool]) -> bool:
+        """Record a finished training episode; whether training stops after it."""
+        total, steps, terminated, truncated, clipped = totals
+        record = {
+            "kind": "episode",
+            "episode": len(history.episodes) + 1,
+            "env_steps": env_steps,
+            "return": total,
+            "length": steps,
+            "success": success,
+            "terminated": bool(terminated),
+            "truncated": bool(truncated),
+            "nodes": agent.node_count,
+            "epsilon": agent.epsilon,
+            "clipped": clipped,
+            "seconds": time.perf_counter() - start,
+        }
+        history.episodes.append({k: v for k, v in record.items() if k != "kind"})
+        stop = emit(record)
+        if bar is not None:
+            bar.update(1 if max_env_steps is None else steps)
+            bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}", refresh=False)
+        done = len(history.episodes)
+        if evaluation_env is not None and eval_every and done % eval_every == 0:
+            stop = run_evaluation(done) or stop
+        return stop
+
+    def left() -> Optional[int]:
+        """Steps the episode under way may take before it is cut (``None``: no limit)."""
+        limits = [m for m in (max_episode_steps, None if max_env_steps is None else max_env_steps - env_steps) if m]
+        return min(limits) if limits else None
+
     try:
-        for episode in range(episodes):
-            obs, info = env.reset(seed=seed if episode == 0 else None)
-            info = _info(info, "reset")
-            # The library's loop, one call a step (`begin_episode`/`step`): act in s', then
-            # learn the transition into s' with the next action and the node that decided
-            # the last one (credited under `credit_deciding_node`), as `run_episode` does.
-            action = agent.begin_episode(obs, info.get("action_mask"))
-            total, steps, clipped = 0.0, 0, int(info.get("clipped", 0))
-            terminated = truncated = False
-            while True:
-                next_obs, reward, terminated, truncated, info = env.step(start_action + action)
-                info = _info(info, "step")
-                terminated = _flag(terminated, "terminated")
-                truncated = _flag(truncated, "truncated")
-                steps += 1
-                env_steps += 1
-                total += float(reward)
-                clipped += int(info.get("clipped", 0))
-                if max_env_steps is not None and env_steps >= max_env_steps:
-                    truncated = True
-                if max_episode_steps is not None and steps >= max_episode_steps:
-                    truncated = True
-                next_action = agent.step(
-                    scale(float(reward), terminated),
-                    next_obs,
-                    terminated,
-                    truncated,
-                    info.get("action_mask"),
+        if vector:
+            loop = _tdfalcon.VectorLoop(copies, native, _native_scaling(scale), start_action, max_episode_steps)
+            if episodes > 0:
+                obs, infos = env.reset(seed=seed)
+                loop.begin(agent, obs, infos)
+            stop = False
+            while len(history.episodes) < episodes and not stop:
+                obs, rewards, terminations, truncations, infos = env.step(loop.actions)
+                steps_left = None if max_env_steps is None else max_env_steps - env_steps
+                ended, transitions = loop.step(
+                    agent, obs, rewards, terminations, truncations, infos, steps_left, episodes - len(history.episodes)
                 )
-                if next_action is None:
+                env_steps += transitions
+                for i in ended:
+                    stop = record_episode(loop.episode(i), _vector_success(infos, i)) or stop
+                if max_env_steps is not None and env_steps >= max_env_steps:
                     break
-                action = next_action
-            agent.end_trial()
-            record = {
-                "kind": "episode",
-                "episode": episode + 1,
-                "env_steps": env_steps,
-                "return": total,
-                "length": steps,
-                "success": _success(info),
-                "terminated": bool(terminated),
-                "truncated": bool(truncated),
-                "nodes": agent.node_count,
-                "epsilon": agent.epsilon,
-                "clipped": clipped,
-                "seconds": time.perf_counter() - start,
-            }
-            history.episodes.append({k: v for k, v in record.items() if k != "kind"})
-            stop = emit(record)
-            if bar is not None:
-                bar.update(1 if max_env_steps is None else steps)
-                bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}", refresh=False)
-            out_of_steps = max_env_steps is not None and env_steps >= max_env_steps
-            if evaluation_env is not None and eval_every and (episode + 1) % eval_every == 0:
-                stop = run_evaluation(episode + 1) or stop
-            if stop or out_of_steps:
-                break
+        else:
+            stepped, native = _stepped(env)
+            for episode in range(episodes):
+                obs, info = stepped.reset(seed=seed if episode == 0 else None)
+                info = _info(info, "reset")
+                # The library's loop (`begin_episode`, then `step` until the episode ends) in
+                # one call: act in s', then learn the transition into s' with the next action
+                # and the node that decided the last one, as `run_episode` does.
+                *totals, info = agent._train_episode(
+                    stepped.step, obs, info, native, _native_scaling(scale), start_action, left()
+                )
+                env_steps += totals[1]
+                if native is not None:
+                    env.clipped += totals[4]
+                agent.end_trial()
+                stop = record_episode(totals, _success(info))
+                if stop or (max_env_steps is not None and env_steps >= max_env_steps):
+                    break
         last = len(history.episodes)
         if evaluation_env is not None and (not history.evaluations or history.evaluations[-1]["episode"] != last):
             run_evaluation(last)

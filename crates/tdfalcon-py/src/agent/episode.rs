@@ -11,7 +11,7 @@ use tdfalcon::agent::{Mode, Outcome, STATE, TdFalcon, TdFalconParams, learning_s
 use super::args::{
     agent_error, bool_arg, episode_dict, episode_summary, int_arg, next_mask_into, unit_reward,
 };
-use super::{PyTdFalcon, busy};
+use super::{OpenEpisode, PyTdFalcon, StepInputs, busy};
 use crate::convert::{mask_into, unit_vector_into};
 use crate::env::{PyMinefield, outcome_name};
 use crate::gym::{Interruptible, PyEnv};
@@ -138,16 +138,9 @@ impl PyTdFalcon {
         // Read into the step's buffers first: a refused call leaves the open episode as it was.
         unit_vector_into(obs, "obs", &mut inputs.state)?;
         mask_into(action_mask, count, "action_mask", &mut inputs.mask)?;
-        let d = self
-            .agent
-            .act(&inputs.state, &inputs.mask)
-            .map_err(agent_error)?;
-        let episode = &mut self.episode;
-        std::mem::swap(&mut episode.state, &mut inputs.state);
-        episode.open = true;
-        episode.decision = d;
-        episode.thread = Some(std::thread::current().id());
-        Ok(d.action)
+        let action = self.episode.begin(&mut self.agent, &mut self.inputs)?;
+        self.episode.thread = Some(std::thread::current().id());
+        Ok(action)
     }
 
     pub(super) fn step_impl(
@@ -187,12 +180,38 @@ impl PyTdFalcon {
                 .check_channel(STATE, &inputs.next_state)
                 .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
         }
-        let episode = &mut self.episode;
-        episode.thread = Some(here);
+        self.episode.thread = Some(here);
+        self.episode
+            .advance(&mut self.agent, &mut self.inputs, reward, terminated, truncated)
+    }
+}
+
+impl OpenEpisode {
+    /// Open an episode in `inputs.state` (read by the caller, with `inputs.mask`): the
+    /// ε-greedy action there, remembered for the transition the next [`Self::advance`] learns.
+    pub(super) fn begin(&mut self, agent: &mut TdFalcon, inputs: &mut StepInputs) -> PyResult<usize> {
+        let d = agent.act(&inputs.state, &inputs.mask).map_err(agent_error)?;
+        std::mem::swap(&mut self.state, &mut inputs.state);
+        self.open = true;
+        self.decision = d;
+        Ok(d.action)
+    }
+
+    /// The fused step into `inputs.next_state` (read by the caller, with
+    /// `inputs.next_mask`): act there unless the episode ends, learn the transition from the
+    /// remembered state and decision. The next action, or `None` when the episode has ended.
+    pub(super) fn advance(
+        &mut self,
+        agent: &mut TdFalcon,
+        inputs: &mut StepInputs,
+        reward: f32,
+        terminated: bool,
+        truncated: bool,
+    ) -> PyResult<Option<usize>> {
         let next = learning_step(
-            &mut self.agent,
-            &episode.state,
-            episode.decision,
+            agent,
+            &self.state,
+            self.decision,
             &Outcome {
                 reward,
                 next_state: &inputs.next_state,
@@ -204,12 +223,12 @@ impl PyTdFalcon {
         .map_err(agent_error)?;
         Ok(match next {
             Some(d) => {
-                std::mem::swap(&mut episode.state, &mut inputs.next_state);
-                episode.decision = d;
+                std::mem::swap(&mut self.state, &mut inputs.next_state);
+                self.decision = d;
                 Some(d.action)
             }
             None => {
-                episode.open = false;
+                self.open = false;
                 None
             }
         })
