@@ -14,7 +14,7 @@
 
 use numpy::npyffi::NPY_TYPES;
 use numpy::prelude::*;
-use numpy::{Element, PyArray1, PyArrayDyn, PyUntypedArray};
+use numpy::{Element, PyArray1, PyUntypedArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyInt, PyTuple};
@@ -71,12 +71,9 @@ enum Dtype {
     I64,
 }
 
-/// `obj` as a C-contiguous numpy array of native byte order holding `f32`, `f64` or `i64`.
-fn contiguous_array<'a, 'py>(obj: &'a Bound<'py, PyAny>) -> Option<(&'a Bound<'py, PyUntypedArray>, Dtype)> {
+/// `obj` as a numpy array of native byte order holding `f32`, `f64` or `i64`.
+fn typed_array<'a, 'py>(obj: &'a Bound<'py, PyAny>) -> Option<(&'a Bound<'py, PyUntypedArray>, Dtype)> {
     let array = obj.cast::<PyUntypedArray>().ok()?;
-    if !array.is_c_contiguous() {
-        return None;
-    }
     let dtype = array.dtype();
     if dtype.is_native_byteorder() == Some(false) {
         return None;
@@ -94,23 +91,47 @@ fn contiguous_array<'a, 'py>(obj: &'a Bound<'py, PyAny>) -> Option<(&'a Bound<'p
     .map(|(_, d)| (array, d))
 }
 
-/// The elements of a contiguous array [`contiguous_array`] found to hold `T`s, in place.
-fn elements<'a, T: Element>(array: &'a Bound<'_, PyUntypedArray>) -> Option<&'a [T]> {
-    // SAFETY: `contiguous_array` checked the dtype (`T`'s number, size and native byte order)
-    // and that the array is C-contiguous, so its data is `len` `T`s in a row. The slice is
-    // only read, and copied out before control returns to Python (the GIL held, no Python
-    // call in between), as in `convert::in_place`.
-    let flat = unsafe { array.cast_unchecked::<PyArrayDyn<T>>() };
-    unsafe { flat.as_slice() }.ok()
-}
-
-/// The rows of a batch: `n` rows of the array's first axis.
-fn row_of<'a, T>(values: &'a [T], shape: &[usize], n: usize, row: usize) -> Option<&'a [T]> {
-    if shape.first() != Some(&n) {
-        return None;
+/// The elements of one observation (flattened in C order), or of row `row` of a batch (the
+/// first axis the copies), of an array [`typed_array`] found to hold `T`s, appended to `out`
+/// through `convert`; `None` when the array has no row per copy, or is neither C-contiguous
+/// nor of at most two axes (the caller converts it then).
+fn read_elements<T: Element + Copy, U>(
+    array: &Bound<'_, PyUntypedArray>,
+    source: Source,
+    out: &mut Vec<U>,
+    convert: impl Fn(T) -> U,
+) -> Option<()> {
+    let shape = array.shape();
+    let strides = array.strides();
+    // SAFETY: `typed_array` checked the dtype (`T`'s number, size and native byte order).
+    // Every offset read below is within the array: an index below its shape along each axis
+    // times that axis' stride, from its data pointer (numpy's layout of any array; a
+    // C-contiguous array's elements follow each other). Reads are unaligned and copied out
+    // before control returns to Python (the GIL held, no Python call in between), as in
+    // `convert::in_place`.
+    let data = unsafe { (*array.as_array_ptr()).fields.data as *const u8 };
+    let at = |offset: isize| unsafe { data.offset(offset).cast::<T>().read_unaligned() };
+    match (source, shape.len()) {
+        (Source::One, 0) => out.push(convert(at(0))),
+        (Source::One, 1) => out.extend((0..shape[0] as isize).map(|j| convert(at(j * strides[0])))),
+        (Source::Row { row, n }, 1) if shape[0] == n => out.push(convert(at(row as isize * strides[0]))),
+        (Source::Row { row, n }, 2) if shape[0] == n => {
+            let base = row as isize * strides[0];
+            out.extend((0..shape[1] as isize).map(|j| convert(at(base + j * strides[1]))));
+        }
+        (Source::Row { n, .. }, _) if shape.first() != Some(&n) => return None,
+        _ if array.is_c_contiguous() => {
+            let len: usize = shape.iter().product();
+            let (start, count) = match source {
+                Source::One => (0, len),
+                Source::Row { row, n } => (row * (len / n), len / n),
+            };
+            let item = std::mem::size_of::<T>() as isize;
+            out.extend((start..start + count).map(|j| convert(at(j as isize * item))));
+        }
+        _ => return None,
     }
-    let per_row = values.len() / n.max(1);
-    values.get(row * per_row..(row + 1) * per_row)
+    Some(())
 }
 
 /// Where a value is read from: one observation, or row `row` of a batch of `n`.
@@ -255,34 +276,20 @@ pub struct Scratch {
 /// batch whose first axis is not the copies.
 fn reals<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scratch) -> PyResult<Option<&'s [f64]>> {
     let out = &mut scratch.reals;
-    out.clear();
-    let read = |array: &Bound<'_, PyUntypedArray>, dtype: Dtype, out: &mut Vec<f64>| -> Option<()> {
-        let shape = array.shape();
-        match dtype {
-            Dtype::F32 => out.extend(pick(elements::<f32>(array)?, shape, source)?.iter().map(|&v| f64::from(v))),
-            Dtype::F64 => out.extend_from_slice(pick(elements::<f64>(array)?, shape, source)?),
-            Dtype::I64 => out.extend(pick(elements::<i64>(array)?, shape, source)?.iter().map(|&v| v as f64)),
-        }
-        Some(())
-    };
-    if let Some((array, dtype)) = contiguous_array(value) {
-        if read(array, dtype, out).is_some() {
-            return Ok(Some(&scratch.reals));
-        }
+    let read = |value: &Bound<'_, PyAny>, out: &mut Vec<f64>| -> Option<()> {
         out.clear();
+        let (array, dtype) = typed_array(value)?;
+        match dtype {
+            Dtype::F32 => read_elements::<f32, f64>(array, source, out, f64::from),
+            Dtype::F64 => read_elements::<f64, f64>(array, source, out, |v| v),
+            Dtype::I64 => read_elements::<i64, f64>(array, source, out, |v| v as f64),
+        }
+    };
+    if read(value, out).is_some() {
+        return Ok(Some(&scratch.reals));
     }
     let converted = ascontiguous(value, "float64")?;
-    let found = contiguous_array(&converted).and_then(|(array, dtype)| read(array, dtype, out));
-    Ok(found.map(|()| &scratch.reals[..]))
-}
-
-/// The elements of one observation, or of row `row` of a batch (whose first axis must be
-/// the copies).
-fn pick<'a, T>(all: &'a [T], shape: &[usize], source: Source) -> Option<&'a [T]> {
-    match source {
-        Source::One => Some(all),
-        Source::Row { row, n } => row_of(all, shape, n, row),
-    }
+    Ok(read(&converted, out).map(|()| &scratch.reals[..]))
 }
 
 /// The int64 values of a categorical part.
@@ -297,21 +304,19 @@ fn integers<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scrat
             }
         }
     }
-    let read = |array: &Bound<'_, PyUntypedArray>, out: &mut Vec<i64>| -> Option<()> {
-        let all = elements::<i64>(array)?;
-        out.extend_from_slice(pick(all, array.shape(), source)?);
-        Some(())
-    };
-    if let Some((array, Dtype::I64)) = contiguous_array(value) {
-        if read(array, out).is_some() {
-            return Ok(&scratch.integers);
+    let read = |value: &Bound<'_, PyAny>, out: &mut Vec<i64>| -> Option<()> {
+        out.clear();
+        match typed_array(value)? {
+            (array, Dtype::I64) => read_elements::<i64, i64>(array, source, out, |v| v),
+            _ => None,
         }
+    };
+    if read(value, out).is_some() {
+        return Ok(&scratch.integers);
     }
     let converted = ascontiguous(value, "int64")?;
-    if let Some((array, Dtype::I64)) = contiguous_array(&converted) {
-        if read(array, out).is_some() {
-            return Ok(&scratch.integers);
-        }
+    if read(&converted, out).is_some() {
+        return Ok(&scratch.integers);
     }
     // A batch without a row per copy: as many values as none (refused by the caller).
     out.clear();
