@@ -513,9 +513,9 @@ pub fn truthy_mask_into(
         .call_method1("astype", ("bool",))?;
     let as_bool = match row {
         None => as_bool,
-        Some(r) => as_bool.get_item(r).map_err(|_| {
-            PyValueError::new_err(format!("{what}: no row for copy {r}"))
-        })?,
+        Some(r) => as_bool
+            .get_item(r)
+            .map_err(|_| PyValueError::new_err(format!("{what}: no row for copy {r}")))?,
     };
     mask_into(Some(&as_bool), count, what, out)
 }

@@ -72,7 +72,9 @@ enum Dtype {
 }
 
 /// `obj` as a numpy array of native byte order holding `f32`, `f64` or `i64`.
-fn typed_array<'a, 'py>(obj: &'a Bound<'py, PyAny>) -> Option<(&'a Bound<'py, PyUntypedArray>, Dtype)> {
+fn typed_array<'a, 'py>(
+    obj: &'a Bound<'py, PyAny>,
+) -> Option<(&'a Bound<'py, PyUntypedArray>, Dtype)> {
     let array = obj.cast::<PyUntypedArray>().ok()?;
     let dtype = array.dtype();
     if dtype.is_native_byteorder() == Some(false) {
@@ -114,7 +116,9 @@ fn read_elements<T: Element + Copy, U>(
     match (source, shape.len()) {
         (Source::One, 0) => out.push(convert(at(0))),
         (Source::One, 1) => out.extend((0..shape[0] as isize).map(|j| convert(at(j * strides[0])))),
-        (Source::Row { row, n }, 1) if shape[0] == n => out.push(convert(at(row as isize * strides[0]))),
+        (Source::Row { row, n }, 1) if shape[0] == n => {
+            out.push(convert(at(row as isize * strides[0])))
+        }
         (Source::Row { row, n }, 2) if shape[0] == n => {
             let base = row as isize * strides[0];
             out.extend((0..shape[1] as isize).map(|j| convert(at(base + j * strides[1]))));
@@ -156,7 +160,13 @@ impl PyEncoder {
 
     /// Encode `obs` (one observation, or a row of a batch) into `out`; returns how many
     /// `Box` values were clipped to their bounds. `out` holds garbage after an error.
-    pub fn encode_into(&self, obs: &Bound<'_, PyAny>, source: Source, out: &mut Vec<f32>, scratch: &mut Scratch) -> PyResult<u64> {
+    pub fn encode_into(
+        &self,
+        obs: &Bound<'_, PyAny>,
+        source: Source,
+        out: &mut Vec<f32>,
+        scratch: &mut Scratch,
+    ) -> PyResult<u64> {
         out.clear();
         out.resize(self.width, 0.0);
         let mut clipped = 0;
@@ -172,7 +182,10 @@ impl PyEncoder {
                     let x = match x {
                         Some(x) if x.len() == part.len() => x,
                         _ => {
-                            let got = x.map_or_else(|| "no row per copy".to_string(), |x| format!("{} elements", x.len()));
+                            let got = x.map_or_else(
+                                || "no row per copy".to_string(),
+                                |x| format!("{} elements", x.len()),
+                            );
                             return Err(PyValueError::new_err(format!(
                                 "{}observation part {} has {got}, expected {}",
                                 copy_prefix(source),
@@ -209,7 +222,11 @@ impl PyEncoder {
                     }
                     0
                 }
-                Coding::Categorical { sizes, starts, offsets } => {
+                Coding::Categorical {
+                    sizes,
+                    starts,
+                    offsets,
+                } => {
                     let k = integers(&value, source, scratch)?;
                     let outside = || {
                         let shown = match source {
@@ -274,7 +291,11 @@ pub struct Scratch {
 
 /// The float64 values of a numeric part (its elements flattened, or a row's); `None` for a
 /// batch whose first axis is not the copies.
-fn reals<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scratch) -> PyResult<Option<&'s [f64]>> {
+fn reals<'s>(
+    value: &Bound<'_, PyAny>,
+    source: Source,
+    scratch: &'s mut Scratch,
+) -> PyResult<Option<&'s [f64]>> {
     let out = &mut scratch.reals;
     let read = |value: &Bound<'_, PyAny>, out: &mut Vec<f64>| -> Option<()> {
         out.clear();
@@ -293,7 +314,11 @@ fn reals<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scratch)
 }
 
 /// The int64 values of a categorical part.
-fn integers<'s>(value: &Bound<'_, PyAny>, source: Source, scratch: &'s mut Scratch) -> PyResult<&'s [i64]> {
+fn integers<'s>(
+    value: &Bound<'_, PyAny>,
+    source: Source,
+    scratch: &'s mut Scratch,
+) -> PyResult<&'s [i64]> {
     let out = &mut scratch.integers;
     out.clear();
     if let Source::One = source {
@@ -328,7 +353,9 @@ fn ascontiguous<'py>(value: &Bound<'py, PyAny>, dtype: &str) -> PyResult<Bound<'
     let py = value.py();
     let kwargs = pyo3::types::PyDict::new(py);
     kwargs.set_item("dtype", dtype)?;
-    py.import("numpy")?.getattr("ascontiguousarray")?.call((value,), Some(&kwargs))
+    py.import("numpy")?
+        .getattr("ascontiguousarray")?
+        .call((value,), Some(&kwargs))
 }
 
 #[pymethods]
@@ -342,14 +369,21 @@ impl PyEncoder {
         let mut width = 0;
         for item in spec.try_iter()? {
             let item = item?;
-            let (kind, path, offset, names, extra): (String, Bound<'_, PyTuple>, usize, Vec<String>, Bound<'_, PyAny>) =
-                item.extract()?;
+            let (kind, path, offset, names, extra): (
+                String,
+                Bound<'_, PyTuple>,
+                usize,
+                Vec<String>,
+                Bound<'_, PyAny>,
+            ) = item.extract()?;
             let n = names.len();
             let (coding, part_width) = match kind.as_str() {
                 "box" => {
                     let (low, high): (Vec<f64>, Vec<f64>) = extra.extract()?;
                     if low.len() != n || high.len() != n {
-                        return Err(PyValueError::new_err("NativeEncoder: one (low, high) per box element"));
+                        return Err(PyValueError::new_err(
+                            "NativeEncoder: one (low, high) per box element",
+                        ));
                     }
                     let span = low.iter().zip(&high).map(|(l, h)| h - l).collect();
                     (Coding::Box { low, span }, 2 * n)
@@ -357,7 +391,9 @@ impl PyEncoder {
                 "categorical" => {
                     let (sizes, starts): (Vec<i64>, Vec<i64>) = extra.extract()?;
                     if sizes.len() != n || starts.len() != n || sizes.iter().any(|&s| s < 1) {
-                        return Err(PyValueError::new_err("NativeEncoder: one size >= 1 and start per categorical element"));
+                        return Err(PyValueError::new_err(
+                            "NativeEncoder: one size >= 1 and start per categorical element",
+                        ));
                     }
                     let mut offsets = Vec::with_capacity(n);
                     let mut at = 0usize;
@@ -365,10 +401,21 @@ impl PyEncoder {
                         offsets.push(at);
                         at += s as usize;
                     }
-                    (Coding::Categorical { sizes, starts, offsets }, at)
+                    (
+                        Coding::Categorical {
+                            sizes,
+                            starts,
+                            offsets,
+                        },
+                        at,
+                    )
                 }
                 "binary" => (Coding::Binary, 2 * n),
-                other => return Err(PyValueError::new_err(format!("NativeEncoder: unknown part kind `{other}`"))),
+                other => {
+                    return Err(PyValueError::new_err(format!(
+                        "NativeEncoder: unknown part kind `{other}`"
+                    )));
+                }
             };
             if offset != width {
                 return Err(PyValueError::new_err(format!(
@@ -379,12 +426,25 @@ impl PyEncoder {
             let place = if keys.is_empty() {
                 "(the observation)".to_string()
             } else {
-                path.iter().map(|k| k.str().map(|s| s.to_string())).collect::<PyResult<Vec<_>>>()?.join("/")
+                path.iter()
+                    .map(|k| k.str().map(|s| s.to_string()))
+                    .collect::<PyResult<Vec<_>>>()?
+                    .join("/")
             };
-            parts.push(Part { path: keys, place, offset, names, coding });
+            parts.push(Part {
+                path: keys,
+                place,
+                offset,
+                names,
+                coding,
+            });
             width += part_width;
         }
-        Ok(Self { parts, width, spec: spec.clone().unbind() })
+        Ok(Self {
+            parts,
+            width,
+            spec: spec.clone().unbind(),
+        })
     }
 
     /// Width of the state vector.
@@ -395,7 +455,11 @@ impl PyEncoder {
 
     /// `(state, clipped)`: the state vector (float32) of one observation and how many `Box`
     /// values were clipped to their bounds.
-    fn encode<'py>(&self, py: Python<'py>, obs: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArray1<f32>>, u64)> {
+    fn encode<'py>(
+        &self,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, u64)> {
         let mut out = Vec::new();
         let clipped = self.encode_into(obs, Source::One, &mut out, &mut Scratch::default())?;
         Ok((PyArray1::from_vec(py, out), clipped))
@@ -414,19 +478,30 @@ impl PyEncoder {
         let mut row_buf = Vec::new();
         let mut scratch = Scratch::default();
         for row in 0..n {
-            counts.push(self.encode_into(obs, Source::Row { row, n }, &mut row_buf, &mut scratch)?);
+            counts.push(self.encode_into(
+                obs,
+                Source::Row { row, n },
+                &mut row_buf,
+                &mut scratch,
+            )?);
             all.extend_from_slice(&row_buf);
         }
         let flat = PyArray1::from_vec(py, all);
         Ok((flat.reshape([n, self.width])?.into_any(), counts))
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyAny>,))> {
         let spec = slf.get().spec.bind(slf.py()).clone();
         Ok((slf.get_type().into_any(), (spec,)))
     }
 
     fn __repr__(&self) -> String {
-        format!("NativeEncoder(parts={}, width={})", self.parts.len(), self.width)
+        format!(
+            "NativeEncoder(parts={}, width={})",
+            self.parts.len(),
+            self.width
+        )
     }
 }

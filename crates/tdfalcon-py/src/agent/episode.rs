@@ -181,16 +181,27 @@ impl PyTdFalcon {
                 .map_err(|e| PyValueError::new_err(format!("next_obs: {e}")))?;
         }
         self.episode.thread = Some(here);
-        self.episode
-            .advance(&mut self.agent, &mut self.inputs, reward, terminated, truncated)
+        self.episode.advance(
+            &mut self.agent,
+            &mut self.inputs,
+            reward,
+            terminated,
+            truncated,
+        )
     }
 }
 
 impl OpenEpisode {
     /// Open an episode in `inputs.state` (read by the caller, with `inputs.mask`): the
     /// ε-greedy action there, remembered for the transition the next [`Self::advance`] learns.
-    pub(super) fn begin(&mut self, agent: &mut TdFalcon, inputs: &mut StepInputs) -> PyResult<usize> {
-        let d = agent.act(&inputs.state, &inputs.mask).map_err(agent_error)?;
+    pub(super) fn begin(
+        &mut self,
+        agent: &mut TdFalcon,
+        inputs: &mut StepInputs,
+    ) -> PyResult<usize> {
+        let d = agent
+            .act(&inputs.state, &inputs.mask)
+            .map_err(agent_error)?;
         std::mem::swap(&mut self.state, &mut inputs.state);
         self.open = true;
         self.decision = d;

@@ -305,7 +305,13 @@ fn train_steps<'py>(
             inputs.next_mask.clear();
             inputs.next_mask.resize(count, true);
         } else {
-            read_mask(&s.info, raw, count, "next_action_mask", &mut inputs.next_mask)?;
+            read_mask(
+                &s.info,
+                raw,
+                count,
+                "next_action_mask",
+                &mut inputs.next_mask,
+            )?;
         }
         if inputs.next_state.len() != agent.state_width() {
             agent
@@ -464,7 +470,13 @@ fn batch_into<T: numpy::Element + Copy>(
 impl PyVectorLoop {
     /// Read every copy's observation (encoded) and feasibility into `states` / `masks` and
     /// their clipped counts into `clipped`: checked, all of them, before anything is learned.
-    fn read_all(&mut self, py: Python<'_>, obs: &Bound<'_, PyAny>, infos: &Bound<'_, PyAny>, count: usize) -> PyResult<()> {
+    fn read_all(
+        &mut self,
+        py: Python<'_>,
+        obs: &Bound<'_, PyAny>,
+        infos: &Bound<'_, PyAny>,
+        count: usize,
+    ) -> PyResult<()> {
         let n = self.copies.len();
         let encoder = self.encoder.bind(py).get();
         let width = encoder.width();
@@ -501,12 +513,18 @@ impl PyVectorLoop {
                 }
             };
             self.clipped[i] = encoder
-                .encode_into(obs, Source::Row { row: i, n }, &mut inputs.state, &mut self.scratch)
+                .encode_into(
+                    obs,
+                    Source::Row { row: i, n },
+                    &mut inputs.state,
+                    &mut self.scratch,
+                )
                 .map_err(prefix)?;
             self.states[i * width..(i + 1) * width].copy_from_slice(&inputs.state);
             match &masks {
                 Some(m) if !has_mask || self.has_mask[i] => {
-                    truthy_mask_into(m, Some(i), count, "action_mask", &mut inputs.mask).map_err(prefix)?;
+                    truthy_mask_into(m, Some(i), count, "action_mask", &mut inputs.mask)
+                        .map_err(prefix)?;
                     self.masks[i * count..(i + 1) * count].copy_from_slice(&inputs.mask);
                 }
                 _ => self.masks[i * count..(i + 1) * count].fill(true),
@@ -566,7 +584,9 @@ impl PyVectorLoop {
         max_episode_steps: Option<usize>,
     ) -> PyResult<Self> {
         if n == 0 {
-            return Err(PyValueError::new_err("a vector environment has at least one copy"));
+            return Err(PyValueError::new_err(
+                "a vector environment has at least one copy",
+            ));
         }
         Ok(Self {
             copies: (0..n).map(|_| CopyState::default()).collect(),
@@ -643,7 +663,13 @@ impl PyVectorLoop {
         let mut truncations_buf = std::mem::take(&mut self.truncations);
         let result = (|| {
             batch_into::<f64>(rewards, "float64", n, "rewards", &mut rewards_buf)?;
-            batch_into::<bool>(terminations, "bool", n, "terminations", &mut terminations_buf)?;
+            batch_into::<bool>(
+                terminations,
+                "bool",
+                n,
+                "terminations",
+                &mut terminations_buf,
+            )?;
             batch_into::<bool>(truncations, "bool", n, "truncations", &mut truncations_buf)?;
             let count = agent.agent.action_count();
             // Everything is read and checked first: a refused step learns nothing.
@@ -685,10 +711,13 @@ impl PyVectorLoop {
                     || self.max_episode_steps.is_some_and(|m| t.steps >= m);
                 let (terminated, truncated) = (t.terminated, t.truncated);
                 let reward = self.scaled[i];
-                match copy
-                    .episode
-                    .advance(&mut agent.agent, &mut self.inputs, reward, terminated, truncated)?
-                {
+                match copy.episode.advance(
+                    &mut agent.agent,
+                    &mut self.inputs,
+                    reward,
+                    terminated,
+                    truncated,
+                )? {
                     Some(a) => self.set_action(py, i, a)?,
                     None => {
                         agent.agent.end_trial();
