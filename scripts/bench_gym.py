@@ -112,9 +112,23 @@ def falcon_agent(seed: int, vigilance: float):
     return tdfalcon.agent_for(env, seed=seed, **settings), env, timed_env
 
 
+def learning_step_us(agent, calls: int = 20_000) -> float:
+    """Microseconds of one fused ``agent.step`` (act and learn) of the trained agent on a
+    CartPole transition (a copy of it, so that the run is left as it was): what the loop
+    costs at least per step, the learning itself."""
+    import timeit
+
+    agent = agent.copy()
+    x = np.full(agent.state_width, 0.5, dtype=np.float32)
+    y = np.linspace(0.3, 0.7, agent.state_width, dtype=np.float32)
+    agent.begin_episode(x)
+    return min(timeit.repeat(lambda: agent.step(0.05, y, False, False), number=calls, repeat=3)) / calls * 1e6
+
+
 def measured(steps: int, wall: float, env, agent, episodes: int) -> dict:
     return {"steps_per_s": steps / wall, "overhead_us": (wall - env.inside) / steps * 1e6,
-            "env_us": env.inside / steps * 1e6, "nodes": agent.node_count, "episodes": episodes}
+            "env_us": env.inside / steps * 1e6, "nodes": agent.node_count, "episodes": episodes,
+            "learning_step_us": learning_step_us(agent)}
 
 
 def train_single(steps: int, seed: int, vigilance: float) -> dict:
@@ -229,8 +243,8 @@ def main() -> None:
                 line = out.stdout.strip().splitlines()[-1]
                 print(line, flush=True)
                 results.append(json.loads(line))
-    print("\n| run | steps/s | overhead µs/step | env µs/step | nodes | load (1 min) |")
-    print("|---|---|---|---|---|---|")
+    print("\n| run | steps/s | overhead µs/step | of which agent.step µs | env µs/step | nodes | load (1 min) |")
+    print("|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["name"] for r in results):
         rows = [r for r in results if r["name"] == name]
         loads = [x for r in rows for x in (r["load_before"], r["load_after"])]
@@ -239,7 +253,7 @@ def main() -> None:
             return form.format(statistics.median(r[key] for r in rows)) if key in rows[0] else "–"
 
         print(f"| {name} | {cell('steps_per_s', '{:,.0f}')} | {cell('overhead_us', '{:.2f}')} | "
-              f"{cell('env_us', '{:.2f}')} | {cell('nodes', '{:.0f}')} | {min(loads):.1f}–{max(loads):.1f} |")
+              f"{cell('learning_step_us', '{:.2f}')} | {cell('env_us', '{:.2f}')} | {cell('nodes', '{:.0f}')} | {min(loads):.1f}–{max(loads):.1f} |")
 
 
 if __name__ == "__main__":

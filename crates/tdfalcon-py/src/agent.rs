@@ -479,6 +479,36 @@ impl PyTdFalcon {
         )
     }
 
+    /// One greedy episode of `evaluate` in one call: `greedy` in every state (where no node
+    /// answers, the action `fallback(info's action_mask)` returns), `step(start + action)`
+    /// until the episode ends or after `max_steps` steps; learns nothing, draws nothing.
+    /// `encoder` as for `_train_episode`. Returns `(return, length, no_node_steps,
+    /// last_info)`.
+    #[pyo3(signature = (step, obs, info, encoder, fallback, action_start=0, max_steps=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _evaluate_episode<'py>(
+        &mut self,
+        py: Python<'py>,
+        step: &Bound<'py, PyAny>,
+        obs: &Bound<'py, PyAny>,
+        info: &Bound<'py, PyDict>,
+        encoder: Option<&Bound<'py, crate::encode::PyEncoder>>,
+        fallback: &Bound<'py, PyAny>,
+        action_start: i64,
+        max_steps: Option<usize>,
+    ) -> PyResult<(f64, usize, usize, Bound<'py, PyDict>)> {
+        self.evaluate_episode_impl(
+            py,
+            step,
+            obs,
+            info,
+            encoder,
+            fallback,
+            action_start,
+            max_steps,
+        )
+    }
+
     /// Decrease ε by `epsilon_decay`, never below `epsilon_floor`.
     fn decay_epsilon(&mut self) -> PyResult<()> {
         self.usable()?;

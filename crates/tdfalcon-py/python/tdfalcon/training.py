@@ -271,25 +271,16 @@ def evaluate(
     lengths: List[int] = []
     successes: List[bool] = []
     no_node = 0
+    stepped, native = _stepped(env)
     for k in range(episodes):
         rng = np.random.default_rng((seed, k))
-        obs, info = env.reset(seed=seed + EVAL_SEED_OFFSET + k)
+        obs, info = stepped.reset(seed=seed + EVAL_SEED_OFFSET + k)
         info = _info(info, "reset")
-        total, steps = 0.0, 0
-        while True:
-            mask = info.get("action_mask")
-            action = agent.greedy(obs, mask)
-            if action is None:
-                no_node += 1
-                action = _fallback(mask, n, rng)
-            obs, reward, terminated, truncated, info = env.step(start + action)
-            info = _info(info, "step")
-            total += float(reward)
-            steps += 1
-            if _flag(terminated, "terminated") | _flag(truncated, "truncated") or (
-                max_steps is not None and steps >= max_steps
-            ):
-                break
+        # The episode in one call (greedy, `env.step`, until it ends or `max_steps`).
+        total, steps, missed, info = agent._evaluate_episode(
+            stepped.step, obs, info, native, lambda mask, rng=rng: _fallback(mask, n, rng), start, max_steps
+        )
+        no_node += missed
         returns.append(total)
         lengths.append(steps)
         s = _success(info)
@@ -527,8 +518,10 @@ def train(
 
     def left() -> Optional[int]:
         """Steps the episode under way may take before it is cut (``None``: no limit)."""
-        limits = [m for m in (max_episode_steps, None if max_env_steps is None else max_env_steps - env_steps) if m]
-        return min(limits) if limits else None
+        if max_env_steps is None:
+            return max_episode_steps
+        budget = max_env_steps - env_steps
+        return budget if max_episode_steps is None else min(budget, max_episode_steps)
 
     try:
         if vector:

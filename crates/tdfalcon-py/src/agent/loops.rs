@@ -147,16 +147,26 @@ fn flag(v: &Bound<'_, PyAny>, name: &str) -> PyResult<bool> {
 }
 
 fn parse_step<'py>(result: &Bound<'py, PyAny>) -> PyResult<StepResult<'py>> {
-    let items: Vec<Bound<'py, PyAny>> = match result.cast::<PyTuple>() {
-        Ok(t) => t.iter().collect(),
-        Err(_) => result.try_iter()?.collect::<PyResult<_>>()?,
-    };
-    let [obs, reward, terminated, truncated, info] = <[_; 5]>::try_from(items).map_err(|items| {
+    let wrong_count = |n: usize| {
         PyValueError::new_err(format!(
-            "env.step returned {} values, expected 5 (obs, reward, terminated, truncated, info)",
-            items.len()
+            "env.step returned {n} values, expected 5 (obs, reward, terminated, truncated, info)"
         ))
-    })?;
+    };
+    let (obs, reward, terminated, truncated, info) = match result.cast::<PyTuple>() {
+        Ok(t) if t.len() == 5 => (
+            t.get_item(0)?,
+            t.get_item(1)?,
+            t.get_item(2)?,
+            t.get_item(3)?,
+            t.get_item(4)?,
+        ),
+        Ok(t) => return Err(wrong_count(t.len())),
+        Err(_) => {
+            let items: Vec<Bound<'py, PyAny>> = result.try_iter()?.collect::<PyResult<_>>()?;
+            let [a, b, c, d, e] = <[_; 5]>::try_from(items).map_err(|v| wrong_count(v.len()))?;
+            (a, b, c, d, e)
+        }
+    };
     let info = info.cast_into::<PyDict>().map_err(|e| {
         PyTypeError::new_err(format!(
             "env.step returned an info of type {}, expected a dict",
@@ -326,6 +336,12 @@ fn train_steps<'py>(
     }
 }
 
+thread_local! {
+    /// The placeholder an agent holds while lent to a training episode, kept for the next
+    /// episode (making one costs more than a short episode's steps).
+    static SPARE: std::cell::Cell<Option<TdFalcon>> = const { std::cell::Cell::new(None) };
+}
+
 impl PyTdFalcon {
     /// See `_train_episode` (the agent lent to the episode, as `run_episode` lends it).
     #[allow(clippy::too_many_arguments)]
@@ -341,7 +357,10 @@ impl PyTdFalcon {
         max_steps: Option<usize>,
     ) -> PyResult<(f64, usize, bool, bool, u64, Bound<'py, PyDict>)> {
         let scaling = RewardMap::from_py(scaling)?;
-        let placeholder = TdFalcon::new(TdFalconParams::default(), 1, 1, 0).map_err(agent_error)?;
+        let placeholder = match SPARE.with(|spare| spare.take()) {
+            Some(p) => p,
+            None => TdFalcon::new(TdFalconParams::default(), 1, 1, 0).map_err(agent_error)?,
+        };
         let mut lent = {
             let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
             this.usable()?;
@@ -370,7 +389,8 @@ impl PyTdFalcon {
         loop {
             match slf.try_borrow_mut() {
                 Ok(mut this) => {
-                    this.agent = lent.agent;
+                    let placeholder = std::mem::replace(&mut this.agent, lent.agent);
+                    SPARE.with(|spare| spare.set(Some(placeholder)));
                     this.inputs = lent.inputs;
                     this.episode = lent.episode;
                     this.lent_to = None;
@@ -407,6 +427,7 @@ pub struct PyVectorLoop {
     max_episode_steps: Option<usize>,
     /// The actions of the next `envs.step` (the environment's, `action_start` added).
     actions: Py<PyArray1<i64>>,
+    next_actions: Vec<i64>,
     inputs: StepInputs,
     scratch: Scratch,
     rewards: Vec<f64>,
@@ -547,10 +568,18 @@ impl PyVectorLoop {
         mask.extend_from_slice(&self.masks[i * count..(i + 1) * count]);
     }
 
-    fn set_action(&self, py: Python<'_>, i: usize, action: usize) -> PyResult<()> {
+    /// Copy `i`'s next action (written to `actions` by [`Self::publish_actions`]).
+    fn set_action(&mut self, _py: Python<'_>, i: usize, action: usize) -> PyResult<()> {
+        self.next_actions[i] = self.action_start + action as i64;
+        Ok(())
+    }
+
+    /// Write the copies' next actions into the `actions` array (once a call: numpy's borrow
+    /// check of an array costs more than a copy's learning step).
+    fn publish_actions(&self, py: Python<'_>) -> PyResult<()> {
         let actions = self.actions.bind(py);
         let mut rw = actions.try_readwrite()?;
-        rw.as_slice_mut()?[i] = self.action_start + action as i64;
+        rw.as_slice_mut()?.copy_from_slice(&self.next_actions);
         Ok(())
     }
 
@@ -595,6 +624,7 @@ impl PyVectorLoop {
             action_start,
             max_episode_steps,
             actions: PyArray1::from_vec(py, vec![action_start; n]).unbind(),
+            next_actions: vec![action_start; n],
             inputs: StepInputs::default(),
             scratch: Scratch::default(),
             rewards: Vec::with_capacity(n),
@@ -632,7 +662,7 @@ impl PyVectorLoop {
         for i in 0..self.copies.len() {
             self.begin_copy(py, &mut agent.agent, i)?;
         }
-        Ok(())
+        self.publish_actions(py)
     }
 
     /// After `envs.step(actions)`: every copy's transition learned and its next action
@@ -728,6 +758,7 @@ impl PyVectorLoop {
                     }
                 }
             }
+            self.publish_actions(py)?;
             Ok((ended, transitions))
         })();
         self.rewards = rewards_buf;
@@ -777,6 +808,89 @@ impl PyVectorLoop {
                 }
             }
         }
+        self.publish_actions(py)?;
         Ok(no_node)
+    }
+}
+
+/// One greedy episode of `evaluate`: the greedy action in every state (`fallback(mask)`,
+/// Python's, where no node answers), `env.step` until the episode ends or `max_steps`.
+#[allow(clippy::too_many_arguments)]
+fn evaluation_steps<'py>(
+    py: Python<'py>,
+    agent: &TdFalcon,
+    inputs: &mut StepInputs,
+    step: &Bound<'py, PyAny>,
+    obs: &Bound<'py, PyAny>,
+    info: &Bound<'py, PyDict>,
+    encoder: Option<&PyEncoder>,
+    fallback: &Bound<'py, PyAny>,
+    action_start: i64,
+    max_steps: Option<usize>,
+) -> PyResult<(f64, usize, usize, Bound<'py, PyDict>)> {
+    check_encoder(encoder, agent)?;
+    let raw = encoder.is_some();
+    let count = agent.action_count();
+    let mut scratch = Scratch::default();
+    let (mut total, mut steps, mut no_node) = (0.0, 0, 0);
+    let (mut obs, mut info) = (obs.clone(), info.clone());
+    loop {
+        py.check_signals()?;
+        read_state(&obs, encoder, "obs", &mut inputs.state, &mut scratch)?;
+        read_mask(&info, raw, count, "action_mask", &mut inputs.mask)?;
+        agent
+            .network()
+            .check_channel(STATE, &inputs.state)
+            .map_err(crate::art::art_error)?;
+        let action = match agent
+            .greedy_action(&inputs.state, &inputs.mask)
+            .map_err(agent_error)?
+        {
+            Some(g) => g.action,
+            None => {
+                no_node += 1;
+                let mask = info.get_item(intern!(py, "action_mask"))?;
+                fallback.call1((mask,))?.extract::<usize>()?
+            }
+        };
+        let result = step.call1((action_start + action as i64,))?;
+        let s = parse_step(&result)?;
+        total += s.reward;
+        steps += 1;
+        if s.terminated || s.truncated || max_steps.is_some_and(|m| steps >= m) {
+            return Ok((total, steps, no_node, s.info));
+        }
+        obs = s.obs;
+        info = s.info;
+    }
+}
+
+impl PyTdFalcon {
+    /// See `_evaluate_episode`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn evaluate_episode_impl<'py>(
+        &mut self,
+        py: Python<'py>,
+        step: &Bound<'py, PyAny>,
+        obs: &Bound<'py, PyAny>,
+        info: &Bound<'py, PyDict>,
+        encoder: Option<&Bound<'py, PyEncoder>>,
+        fallback: &Bound<'py, PyAny>,
+        action_start: i64,
+        max_steps: Option<usize>,
+    ) -> PyResult<(f64, usize, usize, Bound<'py, PyDict>)> {
+        self.usable()?;
+        evaluation_steps(
+            py,
+            &self.agent,
+            &mut self.inputs,
+            step,
+            obs,
+            info,
+            encoder.map(Bound::get),
+            fallback,
+            action_start,
+            max_steps,
+        )
     }
 }
