@@ -1011,3 +1011,29 @@ class NativeEncoder:
         """``(states, clipped)`` of a vector environment's batch of ``n`` observations (every
         part with the copies on its first axis): a ``(n, width)`` array, a count per copy;
         errors name the copy."""
+
+
+class VectorLoop:
+    """The per-step loop ``tdfalcon.train`` and ``evaluate`` run on a Gymnasium vector
+    environment of ``n`` copies (autoreset in the next-step mode): one open episode per copy,
+    one agent. ``begin`` after ``envs.reset``, then ``step`` after every
+    ``envs.step(loop.actions)``; every copy is read and checked before any learns."""
+
+    def __init__(self, n: int, encoder: NativeEncoder, scaling: Any, action_start: int = 0,
+                 max_episode_steps: Optional[int] = None) -> None:
+        """``scaling``: ``("unit",)``, ``("minmax", low, high)``, ``("discounted", low, high,
+        discount)`` or a callable ``(reward, terminated) -> float``."""
+    @property
+    def actions(self) -> npt.NDArray[np.int64]:
+        """The actions of the next ``envs.step`` (the same array every call)."""
+    def begin(self, agent: TDFalcon, obs: Any, infos: Dict[str, Any]) -> None:
+        """Begin every copy's episode in the observations of ``envs.reset``."""
+    def step(self, agent: TDFalcon, obs: Any, rewards: Any, terminations: Any, truncations: Any,
+             infos: Dict[str, Any], steps_left: Optional[int] = None,
+             stop_after: Optional[int] = None) -> Tuple[List[int], int]:
+        """Learn every copy's transition, copy 0 first, and choose its next action; a copy
+        whose episode ends ends a trial. Returns ``(ended copies, transitions learned)``."""
+    def episode(self, i: int) -> Tuple[float, int, bool, bool, int]:
+        """``(return, length, terminated, truncated, clipped)`` of copy ``i``'s episode."""
+    def greedy(self, agent: TDFalcon, obs: Any, infos: Dict[str, Any]) -> List[int]:
+        """Greedy actions of every copy into ``actions``; the copies where no node answered."""
