@@ -523,9 +523,10 @@ def train(
         budget = max_env_steps - env_steps
         return budget if max_episode_steps is None else min(budget, max_episode_steps)
 
+    native_scale = _native_scaling(scale)
     try:
         if vector:
-            loop = _tdfalcon.VectorLoop(copies, native, _native_scaling(scale), start_action, max_episode_steps)
+            loop = _tdfalcon.VectorLoop(copies, native, native_scale, start_action, max_episode_steps)
             if episodes > 0:
                 obs, infos = env.reset(seed=seed)
                 loop.begin(agent, obs, infos)
@@ -550,7 +551,7 @@ def train(
                 # one call: act in s', then learn the transition into s' with the next action
                 # and the node that decided the last one, as `run_episode` does.
                 *totals, info = agent._train_episode(
-                    stepped.step, obs, info, native, _native_scaling(scale), start_action, left()
+                    stepped.step, obs, info, native, native_scale, start_action, left()
                 )
                 env_steps += totals[1]
                 if native is not None:
