@@ -74,17 +74,58 @@ def test_train_s_native_loop_is_the_python_loop_of_begin_episode_and_step(scalin
     assert [(e["return"], e["length"], e["terminated"], e["truncated"]) for e in history.episodes] == records
 
 
-def test_frozenlake_s_discrete_observations_train_natively_as_through_the_wrapper():
+@pytest.mark.parametrize("env_id", ["FrozenLake-v1", "Taxi-v4"])
+def test_discrete_observations_and_masks_train_natively_as_through_the_wrapper(env_id):
+    # Taxi reports int8 action masks: read natively as the wrapper passes them on (as bools).
+    scaling = None if env_id == "FrozenLake-v1" else DiscountedMinMax(-10.0, 20.0)
+
     def run(env):
-        a = tdfalcon.agent_for(tdfalcon.FalconObservation(gym.make("FrozenLake-v1")), seed=2, epsilon_decay=0.001)
-        h = tdfalcon.train(a, env, 60, seed=3, eval_every=20, eval_episodes=5, progress=False)
+        a = tdfalcon.agent_for(tdfalcon.FalconObservation(gym.make(env_id)), seed=2, epsilon_decay=0.001)
+        h = tdfalcon.train(a, env, 40, seed=3, eval_every=20, eval_episodes=5, progress=False,
+                           reward_scaling=scaling, max_episode_steps=100)
         return a.to_bytes(), without_seconds(h), h.evaluations
 
     class Wrapped(gym.Wrapper):  # not exactly a FalconObservation: stepped through its own step
         pass
 
-    native = run(tdfalcon.FalconObservation(gym.make("FrozenLake-v1")))
-    assert native == run(Wrapped(tdfalcon.FalconObservation(gym.make("FrozenLake-v1"))))
+    native = run(tdfalcon.FalconObservation(gym.make(env_id)))
+    assert native == run(Wrapped(tdfalcon.FalconObservation(gym.make(env_id))))
+
+
+def python_evaluate(agent, env, episodes, seed, max_steps=100_000):
+    """`evaluate` written out with `agent.greedy` and the fallback generator of each episode."""
+    from tdfalcon.training import EVAL_SEED_OFFSET, _fallback
+
+    returns, lengths, no_node = [], [], 0
+    for k in range(episodes):
+        rng = np.random.default_rng((seed, k))
+        obs, info = env.reset(seed=seed + EVAL_SEED_OFFSET + k)
+        total, steps = 0.0, 0
+        while True:
+            action = agent.greedy(obs, info.get("action_mask"))
+            if action is None:
+                no_node += 1
+                action = _fallback(info.get("action_mask"), agent.action_count, rng)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            steps += 1
+            if terminated or truncated or steps >= max_steps:
+                break
+        returns.append(total)
+        lengths.append(steps)
+    return returns, lengths, no_node
+
+
+@pytest.mark.parametrize("trained", [False, True])
+def test_evaluate_is_the_python_loop_of_greedy_with_the_episode_s_fallback(trained):
+    a = agent()
+    if trained:
+        tdfalcon.train(a, cartpole(), 30, seed=1, reward_scaling=DiscountedMinMax(0.0, 1.0), eval_episodes=0,
+                       progress=False)
+    result = tdfalcon.evaluate(a, cartpole(), 6, seed=4)
+    returns, lengths, no_node = python_evaluate(a, NumpyEncoded(), 6, seed=4)
+    assert (result["returns"], result["lengths"], result["no_node_steps"]) == (returns, lengths, no_node)
+    assert (no_node == sum(lengths)) == (not trained)
 
 
 @pytest.mark.parametrize("make", ["sync", "vector_entry_point"])
