@@ -412,7 +412,9 @@ def train(
     episodes of any copy, in the order they finish (``end_trial`` for each); training stops
     when that many have finished (the episodes under way are dropped) or after
     ``max_env_steps`` transitions (the last one truncated, its episode recorded). The first
-    reset is ``env.reset(seed=seed)`` (Gymnasium seeds copy ``i`` with ``seed + i``).
+    reset is ``env.reset(seed=seed)`` (Gymnasium seeds copy ``i`` with ``seed + i``). An
+    episode's ``env_steps`` counts the transitions learned by the end of the vector step it
+    ended in.
     Evaluations run on ``eval_env`` (default: a copy of ``env``; a vector environment that
     cannot be copied needs one), ``N`` episodes at a time (see :func:`evaluate`). With one
     copy, the agent and the history are those of ``train`` on the single environment wrapped
@@ -492,8 +494,7 @@ def train(
     def record_episode(totals, success: Optional[bool]) -> bool:
         """Record a finished training episode; whether training stops after it."""
         total, steps, terminated, truncated, clipped = totals
-        record = {
-            "kind": "episode",
+        entry = {
             "episode": len(history.episodes) + 1,
             "env_steps": env_steps,
             "return": total,
@@ -506,8 +507,8 @@ def train(
             "clipped": clipped,
             "seconds": time.perf_counter() - start,
         }
-        history.episodes.append({k: v for k, v in record.items() if k != "kind"})
-        stop = emit(record)
+        history.episodes.append(entry)
+        stop = emit({"kind": "episode", **entry}) if callbacks else False
         if bar is not None:
             bar.update(1 if max_env_steps is None else steps)
             bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}", refresh=False)
