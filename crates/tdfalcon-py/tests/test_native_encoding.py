@@ -43,6 +43,7 @@ def odd_forms(value):
         forms += [value.astype(np.float64), value.astype(np.float32), value.tolist(), np.asfortranarray(value)]
         if value.size > 1:
             forms.append(np.repeat(value.reshape(-1), 2)[::2].reshape(value.shape))  # strided view
+            forms.append(value.reshape(-1)[::-1].copy()[::-1].reshape(value.shape))  # negative strides
         forms.append(value.astype(np.float64).byteswap().view(value.astype(np.float64).dtype.newbyteorder()))
     elif isinstance(value, (int, np.integer)):
         forms += [int(value), np.int64(value), np.int32(value), np.array(value), np.array([value])]
@@ -128,6 +129,9 @@ def test_each_row_of_a_batch_encodes_as_the_observation_alone(key):
         batch = batched.sample()
         states, clipped = enc.native.encode_batch(batch, n)
         assert states.shape == (n, enc.width) and states.dtype == np.float32
+        if isinstance(batch, np.ndarray):  # the batch reversed along its copies, as a view
+            flipped = batch[::-1].copy()[::-1]
+            assert enc.native.encode_batch(flipped, n)[0].tobytes() == states.tobytes()
         for i in range(n):
             row = gym.vector.utils.iterate(batched, batch)
             one = list(row)[i]
