@@ -263,6 +263,23 @@ def test_bad_vector_environments_and_observations_are_refused_naming_them():
         tdfalcon.train(agent(), cartpole(), 3, encoder=encoder(), progress=False)
 
 
+def test_an_async_vector_environment_needs_an_eval_env_and_is_left_working():
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("CartPole-v1")] * 2)
+    try:
+        a = agent()
+        before = a.to_bytes()
+        with pytest.raises(ValueError, match="an AsyncVectorEnv cannot be copied to evaluate on: give eval_env"):
+            tdfalcon.train(a, envs, 3, encoder=encoder(), progress=False)
+        assert a.to_bytes() == before
+        envs.reset(seed=0)
+        envs.step(np.zeros(2, dtype=np.int64))
+        history = tdfalcon.train(a, envs, 3, encoder=encoder(), eval_episodes=0, progress=False,
+                                 reward_scaling=DiscountedMinMax(0.0, 1.0))
+        assert len(history.episodes) == 3
+    finally:
+        envs.close()
+
+
 def test_a_refused_vector_step_learns_nothing_for_any_copy():
     a = agent()
     envs = gym.vector.SyncVectorEnv([lambda: gym.make("CartPole-v1")] * 3)

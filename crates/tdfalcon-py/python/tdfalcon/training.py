@@ -344,6 +344,12 @@ def _evaluate_vector(agent, envs, episodes, seed, max_steps, encoder) -> Dict[st
 def _eval_env(env: Any, eval_env: Any, vector: bool = False) -> Any:
     if eval_env is not None:
         return eval_env
+    if vector and isinstance(getattr(env, "unwrapped", env), gym.vector.AsyncVectorEnv):
+        # Not even tried: a failed copy of its pipes closes the original's.
+        raise ValueError(
+            "an AsyncVectorEnv cannot be copied to evaluate on: give eval_env (a vector environment "
+            "of the same task, or a single wrapped one), or eval_episodes=0"
+        )
     try:
         return copy.deepcopy(env)
     except Exception:  # an environment that cannot be copied is evaluated in place
@@ -415,8 +421,9 @@ def train(
     reset is ``env.reset(seed=seed)`` (Gymnasium seeds copy ``i`` with ``seed + i``). An
     episode's ``env_steps`` counts the transitions learned by the end of the vector step it
     ended in.
-    Evaluations run on ``eval_env`` (default: a copy of ``env``; a vector environment that
-    cannot be copied needs one), ``N`` episodes at a time (see :func:`evaluate`). With one
+    Evaluations run on ``eval_env`` (default: a copy of ``env``; an ``AsyncVectorEnv``, or
+    another vector environment that cannot be copied, needs one), ``N`` episodes at a time
+    (see :func:`evaluate`). With one
     copy, the agent and the history are those of ``train`` on the single environment wrapped
     in a :class:`FalconObservation` with the same encoder.
 
