@@ -150,6 +150,31 @@ impl PyTdFalcon {
         }
     }
 
+    /// `read` a call's arguments into the step buffers with the agent not borrowed, then
+    /// `work` with it borrowed. Reading may run Python code (a sequence's `__getitem__`, an
+    /// object's `__float__`), and Python code may let other threads in: the agent is never
+    /// borrowed meanwhile, so a call from another thread runs, or gets [`busy`], instead of
+    /// pyo3's bare "Already borrowed". (`read` gets the action count; what it returns goes to
+    /// `work`.)
+    fn read_then<T, R>(
+        slf: &Bound<'_, Self>,
+        read: impl FnOnce(&mut StepInputs, usize) -> PyResult<T>,
+        work: impl FnOnce(&mut Self, T) -> PyResult<R>,
+    ) -> PyResult<R> {
+        let (mut inputs, count) = {
+            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+            this.usable()?;
+            let count = this.agent.action_count();
+            (std::mem::take(&mut this.inputs), count)
+        };
+        let read = read(&mut inputs, count);
+        let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
+        this.inputs = inputs;
+        let read = read?;
+        this.usable()?;
+        work(&mut this, read)
+    }
+
     fn file(&self) -> AgentFile {
         let mut file = AgentFile::new(self.agent.clone());
         file.metadata = self.metadata.clone();
@@ -264,25 +289,25 @@ impl PyTdFalcon {
     /// {"choice": "explored" | "exploited" | "no-node", "node": int | None})`.
     #[pyo3(signature = (obs, action_mask=None, return_info=false))]
     fn act<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
         action_mask: Option<&Bound<'py, PyAny>>,
         return_info: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        self.usable()?;
-        let inputs = &mut self.inputs;
-        unit_vector_into(obs, "obs", &mut inputs.state)?;
-        mask_into(
-            action_mask,
-            self.agent.action_count(),
-            "action_mask",
-            &mut inputs.mask,
+        let d = Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                mask_into(action_mask, count, "action_mask", &mut inputs.mask)
+            },
+            |this, ()| {
+                let inputs = &this.inputs;
+                this.agent
+                    .act(&inputs.state, &inputs.mask)
+                    .map_err(agent_error)
+            },
         )?;
-        let d = self
-            .agent
-            .act(&inputs.state, &inputs.mask)
-            .map_err(agent_error)?;
         if return_info {
             Ok((d.action, choice_dict(py, d.choice)?)
                 .into_pyobject(py)?
@@ -296,44 +321,50 @@ impl PyTdFalcon {
     /// state (an empty network, say). Draws no random number and learns nothing.
     #[pyo3(signature = (obs, action_mask=None))]
     fn greedy(
-        &mut self,
+        slf: &Bound<'_, Self>,
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
-        self.usable()?;
-        let inputs = &mut self.inputs;
-        unit_vector_into(obs, "obs", &mut inputs.state)?;
-        mask_into(
-            action_mask,
-            self.agent.action_count(),
-            "action_mask",
-            &mut inputs.mask,
-        )?;
-        self.agent
-            .network()
-            .check_channel(STATE, &inputs.state)
-            .map_err(art_error)?;
-        let g = self
-            .agent
-            .greedy_action(&inputs.state, &inputs.mask)
-            .map_err(agent_error)?;
-        Ok(g.map(|g| g.action))
+        Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                mask_into(action_mask, count, "action_mask", &mut inputs.mask)
+            },
+            |this, ()| {
+                let inputs = &this.inputs;
+                this.agent
+                    .network()
+                    .check_channel(STATE, &inputs.state)
+                    .map_err(art_error)?;
+                let g = this
+                    .agent
+                    .greedy_action(&inputs.state, &inputs.mask)
+                    .map_err(agent_error)?;
+                Ok(g.map(|g| g.action))
+            },
+        )
     }
 
     /// `Q(s, a)` of every action by per-action evaluation (float32, one per action; the
     /// initial Q where no node answers).
     fn q_values<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        self.usable()?;
-        unit_vector_into(obs, "obs", &mut self.inputs.state)?;
-        let initial = self.agent.params().initial_q;
-        let q = self
-            .agent
-            .q_values(&self.inputs.state)
-            .map_err(agent_error)?;
+        let (q, initial) = Self::read_then(
+            slf,
+            |inputs, _| unit_vector_into(obs, "obs", &mut inputs.state),
+            |this, ()| {
+                let initial = this.agent.params().initial_q;
+                let q = this
+                    .agent
+                    .q_values(&this.inputs.state)
+                    .map_err(agent_error)?;
+                Ok((q, initial))
+            },
+        )?;
         Ok(PyArray1::from_iter(
             py,
             q.into_iter().map(|v| v.map_or(initial, |(_, q)| q)),
@@ -351,7 +382,7 @@ impl PyTdFalcon {
     #[pyo3(signature = (obs, action, reward, next_obs, terminated, next_action_mask=None, next_action=None, decided_by=None))]
     #[allow(clippy::too_many_arguments)]
     fn learn<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         obs: &Bound<'py, PyAny>,
         action: i64,
@@ -362,32 +393,39 @@ impl PyTdFalcon {
         next_action: Option<i64>,
         decided_by: Option<isize>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.usable()?;
-        let count = self.agent.action_count();
-        let inputs = &mut self.inputs;
-        unit_vector_into(obs, "obs", &mut inputs.state)?;
-        unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
-        let action = action_index(action, count)?;
-        let reward = unit_reward(reward)?;
-        next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
-        let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
-        let decided_by = decided_by
-            .map(|n| py_index(n, self.agent.node_count(), "decided_by"))
-            .transpose()?;
-        let report = self
-            .agent
-            .learn(&Transition {
-                state: &inputs.state,
-                action,
-                reward,
-                next_state: &inputs.next_state,
-                next_mask: &inputs.next_mask,
-                terminated,
-                next_action,
-                decided_by,
-            })
-            .map_err(agent_error)?;
-        self.agent.end_step();
+        let report = Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
+                let action = action_index(action, count)?;
+                let reward = unit_reward(reward)?;
+                next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
+                let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
+                Ok((action, reward, next_action))
+            },
+            |this, (action, reward, next_action)| {
+                let decided_by = decided_by
+                    .map(|n| py_index(n, this.agent.node_count(), "decided_by"))
+                    .transpose()?;
+                let inputs = &this.inputs;
+                let report = this
+                    .agent
+                    .learn(&Transition {
+                        state: &inputs.state,
+                        action,
+                        reward,
+                        next_state: &inputs.next_state,
+                        next_mask: &inputs.next_mask,
+                        terminated,
+                        next_action,
+                        decided_by,
+                    })
+                    .map_err(agent_error)?;
+                this.agent.end_step();
+                Ok(report)
+            },
+        )?;
         let d = PyDict::new(py);
         d.set_item(intern!(py, "q_old"), report.q_old)?;
         d.set_item(intern!(py, "q_new"), report.q_new)?;
@@ -418,11 +456,11 @@ impl PyTdFalcon {
     /// action is returned).
     #[pyo3(signature = (obs, action_mask=None))]
     fn begin_episode(
-        &mut self,
+        slf: &Bound<'_, Self>,
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
-        self.begin_episode_impl(obs, action_mask)
+        Self::begin_episode_impl(slf, obs, action_mask)
     }
 
     /// One step of the fused loop (see `begin_episode`): the transition from the episode's
@@ -436,14 +474,21 @@ impl PyTdFalcon {
     /// without an open episode is a `RuntimeError`.
     #[pyo3(signature = (reward, next_obs, terminated, truncated=false, next_action_mask=None))]
     fn step(
-        &mut self,
+        slf: &Bound<'_, Self>,
         reward: f64,
         next_obs: &Bound<'_, PyAny>,
         terminated: bool,
         truncated: bool,
         next_action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
-        self.step_impl(reward, next_obs, terminated, truncated, next_action_mask)
+        Self::step_impl(
+            slf,
+            reward,
+            next_obs,
+            terminated,
+            truncated,
+            next_action_mask,
+        )
     }
 
     /// One training episode of `train` in one call: `begin_episode(obs, info's mask)`, then

@@ -362,6 +362,52 @@ def test_calls_from_another_thread_during_run_episode_are_refused_clearly():
     assert len(inner) == 2 and "agent in use by this thread" in inner[0]
 
 
+class SlowSequence:
+    """A state as a Python sequence whose items take a while (sleeping lets other threads
+    run while the agent reads it)."""
+
+    def __init__(self, width):
+        self.width = width
+
+    def __len__(self):
+        return self.width
+
+    def __getitem__(self, i):
+        if i >= self.width:
+            raise IndexError(i)
+        time.sleep(0.02)
+        return 0.5
+
+
+def test_calls_while_another_thread_reads_its_arguments_are_not_a_bare_already_borrowed():
+    agent = small_agent()
+    outcomes = []
+
+    def other():
+        time.sleep(0.01)
+        for call in (lambda: agent.act(np.full(4, 0.5)), lambda: agent.node_count,
+                     lambda: agent.epsilon, lambda: agent.q_values(np.full(4, 0.5)),
+                     lambda: agent.learn(np.full(4, 0.5), 0, 0.5, np.full(4, 0.5), True)):
+            try:
+                call()
+                outcomes.append("ran")
+            except RuntimeError as e:
+                outcomes.append(str(e))
+
+    for reading in (lambda: agent.act(SlowSequence(4)), lambda: agent.greedy(SlowSequence(4)),
+                    lambda: agent.begin_episode(SlowSequence(4))):
+        outcomes.clear()
+        thread = threading.Thread(target=other)
+        thread.start()
+        reading()
+        thread.join()
+        assert len(outcomes) == 5
+        # The agent is not borrowed while Python code reads the arguments: the other
+        # thread's calls run.
+        assert outcomes == ["ran"] * 5, outcomes
+    assert_usable(agent, 4)
+
+
 class Sloppy(NeverEnding):
     """Returns `terminated` as it is given (a string, a number)."""
 

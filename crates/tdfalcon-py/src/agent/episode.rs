@@ -128,29 +128,51 @@ impl PyTdFalcon {
     }
 
     pub(super) fn begin_episode_impl(
-        &mut self,
+        slf: &Bound<'_, Self>,
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
-        self.usable()?;
-        let count = self.agent.action_count();
-        let inputs = &mut self.inputs;
         // Read into the step's buffers first: a refused call leaves the open episode as it was.
-        unit_vector_into(obs, "obs", &mut inputs.state)?;
-        mask_into(action_mask, count, "action_mask", &mut inputs.mask)?;
-        let action = self.episode.begin(&mut self.agent, &mut self.inputs)?;
-        self.episode.thread = Some(std::thread::current().id());
-        Ok(action)
+        Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                mask_into(action_mask, count, "action_mask", &mut inputs.mask)
+            },
+            |this, ()| {
+                let action = this.episode.begin(&mut this.agent, &mut this.inputs)?;
+                this.episode.thread = Some(std::thread::current().id());
+                Ok(action)
+            },
+        )
     }
 
     pub(super) fn step_impl(
-        &mut self,
+        slf: &Bound<'_, Self>,
         reward: f64,
         next_obs: &Bound<'_, PyAny>,
         terminated: bool,
         truncated: bool,
         next_action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
+        slf.try_borrow().map_err(|_| busy())?.step_allowed()?;
+        let reward = unit_reward(reward)?;
+        Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
+                next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)
+            },
+            |this, ()| {
+                // The episode may have changed while the arguments were read.
+                this.step_allowed()?;
+                this.step_read(reward, terminated, truncated)
+            },
+        )
+    }
+
+    /// Whether `step` may go on: an episode is open, and this thread began it.
+    fn step_allowed(&self) -> PyResult<()> {
         self.usable()?;
         if !self.episode.open {
             return Err(PyRuntimeError::new_err(
@@ -166,11 +188,18 @@ impl PyTdFalcon {
                  e.g. agent.copy())",
             ));
         }
-        let count = self.agent.action_count();
-        let reward = unit_reward(reward)?;
-        let inputs = &mut self.inputs;
-        unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
-        next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
+        Ok(())
+    }
+
+    /// The rest of `step`, its arguments read into the buffers.
+    fn step_read(
+        &mut self,
+        reward: f32,
+        terminated: bool,
+        truncated: bool,
+    ) -> PyResult<Option<usize>> {
+        let here = std::thread::current().id();
+        let inputs = &self.inputs;
         // Checked before `act` draws a random number, so that a bad width changes nothing
         // whether or not the episode ends here (the values were checked in reading; the
         // library's check, and message, only on a mismatch).
