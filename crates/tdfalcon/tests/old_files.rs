@@ -1,0 +1,74 @@
+//! Agent files written in format version 2 (the flat parameter layout) load to the agent that
+//! was saved: the parameters of its preset, its nodes, and in either form the same agent. The
+//! fixtures and the commands that made them are in `tests/fixtures/format-v2`.
+
+use std::path::{Path, PathBuf};
+
+use tdfalcon::agent::{AgentFile, Format, TdFalcon, TdFalconParams};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/format-v2")
+        .join(name)
+}
+
+fn load(name: &str) -> AgentFile {
+    AgentFile::load(fixture(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The agent's whole state, as this library writes it.
+fn state(agent: &TdFalcon) -> String {
+    serde_json::to_string(agent).expect("an agent serializes")
+}
+
+#[test]
+fn both_forms_of_each_old_file_load_to_the_saved_agent() {
+    let cases = [
+        ("default-p1", TdFalconParams::project_default(), 22, 8),
+        ("knowledge-n", TdFalconParams::knowledge(), 26, 5),
+        ("trust-p1n", TdFalconParams::trust(), 20, 13),
+    ];
+    for (name, params, nodes, rules) in cases {
+        let json = load(&format!("{name}.json"));
+        let binary = load(&format!("{name}.falcon"));
+        for file in [&json, &binary] {
+            assert_eq!(file.agent.params(), &params, "{name}");
+            assert_eq!(file.agent.node_count(), nodes, "{name}");
+            assert_eq!(file.agent.rule_base().len(), rules, "{name}");
+            assert_eq!(file.written_by, "0.1.0");
+            assert_eq!(file.metadata["environment"], "minefield");
+        }
+        assert_eq!(state(&json.agent), state(&binary.agent), "{name}");
+        assert_eq!(json.metadata.get("preset"), binary.metadata.get("preset"));
+    }
+    let empty = load("paper-empty.falcon");
+    assert_eq!(empty.agent.params(), &TdFalconParams::paper());
+    assert_eq!(empty.agent.node_count(), 0);
+}
+
+#[test]
+fn an_old_file_saved_again_reads_back_the_same() {
+    for name in ["default-p1.falcon", "trust-p1n.json", "old-flat.json"] {
+        let old = load(name);
+        for format in [Format::Json, Format::Binary] {
+            let bytes = old.to_bytes(format).expect("encodes");
+            let again = AgentFile::from_bytes(&bytes).expect("decodes");
+            assert_eq!(state(&again.agent), state(&old.agent), "{name} as {format}");
+            assert_eq!(again.metadata, old.metadata);
+        }
+    }
+}
+
+#[test]
+fn an_old_agent_acts_as_the_saved_one_did() {
+    // The trust agent continued by `tdfalcon train --from` is in `trust-p1n-after.json`; here
+    // only its first decision: the same greedy action on the same state, from either form.
+    let json = load("trust-p1n.json").agent;
+    let binary = load("trust-p1n.falcon").agent;
+    let state = vec![0.5; json.state_width()];
+    let mask = vec![true; json.action_count()];
+    assert_eq!(
+        json.act_greedy(&state, &mask).unwrap(),
+        binary.act_greedy(&state, &mask).unwrap()
+    );
+}
