@@ -1,0 +1,291 @@
+//! TD learning: the target of a transition and the learning presentation that stores it
+//! (docs/concepts/td-falcon.md §2.3, §2.4).
+
+use super::{
+    ACTION, AgentError, LearnReport, Learned, REWARD, STATE, TdFalcon, TdTarget, Transition,
+};
+use crate::agent::params::{
+    Credit, MismatchLearning, QUpdate, RewardLearning, TdAlgorithm, TerminalUpdate,
+};
+use crate::art::network::PrefixPass;
+use crate::art::{ArtError, SearchOptions, arg_max_of};
+
+impl TdFalcon {
+    /// The TD target `Q_new` for a transition (docs/concepts/td-falcon.md §2.3 and the options of 2.4).
+    pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
+        self.check_transition(t)?;
+        let q = self.q_value(t.state, t.action)?;
+        self.td_target_from(t, q)
+    }
+
+    fn check_transition(&self, t: &Transition<'_>) -> Result<(), AgentError> {
+        self.check_transition_but_next(t)?;
+        self.state.network.check_channel(STATE, t.next_state)?;
+        Ok(())
+    }
+
+    /// [`TdFalcon::check_transition`] but for the values of the next state (its width is
+    /// checked).
+    fn check_transition_but_next(&self, t: &Transition<'_>) -> Result<(), AgentError> {
+        self.check_action(t.action)?;
+        if !(0.0..=1.0).contains(&t.reward) {
+            return Err(AgentError::Reward(t.reward));
+        }
+        self.state.network.check_channel(STATE, t.state)?;
+        if t.next_state.len() != self.state_width() {
+            return Err(ArtError::Width {
+                channel: STATE,
+                expected: self.state_width(),
+                got: t.next_state.len(),
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// The TD target of a checked transition whose `Q(s, a)` is `q`.
+    fn td_target_from(&self, t: &Transition<'_>, q: f32) -> Result<TdTarget, AgentError> {
+        if t.terminated && self.state.params.terminal_update == TerminalUpdate::Direct {
+            return Ok(TdTarget {
+                q_old: q,
+                q_new: t.reward,
+                td_error: t.reward - q,
+            });
+        }
+        let next = if t.terminated {
+            0.0
+        } else {
+            match self.state.params.algorithm {
+                TdAlgorithm::QLearning => self.max_q(t.next_state, t.next_mask)?,
+                // After a time limit no next action is taken: bootstrap from the greedy value.
+                TdAlgorithm::Sarsa => match t.next_action {
+                    Some(a) => self.q_value(t.next_state, a)?,
+                    None => self.max_q(t.next_state, t.next_mask)?,
+                },
+            }
+        };
+        let td = t.reward + self.state.params.discount * next - q;
+        let alpha = self.state.params.learning_rate;
+        let q_new = match self.state.params.q_update {
+            QUpdate::Bounded => q + alpha * td * (1.0 - q),
+            QUpdate::BoundedBothWays if td >= 0.0 => q + alpha * td * (1.0 - q),
+            QUpdate::BoundedBothWays => q + alpha * td * q,
+            QUpdate::UnboundedClamped => q + alpha * td,
+        };
+        Ok(TdTarget {
+            q_old: q,
+            q_new: q_new.clamp(0.0, 1.0),
+            td_error: td,
+        })
+    }
+
+    /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
+    /// then, with `credit_deciding_node`, credit [`Transition::decided_by`].
+    ///
+    /// `Q(s, a)` and the learning search present the same `(S, a)`, so one pass over the
+    /// nodes serves both: its choice values give `Q(s, a)` (their arg-max) and, with the
+    /// reward term added once the target is known, the search's candidates.
+    pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
+        self.check_transition(t)?;
+        self.learn_checked(t)
+    }
+
+    /// [`TdFalcon::learn`] of a transition whose next state [`TdFalcon::act`] has just
+    /// checked (the loop's step acts in `s'` before it learns the transition into it), so its
+    /// values are not checked twice.
+    pub(in crate::agent) fn learn_after_act(
+        &mut self,
+        t: &Transition<'_>,
+    ) -> Result<LearnReport, AgentError> {
+        self.check_transition_but_next(t)?;
+        self.learn_checked(t)
+    }
+
+    /// [`TdFalcon::learn`] of a checked transition.
+    fn learn_checked(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
+        let mut a = std::mem::take(&mut self.one_hot);
+        a.clear();
+        a.resize(self.action_count(), 0.0);
+        a[t.action] = 1.0;
+        let mut pass = std::mem::take(&mut self.sa_pass);
+        let result = self.learn_sharing(t, &a, &mut pass);
+        // Room for the network's size now (it grows only when this step committed a node),
+        // so the next step's pass allocates nothing.
+        pass.reserve(self.node_count());
+        self.one_hot = a;
+        self.sa_pass = pass;
+        result
+    }
+
+    fn learn_sharing(
+        &mut self,
+        t: &Transition<'_>,
+        a: &[f32],
+        pass: &mut PrefixPass,
+    ) -> Result<LearnReport, AgentError> {
+        // The transition was checked (`learn`); the one-hot `a` is valid by construction.
+        self.state
+            .network
+            .prefix_pass_unchecked(&[Some(t.state), Some(a), None], pass)?;
+        // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
+        // action vigilance (`per_action_action_vigilance`) can pass over it, so then the
+        // plain query.
+        let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
+            self.q_value(t.state, t.action)?
+        } else {
+            match arg_max_of(pass.choices()) {
+                Some((node, _)) => self.node_q(node)?,
+                None => self.state.params.initial_q,
+            }
+        };
+        let target = self.td_target_from(t, q_old)?;
+        if t.terminated {
+            self.note_terminal(t.reward);
+        }
+        let r = [target.q_new, 1.0 - target.q_new];
+        let learned = self.present(t.state, a, &r, Some(pass))?;
+        self.note_new_nodes();
+        self.credit_decision(t, target.q_new, learned.node)?;
+        self.track_decision(t, target.q_new, learned.node)?;
+        self.greedy_cache.valid = false;
+        Ok(LearnReport {
+            q_old: target.q_old,
+            q_new: target.q_new,
+            td_error: target.td_error,
+            node: learned.node,
+            committed: learned.committed,
+            perfect_mismatch: learned.perfect_mismatch,
+        })
+    }
+
+    /// With `credit_deciding_node`, the node that chose the transition's action
+    /// ([`Transition::decided_by`]) also learns the new target when another node learned it:
+    /// the node that claimed a value for the action is the one corrected by the outcome. Its
+    /// reward weights become the point `(q, 1 − q)`, `q` the new target (under fuzzy-AND
+    /// reward learning, the smaller of it and the node's value).
+    fn credit_decision(
+        &mut self,
+        t: &Transition<'_>,
+        q_new: f32,
+        learner: usize,
+    ) -> Result<(), AgentError> {
+        let credit = match self.state.params.credit_deciding_node {
+            Credit::Never => false,
+            Credit::Terminal => t.terminated,
+            Credit::Always => true,
+        };
+        if let (true, Some(node)) = (credit, t.decided_by)
+            && node != learner
+            && node < self.state.network.node_count()
+        {
+            // Keep the template a point (w₁ + w₂ = 1): a fuzzy AND with R would widen the
+            // reward box and the node would stop matching any reward. Under fuzzy-AND reward
+            // learning a node's value only falls, so the credit only lowers it.
+            let q = match self.state.params.reward_learning {
+                RewardLearning::FuzzyAnd => self.node_q(node)?.min(q_new),
+                RewardLearning::Overwrite => q_new,
+            };
+            self.state.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
+        }
+        Ok(())
+    }
+
+    /// Present `(S, one-hot a, (q, 1 − q))` for learning, with the variation points of
+    /// docs/concepts/td-falcon.md §2.4 (reward in the choice, reward learning, perfect-mismatch handling).
+    pub fn learn_value(
+        &mut self,
+        state: &[f32],
+        action: usize,
+        q: f32,
+    ) -> Result<Learned, AgentError> {
+        self.check_action(action)?;
+        self.greedy_cache.valid = false;
+        let mut a = std::mem::take(&mut self.one_hot);
+        a.clear();
+        a.resize(self.action_count(), 0.0);
+        a[action] = 1.0;
+        let r = [q, 1.0 - q];
+        // `present` takes its input as checked.
+        let result = match self
+            .state
+            .network
+            .check_input(&[Some(state), Some(&a), Some(&r)])
+        {
+            Ok(()) => self.present(state, &a, &r, None),
+            Err(e) => Err(e.into()),
+        };
+        self.one_hot = a;
+        self.note_new_nodes();
+        result
+    }
+
+    /// The learning presentation of an input whose values are checked; `sa_pass`, when
+    /// given, is the pass over `(S, a)` alone (the one that gave `Q(s, a)`), which the search
+    /// completes with the reward term instead of another pass.
+    fn present(
+        &mut self,
+        state: &[f32],
+        a: &[f32],
+        r: &[f32; 2],
+        sa_pass: Option<&mut PrefixPass>,
+    ) -> Result<Learned, AgentError> {
+        let input = [Some(state), Some(a), Some(&r[..])];
+        let in_choice = [true, true, self.state.params.reward_in_learning_choice];
+        let options = SearchOptions {
+            in_choice: Some(&in_choice),
+            ..SearchOptions::default()
+        };
+        let network = &self.state.network;
+        let (resonance, perfect_mismatch) = match sa_pass {
+            Some(pass) => {
+                network.search_after_pass_unchecked(&input, &options, REWARD, pass, |_| {})?
+            }
+            None => network.search_with(&input, &options, |_| {})?,
+        };
+        let resonance = self.refine_rule(&input, &in_choice, resonance)?;
+        let learned = |node, committed, perfect_mismatch| Learned {
+            node,
+            committed,
+            perfect_mismatch,
+        };
+        if let Some(w) = resonance {
+            let rate = self.state_rate_of(w.node);
+            match self.state.params.reward_learning {
+                RewardLearning::FuzzyAnd => self
+                    .state
+                    .network
+                    .learn_at_rate_unchecked(w.node, &input, rate)?,
+                RewardLearning::Overwrite => {
+                    self.state.network.learn_at_rate_unchecked(
+                        w.node,
+                        &[Some(state), Some(a), None],
+                        rate,
+                    )?;
+                    self.state.network.overwrite(w.node, REWARD, r)?;
+                }
+            }
+            return Ok(learned(w.node, false, perfect_mismatch));
+        }
+        match (self.state.params.perfect_mismatch, perfect_mismatch) {
+            // The reward channel alone failed (the state matches perfectly, the action too).
+            (MismatchLearning::OverwriteReward, Some(pm)) if pm.failed.only() == Some(REWARD) => {
+                self.state.network.overwrite(pm.node, REWARD, r)?;
+                Ok(learned(pm.node, false, perfect_mismatch))
+            }
+            (MismatchLearning::OverwriteNode, Some(pm)) => {
+                self.state.network.overwrite(pm.node, STATE, state)?;
+                self.state.network.overwrite(pm.node, ACTION, a)?;
+                self.state.network.overwrite(pm.node, REWARD, r)?;
+                Ok(learned(pm.node, false, perfect_mismatch))
+            }
+            _ => {
+                let node = self.state.network.commit(&input)?;
+                // Room for the new node's selection count, so that `act` never allocates.
+                let nodes = self.state.network.node_count();
+                let selections = &mut self.state.selections;
+                selections.reserve(nodes.saturating_sub(selections.len()));
+                Ok(learned(node, true, perfect_mismatch))
+            }
+        }
+    }
+}
