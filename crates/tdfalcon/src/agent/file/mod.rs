@@ -76,7 +76,14 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::td_falcon::{ACTION, REWARD, STATE, TdFalcon, TdFalconData};
+use super::td_falcon::TdFalcon;
+
+mod binary;
+mod check;
+mod json;
+
+pub use binary::crc32;
+pub(crate) use check::deserialize_rng;
 
 /// The format name written in JSON files.
 pub const FORMAT_NAME: &str = "falcon-agent";
@@ -190,26 +197,6 @@ pub enum FileProblem {
 /// (256 MiB). [`AgentFile::load_limited`] takes another limit.
 pub const DEFAULT_MAX_FILE_BYTES: u64 = crate::limits::MAX_AGENT_FILE_BYTES;
 
-/// Deserialize the random generator's state, refusing states it cannot have: a PCG-64 MCG
-/// state is odd (it starts odd and is multiplied by an odd number), and an even one, 0 above
-/// all, would draw the same numbers for ever.
-pub(crate) fn deserialize_rng<'de, D: serde::Deserializer<'de>>(
-    deserializer: D,
-) -> Result<rand_pcg::Pcg64Mcg, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct RngState {
-        state: u128,
-    }
-    let RngState { state } = RngState::deserialize(deserializer)?;
-    if state % 2 == 0 {
-        return Err(serde::de::Error::custom(format!(
-            "random generator state {state} is even; a PCG-64 MCG state is always odd"
-        )));
-    }
-    Ok(rand_pcg::Pcg64Mcg::new(state))
-}
-
 /// Loading or saving an agent file failed: the file and the problem.
 #[derive(Debug, Error)]
 #[error("agent file {}: {problem}", path.display())]
@@ -240,50 +227,6 @@ pub struct AgentFile {
     pub agent: TdFalcon,
 }
 
-/// The serde structure of both forms (JSON writes the header fields too).
-#[derive(Serialize)]
-struct Out<'a> {
-    format: &'a str,
-    version: u32,
-    falcon: &'a str,
-    metadata: &'a Metadata,
-    agent: &'a TdFalcon,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct In {
-    #[allow(dead_code)]
-    format: String,
-    #[allow(dead_code)]
-    version: u64,
-    falcon: String,
-    #[serde(default)]
-    metadata: Metadata,
-    agent: TdFalconData,
-}
-
-/// The header fields alone (everything else skipped), to check them before the agent.
-#[derive(Deserialize)]
-struct Header {
-    format: Option<serde_json::Value>,
-    version: Option<serde_json::Value>,
-}
-
-#[derive(Serialize)]
-struct BinaryOut<'a> {
-    falcon: &'a str,
-    metadata: &'a Metadata,
-    agent: &'a TdFalcon,
-}
-
-#[derive(Deserialize)]
-struct BinaryIn {
-    falcon: String,
-    metadata: Metadata,
-    agent: TdFalconData,
-}
-
 impl AgentFile {
     /// An agent with no metadata.
     pub fn new(agent: TdFalcon) -> Self {
@@ -308,14 +251,14 @@ impl AgentFile {
     /// Read file contents in either form (recognised by content) and check the agent.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, FileProblem> {
         let (written_by, metadata, agent) = if bytes.starts_with(&MAGIC) {
-            decode_binary(bytes)?
+            binary::decode(bytes)?
         } else if bytes.len() < MAGIC.len() && !bytes.is_empty() && MAGIC.starts_with(bytes) {
             return Err(FileProblem::Truncated(format!(
                 "{} bytes, inside the binary header",
                 bytes.len()
             )));
         } else if bytes.trim_ascii_start().first() == Some(&b'{') {
-            decode_json(bytes)?
+            json::decode(bytes)?
         } else if bytes.is_empty() {
             return Err(FileProblem::Truncated("it is empty".into()));
         } else {
@@ -384,435 +327,19 @@ fn save(
 }
 
 fn encode(agent: &TdFalcon, metadata: &Metadata, format: Format) -> Result<Vec<u8>, FileProblem> {
-    let falcon = env!("CARGO_PKG_VERSION");
     match format {
-        Format::Json => {
-            let text = serde_json::to_string_pretty(&Out {
-                format: FORMAT_NAME,
-                version: FORMAT_VERSION,
-                falcon,
-                metadata,
-                agent,
-            })
-            .map_err(|e| FileProblem::Encode(e.to_string()))?;
-            Ok(pack_number_arrays(&text, 100).into_bytes())
-        }
-        Format::Binary => {
-            let payload = postcard::to_stdvec(&BinaryOut {
-                falcon,
-                metadata,
-                agent,
-            })
-            .map_err(|e| FileProblem::Encode(e.to_string()))?;
-            let mut bytes = Vec::with_capacity(BINARY_HEADER_LEN + payload.len());
-            bytes.extend_from_slice(&MAGIC);
-            bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-            bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-            bytes.extend_from_slice(&crc32(&payload).to_le_bytes());
-            bytes.extend_from_slice(&payload);
-            Ok(bytes)
-        }
+        Format::Json => json::encode(agent, metadata),
+        Format::Binary => binary::encode(agent, metadata),
     }
-}
-
-fn le_u32(bytes: &[u8], at: usize) -> u32 {
-    let mut b = [0u8; 4];
-    b.copy_from_slice(&bytes[at..at + 4]);
-    u32::from_le_bytes(b)
-}
-
-fn le_u64(bytes: &[u8], at: usize) -> u64 {
-    let mut b = [0u8; 8];
-    b.copy_from_slice(&bytes[at..at + 8]);
-    u64::from_le_bytes(b)
-}
-
-fn decode_binary(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
-    if bytes.len() < MAGIC.len() + 4 {
-        return Err(FileProblem::Truncated(format!(
-            "{} bytes, inside the binary header",
-            bytes.len()
-        )));
-    }
-    let version = le_u32(bytes, 8);
-    if version != FORMAT_VERSION {
-        return Err(FileProblem::UnsupportedVersion {
-            found: version.into(),
-        });
-    }
-    if bytes.len() < BINARY_HEADER_LEN {
-        return Err(FileProblem::Truncated(format!(
-            "{} bytes, inside the {BINARY_HEADER_LEN}-byte binary header",
-            bytes.len()
-        )));
-    }
-    let length = le_u64(bytes, 12);
-    let expected = le_u32(bytes, 20);
-    let payload = &bytes[BINARY_HEADER_LEN..];
-    let have = payload.len() as u64;
-    if have < length {
-        return Err(FileProblem::Truncated(format!(
-            "the header announces {length} payload bytes, the file holds {have}"
-        )));
-    }
-    if have > length {
-        return Err(FileProblem::Corrupt(format!(
-            "{} bytes after the {length}-byte payload",
-            have - length
-        )));
-    }
-    let found = crc32(payload);
-    if found != expected {
-        return Err(FileProblem::Checksum { expected, found });
-    }
-    let (data, rest): (BinaryIn, &[u8]) =
-        postcard::take_from_bytes(payload).map_err(|e| match e {
-            postcard::Error::SerdeDeCustom => FileProblem::Inconsistent(
-                failed_check(payload).unwrap_or_else(|| "a value fails its check".into()),
-            ),
-            other => FileProblem::Corrupt(other.to_string()),
-        })?;
-    if !rest.is_empty() {
-        return Err(FileProblem::Corrupt(format!(
-            "{} undecoded bytes at the end of the payload",
-            rest.len()
-        )));
-    }
-    Ok((data.falcon, data.metadata, data.agent))
-}
-
-/// The binary payload decoded without the checks that run while decoding: the same wire
-/// layout as [`BinaryIn`], each checked type replaced by the unchecked one it is converted
-/// from. Postcard drops the messages of those checks ("Serde Deserialization Error"), so
-/// [`failed_check`] decodes this and runs the checks again through JSON, which keeps them.
-#[derive(Serialize, Deserialize)]
-struct UncheckedBinaryIn {
-    falcon: String,
-    metadata: Metadata,
-    agent: UncheckedAgent,
-}
-
-/// [`TdFalconData`]'s fields, unchecked (the same fields in the same order: the test
-/// `unchecked` checks that this layout reads a whole payload).
-#[derive(Serialize, Deserialize)]
-struct UncheckedAgent {
-    params: super::TdFalconParams,
-    network: UncheckedNetwork,
-    rng: UncheckedRng,
-    epsilon: f32,
-    trials: u64,
-    selections: Vec<u64>,
-    rule_base: crate::rules::RuleBase,
-    node_since: Vec<Option<u64>>,
-    trust: super::TrustState,
-}
-
-/// A serialized [`FusionArt`](crate::art::FusionArt), unchecked.
-#[derive(Serialize, Deserialize)]
-struct UncheckedNetwork {
-    params: crate::art::FusionArtParams,
-    nodes: usize,
-    weights: Vec<Vec<f32>>,
-}
-
-#[derive(Serialize, Deserialize)]
-struct UncheckedRng {
-    state: u128,
-}
-
-/// The message of the check a binary payload fails while decoding, if it can be found.
-fn failed_check(payload: &[u8]) -> Option<String> {
-    let (raw, _): (UncheckedBinaryIn, &[u8]) = postcard::take_from_bytes(payload).ok()?;
-    let json = serde_json::to_vec(&raw.agent).ok()?;
-    let e = serde_json::from_slice::<TdFalconData>(&json)
-        .err()?
-        .to_string();
-    // The position is in the JSON made here, not in the file: leave it out.
-    Some(match e.rfind(" at line ") {
-        Some(at) => e[..at].to_string(),
-        None => e,
-    })
-}
-
-fn json_problem(e: serde_json::Error) -> FileProblem {
-    match e.classify() {
-        serde_json::error::Category::Eof => FileProblem::Truncated(e.to_string()),
-        serde_json::error::Category::Io => FileProblem::Read(e.into()),
-        _ => FileProblem::Corrupt(e.to_string()),
-    }
-}
-
-fn decode_json(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
-    let header: Header = serde_json::from_slice(bytes).map_err(json_problem)?;
-    match &header.format {
-        Some(serde_json::Value::String(s)) if s == FORMAT_NAME => {}
-        Some(other) => {
-            return Err(FileProblem::WrongFormat {
-                found: other.to_string(),
-            });
-        }
-        None => {
-            return Err(FileProblem::WrongFormat {
-                found: "missing (no `format` field)".into(),
-            });
-        }
-    }
-    match &header.version {
-        Some(v) if v.as_u64().is_some_and(|v| JSON_VERSIONS_READ.contains(&v)) => {}
-        Some(v) => match v.as_u64() {
-            Some(found) => return Err(FileProblem::UnsupportedVersion { found }),
-            None => {
-                return Err(FileProblem::Corrupt(format!(
-                    "`version` must be a whole number, got {v}"
-                )));
-            }
-        },
-        None => return Err(FileProblem::Corrupt("no `version` field".into())),
-    }
-    let data: In = serde_json::from_slice(bytes).map_err(json_problem)?;
-    Ok((data.falcon, data.metadata, data.agent))
-}
-
-/// A decoded agent, checked: how every deserialized [`TdFalcon`] is made.
-impl TryFrom<TdFalconData> for TdFalcon {
-    type Error = String;
-    fn try_from(data: TdFalconData) -> Result<Self, String> {
-        let agent = TdFalcon::from_data(data);
-        validate(&agent)?;
-        Ok(agent)
-    }
-}
-
-/// Check that a decoded agent holds together, so that no later call can panic on it.
-fn validate(agent: &TdFalcon) -> Result<(), String> {
-    let net = agent.network();
-    let channels = net.params().channels();
-    if channels.len() != 3 {
-        return Err(format!(
-            "the network has {} channels, TD-FALCON needs 3 (state, action, reward)",
-            channels.len()
-        ));
-    }
-    if channels[REWARD].width != 2 {
-        return Err(format!(
-            "the reward channel has {} elements, it needs 2",
-            channels[REWARD].width
-        ));
-    }
-    if channels[ACTION].width == 0 || channels[STATE].width == 0 {
-        return Err("the state and action channels need at least one element".into());
-    }
-    agent
-        .params()
-        .check()
-        .map_err(|e| format!("parameters: {e}"))?;
-    let expected = agent
-        .params()
-        .art_params(channels[STATE].width, channels[ACTION].width)
-        .map_err(|e| format!("parameters: {e}"))?;
-    if &expected != net.params() {
-        return Err(
-            "the network's channel parameters differ from the agent's parameters".to_string(),
-        );
-    }
-    let epsilon = agent.epsilon();
-    if !(0.0..=1.0).contains(&epsilon) {
-        return Err(format!("epsilon {epsilon} is not in [0, 1]"));
-    }
-    // Counters that could not be reached by running, and would overflow when counted on.
-    const COUNTER_LIMIT: u64 = 1 << 62;
-    if agent.trials() >= COUNTER_LIMIT {
-        return Err(format!(
-            "trial count {} is out of range (at most 2^62)",
-            agent.trials()
-        ));
-    }
-    let nodes = agent.node_count();
-    if let Some(j) = (0..nodes).find(|&j| agent.selection_count(j) >= COUNTER_LIMIT) {
-        return Err(format!(
-            "node {j}'s selection count {} is out of range (at most 2^62)",
-            agent.selection_count(j)
-        ));
-    }
-    // Selection counts grow as nodes are first selected (never past the nodes); creation
-    // trials are recorded for every node, or for none (a file written before they were).
-    let (selections, since) = agent.record_lengths();
-    if selections > nodes {
-        return Err(format!(
-            "{selections} selection counts for {nodes} nodes (at most one per node)"
-        ));
-    }
-    if since != 0 && since != nodes {
-        return Err(format!(
-            "{since} node creation trials (`node_since`) for {nodes} nodes (one per node, or none)"
-        ));
-    }
-    if let Some(e) = agent.rule_base().entries().iter().find(|e| e.node >= nodes) {
-        return Err(format!(
-            "rule {} is recorded at node {} but the network has {nodes} nodes",
-            e.rule.reference(),
-            e.node
-        ));
-    }
-    for e in agent.rule_base().entries() {
-        check_rule_record(e, channels[STATE].width, channels[ACTION].width)
-            .map_err(|problem| format!("rule {}: {problem}", e.rule.reference()))?;
-    }
-    Ok(())
-}
-
-/// A recorded rule holds what insertion records: vectors of the channels' widths with values
-/// in [0, 1], a reward in [0, 1], and finite numbers in its conditions and consequents (in
-/// the attributes' own units, which bounds may put outside [0, 1]), so that it also saves and
-/// loads again (JSON has no NaN).
-fn check_rule_record(
-    e: &crate::rules::InsertedRule,
-    state_width: usize,
-    action_width: usize,
-) -> Result<(), String> {
-    use crate::rules::{Test, Value};
-    let t = &e.translated;
-    if t.state.len() != state_width || t.action.len() != action_width {
-        return Err(format!(
-            "its vectors have {} and {} elements, the network's channels {state_width} and {action_width}",
-            t.state.len(),
-            t.action.len()
-        ));
-    }
-    let unit = |v: f32| (0.0..=1.0).contains(&v);
-    if !t
-        .state
-        .iter()
-        .chain(&t.action)
-        .chain(&t.reward)
-        .all(|&v| unit(v))
-    {
-        return Err("its vectors hold a value outside [0, 1]".into());
-    }
-    if !unit(e.rule.reward) {
-        return Err(format!("its reward {} is outside [0, 1]", e.rule.reward));
-    }
-    let mut numbers = Vec::new();
-    let value = |v: &Value| match v {
-        Value::Number(x) => Some(*x),
-        Value::Category(_) => None,
-    };
-    for c in &e.rule.conditions {
-        match &c.test {
-            Test::Is(v) | Test::IsNot(v) => numbers.extend(value(v)),
-            Test::Within { low, high } => numbers.extend([*low, *high]),
-            Test::AtMost(x) | Test::AtLeast(x) => numbers.push(*x),
-            Test::OneOf(_) => {}
-        }
-    }
-    numbers.extend(e.rule.consequents.iter().filter_map(|c| value(&c.value)));
-    match numbers.iter().find(|x| !x.is_finite()) {
-        Some(x) => Err(format!("its number {x} is not finite")),
-        None => Ok(()),
-    }
-}
-
-fn is_number(item: &str) -> bool {
-    !item.is_empty()
-        && item
-            .bytes()
-            .all(|b| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E'))
-}
-
-/// Pretty JSON with arrays of numbers packed several to a line (up to `width` columns)
-/// instead of one per line. Works line by line: a JSON string never holds a raw line break.
-fn pack_number_arrays(text: &str, width: usize) -> String {
-    let lines: Vec<&str> = text.lines().collect();
-    let mut out = String::with_capacity(text.len());
-    let mut i = 0;
-    while i < lines.len() {
-        let line = lines[i];
-        if line.ends_with('[') {
-            let mut j = i + 1;
-            let mut items = Vec::new();
-            while let Some(next) = lines.get(j) {
-                let item = next.trim();
-                let item = item.strip_suffix(',').unwrap_or(item);
-                if !is_number(item) {
-                    break;
-                }
-                items.push(item);
-                j += 1;
-            }
-            if let Some(close) = lines.get(j)
-                && !items.is_empty()
-                && close.trim_start().starts_with(']')
-            {
-                let indent = &lines[i + 1][..lines[i + 1].len() - lines[i + 1].trim_start().len()];
-                out.push_str(line);
-                let mut current = String::new();
-                for (k, item) in items.iter().enumerate() {
-                    let piece = if k + 1 < items.len() {
-                        format!("{item},")
-                    } else {
-                        (*item).to_string()
-                    };
-                    if !current.is_empty() && indent.len() + current.len() + 1 + piece.len() > width
-                    {
-                        out.push('\n');
-                        out.push_str(indent);
-                        out.push_str(&current);
-                        current.clear();
-                    }
-                    if !current.is_empty() {
-                        current.push(' ');
-                    }
-                    current.push_str(&piece);
-                }
-                out.push('\n');
-                out.push_str(indent);
-                out.push_str(&current);
-                out.push('\n');
-                out.push_str(close);
-                out.push('\n');
-                i = j + 1;
-                continue;
-            }
-        }
-        out.push_str(line);
-        out.push('\n');
-        i += 1;
-    }
-    out
-}
-
-/// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).
-pub fn crc32(bytes: &[u8]) -> u32 {
-    const TABLE: [u32; 256] = {
-        let mut table = [0u32; 256];
-        let mut i = 0;
-        while i < 256 {
-            let mut c = i as u32;
-            let mut k = 0;
-            while k < 8 {
-                c = if c & 1 != 0 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-                k += 1;
-            }
-            table[i] = c;
-            i += 1;
-        }
-        table
-    };
-    let mut crc = 0xFFFF_FFFFu32;
-    for &b in bytes {
-        crc = TABLE[((crc ^ u32::from(b)) & 0xFF) as usize] ^ (crc >> 8);
-    }
-    crc ^ 0xFFFF_FFFF
 }
 
 #[cfg(test)]
 mod tests {
+    use super::binary::UncheckedBinaryIn;
+    use super::json::pack_number_arrays;
     use super::*;
     use crate::agent::TdFalconParams;
+    use crate::agent::td_falcon::STATE;
 
     fn agent() -> TdFalcon {
         let mut a = TdFalcon::new(TdFalconParams::paper(), 4, 2, 3).unwrap();

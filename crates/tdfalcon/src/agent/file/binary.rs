@@ -1,0 +1,186 @@
+//! The binary form: a 24-byte header (magic, version, length, CRC-32), then the postcard
+//! encoding of the same serde structure as the JSON form.
+
+use serde::{Deserialize, Serialize};
+
+use super::{BINARY_HEADER_LEN, FORMAT_VERSION, FileProblem, MAGIC, Metadata};
+use crate::agent::{TdFalcon, TdFalconData};
+
+#[derive(Serialize)]
+struct BinaryOut<'a> {
+    falcon: &'a str,
+    metadata: &'a Metadata,
+    agent: &'a TdFalcon,
+}
+
+#[derive(Deserialize)]
+struct BinaryIn {
+    falcon: String,
+    metadata: Metadata,
+    agent: TdFalconData,
+}
+
+/// The binary file of an agent and its metadata.
+pub(super) fn encode(agent: &TdFalcon, metadata: &Metadata) -> Result<Vec<u8>, FileProblem> {
+    let payload = postcard::to_stdvec(&BinaryOut {
+        falcon: env!("CARGO_PKG_VERSION"),
+        metadata,
+        agent,
+    })
+    .map_err(|e| FileProblem::Encode(e.to_string()))?;
+    let mut bytes = Vec::with_capacity(BINARY_HEADER_LEN + payload.len());
+    bytes.extend_from_slice(&MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&crc32(&payload).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    Ok(bytes)
+}
+
+fn le_u32(bytes: &[u8], at: usize) -> u32 {
+    let mut b = [0u8; 4];
+    b.copy_from_slice(&bytes[at..at + 4]);
+    u32::from_le_bytes(b)
+}
+
+fn le_u64(bytes: &[u8], at: usize) -> u64 {
+    let mut b = [0u8; 8];
+    b.copy_from_slice(&bytes[at..at + 8]);
+    u64::from_le_bytes(b)
+}
+
+/// The library version, metadata and agent data of a binary file (the magic checked).
+pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
+    if bytes.len() < MAGIC.len() + 4 {
+        return Err(FileProblem::Truncated(format!(
+            "{} bytes, inside the binary header",
+            bytes.len()
+        )));
+    }
+    let version = le_u32(bytes, 8);
+    if version != FORMAT_VERSION {
+        return Err(FileProblem::UnsupportedVersion {
+            found: version.into(),
+        });
+    }
+    if bytes.len() < BINARY_HEADER_LEN {
+        return Err(FileProblem::Truncated(format!(
+            "{} bytes, inside the {BINARY_HEADER_LEN}-byte binary header",
+            bytes.len()
+        )));
+    }
+    let length = le_u64(bytes, 12);
+    let expected = le_u32(bytes, 20);
+    let payload = &bytes[BINARY_HEADER_LEN..];
+    let have = payload.len() as u64;
+    if have < length {
+        return Err(FileProblem::Truncated(format!(
+            "the header announces {length} payload bytes, the file holds {have}"
+        )));
+    }
+    if have > length {
+        return Err(FileProblem::Corrupt(format!(
+            "{} bytes after the {length}-byte payload",
+            have - length
+        )));
+    }
+    let found = crc32(payload);
+    if found != expected {
+        return Err(FileProblem::Checksum { expected, found });
+    }
+    let (data, rest): (BinaryIn, &[u8]) =
+        postcard::take_from_bytes(payload).map_err(|e| match e {
+            postcard::Error::SerdeDeCustom => FileProblem::Inconsistent(
+                failed_check(payload).unwrap_or_else(|| "a value fails its check".into()),
+            ),
+            other => FileProblem::Corrupt(other.to_string()),
+        })?;
+    if !rest.is_empty() {
+        return Err(FileProblem::Corrupt(format!(
+            "{} undecoded bytes at the end of the payload",
+            rest.len()
+        )));
+    }
+    Ok((data.falcon, data.metadata, data.agent))
+}
+
+/// The binary payload decoded without the checks that run while decoding: the same wire
+/// layout as [`BinaryIn`], each checked type replaced by the unchecked one it is converted
+/// from. Postcard drops the messages of those checks ("Serde Deserialization Error"), so
+/// [`failed_check`] decodes this and runs the checks again through JSON, which keeps them.
+#[derive(Serialize, Deserialize)]
+pub(super) struct UncheckedBinaryIn {
+    pub(super) falcon: String,
+    pub(super) metadata: Metadata,
+    pub(super) agent: UncheckedAgent,
+}
+
+/// [`TdFalconData`]'s fields, unchecked (the same fields in the same order: the test
+/// `unchecked` checks that this layout reads a whole payload).
+#[derive(Serialize, Deserialize)]
+pub(super) struct UncheckedAgent {
+    pub(super) params: crate::agent::TdFalconParams,
+    pub(super) network: UncheckedNetwork,
+    pub(super) rng: UncheckedRng,
+    pub(super) epsilon: f32,
+    pub(super) trials: u64,
+    pub(super) selections: Vec<u64>,
+    pub(super) rule_base: crate::rules::RuleBase,
+    pub(super) node_since: Vec<Option<u64>>,
+    pub(super) trust: crate::agent::TrustState,
+}
+
+/// A serialized [`FusionArt`](crate::art::FusionArt), unchecked.
+#[derive(Serialize, Deserialize)]
+pub(super) struct UncheckedNetwork {
+    pub(super) params: crate::art::FusionArtParams,
+    pub(super) nodes: usize,
+    pub(super) weights: Vec<Vec<f32>>,
+}
+
+#[derive(Serialize, Deserialize)]
+pub(super) struct UncheckedRng {
+    pub(super) state: u128,
+}
+
+/// The message of the check a binary payload fails while decoding, if it can be found.
+fn failed_check(payload: &[u8]) -> Option<String> {
+    let (raw, _): (UncheckedBinaryIn, &[u8]) = postcard::take_from_bytes(payload).ok()?;
+    let json = serde_json::to_vec(&raw.agent).ok()?;
+    let e = serde_json::from_slice::<TdFalconData>(&json)
+        .err()?
+        .to_string();
+    // The position is in the JSON made here, not in the file: leave it out.
+    Some(match e.rfind(" at line ") {
+        Some(at) => e[..at].to_string(),
+        None => e,
+    })
+}
+
+/// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).
+pub fn crc32(bytes: &[u8]) -> u32 {
+    const TABLE: [u32; 256] = {
+        let mut table = [0u32; 256];
+        let mut i = 0;
+        while i < 256 {
+            let mut c = i as u32;
+            let mut k = 0;
+            while k < 8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+                k += 1;
+            }
+            table[i] = c;
+            i += 1;
+        }
+        table
+    };
+    let mut crc = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        crc = TABLE[((crc ^ u32::from(b)) & 0xFF) as usize] ^ (crc >> 8);
+    }
+    crc ^ 0xFFFF_FFFF
+}
