@@ -71,7 +71,7 @@ fn training_and_evaluating_on_the_minefield_allocate_nothing_once_warm() {
     ] {
         for selection in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
             let mut params = preset.clone();
-            params.selection = selection;
+            params.selection.mode = selection;
             let c = check(params, 400);
             assert!(
                 c.warm_trials >= 300,

@@ -227,7 +227,7 @@ fn states(count: usize) -> Result<Vec<Vec<f32>>> {
 
 fn with_selection(params: &TdFalconParams, selection: Selection) -> TdFalconParams {
     let mut p = params.clone();
-    p.selection = selection;
+    p.selection.mode = selection;
     p
 }
 

@@ -311,7 +311,7 @@ fn a_save_keeps_the_mode_of_the_file_it_replaces() {
     assert_eq!(mode, 0o600);
 }
 
-/// Defect 9: `performance_coverage` = 2, NaN or −1 failed only at trial 1, naming no file
+/// Defect 9: `performance.coverage` = 2, NaN or −1 failed only at trial 1, naming no file
 /// or key.
 #[test]
 fn performance_coverage_out_of_range_is_refused_at_load() {
@@ -328,19 +328,18 @@ fn performance_coverage_out_of_range_is_refused_at_load() {
                 .arg(&config),
         );
         assert!(
-            err.contains("c.toml") && err.contains("performance_coverage"),
+            err.contains("c.toml") && err.contains("performance.coverage"),
             "{value}: {err}"
         );
         assert!(!err.contains("trial 1"), "{err}");
     }
-    let text = empty_agent(&dir).replace(
-        "\"performance_coverage\": 0.9,",
-        "\"performance_coverage\": 2.0,",
-    );
+    let text = empty_agent(&dir);
+    assert!(text.contains("\"coverage\": 0.9"), "{text}");
+    let text = text.replace("\"coverage\": 0.9", "\"coverage\": 2.0");
     let agent = write(&dir, "cov.json", text);
     let err = fails(tdfalcon().args(["eval", "--trials", "1"]).arg(&agent));
     assert!(
-        err.contains("cov.json") && err.contains("performance_coverage = 2"),
+        err.contains("cov.json") && err.contains("performance.coverage = 2"),
         "{err}"
     );
 }

@@ -128,7 +128,11 @@ impl Config {
         let preset = preset.or(file_preset).unwrap_or(Preset::Default);
         let mut config = Self::from_preset(preset);
         if let Some(over) = table.remove("agent") {
-            config.agent = merged(&config.agent, over, "agent")?;
+            let over = serde_json::to_value(over)?;
+            config.agent = config
+                .agent
+                .with_overrides(over)
+                .map_err(|e| anyhow!("[agent]: {e}"))?;
             config.agent.check().map_err(|e| anyhow!("[agent]: {e}"))?;
         }
         if let Some(over) = table.remove("rules") {

@@ -36,7 +36,7 @@ fn curves_of(preset: Preset, selection: Option<Selection>, schemes: &[Scheme]) -
     let config = Config::from_preset(preset);
     let mut agent = config.agent.clone();
     if let Some(s) = selection {
-        agent.selection = s;
+        agent.selection.mode = s;
     }
     let spec = ExperimentSpec {
         agent,

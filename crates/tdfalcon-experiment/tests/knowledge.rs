@@ -77,7 +77,7 @@ fn a_single_condition_rule_decides_only_under_vigilance_adaptation() {
     let state = encode_state(&[1.0, 0.1, 0.1, 0.1, 0.1], Bearing::Back);
     let input = agent_with(&["w"], |_| {});
     assert_eq!(input.direct_access(&state).unwrap(), None);
-    let adapted = agent_with(&["w"], |p| p.rule_match = RuleMatch::Constrained);
+    let adapted = agent_with(&["w"], |p| p.knowledge.rule_match = RuleMatch::Constrained);
     let node = adapted.direct_access(&state).unwrap().unwrap();
     assert!(adapted.is_rule_node(node));
     let g = adapted
@@ -94,7 +94,7 @@ fn a_single_condition_rule_decides_only_under_vigilance_adaptation() {
 fn greedy_exploitation_follows_a_rule_node_whatever_epsilon() {
     let state = encode_state(&[0.1, 0.1, 0.1, 0.1, 0.1], Bearing::Front); // P1R1 holds
     let count_exploited = |greedy: bool| {
-        let mut agent = agent_with(&["p1"], |p| p.greedy_exploitation = greedy);
+        let mut agent = agent_with(&["p1"], |p| p.exploration.greedy_exploitation = greedy);
         agent.set_epsilon(1.0);
         (0..50)
             .filter(|_| {
@@ -110,7 +110,7 @@ fn greedy_exploitation_follows_a_rule_node_whatever_epsilon() {
 #[test]
 fn knowledge_based_exploration_avoids_the_predicted_failure() {
     let picks = |choice: ExplorationChoice| {
-        let mut agent = agent_with(&["n"], |p| p.exploration_choice = choice);
+        let mut agent = agent_with(&["n"], |p| p.exploration.choice = choice);
         agent.set_epsilon(1.0);
         (0..200)
             .map(|_| agent.act(&obstacle_left(), &ALL_FEASIBLE).unwrap().action)
@@ -133,8 +133,8 @@ fn knowledge_based_exploration_avoids_the_predicted_failure() {
 #[test]
 fn with_the_action_vigilance_each_action_is_answered_by_a_node_holding_it() {
     let agent = agent_with(&["p1", "n"], |p| {
-        p.selection = Selection::PerActionEvaluation;
-        p.per_action_action_vigilance = 1.0;
+        p.selection.mode = Selection::PerActionEvaluation;
+        p.selection.per_action_action_vigilance = 1.0;
     });
     let values = agent.q_values(&obstacle_left()).unwrap();
     let mut answered = 0;
@@ -152,8 +152,8 @@ fn favourable_actions_are_explored_with_the_untried_ones() {
     let state = encode_state(&[0.1, 0.1, 0.1, 0.1, 0.1], Bearing::Front); // P1R1: Front, Q 1
     let picks = |favourable: Option<f32>| {
         let mut agent = agent_with(&["p1"], |p| {
-            p.exploration_choice = ExplorationChoice::KnowledgeBased;
-            p.exploration_favourable_q = favourable;
+            p.exploration.choice = ExplorationChoice::KnowledgeBased;
+            p.exploration.favourable_q = favourable;
         });
         agent.set_epsilon(1.0);
         (0..200)
@@ -187,7 +187,7 @@ mod keeping_rules {
             .unwrap();
         let mut params = TdFalconParams::project_default();
         params.state.vigilance = 0.85;
-        params.performance_vigilance_state = Some(0.0);
+        params.performance.state_vigilance = Some(0.0);
         change(&mut params);
         let mut agent = TdFalcon::new(params, schema.state_width(), 2, 7).unwrap();
         let rules = parse_rules(
@@ -219,7 +219,7 @@ mod keeping_rules {
         assert_eq!(plain.node_q(0).unwrap(), 1.0);
         // Refined: the rule node itself learns the value (fuzzy-AND reward learning: its Q
         // falls to 0.9), no node is committed, and its box is the one inserted.
-        let mut refined = pole(|p| p.rule_learning_match = RuleMatch::Constrained);
+        let mut refined = pole(|p| p.knowledge.rule_learning_match = RuleMatch::Constrained);
         let box_before = refined.network().weights(0, STATE).unwrap();
         let learned = refined.learn_value(&inside, RIGHT, 0.9).unwrap();
         assert_eq!((learned.node, learned.committed), (0, false));
@@ -243,9 +243,9 @@ mod keeping_rules {
         let partly = state([0.3, 0.6, 0.45, 0.8]);
         let refine = |rate: Option<f32>| {
             let mut agent = pole(|p| {
-                p.rule_learning_match = RuleMatch::Constrained;
-                p.rule_coverage = 0.9;
-                p.rule_state_learning_rate = rate;
+                p.knowledge.rule_learning_match = RuleMatch::Constrained;
+                p.knowledge.rule_coverage = 0.9;
+                p.knowledge.rule_state_learning_rate = rate;
             });
             let before = agent.network().weights(0, STATE).unwrap();
             let learned = agent.learn_value(&partly, RIGHT, 0.95).unwrap();
@@ -264,7 +264,7 @@ mod keeping_rules {
     fn the_rule_choice_bonus_lets_an_answering_rule_decide_over_a_learned_node() {
         let s = state([0.3, 0.6, 0.7, 0.8]);
         let decide = |bonus: f32, rule_q: f32| {
-            let mut agent = pole(|p| p.rule_choice_bonus = bonus);
+            let mut agent = pole(|p| p.knowledge.rule_choice_bonus = bonus);
             agent
                 .network_mut()
                 .overwrite(0, REWARD, &[rule_q, 1.0 - rule_q])
@@ -283,7 +283,7 @@ mod keeping_rules {
         assert_eq!(decide(1.0, 0.3), (false, LEFT));
         // max Q(s') reads the same decision: the rule's Q.
         let agent = {
-            let mut agent = pole(|p| p.rule_choice_bonus = 1.0);
+            let mut agent = pole(|p| p.knowledge.rule_choice_bonus = 1.0);
             agent
                 .network_mut()
                 .overwrite(0, REWARD, &[0.8, 0.2])
@@ -297,20 +297,20 @@ mod keeping_rules {
     #[test]
     fn the_rule_options_are_checked() {
         let mut p = TdFalconParams::project_default();
-        p.rule_choice_bonus = -0.1;
+        p.knowledge.rule_choice_bonus = -0.1;
         assert!(matches!(
             p.check(),
             Err(AgentParamError::NotNonNegative {
-                name: "rule_choice_bonus",
+                name: "knowledge.rule_choice_bonus",
                 ..
             })
         ));
         let mut p = TdFalconParams::project_default();
-        p.rule_state_learning_rate = Some(1.5);
+        p.knowledge.rule_state_learning_rate = Some(1.5);
         assert!(matches!(
             p.check(),
             Err(AgentParamError::OutOfRange {
-                name: "rule_state_learning_rate",
+                name: "knowledge.rule_state_learning_rate",
                 ..
             })
         ));

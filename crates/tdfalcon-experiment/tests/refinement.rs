@@ -61,7 +61,7 @@ fn without_the_credit_the_wrong_rule_keeps_its_value() {
     // The literal learning: a target of 0 resets on the reward channel of a REWARD 1 node, so
     // it goes to another node and the rule keeps Q = 1 and keeps being followed.
     let mut params = TdFalconParams::project_default();
-    params.credit_deciding_node = Credit::Never;
+    params.learning.credit_deciding_node = Credit::Never;
     let (q, selections, verdict) = train(params, 600);
     assert_eq!(q, 1.0);
     assert_eq!(verdict, Verdict::Kept);

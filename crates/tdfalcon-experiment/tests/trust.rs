@@ -27,10 +27,10 @@ fn clear_front() -> [f32; minefield::STATE_WIDTH] {
 
 /// ε = 0 and greedy exploitation: the rule decides every step, no random draw needed.
 fn greedy(p: &mut TdFalconParams) {
-    p.epsilon_start = 0.0;
-    p.epsilon_floor = 0.0;
-    p.greedy_exploitation = true;
-    p.rule_trust = true;
+    p.exploration.epsilon_start = 0.0;
+    p.exploration.epsilon_floor = 0.0;
+    p.exploration.greedy_exploitation = true;
+    p.trust.rule_trust = true;
 }
 
 /// A trial of `decisions` steps in `state`, each decided by the network, that ends in a
@@ -80,7 +80,7 @@ fn trust_is_policy_shapings_consistency_of_the_labels() {
 fn learned_nodes_and_agents_without_rule_trust_are_fully_trusted() {
     let mut agent = agent_with(FRONT_RULE, |p| {
         greedy(p);
-        p.rule_trust = false;
+        p.trust.rule_trust = false;
     });
     failed_trial(&mut agent, &clear_front(), 5);
     assert_eq!(agent.trust(0), 1.0);
@@ -108,7 +108,7 @@ fn trust_is_saved_with_the_agent_and_old_files_load_without_it() {
 fn decision_tracking_moves_the_deciding_nodes_q_towards_the_target() {
     // A learned node with Q 0.8 decides; the transition's target goes to another node.
     let mut agent = agent_with("", |p| {
-        p.decision_tracking_rate = Some(0.25);
+        p.trust.decision_tracking_rate = Some(0.25);
     });
     let s = encode_state(&[0.1; 5], Bearing::Front);
     let decider = agent
@@ -150,8 +150,8 @@ fn decision_tracking_moves_the_deciding_nodes_q_towards_the_target() {
 fn trusted_rules_are_exempt_from_decision_tracking_when_asked() {
     let change = |p: &mut TdFalconParams| {
         greedy(p);
-        p.decision_tracking_rate = Some(0.5);
-        p.decision_tracking_rules = false;
+        p.trust.decision_tracking_rate = Some(0.5);
+        p.trust.decision_tracking_rules = false;
     };
     let mut agent = agent_with(FRONT_RULE, change);
     let s = clear_front();
@@ -179,21 +179,15 @@ fn trusted_rules_are_exempt_from_decision_tracking_when_asked() {
 fn bad_trust_parameters_are_refused_by_name() {
     for (change, name) in [
         (
-            Box::new(|p: &mut TdFalconParams| p.rule_trust_consistency = 0.5)
+            Box::new(|p: &mut TdFalconParams| p.trust.consistency = 0.5)
                 as Box<dyn Fn(&mut TdFalconParams)>,
-            "rule_trust_consistency",
+            "trust.consistency",
         ),
+        (Box::new(|p| p.trust.prior = f32::NAN), "trust.prior"),
+        (Box::new(|p| p.trust.threshold = 1.5), "trust.threshold"),
         (
-            Box::new(|p| p.rule_trust_prior = f32::NAN),
-            "rule_trust_prior",
-        ),
-        (
-            Box::new(|p| p.rule_trust_threshold = 1.5),
-            "rule_trust_threshold",
-        ),
-        (
-            Box::new(|p| p.decision_tracking_rate = Some(-0.1)),
-            "decision_tracking_rate",
+            Box::new(|p| p.trust.decision_tracking_rate = Some(-0.1)),
+            "trust.decision_tracking_rate",
         ),
     ] {
         let mut p = TdFalconParams::project_default();

@@ -320,7 +320,7 @@ impl PyTdFalcon {
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         self.usable()?;
         let state = unit_vector(obs, "obs")?;
-        let initial = self.agent.params().initial_q;
+        let initial = self.agent.params().td.initial_q;
         let q = self.agent.q_values(&state).map_err(agent_error)?;
         Ok(PyArray1::from_vec(
             py,

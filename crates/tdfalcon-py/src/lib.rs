@@ -95,6 +95,11 @@ fn _tdfalcon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RulesError", py.get_type::<errors::RulesError>())?;
     m.add("AgentFileError", py.get_type::<errors::AgentFileError>())?;
     m.add("MAX_NETWORK_WIDTH", tdfalcon::limits::MAX_NETWORK_WIDTH)?;
+    // The flat parameter names still accepted, with the `section.key` of each (stubs' test).
+    m.add(
+        "_FLAT_PARAMETER_NAMES",
+        tdfalcon::agent::params::FLAT_KEYS.to_vec(),
+    )?;
     m.add(
         "MAX_AGENT_FILE_BYTES",
         tdfalcon::limits::MAX_AGENT_FILE_BYTES,

@@ -41,8 +41,9 @@ def test_training_beats_a_random_policy():
     assert trained >= max(3 * random, random + 0.3)
     assert agent.trials == TRIALS
     p = agent.params
-    if p["epsilon_decay_unit"] == "trial":
-        expected = max(p["epsilon_start"] - TRIALS * p["epsilon_decay"], p["epsilon_floor"])
+    e = p["exploration"]
+    if e["epsilon_decay_unit"] == "trial":
+        expected = max(e["epsilon_start"] - TRIALS * e["epsilon_decay"], e["epsilon_floor"])
         assert agent.epsilon == pytest.approx(expected, abs=1e-5)
 
 
@@ -230,14 +231,18 @@ def test_copies_and_pickles_behave_the_same(observations):
 
 def test_presets_and_overrides():
     paper = tdfalcon.TDFalcon.preset_params("paper")
-    assert paper["state"]["vigilance"] == 0.25 and paper["learning_rate"] == 0.5
+    assert paper["state"]["vigilance"] == 0.25 and paper["td"]["learning_rate"] == 0.5
     java = tdfalcon.TDFalcon(preset="java-lineage")
-    assert java.params["selection"] == "per-action-evaluation"
-    agent = tdfalcon.TDFalcon(preset="paper", state={"vigilance": 0.2}, q_update="bounded-both-ways",
-                            performance_vigilance_state=0.3)
+    assert java.params["selection"]["mode"] == "per-action-evaluation"
+    agent = tdfalcon.TDFalcon(preset="paper", state={"vigilance": 0.2}, td={"q_update": "bounded-both-ways"},
+                            performance={"state_vigilance": 0.3})
     assert agent.params["state"] == {**paper["state"], "vigilance": 0.2}
-    assert agent.params["q_update"] == "bounded-both-ways"
-    assert agent.params["performance_vigilance_state"] == pytest.approx(0.3)
+    assert agent.params["td"] == {**paper["td"], "q_update": "bounded-both-ways"}
+    assert agent.params["performance"]["state_vigilance"] == pytest.approx(0.3)
+    # The flat names of the layout before the sections are aliases.
+    flat = tdfalcon.TDFalcon(preset="paper", state={"vigilance": 0.2}, q_update="bounded-both-ways",
+                           performance_vigilance_state=0.3)
+    assert flat.params == agent.params
     # Every field can be given back: the params dict is a valid set of overrides.
     again = tdfalcon.TDFalcon(preset="paper", **agent.params)
     assert again.params == agent.params

@@ -56,7 +56,7 @@ def _rule_learning_steps(extra, steps=1000):
     task = gym_tasks.TASKS["cartpole"]
     env = task.make()
     agent = task.make_agent(env, seed=0, rules=True, extra=extra)
-    scale = tdfalcon.rewards.scaling_for(task.scaling(), agent.params["discount"])
+    scale = tdfalcon.rewards.scaling_for(task.scaling(), agent.params["td"]["discount"])
     obs, _ = env.reset(seed=0)
     taken = 0
     for _ in range(steps):

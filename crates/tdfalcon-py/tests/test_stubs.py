@@ -178,37 +178,74 @@ def typed_dict_keys(name):
     raise AssertionError(f"no TypedDict {name} in _tdfalcon.pyi")
 
 
+SECTIONS = {
+    "td": "TdOverrides",
+    "learning": "LearningOverrides",
+    "selection": "SelectionOverrides",
+    "performance": "PerformanceOverrides",
+    "exploration": "ExplorationOverrides",
+    "knowledge": "KnowledgeOverrides",
+    "trust": "TrustOverrides",
+}
+
+
 def test_the_stubs_keywords_are_the_agents_parameters():
     keys = typed_dict_keys("AgentOverrides")
     with pytest.raises(ValueError) as error:
         tdfalcon.TDFalcon(no_such_parameter=1)
     assert sorted(keys) == sorted(expected_names(error.value))
-    with pytest.raises(ValueError) as error:
-        tdfalcon.TDFalcon(state={"no_such_parameter": 1})
-    assert sorted(typed_dict_keys("ChannelOverrides")) == sorted(expected_names(error.value))
+    sections = {"state": "ChannelOverrides", "action": "ChannelOverrides",
+                "reward": "ChannelOverrides", **SECTIONS}
+    assert sorted(k for k in keys if k != "match_tracking_epsilon") == sorted(sections)
+    for section, typed_dict in sections.items():
+        with pytest.raises(ValueError) as error:
+            tdfalcon.TDFalcon(**{section: {"no_such_parameter": 1}})
+        assert sorted(typed_dict_keys(typed_dict)) == sorted(expected_names(error.value)), section
     # Every key the stubs name is accepted with the preset's own value.
     params = tdfalcon.TDFalcon.preset_params("knowledge")
-    for key in keys:
-        if key in params:
-            tdfalcon.TDFalcon(preset="knowledge", **{key: params[key]})
+    for section, typed_dict in SECTIONS.items():
+        for key in typed_dict_keys(typed_dict):
+            tdfalcon.TDFalcon(preset="knowledge", **{section: {key: params[section][key]}})
+
+
+def test_the_flat_names_are_aliases_of_the_section_keys():
+    """Every flat name the library accepts sets its section's key, and the configuration
+    reference lists it."""
+    from tdfalcon import _tdfalcon
+
+    flat = dict(_tdfalcon._FLAT_PARAMETER_NAMES)
+    assert len(flat) == sum(len(typed_dict_keys(t)) for t in SECTIONS.values())
+    page = (PACKAGE.parents[3] / "docs" / "reference" / "configuration.md").read_text()
+    params = tdfalcon.TDFalcon.preset_params("default")
+    for name, grouped in flat.items():
+        section, key = grouped.split(".")
+        assert key in typed_dict_keys(SECTIONS[section]), grouped
+        assert f"| `{name}` | `{grouped}` |" in page, f"{name} is not in the configuration reference"
+        value = tdfalcon.TDFalcon.preset_params("knowledge")[section][key]
+        by_flat = tdfalcon.TDFalcon(preset="default", **{name: value}).params
+        by_section = tdfalcon.TDFalcon(preset="default", **{section: {key: value}}).params
+        assert by_flat == by_section, name
+        assert by_flat[section][key] == value
+    assert params["exploration"]["state_vigilance"] != params["state"]["vigilance"]
 
 
 def test_the_stubs_enumerated_values_are_accepted_and_no_others():
-    for node in parsed(STUB).body:
-        if isinstance(node, ast.ClassDef) and node.name == "AgentOverrides":
-            break
     checked = 0
-    for member in node.body:
-        if not isinstance(member, ast.AnnAssign):
-            continue
-        annotation = member.annotation
-        if isinstance(annotation, ast.Subscript) and getattr(annotation.value, "id", "") == "Literal":
-            values = [ast.literal_eval(e) for e in annotation.slice.elts]
-            for value in values:
-                tdfalcon.TDFalcon(**{member.target.id: value})
-            with pytest.raises(ValueError):
-                tdfalcon.TDFalcon(**{member.target.id: "no-such-value"})
-            checked += 1
+    for section, typed_dict in SECTIONS.items():
+        for node in parsed(STUB).body:
+            if isinstance(node, ast.ClassDef) and node.name == typed_dict:
+                break
+        for member in node.body:
+            if not isinstance(member, ast.AnnAssign):
+                continue
+            annotation = member.annotation
+            if isinstance(annotation, ast.Subscript) and getattr(annotation.value, "id", "") == "Literal":
+                values = [ast.literal_eval(e) for e in annotation.slice.elts]
+                for value in values:
+                    tdfalcon.TDFalcon(**{section: {member.target.id: value}})
+                with pytest.raises(ValueError):
+                    tdfalcon.TDFalcon(**{section: {member.target.id: "no-such-value"}})
+                checked += 1
     assert checked >= 12
 
 

@@ -31,7 +31,7 @@ fn main() {
 
 fn selection_params(selection: Selection) -> TdFalconParams {
     let mut p = TdFalconParams::paper();
-    p.selection = selection;
+    p.selection.mode = selection;
     p
 }
 

@@ -127,7 +127,7 @@ fn set_path(value: &mut Value, path: &str, leaf: Value) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::TdFalconParams;
+    use crate::agent::{Selection, TdFalconParams};
     use serde_json::json;
 
     #[test]
@@ -136,10 +136,10 @@ mod tests {
         let p = base
             .with_overrides(json!({"learning_rate": 0.25, "state": {"vigilance": 0.5}}))
             .unwrap();
-        assert_eq!(p.learning_rate, 0.25);
+        assert_eq!(p.td.learning_rate, 0.25);
         assert_eq!(p.state.vigilance, 0.5);
         assert_eq!(p.state.alpha, base.state.alpha);
-        assert_eq!(p.discount, base.discount);
+        assert_eq!(p.td.discount, base.td.discount);
     }
 
     #[test]
@@ -147,7 +147,7 @@ mod tests {
         let p = TdFalconParams::paper()
             .with_overrides(json!({"performance_vigilance_state": 0.3}))
             .unwrap();
-        assert_eq!(p.performance_vigilance_state, Some(0.3));
+        assert_eq!(p.performance.state_vigilance, Some(0.3));
     }
 
     #[test]
@@ -184,7 +184,64 @@ mod tests {
         let OverrideError::Invalid { path, message } = e else {
             panic!("{e:?}")
         };
-        assert_eq!(path, "learning_rate");
+        // A flat name is read as the key of its section, and named so.
+        assert_eq!(path, "td.learning_rate");
         assert!(message.contains("expected f32"), "{message}");
+        let e = TdFalconParams::paper()
+            .with_overrides(json!({"td": {"learning_rate": true}}))
+            .unwrap_err();
+        assert!(
+            e.to_string().starts_with("parameter `td.learning_rate`:"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn flat_names_set_the_keys_of_their_sections() {
+        let base = TdFalconParams::paper();
+        let flat = base
+            .with_overrides(json!({
+                "learning_rate": 0.25,
+                "performance_vigilance_state": 0.3,
+                "exploration_state_vigilance": 0.05,
+                "rule_trust": true,
+                "td": {"discount": 0.8},
+                "selection": "per-action-evaluation",
+            }))
+            .unwrap();
+        let grouped = base
+            .with_overrides(json!({
+                "td": {"learning_rate": 0.25, "discount": 0.8},
+                "performance": {"state_vigilance": 0.3},
+                "exploration": {"state_vigilance": 0.05},
+                "trust": {"rule_trust": true},
+                "selection": {"mode": "per-action-evaluation"},
+            }))
+            .unwrap();
+        assert_eq!(flat, grouped);
+        assert_eq!(flat.td.learning_rate, 0.25);
+        assert_eq!(flat.td.discount, 0.8);
+        assert_eq!(flat.exploration.state_vigilance, 0.05);
+        assert!(flat.trust.rule_trust);
+        assert_eq!(flat.selection.mode, Selection::PerActionEvaluation);
+        assert_eq!(flat.selection.q_readout, base.selection.q_readout);
+    }
+
+    #[test]
+    fn a_parameter_set_both_ways_is_refused() {
+        let e = TdFalconParams::paper()
+            .with_overrides(json!({"learning_rate": 0.2, "td": {"learning_rate": 0.3}}))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "parameter `td.learning_rate`: given twice, as `td.learning_rate` and by its flat \
+             name `learning_rate`"
+        );
+        let e = TdFalconParams::paper()
+            .with_overrides(json!({"td": 0.5, "discount": 0.8}))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`td` is a section of parameters"), "{e}");
     }
 }

@@ -138,7 +138,7 @@ fn bounded_q_update_by_hand() {
         (QUpdate::UnboundedClamped, 0.5 + 0.5 * -0.05),
     ] {
         let mut p = TdFalconParams::paper();
-        p.q_update = rule;
+        p.td.q_update = rule;
         let agent = TdFalcon::new(p, 2, 2, 1).unwrap();
         close(
             agent
@@ -154,7 +154,7 @@ fn bounded_q_update_by_hand() {
     }
     // Direct terminal update: Q_new = r.
     let mut p = TdFalconParams::paper();
-    p.terminal_update = TerminalUpdate::Direct;
+    p.td.terminal_update = TerminalUpdate::Direct;
     let agent = TdFalcon::new(p, 2, 2, 1).unwrap();
     let target = agent.td_target(&t).unwrap();
     close(target.q_new, 1.0);
@@ -243,15 +243,15 @@ fn learns_the_corridor() {
     // preset's whole-node overwrite on a perfect mismatch keeps one action per exact state,
     // which thrashes on this one-hot task, so per-action evaluation is tried with new nodes.)
     let mut variants = vec![TdFalconParams::paper(), TdFalconParams::java_lineage()];
-    variants[1].selection = Selection::DirectCodeAccess;
+    variants[1].selection.mode = Selection::DirectCodeAccess;
     let mut sarsa = TdFalconParams::paper();
-    sarsa.algorithm = TdAlgorithm::Sarsa;
+    sarsa.td.algorithm = TdAlgorithm::Sarsa;
     variants.push(sarsa);
     let mut per_action = TdFalconParams::java_lineage();
-    per_action.perfect_mismatch = tdfalcon::agent::MismatchLearning::CommitNode;
+    per_action.learning.perfect_mismatch = tdfalcon::agent::MismatchLearning::CommitNode;
     variants.push(per_action);
     for mut p in variants {
-        p.epsilon_decay = 0.002;
+        p.exploration.epsilon_decay = 0.002;
         let (mut agent, _) = train(p.clone(), 3, 400);
         let mut env = Corridor {
             len: 6,
@@ -268,8 +268,8 @@ fn learns_the_corridor() {
         assert!(
             wins >= 45,
             "{:?}/{:?}: {wins}/50 greedy successes",
-            p.selection,
-            p.algorithm
+            p.selection.mode,
+            p.td.algorithm
         );
     }
 }
@@ -334,8 +334,8 @@ fn the_credit_goes_to_the_node_named_by_the_transition() {
     // `decided_by: Some(0)` overwrites its reward weights with the target 0 (direct terminal
     // update), even though another node learns the transition.
     let mut p = TdFalconParams::paper();
-    p.terminal_update = TerminalUpdate::Direct;
-    p.credit_deciding_node = Credit::Terminal;
+    p.td.terminal_update = TerminalUpdate::Direct;
+    p.learning.credit_deciding_node = Credit::Terminal;
     let mut agent = TdFalcon::new(p, 2, 3, 1).unwrap();
     agent
         .network_mut()
@@ -449,8 +449,8 @@ fn direct_access_with_match_tracking_is_the_literal_search() {
     // Fixed vigilances: node 1 answers. The literal search tries node 0 first and resets it
     // with mˢ = 1: a perfect mismatch, so no node answers.
     let mut p = TdFalconParams::paper();
-    p.performance_vigilance_state = Some(0.5);
-    p.performance_vigilance_reward = 0.9;
+    p.performance.state_vigilance = Some(0.5);
+    p.performance.reward_vigilance = 0.9;
     let mut agent = TdFalcon::new(p.clone(), 2, 2, 1).unwrap();
     let net = agent.network_mut();
     net.commit(&[Some(&[0.6, 0.4]), Some(&[1.0, 0.0]), Some(&[0.85, 0.15])])
@@ -459,7 +459,7 @@ fn direct_access_with_match_tracking_is_the_literal_search() {
         .unwrap();
     let s = [0.6, 0.4];
     assert_eq!(agent.direct_access(&s).unwrap(), Some(1));
-    p.selection = Selection::DirectCodeAccessMatchTracking;
+    p.selection.mode = Selection::DirectCodeAccessMatchTracking;
     let mut literal = TdFalcon::new(p, 2, 2, 1).unwrap();
     *literal.network_mut() = agent.network().clone();
     assert_eq!(literal.direct_access(&s).unwrap(), None);

@@ -115,19 +115,19 @@ fn unknown_fields_of_the_agent_object_are_refused() {
     assert!(text.contains("unknown field `extra`"), "{text}");
 }
 
-/// Defect 9: `performance_coverage` out of [0, 1] failed only at the first trial.
+/// Defect 9: `performance.coverage` out of [0, 1] failed only at the first trial.
 #[test]
 fn performance_coverage_out_of_range_is_refused_at_load() {
     for value in [2.0, -1.0] {
         let mut v = agent_json();
-        v["agent"]["params"]["performance_coverage"] = value.into();
+        v["agent"]["params"]["performance"]["coverage"] = value.into();
         let text = problem_text(&v);
-        assert!(text.contains("performance_coverage"), "{text}");
+        assert!(text.contains("performance.coverage"), "{text}");
     }
     let mut params = TdFalconParams::paper();
-    params.performance_coverage = f32::NAN;
+    params.performance.coverage = f32::NAN;
     let e = params.check().unwrap_err().to_string();
-    assert!(e.contains("performance_coverage"), "{e}");
+    assert!(e.contains("performance.coverage"), "{e}");
 }
 
 /// Defect 9: reading `/dev/zero` (or any endless or huge file) as an agent ate memory.

@@ -79,10 +79,10 @@ fn configurations() -> Vec<(&'static str, Selection, TdFalconParams)> {
     ] {
         for selection in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
             let mut params = preset.clone();
-            params.selection = selection;
-            params.epsilon_start = 0.5;
-            params.epsilon_decay = 0.0;
-            params.epsilon_floor = 0.5;
+            params.selection.mode = selection;
+            params.exploration.epsilon_start = 0.5;
+            params.exploration.epsilon_decay = 0.0;
+            params.exploration.epsilon_floor = 0.5;
             out.push((name, selection, params));
         }
     }

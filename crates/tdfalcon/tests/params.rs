@@ -150,23 +150,32 @@ fn bad_inputs_are_errors() {
 fn bad_agent_parameters() {
     type Setter = Box<dyn Fn(&mut TdFalconParams)>;
     let cases: Vec<(&str, Setter)> = vec![
-        ("learning_rate", Box::new(|p| p.learning_rate = 1.5)),
-        ("discount", Box::new(|p| p.discount = -0.1)),
-        ("initial_q", Box::new(|p| p.initial_q = f32::NAN)),
-        ("epsilon_start", Box::new(|p| p.epsilon_start = 2.0)),
-        ("epsilon_decay", Box::new(|p| p.epsilon_decay = -0.1)),
-        ("epsilon_floor", Box::new(|p| p.epsilon_floor = 1.5)),
+        ("td.learning_rate", Box::new(|p| p.td.learning_rate = 1.5)),
+        ("td.discount", Box::new(|p| p.td.discount = -0.1)),
+        ("td.initial_q", Box::new(|p| p.td.initial_q = f32::NAN)),
         (
-            "performance_vigilance_state",
-            Box::new(|p| p.performance_vigilance_state = Some(1.2)),
+            "exploration.epsilon_start",
+            Box::new(|p| p.exploration.epsilon_start = 2.0),
         ),
         (
-            "performance_vigilance_action",
-            Box::new(|p| p.performance_vigilance_action = -1.0),
+            "exploration.epsilon_decay",
+            Box::new(|p| p.exploration.epsilon_decay = -0.1),
         ),
         (
-            "performance_vigilance_reward",
-            Box::new(|p| p.performance_vigilance_reward = 3.0),
+            "exploration.epsilon_floor",
+            Box::new(|p| p.exploration.epsilon_floor = 1.5),
+        ),
+        (
+            "performance.state_vigilance",
+            Box::new(|p| p.performance.state_vigilance = Some(1.2)),
+        ),
+        (
+            "performance.action_vigilance",
+            Box::new(|p| p.performance.action_vigilance = -1.0),
+        ),
+        (
+            "performance.reward_vigilance",
+            Box::new(|p| p.performance.reward_vigilance = 3.0),
         ),
     ];
     for (name, set) in cases {
@@ -180,7 +189,7 @@ fn bad_agent_parameters() {
         }
     }
     let mut p = TdFalconParams::paper();
-    p.epsilon_floor = 0.6;
+    p.exploration.epsilon_floor = 0.6;
     assert!(matches!(
         TdFalcon::new(p, 4, 3, 0),
         Err(AgentError::AgentParams(

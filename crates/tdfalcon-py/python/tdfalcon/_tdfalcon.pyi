@@ -45,22 +45,9 @@ class ChannelOverrides(TypedDict, total=False):
     vigilance: float
     """Baseline vigilance ρ̄ in [0, 1]."""
 
-class AgentOverrides(TypedDict, total=False):
-    """Every keyword of ``TDFalcon(...)`` and ``agent_for(...)`` besides the preset and sizes.
+class TdOverrides(TypedDict, total=False):
+    """The temporal-difference update (concepts §2.3): ``td={...}``."""
 
-    The same keys as the ``[agent]`` section of a ``tdfalcon`` configuration file; each
-    replaces the preset's value (the channels key by key). Their meaning is in the
-    configuration reference and concepts §2.4 and §7.
-    """
-
-    state: ChannelOverrides
-    """The state channel (the tracked channel)."""
-    action: ChannelOverrides
-    """The action channel."""
-    reward: ChannelOverrides
-    """The reward channel."""
-    match_tracking_epsilon: float
-    """The match-tracking increment ε (§1.4)."""
     learning_rate: float
     """The TD learning rate α in [0, 1] (§2.3)."""
     discount: float
@@ -73,26 +60,44 @@ class AgentOverrides(TypedDict, total=False):
     """The Q update rule: the paper's bounded one (absorbing at Q = 1), bounded both ways, or unbounded and clamped to [0, 1]."""
     terminal_update: Literal["td", "direct"]
     """The target of a terminal transition: TD with max Q(s') = 0, or Q_new = r."""
-    q_readout: Literal["first", "box-centre"]
-    """How a node's Q is read from its reward weights: w₁, or the centre of its reward box."""
+
+class LearningOverrides(TypedDict, total=False):
+    """What a learning presentation changes in the network: ``learning={...}``."""
+
     perfect_mismatch: Literal["commit-node", "overwrite-reward", "overwrite-node"]
     """Learning after a perfect mismatch (§1.7)."""
     reward_learning: Literal["fuzzy-and", "overwrite"]
     """How the resonating node's reward weights learn: fuzzy AND, or set to the new R."""
-    reward_in_learning_choice: bool
+    reward_in_choice: bool
     """Whether the reward channel counts in the choice function of learning presentations."""
     credit_deciding_node: Literal["never", "terminal", "always"]
     """When the node that chose an exploited action also learns the TD target on its reward weights."""
-    selection: Literal["direct-code-access", "per-action-evaluation", "direct-code-access-match-tracking"]
+
+class SelectionOverrides(TypedDict, total=False):
+    """How the exploiting action and max Q(s') are found (§2.2): ``selection={...}``."""
+
+    mode: Literal["direct-code-access", "per-action-evaluation", "direct-code-access-match-tracking"]
     """Direct code access (with or without match tracking) or per-action evaluation (§2.2)."""
-    performance_vigilance_state: Optional[float]
-    """The state vigilance of direct code access; None: the state channel's baseline vigilance."""
-    performance_vigilance_action: float
+    q_readout: Literal["first", "box-centre"]
+    """How a node's Q is read from its reward weights: w₁, or the centre of its reward box."""
+    per_action_action_vigilance: float
+    """The action vigilance of per-action evaluation and of Q(s, a) reads (1: the winner holds the action)."""
+
+class PerformanceOverrides(TypedDict, total=False):
+    """The performance search of direct code access (action selection and max Q(s')): its vigilances and coverage, ``performance={...}``."""
+
+    state_vigilance: Optional[float]
+    """The state vigilance of direct code access (the performance search); None: the state channel's baseline vigilance, that of the learning search."""
+    action_vigilance: float
     """The action vigilance of direct code access."""
-    performance_vigilance_reward: float
+    reward_vigilance: float
     """The reward vigilance of direct code access (0.5: only nodes predicting success answer)."""
-    performance_coverage: float
+    coverage: float
     """The least share |S ∧ w| / |w| of its state box a state must cover for a node to answer."""
+
+class ExplorationOverrides(TypedDict, total=False):
+    """ε-greedy exploration and the knowledge-based ways of choosing an action (§7.2, §7.3): ``exploration={...}``."""
+
     epsilon_start: float
     """ε at the first trial."""
     epsilon_decay: float
@@ -101,46 +106,88 @@ class AgentOverrides(TypedDict, total=False):
     """ε never goes below this."""
     epsilon_decay_unit: Literal["trial", "step"]
     """Whether ε decays after every trial or every step."""
-    exploration: Literal["epsilon", "epsilon-over-actions"]
+    kind: Literal["epsilon", "epsilon-over-actions"]
     """The form of ε-greedy: explore with probability ε, or exploit with 1 − ε + ε/|A|."""
-    exploration_choice: Literal["uniform", "knowledge-based"]
+    choice: Literal["uniform", "knowledge-based"]
     """How an exploring step picks its action: uniformly, or knowledge-based (§7.2)."""
-    exploration_fail_q: float
+    fail_q: float
     """Knowledge-based exploration: an action predicted below this Q is avoided."""
-    exploration_favourable_q: Optional[float]
+    favourable_q: Optional[float]
     """Knowledge-based exploration: actions predicted at least this Q are preferred with the untried ones (None: only the untried)."""
-    exploration_state_vigilance: float
-    """Knowledge-based exploration: the lowered state vigilance of the "similar situations" query."""
+    state_vigilance: float
+    """Knowledge-based exploration: the state vigilance of its "similar situations" query (lower than the other searches')."""
     greedy_exploitation: bool
-    """Follow an answering rule node with Q ≥ greedy_exploitation_q without exploring (§7.3)."""
+    """Follow an answering rule node with Q ≥ ``greedy_exploitation_q`` without exploring (§7.3)."""
     greedy_exploitation_q: float
     """The Q threshold of greedy exploitation."""
+
+class KnowledgeOverrides(TypedDict, total=False):
+    """How inserted rules take part in selection and learning (§7.4, §7.5): ``knowledge={...}``."""
+
     rule_match: Literal["input", "constrained"]
     """How a rule node's state match is computed in direct code access (vigilance adaptation, §7.4)."""
     rule_coverage: float
-    """The least coverage of a rule node under rule_match = "constrained" (1: the state satisfies the antecedent)."""
-    per_action_action_vigilance: float
-    """The action vigilance of per-action evaluation and of Q(s, a) reads (1: the winner holds the action)."""
+    """The least coverage of a rule node under ``rule_match = "constrained"`` (1: the state satisfies the antecedent)."""
     rule_learning_match: Literal["input", "constrained"]
     """How a rule node's state match is computed in learning presentations (rule refinement, §7.5)."""
     rule_state_learning_rate: Optional[float]
     """β of rule nodes' state templates (None: the state channel's β; 0 keeps a rule's box)."""
     rule_choice_bonus: float
     """Added to an answering rule node's choice value in direct code access (≥ 1: rules decide over learned nodes)."""
+
+class TrustOverrides(TypedDict, total=False):
+    """Trust that follows evidence, and decision tracking: ``trust={...}``."""
+
     rule_trust: bool
     """Trust that follows evidence: a rule node whose decisions end in failure loses its say (greedy exploitation, knowledge-based exploration, its choice bonus)."""
-    rule_trust_consistency: float
+    consistency: float
     """The consistency C in (0.5, 1) of rule trust: how much one label moves it."""
-    rule_trust_prior: float
+    prior: float
     """The labels' sum a rule starts with (its author's confidence, in labels)."""
-    rule_trust_threshold: float
+    threshold: float
     """The least trust for a rule node to have a say."""
-    rule_trust_success_reward: float
+    success_reward: float
     """The least final reward of a trial that counts as a success for rule trust."""
     decision_tracking_rate: Optional[float]
     """Rate at which the node that decided moves its Q towards the TD target at non-terminal transitions (None: off)."""
     decision_tracking_rules: bool
     """Whether decision tracking also moves rule nodes."""
+
+class AgentOverrides(TypedDict, total=False):
+    """Every keyword of ``TDFalcon(...)`` and ``agent_for(...)`` besides the preset and sizes.
+
+    The same keys as the ``[agent]`` section of a ``tdfalcon`` configuration file: the
+    channels, the match-tracking increment and the sections; each replaces the preset's
+    value key by key. Their meaning is in the configuration reference and concepts §2.4 and
+    §7. Each search has its own state vigilance: ``state["vigilance"]`` (the learning
+    search), ``performance["state_vigilance"]`` (direct code access) and
+    ``exploration["state_vigilance"]`` (knowledge-based exploration). The flat names of the
+    layout before the sections (``learning_rate=0.7`` for ``td={"learning_rate": 0.7}``) are
+    still accepted, as deprecated aliases.
+    """
+
+    state: ChannelOverrides
+    """The state channel (the tracked channel); its vigilance is the learning search's."""
+    action: ChannelOverrides
+    """The action channel."""
+    reward: ChannelOverrides
+    """The reward channel."""
+    match_tracking_epsilon: float
+    """The match-tracking increment ε (§1.4)."""
+    td: TdOverrides
+    """The temporal-difference update."""
+    learning: LearningOverrides
+    """What a learning presentation changes."""
+    selection: SelectionOverrides
+    """How actions and max Q(s') are found."""
+    performance: PerformanceOverrides
+    """The performance search of direct code access."""
+    exploration: ExplorationOverrides
+    """ε-greedy and knowledge-based exploration."""
+    knowledge: KnowledgeOverrides
+    """How inserted rules take part."""
+    trust: TrustOverrides
+    """Rule trust and decision tracking."""
 
 class RulesError(ValueError):
     """Rule text that does not parse or check, or rules that contradict each other.

@@ -298,7 +298,7 @@ def train(
     if not isinstance(progress, (bool, np.bool_)):
         raise TypeError(f"progress must be a bool, got {type(progress).__name__}")
     start_action = _action_start(env)
-    scale = scaling_for(reward_scaling, float(agent.params["discount"]))
+    scale = scaling_for(reward_scaling, float(agent.params["td"]["discount"]))
     evaluation_env = _eval_env(env, eval_env) if eval_episodes > 0 else None
     history = History()
     env_steps = 0

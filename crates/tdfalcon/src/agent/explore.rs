@@ -109,9 +109,10 @@ impl TdFalcon {
     }
 
     /// Whether `state` satisfies the antecedent of rule node `node` (coverage at least
-    /// `rule_coverage`).
+    /// `knowledge.rule_coverage`).
     fn satisfies_rule(&self, state: &[f32], node: usize) -> Result<bool, AgentError> {
-        Ok(self.state_coverage(state, node)? >= self.params().rule_coverage - COVERAGE_TOLERANCE)
+        Ok(self.state_coverage(state, node)?
+            >= self.params().knowledge.rule_coverage - COVERAGE_TOLERANCE)
     }
 
     /// Vigilance adaptation ([`RuleMatch::Constrained`]) in direct code access: a rule node
@@ -124,7 +125,7 @@ impl TdFalcon {
         state: &[f32],
         winner: Option<Winner>,
     ) -> Result<Option<Winner>, AgentError> {
-        if self.params().rule_match == RuleMatch::Input {
+        if self.params().knowledge.rule_match == RuleMatch::Input {
             return Ok(winner);
         }
         let vigilance = self.params().performance_vigilance();
@@ -183,7 +184,7 @@ impl TdFalcon {
         Ok(choice)
     }
 
-    /// Rule refinement in learning (`rule_learning_match = "constrained"`): the rule node that
+    /// Rule refinement in learning (`knowledge.rule_learning_match = "constrained"`): the rule node that
     /// claims the learning presentation `(S, a, R)`, if any. A rule node claims it when `S`
     /// satisfies its antecedent (in place of the state vigilance) and it meets the action and
     /// reward vigilances; among several, the largest choice value (with the reward channel
@@ -193,7 +194,7 @@ impl TdFalcon {
         input: &[Option<&[f32]>; 3],
         in_choice: &[bool],
     ) -> Result<Option<Winner>, AgentError> {
-        if self.params().rule_learning_match == RuleMatch::Input {
+        if self.params().knowledge.rule_learning_match == RuleMatch::Input {
             return Ok(None);
         }
         let (Some(state), Some(a), Some(r)) = (input[STATE], input[ACTION], input[REWARD]) else {
@@ -228,7 +229,7 @@ impl TdFalcon {
 
     /// The rule claim against the learning search's resonance: the claiming rule node learns
     /// when the search found none, or one whose choice value is below the claim's raised by
-    /// `rule_choice_bonus` (the same prior as in direct code access: with a bonus of 1 a rule
+    /// `knowledge.rule_choice_bonus` (the same prior as in direct code access: with a bonus of 1 a rule
     /// learns every transition of its action inside its box that its value admits, instead of
     /// the learned nodes beside it).
     pub(super) fn refine_rule(
@@ -237,7 +238,7 @@ impl TdFalcon {
         in_choice: &[bool],
         resonance: Option<Winner>,
     ) -> Result<Option<Winner>, AgentError> {
-        let bonus = self.params().rule_choice_bonus;
+        let bonus = self.params().knowledge.rule_choice_bonus;
         Ok(match self.rule_claim(input, in_choice)? {
             Some(claim)
                 if resonance
@@ -249,24 +250,24 @@ impl TdFalcon {
         })
     }
 
-    /// The rule nodes' separate state learning rate (`rule_state_learning_rate`): the rate
+    /// The rule nodes' separate state learning rate (`knowledge.rule_state_learning_rate`): the rate
     /// override [`FusionArt::learn_at_rate`](crate::art::FusionArt::learn_at_rate) takes for
     /// node `node`, `None` for a learned node or with the option off.
     pub(super) fn state_rate_of(&self, node: usize) -> Option<(usize, f32)> {
-        let rate = self.params().rule_state_learning_rate?;
+        let rate = self.params().knowledge.rule_state_learning_rate?;
         self.is_rule_node(node).then_some((STATE, rate))
     }
 
-    /// The rule choice bonus in direct code access (`rule_choice_bonus`): every rule node that
+    /// The rule choice bonus in direct code access (`knowledge.rule_choice_bonus`): every rule node that
     /// answers for `state` (it meets the performance vigilances and coverage, its state match
-    /// as `rule_match` says) competes with `winner` with its choice value raised by the
+    /// as `knowledge.rule_match` says) competes with `winner` with its choice value raised by the
     /// bonus; the largest wins.
     pub(super) fn favour_rules(
         &self,
         state: &[f32],
         winner: Option<Winner>,
     ) -> Result<Option<Winner>, AgentError> {
-        let bonus = self.params().rule_choice_bonus;
+        let bonus = self.params().knowledge.rule_choice_bonus;
         if bonus <= 0.0 {
             return Ok(winner);
         }
@@ -292,11 +293,11 @@ impl TdFalcon {
                 continue;
             }
             let matches = self.network().match_values(node, &input)?;
-            let state_passes = match p.rule_match {
+            let state_passes = match p.knowledge.rule_match {
                 RuleMatch::Constrained => self.satisfies_rule(state, node)?,
                 RuleMatch::Input => {
                     matches[STATE].is_some_and(|m| m >= vigilance[STATE])
-                        && self.state_coverage(state, node)? >= p.performance_coverage
+                        && self.state_coverage(state, node)? >= p.performance.coverage
                 }
             };
             let passes = state_passes
@@ -319,20 +320,20 @@ impl TdFalcon {
     pub(super) fn follows_rule(&self, greedy: Option<GreedyAction>) -> Result<bool, AgentError> {
         match greedy {
             Some(g) if self.is_rule_node(g.node) && self.trusted(g.node) => {
-                Ok(self.node_q(g.node)? >= self.params().greedy_exploitation_q)
+                Ok(self.node_q(g.node)? >= self.params().exploration.greedy_exploitation_q)
             }
             _ => Ok(false),
         }
     }
 
     /// The Q the network predicts for each action in situations similar to `state`: the
-    /// winner for `(S, e_a)` under the lowered state vigilance `exploration_state_vigilance`,
+    /// winner for `(S, e_a)` under the lowered state vigilance `exploration.state_vigilance`,
     /// the action vigilance 1 (it holds `a`) and the performance coverage, and every rule node
     /// whose antecedent `S` satisfies (the lower Q wins). `None`: untried (nothing answers).
     pub fn predicted_q(&self, state: &[f32]) -> Result<Vec<Option<f32>>, AgentError> {
         let p = self.params();
-        let vigilance = [p.exploration_state_vigilance, 1.0, 0.0];
-        let coverage = [p.performance_coverage, 0.0, 0.0];
+        let vigilance = [p.exploration.state_vigilance, 1.0, 0.0];
+        let coverage = [p.performance.coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
             coverage: Some(&coverage),
@@ -361,18 +362,18 @@ impl TdFalcon {
     }
 
     /// The action of an exploring step, or of a step where no node answers, under
-    /// `exploration_choice`. Draws exactly one random number, as uniform exploration does.
+    /// `exploration.choice`. Draws exactly one random number, as uniform exploration does.
     pub(super) fn explore_action(
         &mut self,
         state: &[f32],
         mask: &[bool],
     ) -> Result<usize, AgentError> {
-        let candidates: Vec<usize> = match self.params().exploration_choice {
+        let candidates: Vec<usize> = match self.params().exploration.choice {
             ExplorationChoice::Uniform => return Ok(self.random_feasible(mask)),
             ExplorationChoice::KnowledgeBased => {
                 let predicted = self.predicted_q(state)?;
-                let fail_q = self.params().exploration_fail_q;
-                let favourable_q = self.params().exploration_favourable_q;
+                let fail_q = self.params().exploration.fail_q;
+                let favourable_q = self.params().exploration.favourable_q;
                 let safe: Vec<usize> = feasible(mask)
                     .filter(|&a| predicted[a].is_none_or(|q| q >= fail_q))
                     .collect();

@@ -35,7 +35,7 @@ impl TdFalcon {
         options: &ExtractOptions,
     ) -> Result<Vec<ExtractedRule>, ExtractError> {
         let options = ExtractOptions {
-            q_readout: self.params().q_readout,
+            q_readout: self.params().selection.q_readout,
             ..*options
         };
         extract_network(self.network(), schema, &options)

@@ -6,7 +6,7 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::params::{AgentParamError, DecayUnit, TdFalconParams, ValidTdFalconParams};
+use super::params::{AgentParamError, DecayUnit, FlatParams, TdFalconParams, ValidTdFalconParams};
 use crate::art::network::PrefixPass;
 use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch};
 pub use crate::channels::{ACTION, REWARD, STATE};
@@ -116,7 +116,7 @@ pub struct Transition<'a> {
     /// bootstraps from the greedy value).
     pub next_action: Option<usize>,
     /// The node whose exploited decision chose `action` ([`Decision::deciding_node`]): the
-    /// node `credit_deciding_node` credits. `None` when the action was explored, taken with no
+    /// node `learning.credit_deciding_node` credits. `None` when the action was explored, taken with no
     /// node answering, or not chosen by this agent.
     pub decided_by: Option<usize>,
 }
@@ -254,10 +254,13 @@ impl GreedyCache {
 
 /// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
 /// agent file loader checks it, `TryFrom<TdFalconData> for TdFalcon`).
+///
+/// `P` is the parameters' layout: [`ValidTdFalconParams`], or the flat layout of files of
+/// format version 2 (converted by [`TdFalconData::grouped`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TdFalconData {
-    params: ValidTdFalconParams,
+pub struct TdFalconData<P = ValidTdFalconParams> {
+    params: P,
     network: FusionArt,
     #[serde(deserialize_with = "super::file::deserialize_rng")]
     rng: Pcg64Mcg,
@@ -272,9 +275,26 @@ pub struct TdFalconData {
     /// base); `None` for nodes of an agent saved before this was recorded.
     #[serde(default)]
     node_since: Vec<Option<u64>>,
-    /// The evidence of rule trust (`rule_trust`).
+    /// The evidence of rule trust (`trust.rule_trust`).
     #[serde(default)]
     trust: TrustState,
+}
+
+impl TdFalconData<FlatParams> {
+    /// The data with its flat parameters read into the sections, and checked.
+    pub(crate) fn grouped(self) -> Result<TdFalconData, AgentParamError> {
+        Ok(TdFalconData {
+            params: TdFalconParams::from(self.params).check()?,
+            network: self.network,
+            rng: self.rng,
+            epsilon: self.epsilon,
+            trials: self.trials,
+            selections: self.selections,
+            rule_base: self.rule_base,
+            node_since: self.node_since,
+            trust: self.trust,
+        })
+    }
 }
 
 impl Serialize for TdFalcon {
@@ -304,7 +324,7 @@ impl TdFalcon {
     ) -> Result<Self, AgentError> {
         let art = params.art_params(state_width, action_count)?;
         Ok(Self::from_data(TdFalconData {
-            epsilon: params.epsilon_start,
+            epsilon: params.exploration.epsilon_start,
             params,
             network: FusionArt::new(art),
             rng: Pcg64Mcg::seed_from_u64(seed),
@@ -398,7 +418,7 @@ impl TdFalcon {
 
     /// The record of inserted rules, to change it (e.g. to clear it).
     pub fn rule_base_mut(&mut self) -> &mut RuleBase {
-        // Which nodes are rules changes direct code access (`rule_match = constrained`).
+        // Which nodes are rules changes direct code access (`knowledge.rule_match = constrained`).
         self.greedy_cache.valid = false;
         &mut self.state.rule_base
     }
@@ -440,27 +460,27 @@ impl TdFalcon {
 
     /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.
     pub fn end_trial(&mut self) {
-        if self.state.params.rule_trust {
+        if self.state.params.trust.rule_trust {
             self.label_trial();
             self.greedy_cache.valid = false;
         }
         self.state.trials += 1;
-        if self.state.params.epsilon_decay_unit == DecayUnit::Trial {
+        if self.state.params.exploration.epsilon_decay_unit == DecayUnit::Trial {
             self.decay_epsilon();
         }
     }
 
     /// End a learning step; ε decreases when it decays per step.
     pub fn end_step(&mut self) {
-        if self.state.params.epsilon_decay_unit == DecayUnit::Step {
+        if self.state.params.exploration.epsilon_decay_unit == DecayUnit::Step {
             self.decay_epsilon();
         }
     }
 
     /// Decrease ε by its decay, never below its floor.
     pub fn decay_epsilon(&mut self) {
-        self.state.epsilon = (self.state.epsilon - self.state.params.epsilon_decay)
-            .max(self.state.params.epsilon_floor);
+        self.state.epsilon = (self.state.epsilon - self.state.params.exploration.epsilon_decay)
+            .max(self.state.params.exploration.epsilon_floor);
     }
 
     /// The Q value stored in a node's reward weights (the agent's [`QReadout`](crate::channels::QReadout)).
@@ -468,7 +488,7 @@ impl TdFalcon {
     pub fn node_q(&self, node: usize) -> Result<f32, AgentError> {
         let mut w = self.state.network.weights_iter(node, REWARD)?;
         match (w.next(), w.next()) {
-            (Some(w1), Some(w2)) => Ok(self.state.params.q_readout.q(w1, w2)),
+            (Some(w1), Some(w2)) => Ok(self.state.params.selection.q_readout.q(w1, w2)),
             _ => Err(ArtError::Width {
                 channel: REWARD,
                 expected: self.state.network.params().channels()[REWARD].width,

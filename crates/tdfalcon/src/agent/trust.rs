@@ -1,6 +1,6 @@
 //! Evidence from how decisions turn out (our designs; docs/results/imperfect-knowledge.md):
-//! rule trust (`rule_trust`, after policy shaping's consistency estimate, Griffith et al.
-//! 2013) and decision tracking (`decision_tracking_rate`).
+//! rule trust (`trust.rule_trust`, after policy shaping's consistency estimate, Griffith et al.
+//! 2013) and decision tracking (`trust.decision_tracking_rate`).
 //!
 //! **Rule trust.** A rule node's every exploited decision is a label on its rule: positive
 //! when the trial it was made in ends in success, negative otherwise. With `Δ` the rule's
@@ -21,34 +21,34 @@
 use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition};
 
 impl TdFalcon {
-    /// The trust of node `node` in [0, 1]: 1 for a learned node or with `rule_trust` off.
+    /// The trust of node `node` in [0, 1]: 1 for a learned node or with `trust.rule_trust` off.
     pub fn trust(&self, node: usize) -> f32 {
         let p = self.params();
-        if !p.rule_trust || !self.is_rule_node(node) {
+        if !p.trust.rule_trust || !self.is_rule_node(node) {
             return 1.0;
         }
         let labels = self.trust_state().labels.get(node).copied().unwrap_or(0.0);
-        let delta = p.rule_trust_prior + labels;
-        let c = p.rule_trust_consistency;
+        let delta = p.trust.prior + labels;
+        let c = p.trust.consistency;
         // C^Δ / (C^Δ + (1 − C)^Δ) = 1 / (1 + ((1 − C) / C)^Δ), which cannot overflow to NaN.
         1.0 / (1.0 + ((1.0 - c) / c).powf(delta))
     }
 
     /// Whether node `node` has a say (a learned node always has).
     pub fn trusted(&self, node: usize) -> bool {
-        self.trust(node) >= self.params().rule_trust_threshold
+        self.trust(node) >= self.params().trust.threshold
     }
 
     /// Note an exploited decision of node `node` (a label once the trial ends).
     pub(super) fn note_decision(&mut self, node: usize) {
-        if self.params().rule_trust && self.is_rule_node(node) {
+        if self.params().trust.rule_trust && self.is_rule_node(node) {
             self.trust_state_mut().decisions.push(node);
         }
     }
 
     /// Note the reward of an absorbing transition (the trial's outcome).
     pub(super) fn note_terminal(&mut self, reward: f32) {
-        if self.params().rule_trust {
+        if self.params().trust.rule_trust {
             self.trust_state_mut().terminal_reward = Some(reward);
         }
     }
@@ -56,7 +56,7 @@ impl TdFalcon {
     /// At the end of a trial: label every decision a rule node made in it.
     pub(super) fn label_trial(&mut self) {
         let nodes = self.node_count();
-        let success_reward = self.params().rule_trust_success_reward;
+        let success_reward = self.params().trust.success_reward;
         let ts = self.trust_state_mut();
         let success = ts
             .terminal_reward
@@ -75,7 +75,7 @@ impl TdFalcon {
         }
     }
 
-    /// Decision tracking (`decision_tracking_rate`): the deciding node of a non-terminal
+    /// Decision tracking (`trust.decision_tracking_rate`): the deciding node of a non-terminal
     /// transition, when it is not the node that learned, moves its Q towards the target.
     pub(super) fn track_decision(
         &mut self,
@@ -83,13 +83,13 @@ impl TdFalcon {
         q_new: f32,
         learner: usize,
     ) -> Result<(), AgentError> {
-        let Some(rate) = self.params().decision_tracking_rate else {
+        let Some(rate) = self.params().trust.decision_tracking_rate else {
             return Ok(());
         };
         if let (false, Some(node)) = (t.terminated, t.decided_by)
             && node != learner
             && node < self.node_count()
-            && (self.params().decision_tracking_rules
+            && (self.params().trust.decision_tracking_rules
                 || !self.is_rule_node(node)
                 || !self.trusted(node))
         {

@@ -1,10 +1,15 @@
 //! The binary form: a 24-byte header (magic, version, length, CRC-32), then the postcard
 //! encoding of the same serde structure as the JSON form.
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::{BINARY_HEADER_LEN, FORMAT_VERSION, FileProblem, MAGIC, Metadata};
-use crate::agent::{TdFalcon, TdFalconData};
+use super::{
+    BINARY_HEADER_LEN, BINARY_VERSIONS_READ, FORMAT_VERSION, FileProblem, LAST_FLAT_VERSION, MAGIC,
+    Metadata,
+};
+use crate::agent::params::FlatParams;
+use crate::agent::{TdFalcon, TdFalconData, TdFalconParams, ValidTdFalconParams};
 
 #[derive(Serialize)]
 struct BinaryOut<'a> {
@@ -13,11 +18,12 @@ struct BinaryOut<'a> {
     agent: &'a TdFalcon,
 }
 
+/// The payload as read; `P` is the parameters' layout of its format version.
 #[derive(Deserialize)]
-struct BinaryIn {
+struct BinaryIn<P> {
     falcon: String,
     metadata: Metadata,
-    agent: TdFalconData,
+    agent: TdFalconData<P>,
 }
 
 /// The binary file of an agent and its metadata.
@@ -58,7 +64,7 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
         )));
     }
     let version = le_u32(bytes, 8);
-    if version != FORMAT_VERSION {
+    if !BINARY_VERSIONS_READ.contains(&version) {
         return Err(FileProblem::UnsupportedVersion {
             found: version.into(),
         });
@@ -88,10 +94,27 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
     if found != expected {
         return Err(FileProblem::Checksum { expected, found });
     }
-    let (data, rest): (BinaryIn, &[u8]) =
+    if u64::from(version) <= LAST_FLAT_VERSION {
+        let (falcon, metadata, agent) = decode_payload::<FlatParams, FlatParams>(payload)?;
+        let agent = agent
+            .grouped()
+            .map_err(|e| FileProblem::Inconsistent(format!("parameters: {e}")))?;
+        return Ok((falcon, metadata, agent));
+    }
+    decode_payload::<TdFalconParams, ValidTdFalconParams>(payload)
+}
+
+/// The payload's library version, metadata and agent data, its parameters in layout `P`
+/// (`U` when unchecked, to name a check that fails).
+fn decode_payload<U, P>(payload: &[u8]) -> Result<(String, Metadata, TdFalconData<P>), FileProblem>
+where
+    U: Serialize + DeserializeOwned,
+    P: DeserializeOwned,
+{
+    let (data, rest): (BinaryIn<P>, &[u8]) =
         postcard::take_from_bytes(payload).map_err(|e| match e {
             postcard::Error::SerdeDeCustom => FileProblem::Inconsistent(
-                failed_check(payload).unwrap_or_else(|| "a value fails its check".into()),
+                failed_check::<U, P>(payload).unwrap_or_else(|| "a value fails its check".into()),
             ),
             other => FileProblem::Corrupt(other.to_string()),
         })?;
@@ -109,17 +132,17 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
 /// from. Postcard drops the messages of those checks ("Serde Deserialization Error"), so
 /// [`failed_check`] decodes this and runs the checks again through JSON, which keeps them.
 #[derive(Serialize, Deserialize)]
-pub(super) struct UncheckedBinaryIn {
+pub(super) struct UncheckedBinaryIn<P = TdFalconParams> {
     pub(super) falcon: String,
     pub(super) metadata: Metadata,
-    pub(super) agent: UncheckedAgent,
+    pub(super) agent: UncheckedAgent<P>,
 }
 
 /// [`TdFalconData`]'s fields, unchecked (the same fields in the same order: the test
 /// `unchecked` checks that this layout reads a whole payload).
 #[derive(Serialize, Deserialize)]
-pub(super) struct UncheckedAgent {
-    pub(super) params: crate::agent::TdFalconParams,
+pub(super) struct UncheckedAgent<P> {
+    pub(super) params: P,
     pub(super) network: UncheckedNetwork,
     pub(super) rng: UncheckedRng,
     pub(super) epsilon: f32,
@@ -144,10 +167,14 @@ pub(super) struct UncheckedRng {
 }
 
 /// The message of the check a binary payload fails while decoding, if it can be found.
-fn failed_check(payload: &[u8]) -> Option<String> {
-    let (raw, _): (UncheckedBinaryIn, &[u8]) = postcard::take_from_bytes(payload).ok()?;
+fn failed_check<U, P>(payload: &[u8]) -> Option<String>
+where
+    U: Serialize + DeserializeOwned,
+    P: DeserializeOwned,
+{
+    let (raw, _): (UncheckedBinaryIn<U>, &[u8]) = postcard::take_from_bytes(payload).ok()?;
     let json = serde_json::to_vec(&raw.agent).ok()?;
-    let e = serde_json::from_slice::<TdFalconData>(&json)
+    let e = serde_json::from_slice::<TdFalconData<P>>(&json)
         .err()?
         .to_string();
     // The position is in the JSON made here, not in the file: leave it out.

@@ -3,7 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{FORMAT_NAME, FORMAT_VERSION, FileProblem, JSON_VERSIONS_READ, Metadata};
+use super::{
+    FORMAT_NAME, FORMAT_VERSION, FileProblem, JSON_VERSIONS_READ, LAST_FLAT_VERSION, Metadata,
+};
+use crate::agent::params::FlatParams;
 use crate::agent::{TdFalcon, TdFalconData};
 
 /// The serde structure of both forms (JSON writes the header fields too).
@@ -16,9 +19,10 @@ struct Out<'a> {
     agent: &'a TdFalcon,
 }
 
+/// A file as read; `P` is the parameters' layout of its format version.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct In {
+struct In<P> {
     #[allow(dead_code)]
     format: String,
     #[allow(dead_code)]
@@ -26,7 +30,7 @@ struct In {
     falcon: String,
     #[serde(default)]
     metadata: Metadata,
-    agent: TdFalconData,
+    agent: TdFalconData<P>,
 }
 
 /// The header fields alone (everything else skipped), to check them before the agent.
@@ -73,9 +77,9 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
             });
         }
     }
-    match &header.version {
-        Some(v) if v.as_u64().is_some_and(|v| JSON_VERSIONS_READ.contains(&v)) => {}
+    let version = match &header.version {
         Some(v) => match v.as_u64() {
+            Some(found) if JSON_VERSIONS_READ.contains(&found) => found,
             Some(found) => return Err(FileProblem::UnsupportedVersion { found }),
             None => {
                 return Err(FileProblem::Corrupt(format!(
@@ -84,8 +88,17 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
             }
         },
         None => return Err(FileProblem::Corrupt("no `version` field".into())),
+    };
+    if version <= LAST_FLAT_VERSION {
+        let data: In<FlatParams> = serde_json::from_slice(bytes).map_err(json_problem)?;
+        let agent = data
+            .agent
+            .grouped()
+            .map_err(|e| FileProblem::Inconsistent(format!("parameters: {e}")))?;
+        return Ok((data.falcon, data.metadata, agent));
     }
-    let data: In = serde_json::from_slice(bytes).map_err(json_problem)?;
+    let data: In<crate::agent::ValidTdFalconParams> =
+        serde_json::from_slice(bytes).map_err(json_problem)?;
     Ok((data.falcon, data.metadata, data.agent))
 }
 

@@ -23,18 +23,18 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! # Format (version 2)
+//! # Format (version 3)
 //!
 //! **JSON** (chosen by a `.json` extension, [`Format::Json`]): one object,
 //!
 //! ```text
 //! {
 //!   "format": "falcon-agent",
-//!   "version": 2,
+//!   "version": 3,
 //!   "falcon": "0.1.0",              // the library version that wrote it (information only)
 //!   "metadata": { "key": "value", ... },
 //!   "agent": {
-//!     "params": { ... },          // TdFalconParams, as in a TOML config's [agent] section
+//!     "params": { ... },          // TdFalconParams in sections, as in a TOML config's [agent] section
 //!     "network": { "params": ..., "nodes": N, "weights": [[...], [...], [...]] },
 //!     "rng": { "state": ... },    // PCG-64 MCG state (a 128-bit integer)
 //!     "epsilon": 0.45, "trials": 100, "selections": [...],
@@ -88,14 +88,22 @@ pub(crate) use check::deserialize_rng;
 /// The format name written in JSON files.
 pub const FORMAT_NAME: &str = "falcon-agent";
 
-/// The format version this library writes and reads. Version 2 added the knowledge options
-/// and node provenance of docs/results/knowledge.md to the agent; the binary form (postcard, not
-/// self-describing) changed with them, so only version-2 binary files are read. A version-1
-/// JSON file is still read: the fields added in version 2 take their defaults.
-pub const FORMAT_VERSION: u32 = 2;
+/// The format version this library writes. Version 3 groups the parameters in sections
+/// ([`TdFalconParams`](crate::agent::TdFalconParams)); version 2 had them flat, and its files
+/// are still read, their parameters moved into the sections (see
+/// [`FLAT_KEYS`](crate::agent::params::FLAT_KEYS)). Version 2 had added the knowledge options
+/// and node provenance to the agent, in both forms; a version-1 JSON file is still read (the
+/// fields added in version 2 take their defaults), a version-1 binary file is not.
+pub const FORMAT_VERSION: u32 = 3;
 
 /// The JSON format versions this library reads (see [`FORMAT_VERSION`]).
-pub const JSON_VERSIONS_READ: [u64; 2] = [1, 2];
+pub const JSON_VERSIONS_READ: [u64; 3] = [1, 2, 3];
+
+/// The binary format versions this library reads (see [`FORMAT_VERSION`]).
+pub const BINARY_VERSIONS_READ: [u32; 2] = [2, 3];
+
+/// The last format version with the flat parameter layout.
+const LAST_FLAT_VERSION: u64 = 2;
 
 /// The first eight bytes of a binary agent file.
 pub const MAGIC: [u8; 8] = *b"\x89FALCON\n";
@@ -157,7 +165,7 @@ pub enum FileProblem {
     },
     /// Another format version.
     #[error(
-        "format version {found} is not supported: this build of tdfalcon reads version {FORMAT_VERSION} and version 1 in JSON form (a version-1 binary file can be saved as JSON by the build that wrote it)"
+        "format version {found} is not supported: this build of tdfalcon reads versions 2 and {FORMAT_VERSION}, and version 1 in JSON form (a version-1 binary file can be saved as JSON by the build that wrote it)"
     )]
     UnsupportedVersion {
         /// The file's version.
@@ -470,14 +478,16 @@ mod tests {
     #[test]
     fn other_versions_are_refused() {
         let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
-        bytes[8] = 1;
-        assert!(matches!(
-            AgentFile::from_bytes(&bytes),
-            Err(FileProblem::UnsupportedVersion { found: 1 })
-        ));
+        for version in [1, 4] {
+            bytes[8] = version;
+            assert!(matches!(
+                AgentFile::from_bytes(&bytes),
+                Err(FileProblem::UnsupportedVersion { found }) if found == u64::from(version)
+            ));
+        }
         let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
             .unwrap()
-            .replace("\"version\": 2", "\"version\": 7");
+            .replace("\"version\": 3", "\"version\": 7");
         assert!(matches!(
             AgentFile::from_bytes(json.as_bytes()),
             Err(FileProblem::UnsupportedVersion { found: 7 })

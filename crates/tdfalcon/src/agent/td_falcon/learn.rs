@@ -45,7 +45,7 @@ impl TdFalcon {
 
     /// The TD target of a checked transition whose `Q(s, a)` is `q`.
     fn td_target_from(&self, t: &Transition<'_>, q: f32) -> Result<TdTarget, AgentError> {
-        if t.terminated && self.state.params.terminal_update == TerminalUpdate::Direct {
+        if t.terminated && self.state.params.td.terminal_update == TerminalUpdate::Direct {
             return Ok(TdTarget {
                 q_old: q,
                 q_new: t.reward,
@@ -55,7 +55,7 @@ impl TdFalcon {
         let next = if t.terminated {
             0.0
         } else {
-            match self.state.params.algorithm {
+            match self.state.params.td.algorithm {
                 TdAlgorithm::QLearning => self.max_q(t.next_state, t.next_mask)?,
                 // After a time limit no next action is taken: bootstrap from the greedy value.
                 TdAlgorithm::Sarsa => match t.next_action {
@@ -64,9 +64,9 @@ impl TdFalcon {
                 },
             }
         };
-        let td = t.reward + self.state.params.discount * next - q;
-        let alpha = self.state.params.learning_rate;
-        let q_new = match self.state.params.q_update {
+        let td = t.reward + self.state.params.td.discount * next - q;
+        let alpha = self.state.params.td.learning_rate;
+        let q_new = match self.state.params.td.q_update {
             QUpdate::Bounded => q + alpha * td * (1.0 - q),
             QUpdate::BoundedBothWays if td >= 0.0 => q + alpha * td * (1.0 - q),
             QUpdate::BoundedBothWays => q + alpha * td * q,
@@ -80,7 +80,7 @@ impl TdFalcon {
     }
 
     /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
-    /// then, with `credit_deciding_node`, credit [`Transition::decided_by`].
+    /// then, with `learning.credit_deciding_node`, credit [`Transition::decided_by`].
     ///
     /// `Q(s, a)` and the learning search present the same `(S, a)`, so one pass over the
     /// nodes serves both: its choice values give `Q(s, a)` (their arg-max) and, with the
@@ -128,14 +128,14 @@ impl TdFalcon {
             .network
             .prefix_pass_unchecked(&[Some(t.state), Some(a), None], pass)?;
         // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
-        // action vigilance (`per_action_action_vigilance`) can pass over it, so then the
+        // action vigilance (`selection.per_action_action_vigilance`) can pass over it, so then the
         // plain query.
-        let q_old = if self.state.params.per_action_action_vigilance > 0.0 {
+        let q_old = if self.state.params.selection.per_action_action_vigilance > 0.0 {
             self.q_value(t.state, t.action)?
         } else {
             match arg_max_of(pass.choices()) {
                 Some((node, _)) => self.node_q(node)?,
-                None => self.state.params.initial_q,
+                None => self.state.params.td.initial_q,
             }
         };
         let target = self.td_target_from(t, q_old)?;
@@ -158,7 +158,7 @@ impl TdFalcon {
         })
     }
 
-    /// With `credit_deciding_node`, the node that chose the transition's action
+    /// With `learning.credit_deciding_node`, the node that chose the transition's action
     /// ([`Transition::decided_by`]) also learns the new target when another node learned it:
     /// the node that claimed a value for the action is the one corrected by the outcome. Its
     /// reward weights become the point `(q, 1 − q)`, `q` the new target (under fuzzy-AND
@@ -169,7 +169,7 @@ impl TdFalcon {
         q_new: f32,
         learner: usize,
     ) -> Result<(), AgentError> {
-        let credit = match self.state.params.credit_deciding_node {
+        let credit = match self.state.params.learning.credit_deciding_node {
             Credit::Never => false,
             Credit::Terminal => t.terminated,
             Credit::Always => true,
@@ -181,7 +181,7 @@ impl TdFalcon {
             // Keep the template a point (w₁ + w₂ = 1): a fuzzy AND with R would widen the
             // reward box and the node would stop matching any reward. Under fuzzy-AND reward
             // learning a node's value only falls, so the credit only lowers it.
-            let q = match self.state.params.reward_learning {
+            let q = match self.state.params.learning.reward_learning {
                 RewardLearning::FuzzyAnd => self.node_q(node)?.min(q_new),
                 RewardLearning::Overwrite => q_new,
             };
@@ -230,7 +230,7 @@ impl TdFalcon {
         sa_pass: Option<&mut PrefixPass>,
     ) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
-        let in_choice = [true, true, self.state.params.reward_in_learning_choice];
+        let in_choice = [true, true, self.state.params.learning.reward_in_choice];
         let options = SearchOptions {
             in_choice: Some(&in_choice),
             ..SearchOptions::default()
@@ -250,7 +250,7 @@ impl TdFalcon {
         };
         if let Some(w) = resonance {
             let rate = self.state_rate_of(w.node);
-            match self.state.params.reward_learning {
+            match self.state.params.learning.reward_learning {
                 RewardLearning::FuzzyAnd => self
                     .state
                     .network
@@ -266,7 +266,10 @@ impl TdFalcon {
             }
             return Ok(learned(w.node, false, perfect_mismatch));
         }
-        match (self.state.params.perfect_mismatch, perfect_mismatch) {
+        match (
+            self.state.params.learning.perfect_mismatch,
+            perfect_mismatch,
+        ) {
             // The reward channel alone failed (the state matches perfectly, the action too).
             (MismatchLearning::OverwriteReward, Some(pm)) if pm.failed.only() == Some(REWARD) => {
                 self.state.network.overwrite(pm.node, REWARD, r)?;

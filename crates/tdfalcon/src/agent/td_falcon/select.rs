@@ -21,7 +21,11 @@ impl TdFalcon {
                 &built[..]
             }
         };
-        let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
+        let vigilance = [
+            0.0,
+            self.state.params.selection.per_action_action_vigilance,
+            0.0,
+        ];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
             ..SearchOptions::default()
@@ -32,13 +36,13 @@ impl TdFalcon {
             .best_match(&[Some(state), Some(a), None], &options)?
         {
             Some(w) => self.node_q(w.node),
-            None => Ok(self.state.params.initial_q),
+            None => Ok(self.state.params.td.initial_q),
         }
     }
 
     /// `Q(s, a)` of every action in one pass (per-action evaluation): entry `a` holds the
     /// deciding node and its Q, or `None` when no node answers (an empty network, or none
-    /// covering the state under `performance_coverage`).
+    /// covering the state under `performance.coverage`).
     pub fn q_values(&self, state: &[f32]) -> Result<Vec<Option<(usize, f32)>>, AgentError> {
         let mut out = Vec::new();
         self.fill_q_values(state, &mut out)?;
@@ -69,8 +73,12 @@ impl TdFalcon {
             &mut dyn Iterator<Item = Result<Option<(usize, f32)>, AgentError>>,
         ) -> Result<R, AgentError>,
     ) -> Result<R, AgentError> {
-        let vigilance = [0.0, self.state.params.per_action_action_vigilance, 0.0];
-        let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
+        let vigilance = [
+            0.0,
+            self.state.params.selection.per_action_action_vigilance,
+            0.0,
+        ];
+        let coverage = [self.state.params.performance.coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
             coverage: Some(&coverage),
@@ -105,14 +113,14 @@ impl TdFalcon {
         let ones = &self.inputs.ones[..];
         let reward = [1.0, 0.0];
         let vigilance = self.state.params.performance_vigilance();
-        let coverage = [self.state.params.performance_coverage, 0.0, 0.0];
+        let coverage = [self.state.params.performance.coverage, 0.0, 0.0];
         let options = SearchOptions {
             vigilance: Some(&vigilance),
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
         let input = [Some(state), Some(ones), Some(&reward[..])];
-        let winner = match self.state.params.selection {
+        let winner = match self.state.params.selection.mode {
             Selection::DirectCodeAccessMatchTracking => {
                 self.state.network.search_with(&input, &options, |_| {})?.0
             }
@@ -130,7 +138,7 @@ impl TdFalcon {
         mask: &[bool],
     ) -> Result<Option<GreedyAction>, AgentError> {
         self.check_mask(mask)?;
-        match self.state.params.selection {
+        match self.state.params.selection.mode {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
                 let node = self.direct_access(state)?;
                 self.greedy_of_node(node, mask)
@@ -158,7 +166,7 @@ impl TdFalcon {
     ) -> Result<Option<GreedyAction>, AgentError> {
         let mut cache = std::mem::take(&mut self.greedy_cache);
         cache.valid = false;
-        let greedy = match self.state.params.selection {
+        let greedy = match self.state.params.selection.mode {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
                 cache.direct = self.direct_access_of(state)?;
                 self.greedy_of_node(cache.direct, mask)?
@@ -209,7 +217,7 @@ impl TdFalcon {
     pub fn max_q(&self, state: &[f32], mask: &[bool]) -> Result<f32, AgentError> {
         self.check_mask(mask)?;
         let cached = self.greedy_cache.holds(state);
-        match self.state.params.selection {
+        match self.state.params.selection.mode {
             Selection::DirectCodeAccess | Selection::DirectCodeAccessMatchTracking => {
                 let node = if cached {
                     self.greedy_cache.direct
@@ -218,11 +226,11 @@ impl TdFalcon {
                 };
                 match node {
                     Some(node) => self.node_q(node),
-                    None => Ok(self.state.params.initial_q),
+                    None => Ok(self.state.params.td.initial_q),
                 }
             }
             Selection::PerActionEvaluation => {
-                let initial = self.state.params.initial_q;
+                let initial = self.state.params.td.initial_q;
                 let value = |v: Option<(usize, f32)>| v.map_or(initial, |(_, q)| q);
                 if cached {
                     Ok(self
@@ -267,14 +275,14 @@ impl TdFalcon {
         // With greedy exploitation the greedy query comes before the ε draw (a rule node may
         // override it); its result is then reused, not asked again, after the draw.
         let mut asked = None;
-        if self.state.params.greedy_exploitation {
+        if self.state.params.exploration.greedy_exploitation {
             let greedy = self.greedy_action_cached(state, mask)?;
             if let (true, Some(g)) = (self.follows_rule(greedy)?, greedy) {
                 return Ok(self.exploited(g));
             }
             asked = Some(greedy);
         }
-        let explore_probability = match self.state.params.exploration {
+        let explore_probability = match self.state.params.exploration.kind {
             Exploration::Epsilon => self.state.epsilon,
             Exploration::EpsilonOverActions => {
                 self.state.epsilon * (1.0 - 1.0 / self.action_count() as f32)
