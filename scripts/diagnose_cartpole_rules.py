@@ -64,7 +64,7 @@ def run(seed, steps, settings, checkpoints):
     env, eval_env = task.make(), task.make()
     agent = task.make_agent(env, seed, True, settings)
     rules_only = agent.copy()
-    scale = tdfalcon.rewards.scaling_for(task.scaling(), float(agent.params["discount"]))
+    scale = tdfalcon.rewards.scaling_for(task.scaling(), float(agent.params["td"]["discount"]))
     took = collections.Counter()
     marks = sorted(checkpoints)
     env_steps = 0

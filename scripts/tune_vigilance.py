@@ -33,7 +33,7 @@ def config_of(preset, params):
     return {
         "preset": preset,
         "agent": {
-            "learning_rate": params["learning_rate"],
+            "td": {"learning_rate": params["learning_rate"]},
             "state": {"vigilance": params["state_vigilance"]},
             "reward": {"vigilance": params["reward_vigilance"]},
         },
