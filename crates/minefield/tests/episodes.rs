@@ -396,6 +396,7 @@ fn config_serde_round_trip_and_defaults() {
 // ----- layouts -----
 
 #[test]
+#[allow(clippy::too_many_lines)] // a table of bad layouts and their messages
 fn layout_errors() {
     let parse = |text| Layout::parse(text).expect_err("invalid");
     assert_eq!(

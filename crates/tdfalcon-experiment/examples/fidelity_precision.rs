@@ -65,7 +65,21 @@ fn main() -> Result<()> {
     let dir = PathBuf::from(args.next().unwrap_or_else(|| ".".into()));
     let runs: usize = args.next().map_or(Ok(10), |s| s.parse())?;
     let params = TdFalconParams::default();
-    let schema = minefield::schema();
+    let settings = settings();
+    // (setting, run) → (rules, max conditions, max decimals, agreement)
+    let rows: Vec<Vec<Measured>> = (0..runs)
+        .into_par_iter()
+        .map(|run| measure_run(&params, run, &settings))
+        .collect::<Result<_>>()?;
+    let (csv, summary) = summary(&settings, &rows, runs);
+    print!("{csv}");
+    std::fs::write(dir.join("fidelity.csv"), &csv)?;
+    std::fs::write(dir.join("fidelity.svg"), plot(&summary, runs)?)?;
+    Ok(())
+}
+
+/// The extraction settings compared: 0 to 4 decimals, then simplifications at 2 decimals.
+fn settings() -> Vec<Setting> {
     let mut settings: Vec<Setting> = (0..=4)
         .map(|decimals| Setting {
             name: [
@@ -115,59 +129,67 @@ fn main() -> Result<()> {
             ..two("2 dec. + tolerance 0.07 + prune", true, false, None)
         },
     ]);
-    // (setting, run) → (rules, max conditions, max decimals, agreement)
-    let rows: Vec<Vec<Measured>> = (0..runs)
-        .into_par_iter()
-        .map(|run| -> Result<Vec<Measured>> {
-            let mut agent = minefield_agent(params.clone(), agent_seed(SEED, run))?;
-            let mut env = Minefield::new(MinefieldConfig::default())?;
-            train(
-                &mut agent,
-                &mut env,
-                TRIALS,
-                |t| field_seed(SEED, run, t),
-                |_, _, _| {},
-            )?;
-            let states = evaluation_states(&agent, &mut env, STATES, 1_000_000, |t| {
-                derive_seed(SEED, EVAL_STREAM, t as u64)
-            })?;
-            let insert = InsertOptions {
-                contradictions: Contradictions::LaterWins,
-                ..InsertOptions::default()
+    settings
+}
+
+/// Train run `run`'s AV agent and measure every setting's rules on it.
+fn measure_run(params: &TdFalconParams, run: usize, settings: &[Setting]) -> Result<Vec<Measured>> {
+    let schema = minefield::schema();
+    let mut agent = minefield_agent(params.clone(), agent_seed(SEED, run))?;
+    let mut env = Minefield::new(MinefieldConfig::default())?;
+    train(
+        &mut agent,
+        &mut env,
+        TRIALS,
+        |t| field_seed(SEED, run, t),
+        |_, _, _| {},
+    )?;
+    let states = evaluation_states(&agent, &mut env, STATES, 1_000_000, |t| {
+        derive_seed(SEED, EVAL_STREAM, t as u64)
+    })?;
+    let insert = InsertOptions {
+        contradictions: Contradictions::LaterWins,
+        ..InsertOptions::default()
+    };
+    settings
+        .iter()
+        .map(|s| {
+            let extract = ExtractOptions {
+                decimals: s.decimals,
+                widen_bounds: s.widen,
+                dont_care_tolerance: s.tolerance,
+                ..ExtractOptions::default()
             };
-            settings
+            let simplify = SimplifyOptions {
+                prune_unused: s.prune,
+                merge: s.merge,
+                top: s.top,
+                ..SimplifyOptions::default()
+            };
+            let rules: Vec<Rule> =
+                extract_and_simplify(&agent, &schema, &states, &extract, &simplify)?
+                    .into_iter()
+                    .map(|r| r.rule)
+                    .collect();
+            let f = fidelity(&agent, &schema, &rules, &insert, &states)?;
+            let conditions = rules.iter().map(|r| r.conditions.len()).max().unwrap_or(0);
+            let decimals = rules
                 .iter()
-                .map(|s| {
-                    let extract = ExtractOptions {
-                        decimals: s.decimals,
-                        widen_bounds: s.widen,
-                        dont_care_tolerance: s.tolerance,
-                        ..ExtractOptions::default()
-                    };
-                    let simplify = SimplifyOptions {
-                        prune_unused: s.prune,
-                        merge: s.merge,
-                        top: s.top,
-                        ..SimplifyOptions::default()
-                    };
-                    let rules: Vec<Rule> =
-                        extract_and_simplify(&agent, &schema, &states, &extract, &simplify)?
-                            .into_iter()
-                            .map(|r| r.rule)
-                            .collect();
-                    let f = fidelity(&agent, &schema, &rules, &insert, &states)?;
-                    let conditions = rules.iter().map(|r| r.conditions.len()).max().unwrap_or(0);
-                    let decimals = rules
-                        .iter()
-                        .flat_map(numbers)
-                        .map(decimals_of)
-                        .max()
-                        .unwrap_or(0);
-                    Ok((rules.len(), conditions, decimals, f.agreement()))
-                })
-                .collect()
+                .flat_map(numbers)
+                .map(decimals_of)
+                .max()
+                .unwrap_or(0);
+            Ok((rules.len(), conditions, decimals, f.agreement()))
         })
-        .collect::<Result<_>>()?;
+        .collect()
+}
+
+/// The CSV table of the settings over the runs, and per setting its mean and least fidelity.
+fn summary<'a>(
+    settings: &'a [Setting],
+    rows: &[Vec<Measured>],
+    runs: usize,
+) -> (String, Vec<(&'a Setting, f64, f64)>) {
     let mut csv = String::from(
         "setting,runs,mean_rules,max_rules,max_conditions,max_decimals,mean_fidelity,min_fidelity\n",
     );
@@ -189,8 +211,11 @@ fn main() -> Result<()> {
         );
         summary.push((s, mean_fid, min_fid));
     }
-    print!("{csv}");
-    std::fs::write(dir.join("fidelity.csv"), &csv)?;
+    (csv, summary)
+}
+
+/// The SVG plot of fidelity against the decimals (the first five settings).
+fn plot(summary: &[(&Setting, f64, f64)], runs: usize) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (720, 420)).into_drawing_area();
@@ -246,6 +271,5 @@ fn main() -> Result<()> {
             .map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    std::fs::write(dir.join("fidelity.svg"), svg)?;
-    Ok(())
+    Ok(svg)
 }

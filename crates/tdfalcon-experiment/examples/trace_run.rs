@@ -39,25 +39,7 @@ fn main() -> anyhow::Result<()> {
             field_seed(spec.seed, run, trial),
             Mode::Learn,
             |s| {
-                let who = match s.choice {
-                    Choice::Explored => {
-                        counts[0] += 1;
-                        "explored".to_string()
-                    }
-                    Choice::NoNode => {
-                        counts[3] += 1;
-                        "no node".to_string()
-                    }
-                    Choice::Exploited { node } => {
-                        let rule = before.is_rule_node(node);
-                        counts[if rule { 1 } else { 2 }] += 1;
-                        let q = before.node_q(node).unwrap_or(f32::NAN);
-                        let prov = before
-                            .provenance(node)
-                            .map_or("?".into(), |p| p.to_string());
-                        format!("node {node} Q {q:.3} {prov}")
-                    }
-                };
+                let who = count_decider(&before, s.choice, &mut counts);
                 if verbose {
                     lines.push(format!(
                         "    {:>2} {} {:<13} -> {:<13} {}",
@@ -91,6 +73,27 @@ fn main() -> anyhow::Result<()> {
         }
     }
     print_rule_nodes(&agent)
+}
+
+/// Who decided a step, counted in `counts` (explored, rule node, learned node, no node).
+fn count_decider(agent: &TdFalcon, choice: Choice, counts: &mut [usize; 4]) -> String {
+    match choice {
+        Choice::Explored => {
+            counts[0] += 1;
+            "explored".to_string()
+        }
+        Choice::NoNode => {
+            counts[3] += 1;
+            "no node".to_string()
+        }
+        Choice::Exploited { node } => {
+            let rule = agent.is_rule_node(node);
+            counts[if rule { 1 } else { 2 }] += 1;
+            let q = agent.node_q(node).unwrap_or(f32::NAN);
+            let prov = agent.provenance(node).map_or("?".into(), |p| p.to_string());
+            format!("node {node} Q {q:.3} {prov}")
+        }
+    }
 }
 
 /// The five sonar readings (the first of each complement pair), `1` an adjacent obstacle.

@@ -126,7 +126,7 @@ impl TdFalcon {
         // The transition was checked (`learn`); the one-hot `a` is valid by construction.
         self.state
             .network
-            .prefix_pass_unchecked(&[Some(t.state), Some(a), None], pass)?;
+            .prefix_pass(&[Some(t.state), Some(a), None], pass)?;
         // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
         // action vigilance (`selection.per_action_action_vigilance`) can pass over it, so then the
         // plain query.
@@ -237,9 +237,7 @@ impl TdFalcon {
         };
         let network = &self.state.network;
         let (resonance, perfect_mismatch) = match sa_pass {
-            Some(pass) => {
-                network.search_after_pass_unchecked(&input, &options, REWARD, pass, |_| {})?
-            }
+            Some(pass) => network.search_after_pass(&input, &options, REWARD, pass, |_| {})?,
             None => network.search_with(&input, &options, |_| {})?,
         };
         let resonance = self.refine_rule(&input, &in_choice, resonance)?;
@@ -254,9 +252,9 @@ impl TdFalcon {
                 RewardLearning::FuzzyAnd => self
                     .state
                     .network
-                    .learn_at_rate_unchecked(w.node, &input, rate)?,
+                    .learn_at_rate_of_checked_values(w.node, &input, rate)?,
                 RewardLearning::Overwrite => {
-                    self.state.network.learn_at_rate_unchecked(
+                    self.state.network.learn_at_rate_of_checked_values(
                         w.node,
                         &[Some(state), Some(a), None],
                         rate,

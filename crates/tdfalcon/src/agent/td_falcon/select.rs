@@ -124,7 +124,10 @@ impl TdFalcon {
             Selection::DirectCodeAccessMatchTracking => {
                 self.state.network.search_with(&input, &options, |_| {})?.0
             }
-            _ => self.state.network.best_match_unchecked(&input, &options)?,
+            _ => self
+                .state
+                .network
+                .best_match_of_checked_values(&input, &options)?,
         };
         let winner = self.adapt_rule_match(state, winner)?;
         Ok(self.favour_rules(state, winner)?.map(|w| w.node))

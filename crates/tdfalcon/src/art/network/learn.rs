@@ -32,12 +32,12 @@ impl FusionArt {
         rate: Option<(usize, f32)>,
     ) -> Result<(), ArtError> {
         self.check_learning_input(input)?;
-        self.learn_at_rate_unchecked(node, input, rate)
+        self.learn_at_rate_of_checked_values(node, input, rate)
     }
 
     /// [`FusionArt::learn_at_rate`] of an input whose values the caller has checked (the
     /// shape, the node and the rate are checked here).
-    pub(crate) fn learn_at_rate_unchecked(
+    pub(crate) fn learn_at_rate_of_checked_values(
         &mut self,
         node: usize,
         input: &Input<'_>,

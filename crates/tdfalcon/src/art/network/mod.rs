@@ -14,9 +14,9 @@
 //! When to search how: [`FusionArt::search`] for a search with its trace of resets;
 //! [`FusionArt::search_with`] for the same without allocating (resets told to a callback);
 //! [`FusionArt::search_untraced`] when no trace is wanted (rule insertion, whose vigilance 1
-//! it answers in one scan); and, inside the crate, `search_after_pass_unchecked` when the
+//! it answers in one scan); and, inside the crate, `search_after_pass` when the
 //! choice values of the input's first channels were already worked out by
-//! `prefix_pass_unchecked` (the agent's learning step, which asks `Q(s, a)` first).
+//! `prefix_pass` (the agent's learning step, which asks `Q(s, a)` first).
 
 mod evaluate;
 mod learn;

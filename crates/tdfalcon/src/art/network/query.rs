@@ -302,13 +302,13 @@ impl FusionArt {
     ) -> Result<Option<Winner>, ArtError> {
         self.check_input(input)?;
         self.check_options(options)?;
-        self.best_match_unchecked(input, options)
+        self.best_match_of_checked_values(input, options)
     }
 
     /// [`FusionArt::best_match`] of an input and options whose values the caller has checked
     /// (in [0, 1]; the shape is checked here): a caller that asks several queries of one
     /// checked state checks its values once.
-    pub(crate) fn best_match_unchecked(
+    pub(crate) fn best_match_of_checked_values(
         &self,
         input: &Input<'_>,
         options: &SearchOptions<'_>,

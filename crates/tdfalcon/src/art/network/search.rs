@@ -11,7 +11,7 @@ use super::types::*;
 /// One pass over the nodes for the first channels of a learning presentation (the agent's
 /// `(S, a)` pass, whose arg-max is `Q(s, a)`): every node's choice value over those channels
 /// and, in a small network, every node's overlaps on them, so that the search completing it
-/// ([`FusionArt::search_after_pass_unchecked`]) neither scans those channels again nor sums a
+/// ([`FusionArt::search_after_pass`]) neither scans those channels again nor sums a
 /// candidate's overlaps again for its vigilance test. Kept by its owner, so a warm pass
 /// allocates nothing.
 #[derive(Debug, Clone, Default)]
@@ -124,7 +124,7 @@ impl FusionArt {
     /// checked here): every node's choice value, every present channel in the choice, as
     /// [`FusionArt::choice_values_into`] gives them, and, in a small network, every node's
     /// overlaps.
-    pub(crate) fn prefix_pass_unchecked(
+    pub(crate) fn prefix_pass(
         &self,
         input: &Input<'_>,
         pass: &mut PrefixPass,
@@ -160,7 +160,7 @@ impl FusionArt {
     /// test reads the overlaps the pass and that kernel recorded instead of summing them
     /// again: the same sums, so the bits of [`FusionArt::search`]. The pass's choice values
     /// are used up (they end holding the search's).
-    pub(crate) fn search_after_pass_unchecked(
+    pub(crate) fn search_after_pass(
         &self,
         input: &Input<'_>,
         options: &SearchOptions<'_>,
@@ -496,10 +496,10 @@ mod tests {
                         ..SearchOptions::default()
                     };
                     let plain = net.search_with(&input, &options, |_| {}).unwrap();
-                    net.prefix_pass_unchecked(&[Some(&s[..]), Some(&a[..]), None], &mut pass)
+                    net.prefix_pass(&[Some(&s[..]), Some(&a[..]), None], &mut pass)
                         .unwrap();
                     let completed = net
-                        .search_after_pass_unchecked(&input, &options, 2, &mut pass, |_| {})
+                        .search_after_pass(&input, &options, 2, &mut pass, |_| {})
                         .unwrap();
                     let bits = |(w, pm): (Option<Winner>, Option<PerfectMismatch>)| {
                         (w.map(|w| (w.node, w.choice.to_bits())), pm)
@@ -509,18 +509,12 @@ mod tests {
                 // A pass of another input is refused, not misread.
                 let s = vector(18, &mut rng);
                 let r = [0.5, 0.5];
-                net.prefix_pass_unchecked(&[Some(&s[..]), None, None], &mut pass)
+                net.prefix_pass(&[Some(&s[..]), None, None], &mut pass)
                     .unwrap();
                 let a = [1.0, 0.0, 0.0, 0.0, 0.0];
                 let input = [Some(&s[..]), Some(&a[..]), Some(&r[..])];
                 assert!(matches!(
-                    net.search_after_pass_unchecked(
-                        &input,
-                        &SearchOptions::default(),
-                        2,
-                        &mut pass,
-                        |_| {}
-                    ),
+                    net.search_after_pass(&input, &SearchOptions::default(), 2, &mut pass, |_| {}),
                     Err(ArtError::Data(_))
                 ));
             }

@@ -461,7 +461,7 @@ impl FusionArt {
     }
 
     /// The part of [`FusionArt::check_input`] that costs nothing per element: the channel
-    /// count and the widths. The `_unchecked` queries, for inputs whose values the caller
+    /// count and the widths. The queries of checked values, for inputs whose values the caller
     /// has checked, still check this, so a mismatched input is an error, never a panic.
     pub(super) fn check_shape(&self, input: &Input<'_>) -> Result<(), ArtError> {
         if input.len() != self.channel_count() {
