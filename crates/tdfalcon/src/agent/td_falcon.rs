@@ -6,9 +6,9 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::params::{AgentParamError, DecayUnit, FlatParams, TdFalconParams, ValidTdFalconParams};
-use crate::art::network::PrefixPass;
-use crate::art::{ArtError, FusionArt, ParamError, PerfectMismatch};
+use super::params::{AgentParamError, DecayUnit, TdFalconParams, ValidTdFalconParams};
+use crate::art::network::{NetworkData, PrefixPass};
+use crate::art::{ArtError, FusionArt, FusionArtParams, ParamError, PerfectMismatch};
 pub use crate::channels::{ACTION, REWARD, STATE};
 use crate::rules::RuleBase;
 
@@ -177,7 +177,7 @@ pub struct LearnReport {
 /// [`TdFalconData`]; deserializing checks that the agent holds together (as loading an agent
 /// file does).
 #[derive(Debug, Clone, Deserialize)]
-#[serde(try_from = "TdFalconData")]
+#[serde(try_from = "RawAgentData")]
 pub struct TdFalcon {
     state: TdFalconData,
     /// The one-hot action vector of the last learning step, kept to avoid reallocating it.
@@ -252,39 +252,50 @@ impl GreedyCache {
     }
 }
 
-/// Everything a [`TdFalcon`] is, in its serialized form (read before it is checked: the
-/// agent file loader checks it, `TryFrom<TdFalconData> for TdFalcon`).
-///
-/// `P` is the parameters' layout: [`ValidTdFalconParams`], or the flat layout of files of
-/// format version 2 (converted by [`TdFalconData::grouped`]).
+/// Everything a [`TdFalcon`] is, in its serialized form: one layout for writing and reading.
+/// An agent holds it with its parts checked and live (`TdFalconData` with its default
+/// types); a file is read into the same layout with plain parts ([`RawAgentData`]), which
+/// `TryFrom<RawAgentData> for TdFalcon` then checks as a whole.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TdFalconData<P = ValidTdFalconParams> {
-    params: P,
-    network: FusionArt,
-    #[serde(deserialize_with = "super::file::deserialize_rng")]
-    rng: Pcg64Mcg,
-    epsilon: f32,
-    trials: u64,
+pub struct TdFalconData<P = ValidTdFalconParams, N = FusionArt, R = Pcg64Mcg> {
+    pub(crate) params: P,
+    pub(crate) network: N,
+    pub(crate) rng: R,
+    pub(crate) epsilon: f32,
+    pub(crate) trials: u64,
     /// How many exploiting selections each node decided.
-    selections: Vec<u64>,
+    pub(crate) selections: Vec<u64>,
     /// The rules inserted so far and their nodes (for the refinement report).
     #[serde(default)]
-    rule_base: RuleBase,
+    pub(crate) rule_base: RuleBase,
     /// Per node, the trials finished when it was created (its provenance, with the rule
     /// base); `None` for nodes of an agent saved before this was recorded.
     #[serde(default)]
-    node_since: Vec<Option<u64>>,
+    pub(crate) node_since: Vec<Option<u64>>,
     /// The evidence of rule trust (`trust.rule_trust`).
     #[serde(default)]
-    trust: TrustState,
+    pub(crate) trust: TrustState,
 }
 
-impl TdFalconData<FlatParams> {
-    /// The data with its flat parameters read into the sections, and checked.
-    pub(crate) fn grouped(self) -> Result<TdFalconData, AgentParamError> {
-        Ok(TdFalconData {
-            params: TdFalconParams::from(self.params).check()?,
+/// A saved agent as read, nothing checked yet: parameters in layout `P` (the sections, or
+/// the flat layout of format version 2), the network's saved form and the random
+/// generator's state.
+pub(crate) type RawAgentData<P = TdFalconParams> =
+    TdFalconData<P, NetworkData<FusionArtParams>, RngState>;
+
+/// The random generator's saved state (a PCG-64 MCG state, odd in a valid file).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RngState {
+    pub(crate) state: u128,
+}
+
+impl<P> RawAgentData<P> {
+    /// The same data with its parameters converted (the flat layout into the sections).
+    pub(crate) fn map_params<Q>(self, f: impl FnOnce(P) -> Q) -> RawAgentData<Q> {
+        TdFalconData {
+            params: f(self.params),
             network: self.network,
             rng: self.rng,
             epsilon: self.epsilon,
@@ -293,7 +304,7 @@ impl TdFalconData<FlatParams> {
             rule_base: self.rule_base,
             node_since: self.node_since,
             trust: self.trust,
-        })
+        }
     }
 }
 
@@ -336,7 +347,8 @@ impl TdFalcon {
         }))
     }
 
-    /// The agent a [`TdFalconData`] describes, unchecked (see `TryFrom` in `file.rs`).
+    /// The agent a [`TdFalconData`] of checked parts describes; the whole is checked by the
+    /// caller (`TryFrom<RawAgentData>` in `file/check.rs`).
     pub(super) fn from_data(state: TdFalconData) -> Self {
         // Unchecked data may lack an action channel: the check that follows refuses it.
         let actions = state

@@ -9,7 +9,8 @@ use super::{
     Metadata,
 };
 use crate::agent::params::FlatParams;
-use crate::agent::{TdFalcon, TdFalconData, TdFalconParams, ValidTdFalconParams};
+use crate::agent::td_falcon::RawAgentData;
+use crate::agent::{TdFalcon, TdFalconParams};
 
 #[derive(Serialize)]
 struct BinaryOut<'a> {
@@ -18,12 +19,12 @@ struct BinaryOut<'a> {
     agent: &'a TdFalcon,
 }
 
-/// The payload as read; `P` is the parameters' layout of its format version.
-#[derive(Deserialize)]
-struct BinaryIn<P> {
-    falcon: String,
-    metadata: Metadata,
-    agent: TdFalconData<P>,
+/// The payload as read, nothing checked; `P` is the parameters' layout of its format version.
+#[derive(Serialize, Deserialize)]
+pub(super) struct BinaryIn<P = TdFalconParams> {
+    pub(super) falcon: String,
+    pub(super) metadata: Metadata,
+    pub(super) agent: RawAgentData<P>,
 }
 
 /// The binary file of an agent and its metadata.
@@ -56,7 +57,7 @@ fn le_u64(bytes: &[u8], at: usize) -> u64 {
 }
 
 /// The library version, metadata and agent data of a binary file (the magic checked).
-pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
+pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), FileProblem> {
     if bytes.len() < MAGIC.len() + 4 {
         return Err(FileProblem::Truncated(format!(
             "{} bytes, inside the binary header",
@@ -95,29 +96,18 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
         return Err(FileProblem::Checksum { expected, found });
     }
     if u64::from(version) <= LAST_FLAT_VERSION {
-        let (falcon, metadata, agent) = decode_payload::<FlatParams, FlatParams>(payload)?;
-        let agent = agent
-            .grouped()
-            .map_err(|e| FileProblem::Inconsistent(format!("parameters: {e}")))?;
-        return Ok((falcon, metadata, agent));
+        let (falcon, metadata, agent) = decode_payload::<FlatParams>(payload)?;
+        return Ok((falcon, metadata, agent.map_params(TdFalconParams::from)));
     }
-    decode_payload::<TdFalconParams, ValidTdFalconParams>(payload)
+    decode_payload(payload)
 }
 
-/// The payload's library version, metadata and agent data, its parameters in layout `P`
-/// (`U` when unchecked, to name a check that fails).
-fn decode_payload<U, P>(payload: &[u8]) -> Result<(String, Metadata, TdFalconData<P>), FileProblem>
-where
-    U: Serialize + DeserializeOwned,
-    P: DeserializeOwned,
-{
+/// The payload's library version, metadata and agent data, its parameters in layout `P`.
+fn decode_payload<P: DeserializeOwned>(
+    payload: &[u8],
+) -> Result<(String, Metadata, RawAgentData<P>), FileProblem> {
     let (data, rest): (BinaryIn<P>, &[u8]) =
-        postcard::take_from_bytes(payload).map_err(|e| match e {
-            postcard::Error::SerdeDeCustom => FileProblem::Inconsistent(
-                failed_check::<U, P>(payload).unwrap_or_else(|| "a value fails its check".into()),
-            ),
-            other => FileProblem::Corrupt(other.to_string()),
-        })?;
+        postcard::take_from_bytes(payload).map_err(|e| FileProblem::Corrupt(e.to_string()))?;
     if !rest.is_empty() {
         return Err(FileProblem::Corrupt(format!(
             "{} undecoded bytes at the end of the payload",
@@ -125,63 +115,6 @@ where
         )));
     }
     Ok((data.falcon, data.metadata, data.agent))
-}
-
-/// The binary payload decoded without the checks that run while decoding: the same wire
-/// layout as [`BinaryIn`], each checked type replaced by the unchecked one it is converted
-/// from. Postcard drops the messages of those checks ("Serde Deserialization Error"), so
-/// [`failed_check`] decodes this and runs the checks again through JSON, which keeps them.
-#[derive(Serialize, Deserialize)]
-pub(super) struct UncheckedBinaryIn<P = TdFalconParams> {
-    pub(super) falcon: String,
-    pub(super) metadata: Metadata,
-    pub(super) agent: UncheckedAgent<P>,
-}
-
-/// [`TdFalconData`]'s fields, unchecked (the same fields in the same order: the test
-/// `unchecked` checks that this layout reads a whole payload).
-#[derive(Serialize, Deserialize)]
-pub(super) struct UncheckedAgent<P> {
-    pub(super) params: P,
-    pub(super) network: UncheckedNetwork,
-    pub(super) rng: UncheckedRng,
-    pub(super) epsilon: f32,
-    pub(super) trials: u64,
-    pub(super) selections: Vec<u64>,
-    pub(super) rule_base: crate::rules::RuleBase,
-    pub(super) node_since: Vec<Option<u64>>,
-    pub(super) trust: crate::agent::TrustState,
-}
-
-/// A serialized [`FusionArt`](crate::art::FusionArt), unchecked.
-#[derive(Serialize, Deserialize)]
-pub(super) struct UncheckedNetwork {
-    pub(super) params: crate::art::FusionArtParams,
-    pub(super) nodes: usize,
-    pub(super) weights: Vec<Vec<f32>>,
-}
-
-#[derive(Serialize, Deserialize)]
-pub(super) struct UncheckedRng {
-    pub(super) state: u128,
-}
-
-/// The message of the check a binary payload fails while decoding, if it can be found.
-fn failed_check<U, P>(payload: &[u8]) -> Option<String>
-where
-    U: Serialize + DeserializeOwned,
-    P: DeserializeOwned,
-{
-    let (raw, _): (UncheckedBinaryIn<U>, &[u8]) = postcard::take_from_bytes(payload).ok()?;
-    let json = serde_json::to_vec(&raw.agent).ok()?;
-    let e = serde_json::from_slice::<TdFalconData<P>>(&json)
-        .err()?
-        .to_string();
-    // The position is in the JSON made here, not in the file: leave it out.
-    Some(match e.rfind(" at line ") {
-        Some(at) => e[..at].to_string(),
-        None => e,
-    })
 }
 
 /// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).

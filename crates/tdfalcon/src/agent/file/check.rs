@@ -1,36 +1,36 @@
 //! The check every decoded agent passes before it is used, so that no later call can panic
 //! on it.
 
-use serde::Deserialize;
-
-use crate::agent::td_falcon::{ACTION, REWARD, STATE};
+use crate::agent::td_falcon::{ACTION, REWARD, RawAgentData, STATE};
 use crate::agent::{TdFalcon, TdFalconData};
+use crate::art::FusionArt;
 
-/// Deserialize the random generator's state, refusing states it cannot have: a PCG-64 MCG
-/// state is odd (it starts odd and is multiplied by an odd number), and an even one, 0 above
-/// all, would draw the same numbers for ever.
-pub(crate) fn deserialize_rng<'de, D: serde::Deserializer<'de>>(
-    deserializer: D,
-) -> Result<rand_pcg::Pcg64Mcg, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct RngState {
-        state: u128,
-    }
-    let RngState { state } = RngState::deserialize(deserializer)?;
-    if state % 2 == 0 {
-        return Err(serde::de::Error::custom(format!(
-            "random generator state {state} is even; a PCG-64 MCG state is always odd"
-        )));
-    }
-    Ok(rand_pcg::Pcg64Mcg::new(state))
-}
-
-/// A decoded agent, checked: how every deserialized [`TdFalcon`] is made.
-impl TryFrom<TdFalconData> for TdFalcon {
+/// A saved agent, checked: how every read [`TdFalcon`] is made. Its parameters, its network
+/// and its random generator's state are checked, then the whole ([`validate`]).
+impl TryFrom<RawAgentData> for TdFalcon {
     type Error = String;
-    fn try_from(data: TdFalconData) -> Result<Self, String> {
-        let agent = TdFalcon::from_data(data);
+    fn try_from(raw: RawAgentData) -> Result<Self, String> {
+        let params = raw.params.check().map_err(|e| format!("parameters: {e}"))?;
+        let network = FusionArt::from_saved(raw.network).map_err(|e| e.to_string())?;
+        // A PCG-64 MCG state is odd (it starts odd and is multiplied by an odd number); an
+        // even one, 0 above all, would draw the same numbers for ever.
+        let state = raw.rng.state;
+        if state % 2 == 0 {
+            return Err(format!(
+                "random generator state {state} is even; a PCG-64 MCG state is always odd"
+            ));
+        }
+        let agent = TdFalcon::from_data(TdFalconData {
+            params,
+            network,
+            rng: rand_pcg::Pcg64Mcg::new(state),
+            epsilon: raw.epsilon,
+            trials: raw.trials,
+            selections: raw.selections,
+            rule_base: raw.rule_base,
+            node_since: raw.node_since,
+            trust: raw.trust,
+        });
         validate(&agent)?;
         Ok(agent)
     }

@@ -7,7 +7,8 @@ use super::{
     FORMAT_NAME, FORMAT_VERSION, FileProblem, JSON_VERSIONS_READ, LAST_FLAT_VERSION, Metadata,
 };
 use crate::agent::params::FlatParams;
-use crate::agent::{TdFalcon, TdFalconData};
+use crate::agent::td_falcon::RawAgentData;
+use crate::agent::{TdFalcon, TdFalconParams};
 
 /// The serde structure of both forms (JSON writes the header fields too).
 #[derive(Serialize)]
@@ -30,7 +31,7 @@ struct In<P> {
     falcon: String,
     #[serde(default)]
     metadata: Metadata,
-    agent: TdFalconData<P>,
+    agent: RawAgentData<P>,
 }
 
 /// The header fields alone (everything else skipped), to check them before the agent.
@@ -62,7 +63,7 @@ fn json_problem(e: serde_json::Error) -> FileProblem {
 }
 
 /// The library version, metadata and agent data of a JSON file (its header checked first).
-pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), FileProblem> {
+pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), FileProblem> {
     let header: Header = serde_json::from_slice(bytes).map_err(json_problem)?;
     match &header.format {
         Some(serde_json::Value::String(s)) if s == FORMAT_NAME => {}
@@ -91,14 +92,10 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, TdFalconData), F
     };
     if version <= LAST_FLAT_VERSION {
         let data: In<FlatParams> = serde_json::from_slice(bytes).map_err(json_problem)?;
-        let agent = data
-            .agent
-            .grouped()
-            .map_err(|e| FileProblem::Inconsistent(format!("parameters: {e}")))?;
+        let agent = data.agent.map_params(TdFalconParams::from);
         return Ok((data.falcon, data.metadata, agent));
     }
-    let data: In<crate::agent::ValidTdFalconParams> =
-        serde_json::from_slice(bytes).map_err(json_problem)?;
+    let data: In<TdFalconParams> = serde_json::from_slice(bytes).map_err(json_problem)?;
     Ok((data.falcon, data.metadata, data.agent))
 }
 

@@ -83,7 +83,6 @@ mod check;
 mod json;
 
 pub use binary::crc32;
-pub(crate) use check::deserialize_rng;
 
 /// The format name written in JSON files.
 pub const FORMAT_NAME: &str = "falcon-agent";
@@ -343,7 +342,7 @@ fn encode(agent: &TdFalcon, metadata: &Metadata, format: Format) -> Result<Vec<u
 
 #[cfg(test)]
 mod tests {
-    use super::binary::UncheckedBinaryIn;
+    use super::binary::BinaryIn;
     use super::json::pack_number_arrays;
     use super::*;
     use crate::agent::TdFalconParams;
@@ -386,14 +385,11 @@ mod tests {
         bytes
     }
 
-    /// The binary payload of `agent()`, unchecked, for tests to edit.
-    fn unchecked() -> UncheckedBinaryIn {
+    /// The binary payload of `agent()` as read (nothing checked yet), for tests to edit.
+    fn unchecked() -> BinaryIn {
         let bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
         let (raw, rest) = postcard::take_from_bytes(&bytes[BINARY_HEADER_LEN..]).unwrap();
-        assert!(
-            rest.is_empty(),
-            "the unchecked layout reads the whole payload"
-        );
+        assert!(rest.is_empty(), "the raw layout reads the whole payload");
         raw
     }
 

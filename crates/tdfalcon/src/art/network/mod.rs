@@ -26,6 +26,7 @@ mod search;
 mod types;
 
 pub use saved::MAX_SAVED_WIDTH;
+pub(crate) use saved::NetworkData;
 pub(crate) use search::PrefixPass;
 pub use types::{
     ArtError, ChannelSet, FusionArt, Input, MatchTracking, PerfectMismatch, Presentation,

@@ -2,20 +2,22 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::art::params::ValidFusionArtParams;
+use crate::art::params::{FusionArtParams, ValidFusionArtParams};
 
 use super::types::*;
 
 /// The widest channel a saved network may have: [`crate::limits::MAX_NETWORK_WIDTH`].
 pub const MAX_SAVED_WIDTH: usize = crate::limits::MAX_NETWORK_WIDTH;
 
-/// The serialized form: parameters and, per channel, the weights node after node.
-#[derive(Serialize, Deserialize)]
+/// The serialized form: parameters and, per channel, the weights node after node. `P` is
+/// [`ValidFusionArtParams`] (checked as they are read) or, for a reader that checks the
+/// whole afterwards ([`FusionArt::from_saved`]), the plain [`FusionArtParams`].
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(super) struct NetworkData {
-    pub(super) params: ValidFusionArtParams,
-    pub(super) nodes: usize,
-    pub(super) weights: Vec<Vec<f32>>,
+pub(crate) struct NetworkData<P = ValidFusionArtParams> {
+    pub(crate) params: P,
+    pub(crate) nodes: usize,
+    pub(crate) weights: Vec<Vec<f32>>,
 }
 
 impl Serialize for FusionArt {
@@ -44,6 +46,20 @@ impl<'de> Deserialize<'de> for FusionArt {
 }
 
 impl FusionArt {
+    /// The network a saved form read without checks describes: its parameters checked, then
+    /// its weights ([`FusionArt::from_data`]).
+    pub(crate) fn from_saved(data: NetworkData<FusionArtParams>) -> Result<Self, ArtError> {
+        let params = data
+            .params
+            .check()
+            .map_err(|e| ArtError::Data(e.to_string()))?;
+        Self::from_data(NetworkData {
+            params,
+            nodes: data.nodes,
+            weights: data.weights,
+        })
+    }
+
     pub(super) fn from_data(data: NetworkData) -> Result<Self, ArtError> {
         let mut net = FusionArt::new(data.params);
         let widths: Vec<usize> = net.params.channels().iter().map(|c| c.width).collect();
