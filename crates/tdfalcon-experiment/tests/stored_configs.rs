@@ -45,5 +45,9 @@ fn stored_configs_load_and_use_the_sections() {
             }
         }
     }
-    assert!(flat.is_empty(), "flat names in stored configs:\n{}", flat.join("\n"));
+    assert!(
+        flat.is_empty(),
+        "flat names in stored configs:\n{}",
+        flat.join("\n")
+    );
 }
