@@ -161,9 +161,9 @@ class AgentOverrides(TypedDict, total=False):
     value key by key. Their meaning is in the configuration reference and concepts §2.4 and
     §7. Each search has its own state vigilance: ``state["vigilance"]`` (the learning
     search), ``performance["state_vigilance"]`` (direct code access) and
-    ``exploration["state_vigilance"]`` (knowledge-based exploration). The flat names of the
-    layout before the sections (``learning_rate=0.7`` for ``td={"learning_rate": 0.7}``) are
-    still accepted, as deprecated aliases.
+    ``exploration["state_vigilance"]`` (knowledge-based exploration). The flat names of agent
+    file format version 2 (``learning_rate=0.7`` for ``td={"learning_rate": 0.7}``) are still
+    accepted, as deprecated aliases.
     """
 
     state: ChannelOverrides

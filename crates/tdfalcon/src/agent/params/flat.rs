@@ -1,9 +1,9 @@
-//! The flat parameter layout of agent file format version 2 and of configurations written
-//! before the parameters were grouped: every parameter a key of its own at the top, e.g.
+//! The flat parameter layout of agent file format version 2 and of the configurations of its
+//! time: every parameter a key of its own at the top, e.g.
 //! `learning_rate` for `td.learning_rate`. Files in it still load ([`FlatParams`]), and the
 //! flat names stay accepted as overrides ([`FLAT_KEYS`], [`migrate_flat_keys`]).
 
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use serde_json::{Map, Value};
 
 use super::{
@@ -71,7 +71,7 @@ pub const FLAT_KEYS: [(&str, &str); 40] = [
 ];
 
 /// The `section.key` a flat name stands for.
-pub fn grouped_name(flat: &str) -> Option<&'static str> {
+fn grouped_name(flat: &str) -> Option<&'static str> {
     FLAT_KEYS.iter().find(|(f, _)| *f == flat).map(|(_, g)| *g)
 }
 
@@ -153,7 +153,7 @@ fn default_rule_trust_success_reward() -> f32 {
 /// The flat layout of format version 2, field for field (postcard, which the binary form
 /// uses, reads fields by position): how files written in it are read. The serde defaults
 /// are those of format version 1, whose JSON files lack the fields that version 2 added.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct FlatParams {
     state: ChannelSettings,

@@ -2,8 +2,8 @@
 //!
 //! Every field has a default through a preset ([`Preset`]); the struct (de)serializes with
 //! unknown keys refused, so a TOML file can set any subset of it on top of a preset. The
-//! parameters are grouped in sections ([`TdFalconParams`]); the flat names of the layout
-//! before the sections stay accepted as overrides ([`FLAT_KEYS`]).
+//! parameters are grouped in sections ([`TdFalconParams`]); the flat names of agent file
+//! format version 2 stay accepted as overrides ([`FLAT_KEYS`]).
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -17,7 +17,7 @@ mod flat;
 mod variants;
 
 pub(crate) use flat::FlatParams;
-pub use flat::{FLAT_KEYS, grouped_name, migrate_flat_keys};
+pub use flat::{FLAT_KEYS, migrate_flat_keys};
 pub use variants::{
     Credit, DecayUnit, Exploration, ExplorationChoice, MismatchLearning, QUpdate, RewardLearning,
     RuleMatch, Selection, TdAlgorithm, TerminalUpdate,
@@ -508,28 +508,6 @@ impl TdFalconParams {
     /// of the Python keywords.
     pub fn with_overrides(&self, overrides: serde_json::Value) -> Result<Self, OverrideError> {
         with_overrides(self, migrate_flat_keys(overrides)?)
-    }
-
-    /// The keys accepted at the top of the overrides, sorted: the channels, the sections and
-    /// every flat name of [`FLAT_KEYS`].
-    pub fn override_keys() -> Vec<&'static str> {
-        let mut keys = vec![
-            "state",
-            "action",
-            "reward",
-            "match_tracking_epsilon",
-            "td",
-            "learning",
-            "selection",
-            "performance",
-            "exploration",
-            "knowledge",
-            "trust",
-        ];
-        keys.extend(FLAT_KEYS.iter().map(|(flat, _)| *flat));
-        keys.sort_unstable();
-        keys.dedup();
-        keys
     }
 
     /// Check every parameter: each channel's (for any width) and the TD and exploration
