@@ -254,7 +254,7 @@ impl GreedyCache {
 
 /// Everything a [`TdFalcon`] is, in its serialized form: one layout for writing and reading.
 /// An agent holds it with its parts checked and live (`TdFalconData` with its default
-/// types); a file is read into the same layout with plain parts ([`RawAgentData`]), which
+/// types); a file is read into the same layout with plain parts (`RawAgentData`), which
 /// `TryFrom<RawAgentData> for TdFalcon` then checks as a whole.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -6,7 +6,7 @@ use crate::agent::{TdFalcon, TdFalconData};
 use crate::art::FusionArt;
 
 /// A saved agent, checked: how every read [`TdFalcon`] is made. Its parameters, its network
-/// and its random generator's state are checked, then the whole ([`validate`]).
+/// and its random generator's state are checked, then the whole (`validate`).
 impl TryFrom<RawAgentData> for TdFalcon {
     type Error = String;
     fn try_from(raw: RawAgentData) -> Result<Self, String> {
