@@ -357,7 +357,7 @@ impl PyTdFalcon {
             slf,
             |inputs, _| unit_vector_into(obs, "obs", &mut inputs.state),
             |this, ()| {
-                let initial = this.agent.params().initial_q;
+                let initial = this.agent.params().td.initial_q;
                 let q = this
                     .agent
                     .q_values(&this.inputs.state)
