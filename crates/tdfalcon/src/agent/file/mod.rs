@@ -403,8 +403,8 @@ mod tests {
         let e = AgentFile::from_bytes(&file).unwrap_err().to_string();
         assert_eq!(
             e,
-            "the saved agent is inconsistent: channel 0: width 16777217 is over the limit of \
-             16777216 elements"
+            "the saved agent is inconsistent: invalid network data: channel 0: width 16777217 is \
+             over the limit of 16777216 elements"
         );
         let mut raw = unchecked();
         raw.agent.rng.state = 4;
