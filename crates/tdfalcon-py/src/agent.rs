@@ -3,12 +3,12 @@
 use std::path::PathBuf;
 
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use tdfalcon::agent::{
-    AgentFile, Choice, Decision, FileProblem, Format, Metadata, Preset, STATE, TdFalcon, Transition,
+    AgentFile, FileProblem, Format, Metadata, Preset, STATE, TdFalcon, Transition,
 };
 use tdfalcon::limits::{MAX_AGENT_FILE_BYTES, MAX_NETWORK_WIDTH};
 
@@ -21,12 +21,16 @@ use args::{
     params_with, preset_by_name, unit_reward, width_arg,
 };
 
+mod access;
 mod args;
 mod episode;
 mod knowledge;
 mod loops;
+mod vector;
 
-pub use loops::PyVectorLoop;
+use access::busy;
+use episode::{OpenEpisode, StepInputs};
+pub use vector::PyVectorLoop;
 
 /// Metadata key: the preset the parameters started from (as the `tdfalcon` command writes it).
 const META_PRESET: &str = "preset";
@@ -58,63 +62,6 @@ pub struct PyTdFalcon {
     episode: OpenEpisode,
 }
 
-/// Buffers `act`, `learn`, `begin_episode` and `step` copy their arrays into, kept with the
-/// agent so that a warm step allocates nothing for its inputs.
-#[derive(Default)]
-struct StepInputs {
-    state: Vec<f32>,
-    next_state: Vec<f32>,
-    mask: Vec<bool>,
-    next_mask: Vec<bool>,
-}
-
-/// The state and the last decision of `begin_episode` / `step`: the start of the transition
-/// the next `step` learns (its node credited as `learn(decided_by=...)`).
-#[derive(Clone)]
-struct OpenEpisode {
-    /// `false` before `begin_episode` and once an episode has ended.
-    open: bool,
-    /// The thread that began it: a `step` from another is refused, not mixed in.
-    thread: Option<std::thread::ThreadId>,
-    state: Vec<f32>,
-    decision: Decision,
-}
-
-impl Default for OpenEpisode {
-    fn default() -> Self {
-        Self {
-            open: false,
-            thread: None,
-            state: Vec::new(),
-            decision: Decision {
-                action: 0,
-                choice: Choice::NoNode,
-            },
-        }
-    }
-}
-
-/// The error of a call on an agent that `run_episode` is running an episode with.
-fn in_use(thread: std::thread::ThreadId) -> PyErr {
-    let whose = if thread == std::thread::current().id() {
-        "this thread (a call from inside the environment's step or reset)"
-    } else {
-        "another thread"
-    };
-    PyRuntimeError::new_err(format!(
-        "agent in use by {whose}: run_episode is running an episode with it; call again when \
-         it returns (give each thread its own agent, e.g. agent.copy())"
-    ))
-}
-
-/// The error of a call on an agent another call holds at the moment.
-fn busy() -> PyErr {
-    PyRuntimeError::new_err(
-        "agent in use by another thread: another call is running on it; give each thread its \
-         own agent (agent.copy())",
-    )
-}
-
 /// The preset an agent's metadata names, if any.
 fn preset_of(metadata: &Metadata) -> Option<Preset> {
     metadata.get(META_PRESET).and_then(|n| Preset::from_name(n))
@@ -140,39 +87,6 @@ impl PyTdFalcon {
             inputs: StepInputs::default(),
             episode: OpenEpisode::default(),
         }
-    }
-
-    /// `Ok` unless the agent is lent to an episode under way (see `lent_to`).
-    fn usable(&self) -> PyResult<()> {
-        match self.lent_to {
-            None => Ok(()),
-            Some(thread) => Err(in_use(thread)),
-        }
-    }
-
-    /// `read` a call's arguments into the step buffers with the agent not borrowed, then
-    /// `work` with it borrowed. Reading may run Python code (a sequence's `__getitem__`, an
-    /// object's `__float__`), and Python code may let other threads in: the agent is never
-    /// borrowed meanwhile, so a call from another thread runs, or gets [`busy`], instead of
-    /// pyo3's bare "Already borrowed". (`read` gets the action count; what it returns goes to
-    /// `work`.)
-    fn read_then<T, R>(
-        slf: &Bound<'_, Self>,
-        read: impl FnOnce(&mut StepInputs, usize) -> PyResult<T>,
-        work: impl FnOnce(&mut Self, T) -> PyResult<R>,
-    ) -> PyResult<R> {
-        let (mut inputs, count) = {
-            let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
-            this.usable()?;
-            let count = this.agent.action_count();
-            (std::mem::take(&mut this.inputs), count)
-        };
-        let read = read(&mut inputs, count);
-        let mut this = slf.try_borrow_mut().map_err(|_| busy())?;
-        this.inputs = inputs;
-        let read = read?;
-        this.usable()?;
-        work(&mut this, read)
     }
 
     fn file(&self) -> AgentFile {

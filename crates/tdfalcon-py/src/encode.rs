@@ -178,38 +178,7 @@ impl PyEncoder {
             let at = &mut out[part.offset..];
             clipped += match &part.coding {
                 Coding::Box { low, span } => {
-                    let x = reals(&value, source, scratch)?;
-                    let x = match x {
-                        Some(x) if x.len() == part.len() => x,
-                        _ => {
-                            let got = x.map_or_else(
-                                || "no row per copy".to_string(),
-                                |x| format!("{} elements", x.len()),
-                            );
-                            return Err(PyValueError::new_err(format!(
-                                "{}observation part {} has {got}, expected {}",
-                                copy_prefix(source),
-                                part.place,
-                                part.len()
-                            )));
-                        }
-                    };
-                    if let Some(i) = x.iter().position(|v| v.is_nan()) {
-                        return Err(PyValueError::new_err(format!(
-                            "{}observation value of `{}` is NaN",
-                            copy_prefix(source),
-                            part.names[i]
-                        )));
-                    }
-                    let mut clipped = 0;
-                    for (i, ((&x, &low), &span)) in x.iter().zip(low).zip(span).enumerate() {
-                        let u = (x - low) / span;
-                        clipped += u64::from(!(0.0..=1.0).contains(&u));
-                        let u = u.clamp(0.0, 1.0);
-                        at[2 * i] = u as f32;
-                        at[2 * i + 1] = (1.0 - u) as f32;
-                    }
-                    clipped
+                    encode_box(&value, source, scratch, part, low, span, at)?
                 }
                 Coding::Binary => {
                     let b = reals(&value, source, scratch)?.unwrap_or_default();
@@ -287,6 +256,51 @@ fn not_binary(value: &Bound<'_, PyAny>, source: Source, part: &Part) -> PyErr {
 pub struct Scratch {
     reals: Vec<f64>,
     integers: Vec<i64>,
+}
+
+/// A `Box` part of an observation into `at`, complement coded; returns how many values were
+/// clipped into the box.
+fn encode_box(
+    value: &Bound<'_, PyAny>,
+    source: Source,
+    scratch: &mut Scratch,
+    part: &Part,
+    low: &[f64],
+    span: &[f64],
+    at: &mut [f32],
+) -> PyResult<u64> {
+    let x = reals(value, source, scratch)?;
+    let x = match x {
+        Some(x) if x.len() == part.len() => x,
+        _ => {
+            let got = x.map_or_else(
+                || "no row per copy".to_string(),
+                |x| format!("{} elements", x.len()),
+            );
+            return Err(PyValueError::new_err(format!(
+                "{}observation part {} has {got}, expected {}",
+                copy_prefix(source),
+                part.place,
+                part.len()
+            )));
+        }
+    };
+    if let Some(i) = x.iter().position(|v| v.is_nan()) {
+        return Err(PyValueError::new_err(format!(
+            "{}observation value of `{}` is NaN",
+            copy_prefix(source),
+            part.names[i]
+        )));
+    }
+    let mut clipped = 0;
+    for (i, ((&x, &low), &span)) in x.iter().zip(low).zip(span).enumerate() {
+        let u = (x - low) / span;
+        clipped += u64::from(!(0.0..=1.0).contains(&u));
+        let u = u.clamp(0.0, 1.0);
+        at[2 * i] = u as f32;
+        at[2 * i + 1] = (1.0 - u) as f32;
+    }
+    Ok(clipped)
 }
 
 /// The float64 values of a numeric part (its elements flattened, or a row's); `None` for a

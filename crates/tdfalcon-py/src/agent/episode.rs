@@ -6,15 +6,53 @@
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use tdfalcon::agent::{Mode, Outcome, STATE, TdFalcon, TdFalconParams, learning_step, run_episode};
+use tdfalcon::agent::{
+    Choice, Decision, Mode, Outcome, STATE, TdFalcon, TdFalconParams, learning_step, run_episode,
+};
 
 use super::args::{
     agent_error, bool_arg, episode_dict, episode_summary, int_arg, next_mask_into, unit_reward,
 };
-use super::{OpenEpisode, PyTdFalcon, StepInputs, busy};
+use super::{PyTdFalcon, busy};
 use crate::convert::{mask_into, unit_vector_into};
 use crate::env::{PyMinefield, outcome_name};
 use crate::gym::{Interruptible, PyEnv};
+
+/// Buffers `act`, `learn`, `begin_episode` and `step` copy their arrays into, kept with the
+/// agent so that a warm step allocates nothing for its inputs.
+#[derive(Default)]
+pub(super) struct StepInputs {
+    pub(super) state: Vec<f32>,
+    pub(super) next_state: Vec<f32>,
+    pub(super) mask: Vec<bool>,
+    pub(super) next_mask: Vec<bool>,
+}
+
+/// The state and the last decision of `begin_episode` / `step`: the start of the transition
+/// the next `step` learns (its node credited as `learn(decided_by=...)`).
+#[derive(Clone)]
+pub(super) struct OpenEpisode {
+    /// `false` before `begin_episode` and once an episode has ended.
+    pub(super) open: bool,
+    /// The thread that began it: a `step` from another is refused, not mixed in.
+    pub(super) thread: Option<std::thread::ThreadId>,
+    pub(super) state: Vec<f32>,
+    pub(super) decision: Decision,
+}
+
+impl Default for OpenEpisode {
+    fn default() -> Self {
+        Self {
+            open: false,
+            thread: None,
+            state: Vec::new(),
+            decision: Decision {
+                action: 0,
+                choice: Choice::NoNode,
+            },
+        }
+    }
+}
 
 impl PyTdFalcon {
     pub(super) fn run_episode_impl<'py>(
@@ -25,21 +63,7 @@ impl PyTdFalcon {
         learn: Option<&Bound<'py, PyAny>>,
         max_steps: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let seed = seed
-            .filter(|s| !s.is_none())
-            .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
-            .transpose()?;
-        let learn = learn.map_or(Ok(true), |l| bool_arg(l, "learn"))?;
-        let max_steps = max_steps
-            .filter(|s| !s.is_none())
-            .map(|s| int_arg::<usize>(s, "max_steps", "[1, 2**64)"))
-            .transpose()?;
-        if max_steps == Some(0) {
-            return Err(PyValueError::new_err(
-                "max_steps = 0 must be an integer in [1, 2**64) (or None)",
-            ));
-        }
-        let mode = if learn { Mode::Learn } else { Mode::Evaluate };
+        let (seed, mode, max_steps) = episode_args(seed, learn, max_steps)?;
         // A bare minefield with a field seed runs natively; anything else (wrappers
         // included, which must see every step) through reset/step.
         let native = match env.cast::<PyMinefield>() {
@@ -273,4 +297,32 @@ impl OpenEpisode {
             }
         })
     }
+}
+
+/// `run_episode`'s `seed`, `learn` and `max_steps`, checked: the seed, the mode, the step
+/// limit.
+fn episode_args(
+    seed: Option<&Bound<'_, PyAny>>,
+    learn: Option<&Bound<'_, PyAny>>,
+    max_steps: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(Option<u64>, Mode, Option<usize>)> {
+    let seed = seed
+        .filter(|s| !s.is_none())
+        .map(|s| int_arg::<u64>(s, "seed", "[0, 2**64)"))
+        .transpose()?;
+    let learn = learn.map_or(Ok(true), |l| bool_arg(l, "learn"))?;
+    let max_steps = max_steps
+        .filter(|s| !s.is_none())
+        .map(|s| int_arg::<usize>(s, "max_steps", "[1, 2**64)"))
+        .transpose()?;
+    if max_steps == Some(0) {
+        return Err(PyValueError::new_err(
+            "max_steps = 0 must be an integer in [1, 2**64) (or None)",
+        ));
+    }
+    Ok((
+        seed,
+        if learn { Mode::Learn } else { Mode::Evaluate },
+        max_steps,
+    ))
 }
