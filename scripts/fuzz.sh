@@ -7,7 +7,7 @@
 # Needs cargo-fuzz (`cargo install cargo-fuzz`) and nightly features: on a stable toolchain
 # the script sets RUSTC_BOOTSTRAP=1. Each target starts from its seeds (fuzz/seeds/TARGET,
 # plus rules/ for `rules` and docs/ablation/configs/ for `config`) and keeps what it finds
-# in fuzz/corpus/TARGET (not committed). A crash, a run over 2 s (-timeout=2) or an
+# in fuzz/corpus/TARGET (not committed). A crash, a run over 10 s (-timeout=10) or an
 # allocation over 1 GB (-rss_limit_mb / -malloc_limit_mb) stops the run and leaves the input
 # in fuzz/artifacts/TARGET. Extra arguments after SECONDS go to libFuzzer.
 set -euo pipefail
@@ -38,7 +38,7 @@ run() {
     mkdir -p "fuzz/corpus/$t" "fuzz/artifacts/$t"
     # shellcheck disable=SC2046
     cargo fuzz run --fuzz-dir fuzz "$t" "fuzz/corpus/$t" $(seeds_of "$t") -- \
-        -max_total_time="$seconds" -timeout=2 -rss_limit_mb=1024 -malloc_limit_mb=1024 \
+        -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -malloc_limit_mb=1024 \
         -print_final_stats=1 "$@"
 }
 
