@@ -36,7 +36,8 @@ maturin sdist --manifest-path "$here/Cargo.toml" --out "$dist"
 wheel=$(ls "$dist"/tdfalcon-*-abi3-*.whl)
 sdist=$(ls "$dist"/tdfalcon-*.tar.gz)
 # The sdist must build anywhere: its crates and the rule files they include are in it.
-tar -tzf "$sdist" | grep -q '/rules/p1.rules$'
+# (grep reads the whole list: with -q it would stop early and tar would fail on the pipe.)
+tar -tzf "$sdist" | grep '/rules/p1.rules$' > /dev/null
 echo "   $(basename "$wheel"), $(basename "$sdist")"
 
 echo "== tdfalcon-py: the wheel in a fresh virtual environment, no Rust toolchain on the PATH"
