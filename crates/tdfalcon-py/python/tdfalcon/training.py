@@ -20,7 +20,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -362,6 +362,93 @@ def _eval_env(env: Any, eval_env: Any, vector: bool = False) -> Any:
         return env
 
 
+class _Training:
+    """The state of one :func:`train` call: its history, the environment steps taken, the
+    progress bar, and what happens when an episode ends (records, callbacks, evaluations)."""
+
+    def __init__(self, agent, callbacks, progress, episodes, max_env_steps, max_episode_steps,
+                 evaluation_env, eval_every, eval_episodes, seed, eval_max_steps, eval_encoder):
+        self.agent = agent
+        self.callbacks = callbacks
+        self.max_env_steps = max_env_steps
+        self.max_episode_steps = max_episode_steps
+        self.evaluation_env = evaluation_env
+        self.eval_every = eval_every
+        self.eval_episodes = eval_episodes
+        self.seed = seed
+        self.eval_max_steps = eval_max_steps
+        self.eval_encoder = eval_encoder
+        self.history = History()
+        self.env_steps = 0
+        self.start = time.perf_counter()
+        self.bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            if max_env_steps is None:
+                self.bar = tqdm(total=episodes, unit="ep", dynamic_ncols=True)
+            else:
+                self.bar = tqdm(total=max_env_steps, unit="step", dynamic_ncols=True)
+
+    def emit(self, record: Dict[str, Any]) -> bool:
+        stop = False
+        for cb in self.callbacks:
+            if cb(record):
+                stop = True
+        return stop
+
+    def run_evaluation(self, after: int) -> bool:
+        result = evaluate(
+            self.agent, self.evaluation_env, self.eval_episodes, seed=self.seed,
+            max_steps=self.eval_max_steps, encoder=self.eval_encoder,
+        )
+        record = {
+            "kind": "eval",
+            "episode": after,
+            "env_steps": self.env_steps,
+            "nodes": self.agent.node_count,
+            **result,
+        }
+        record.pop("lengths")
+        self.history.evaluations.append({k: v for k, v in record.items() if k != "kind"})
+        return self.emit(record)
+
+    def record_episode(self, totals, success: Optional[bool]) -> bool:
+        """Record a finished training episode; whether training stops after it."""
+        agent, history = self.agent, self.history
+        total, steps, terminated, truncated, clipped = totals
+        entry = {
+            "episode": len(history.episodes) + 1,
+            "env_steps": self.env_steps,
+            "return": total,
+            "length": steps,
+            "success": success,
+            "terminated": bool(terminated),
+            "truncated": bool(truncated),
+            "nodes": agent.node_count,
+            "epsilon": agent.epsilon,
+            "clipped": clipped,
+            "seconds": time.perf_counter() - self.start,
+        }
+        history.episodes.append(entry)
+        stop = self.emit({"kind": "episode", **entry}) if self.callbacks else False
+        if self.bar is not None:
+            self.bar.update(1 if self.max_env_steps is None else steps)
+            self.bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}",
+                                 refresh=False)
+        done = len(history.episodes)
+        if self.evaluation_env is not None and self.eval_every and done % self.eval_every == 0:
+            stop = self.run_evaluation(done) or stop
+        return stop
+
+    def left(self) -> Optional[int]:
+        """Steps the episode under way may take before it is cut (``None``: no limit)."""
+        if self.max_env_steps is None:
+            return self.max_episode_steps
+        budget = self.max_env_steps - self.env_steps
+        return budget if self.max_episode_steps is None else min(budget, self.max_episode_steps)
+
+
 def train(
     agent: "_tdfalcon.TDFalcon",
     env: Any,
@@ -463,74 +550,12 @@ def train(
     start_action = int(env.single_action_space.start) if vector else _action_start(env)
     scale = scaling_for(reward_scaling, float(agent.params["td"]["discount"]))
     evaluation_env = _eval_env(env, eval_env, vector) if eval_episodes > 0 else None
-    history = History()
-    env_steps = 0
-    start = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        if max_env_steps is None:
-            bar = tqdm(total=episodes, unit="ep", dynamic_ncols=True)
-        else:
-            bar = tqdm(total=max_env_steps, unit="step", dynamic_ncols=True)
-
-    def emit(record: Dict[str, Any]) -> bool:
-        stop = False
-        for cb in callbacks:
-            if cb(record):
-                stop = True
-        return stop
-
-    def run_evaluation(after: int) -> bool:
-        result = evaluate(
-            agent, evaluation_env, eval_episodes, seed=seed, max_steps=eval_max_steps,
-            encoder=native if vector and isinstance(evaluation_env, VectorEnv) else None,
-        )
-        record = {
-            "kind": "eval",
-            "episode": after,
-            "env_steps": env_steps,
-            "nodes": agent.node_count,
-            **result,
-        }
-        record.pop("lengths")
-        history.evaluations.append({k: v for k, v in record.items() if k != "kind"})
-        return emit(record)
-
-    def record_episode(totals, success: Optional[bool]) -> bool:
-        """Record a finished training episode; whether training stops after it."""
-        total, steps, terminated, truncated, clipped = totals
-        entry = {
-            "episode": len(history.episodes) + 1,
-            "env_steps": env_steps,
-            "return": total,
-            "length": steps,
-            "success": success,
-            "terminated": bool(terminated),
-            "truncated": bool(truncated),
-            "nodes": agent.node_count,
-            "epsilon": agent.epsilon,
-            "clipped": clipped,
-            "seconds": time.perf_counter() - start,
-        }
-        history.episodes.append(entry)
-        stop = emit({"kind": "episode", **entry}) if callbacks else False
-        if bar is not None:
-            bar.update(1 if max_env_steps is None else steps)
-            bar.set_postfix(ret=f"{total:.3g}", nodes=agent.node_count, eps=f"{agent.epsilon:.3f}", refresh=False)
-        done = len(history.episodes)
-        if evaluation_env is not None and eval_every and done % eval_every == 0:
-            stop = run_evaluation(done) or stop
-        return stop
-
-    def left() -> Optional[int]:
-        """Steps the episode under way may take before it is cut (``None``: no limit)."""
-        if max_env_steps is None:
-            return max_episode_steps
-        budget = max_env_steps - env_steps
-        return budget if max_episode_steps is None else min(budget, max_episode_steps)
-
+    run = _Training(
+        agent, callbacks, progress, episodes, max_env_steps, max_episode_steps, evaluation_env,
+        eval_every, eval_episodes, seed, eval_max_steps,
+        native if vector and isinstance(evaluation_env, VectorEnv) else None,
+    )
+    history = run.history
     native_scale = _native_scaling(scale)
     try:
         if vector:
@@ -541,14 +566,14 @@ def train(
             stop = False
             while len(history.episodes) < episodes and not stop:
                 obs, rewards, terminations, truncations, infos = env.step(loop.actions)
-                steps_left = None if max_env_steps is None else max_env_steps - env_steps
+                steps_left = None if max_env_steps is None else max_env_steps - run.env_steps
                 ended, transitions = loop.step(
                     agent, obs, rewards, terminations, truncations, infos, steps_left, episodes - len(history.episodes)
                 )
-                env_steps += transitions
+                run.env_steps += transitions
                 for i in ended:
-                    stop = record_episode(loop.episode(i), _vector_success(infos, i)) or stop
-                if max_env_steps is not None and env_steps >= max_env_steps:
+                    stop = run.record_episode(loop.episode(i), _vector_success(infos, i)) or stop
+                if max_env_steps is not None and run.env_steps >= max_env_steps:
                     break
         else:
             stepped, native = _stepped(env)
@@ -559,19 +584,19 @@ def train(
                 # one call: act in s', then learn the transition into s' with the next action
                 # and the node that decided the last one, as `run_episode` does.
                 *totals, info = agent._train_episode(
-                    stepped.step, obs, info, native, native_scale, start_action, left()
+                    stepped.step, obs, info, native, native_scale, start_action, run.left()
                 )
-                env_steps += totals[1]
+                run.env_steps += totals[1]
                 if native is not None:
                     env.clipped += totals[4]
                 agent.end_trial()
-                stop = record_episode(totals, _success(info))
-                if stop or (max_env_steps is not None and env_steps >= max_env_steps):
+                stop = run.record_episode(totals, _success(info))
+                if stop or (max_env_steps is not None and run.env_steps >= max_env_steps):
                     break
         last = len(history.episodes)
         if evaluation_env is not None and (not history.evaluations or history.evaluations[-1]["episode"] != last):
-            run_evaluation(last)
+            run.run_evaluation(last)
     finally:
-        if bar is not None:
-            bar.close()
+        if run.bar is not None:
+            run.bar.close()
     return history
