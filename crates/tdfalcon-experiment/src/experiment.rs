@@ -232,8 +232,8 @@ impl ExperimentSpec {
     }
 
     /// Run one scheme's run `run`; `progress` is told after every trial, and may stop the run
-    /// ([`ControlFlow::Break`], for example on Ctrl-C): the result is then an
-    /// [`Interrupted`] error.
+    /// ([`ControlFlow::Break`], for example on Ctrl-C): the result is then an error saying
+    /// after how many trials.
     pub fn run_one(
         &self,
         scheme: Scheme,
@@ -286,7 +286,10 @@ impl ExperimentSpec {
         )
         .with_context(|| format!("{} run {run}", scheme.name()))?;
         if done < self.trials {
-            return Err(Interrupted { trials: done }.into());
+            bail!(
+                "{} run {run}: interrupted after {done} trials",
+                scheme.name()
+            );
         }
         Ok(RunResult {
             scheme,
@@ -353,21 +356,6 @@ impl ExperimentSpec {
         })
     }
 }
-
-/// The error of a run its progress callback stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Interrupted {
-    /// Trials that ran.
-    pub trials: usize,
-}
-
-impl std::fmt::Display for Interrupted {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "interrupted after {} trials", self.trials)
-    }
-}
-
-impl std::error::Error for Interrupted {}
 
 /// How far a running experiment is (see [`ExperimentSpec::run`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
