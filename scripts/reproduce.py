@@ -9,8 +9,9 @@ Two kinds of stored result, each with its command recorded beside it:
   ``summary.csv`` and figures are that command's output; ``report.md`` too, apart from its
   wall-time and command lines.
 - **Generated blocks**: a Markdown block between ``<!-- generated: COMMAND -->`` and
-  ``<!-- end generated -->`` is COMMAND's standard output (run at the root); figures the
-  command writes besides are listed in ``GENERATED_FILES`` below. Blocks are made from the
+  ``<!-- end generated -->`` is COMMAND's standard output (run at the root); a stored file
+  the command names (a figure it writes besides) is checked and rewritten with the block.
+  Blocks are made from the
   experiment folders, so they are regenerated after them. ``<!-- generated, long: ... -->``
   marks a command that builds or runs an experiment itself; the sample leaves those out.
 
@@ -48,17 +49,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
-
-# Files that the command of a generated block writes besides its output (a figure cannot
-# carry its own command): checked and rewritten with the block.
-GENERATED_FILES = {
-    "docs/results/degradation-trust-s1.svg": "scripts/degradation_plot.py "
-    "docs/knowledge/results/degradation-trust.s1 docs/results/degradation-trust-s1.svg "
-    "'degradation, --preset trust, seed 1'",
-    "docs/results/degradation-trust-s2.svg": "scripts/degradation_plot.py "
-    "docs/knowledge/results/degradation-trust.s2 docs/results/degradation-trust-s2.svg "
-    "'degradation, --preset trust, seed 2'",
-}
 
 # The shortened sample: (folder, schemes, trials); None keeps the recorded value. One per
 # preset and selection mode: the default preset (direct code access), the paper's, the Java
@@ -197,16 +187,20 @@ def check_experiment(e, binary, schemes=None, trials=None):
         return compare(e.folder, out, schemes, trials)
 
 
+def files_named(command):
+    """The stored files under docs/ that `command` names: what it writes besides its
+    output (the degradation figure of `scripts/degradation_plot.py`, say) or reads."""
+    return {ROOT / word for word in shlex.split(command)
+            if word.startswith("docs/") and (ROOT / word).is_file()}
+
+
 def generated_commands(patterns, quick_only=False):
-    """Every command of a generated block or file whose page or file matches `patterns`:
-    {command: (pages, files)}."""
+    """Every command of a generated block whose page matches `patterns`: {command: (pages,
+    files it names)}."""
     commands = {}
     for page, command in blocks(quick_only):
         if selected(str(page.relative_to(ROOT)), patterns):
-            commands.setdefault(command, (set(), set()))[0].add(page)
-    for path, command in GENERATED_FILES.items():
-        if selected(path, patterns) or command in commands:
-            commands.setdefault(command, (set(), set()))[1].add(ROOT / path)
+            commands.setdefault(command, (set(), files_named(command)))[0].add(page)
     return commands
 
 
@@ -281,8 +275,6 @@ def main():
             print(f"{e.name}: {shlex.join(e.argv)}")
         for page, command in blocks():
             print(f"{page.relative_to(ROOT)} (block): {command}")
-        for path, command in GENERATED_FILES.items():
-            print(f"{path}: {command}")
         return 0
     if not binary.is_file():
         raise SystemExit(f"{binary}: no tdfalcon binary (cargo build --release -p tdfalcon-cli)")
