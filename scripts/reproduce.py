@@ -69,7 +69,8 @@ SAMPLE = [
 # command itself (its --out).
 VOLATILE = re.compile(r"^(tdfalcon \S+ · .* wall time .*|Command: `.*`)$")
 BLOCK = re.compile(
-    r"(<!-- generated(?P<long>, long)?: (?P<command>.+?) -->\n)(?P<body>.*?)(<!-- end generated -->)",
+    r"(?P<start><!-- generated(?P<long>, long)?: (?P<command>.+?) -->\n)(?P<body>.*?)"
+    r"(?P<end><!-- end generated -->)",
     re.S,
 )
 
@@ -233,7 +234,7 @@ def write_generated(command, pages):
         text = page.read_text(encoding="utf-8")
         page.write_text(BLOCK.sub(
             lambda m: m.group(0) if m.group("command") != command
-            else m.group(1) + output + m.group(4), text), encoding="utf-8")
+            else m.group("start") + output + m.group("end"), text), encoding="utf-8")
 
 
 def excerpt(report, heading):
