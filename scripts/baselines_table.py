@@ -23,7 +23,7 @@ import pathlib
 import statistics
 from typing import Dict, List, Optional
 
-ORDER = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
+ORDER = ["falcon", "falcon-auto", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
 
 
 def load(path: pathlib.Path, seeds: int) -> List[dict]:
@@ -76,10 +76,13 @@ def main() -> None:
             if key[1] in ORDER:
                 groups[key] = rs
     tasks = list(dict.fromkeys(r["task"] for rs in groups.values() for r in rs))
+    # The algorithms of ORDER first, then any other (rule-set variants such as
+    # falcon-rules-keep:partial) in name order.
+    algos = ORDER + sorted({algo for _, algo in groups} - set(ORDER))
     print("| task | algorithm | seeds | budget | final return (mean ± sd) | reached threshold | median steps to threshold | rules alone (mean) | wall s (mean) | settings |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for task in tasks:
-        for algo in ORDER:
+        for algo in algos:
             rs = sorted(groups.get((task, algo), []), key=lambda r: r["seed"])
             if not rs:
                 continue
@@ -96,7 +99,7 @@ def main() -> None:
         print("\n| task | algorithm | final return by seed (steps to threshold) |")
         print("|---|---|---|")
         for task in tasks:
-            for algo in ORDER:
+            for algo in algos:
                 rs = sorted(groups.get((task, algo), []), key=lambda r: r["seed"])
                 if rs:
                     values = ", ".join(f"{r['seed']}: {r['final']:.3g} ({steps_to_threshold(r) or 'never'})" for r in rs)

@@ -14,6 +14,11 @@ Algorithms (docs/results/gymnasium-baselines.md):
   the other one-hot tasks, and no rule set. A rules run also records ``rules_alone``, the
   rule set's greedy return over ``--final-episodes`` episodes before any learning step; that
   evaluation is never counted as reaching the threshold.
+- ``falcon-auto``: TD-FALCON without rules, its settings from :func:`tdfalcon.settings_for`
+  (the same rule on every task: the task's spaces, reward scaling and budget).
+- ``falcon-rules:partial``, ``falcon-rules-keep:wrong`` and so on: a rules variant with an
+  imperfect rule set of the task (``gym_tasks.RULE_SETS``; CartPole and MountainCar have
+  them), written ``examples/rules/<task>-<set>.rules``.
 - ``dqn``, ``ppo``: Stable-Baselines3 with rl-baselines3-zoo's hyperparameters where the zoo
   has the task (:data:`ZOO`, copied from the zoo's ``hyperparams/*.yml`` at
   :data:`ZOO_COMMIT`; ``n_timesteps`` is the budget, ``n_envs`` and ``normalize`` build the
@@ -149,6 +154,12 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Dict[str, Any]]] = {
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
 }
+#: TD-FALCON variants whose settings come from :func:`tdfalcon.settings_for` (the task's
+#: spaces, scaling and budget) instead of the task's own.
+AUTO_VARIANTS = {"falcon-auto"}
+#: Budgets of those variants where they differ from the task's: CartPole-v1's 100 000 steps,
+#: within which the goal asks for 475 (the rule's ε schedule spans half the budget).
+AUTO_BUDGETS = {"cartpole": 100_000}
 
 
 def versions() -> Dict[str, Optional[str]]:
@@ -221,10 +232,30 @@ def random_argmax(values: np.ndarray, rng: np.random.Generator) -> int:
 # ----------------------------------------------------------------------------- FALCON
 
 
-def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str) -> Dict[str, Any]:
-    rules, extra = FALCON_VARIANTS[variant]
+def falcon_algo(algo: str) -> Optional[Tuple[str, str]]:
+    """``(variant, rule set)`` of a TD-FALCON algorithm name, ``VARIANT`` or
+    ``VARIANT:RULE_SET`` (``falcon-rules-keep:partial``: :data:`gym_tasks.RULE_SETS`), or
+    ``None`` for another algorithm."""
+    variant, _, rule_set = algo.partition(":")
+    if variant in AUTO_VARIANTS and not rule_set:
+        return variant, "full"
+    if variant not in FALCON_VARIANTS:
+        return None
+    if rule_set and (not FALCON_VARIANTS[variant][0] or rule_set not in gym_tasks.RULE_SETS):
+        raise SystemExit(f"{algo}: a rule set ({', '.join(gym_tasks.RULE_SETS)}) goes with a variant that has rules")
+    return variant, rule_set or "full"
+
+
+def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str, rule_set: str = "full") -> Dict[str, Any]:
     env, eval_env = task.make(), task.make()
-    agent = task.make_agent(env, seed, rules, extra)
+    if variant in AUTO_VARIANTS:
+        rules, extra = False, {}
+        settings = tdfalcon.settings_for(env, budget, task.scaling())
+        agent = tdfalcon.agent_for(env, seed=seed, **settings)
+    else:
+        rules, extra = FALCON_VARIANTS[variant]
+        settings = dict(task.rules_agent if rules else task.agent, **extra)
+        agent = task.make_agent(env, seed, rules, extra, rule_set)
     out: Dict[str, Any] = {}
     if rules:
         out["rules_alone"] = tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]
@@ -235,15 +266,18 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
         if record["kind"] == "episode" and record["env_steps"] < budget and marks.due(record["env_steps"]):
             curve.append([record["env_steps"], tdfalcon.evaluate(agent, eval_env, eval_episodes, seed=seed)["mean_return"]])
 
-    settings = dict(task.rules_agent if rules else task.agent, **extra)
     start = time.perf_counter()
     tdfalcon.train(agent, env, 10**9, eval_episodes=0, callbacks=[on_record], reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False)
     seconds = time.perf_counter() - start
     curve.append([budget, tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]])
     out.update(
         curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
-        hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rules if rules else None),
-        source="crates/tdfalcon-py/examples/gym_tasks.py (docs/results/gymnasium.md)" if task is not TAXI else "scripts/compare_gym.py TAXI (gym_tasks.tabular)",
+        hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rule_file(rule_set).name if rules else None),
+        source=(
+            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" if variant in AUTO_VARIANTS
+            else "crates/tdfalcon-py/examples/gym_tasks.py (docs/results/gymnasium.md)" if task is not TAXI
+            else "scripts/compare_gym.py TAXI (gym_tasks.tabular)"
+        ),
     )
     return out
 
@@ -393,11 +427,13 @@ def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes:
     """One run of ``algo`` on task ``name``; ``setting`` picks a grid setting (tuning)."""
     task = TASKS[name]
     every = max(1, int(EVAL_EVERY[name] * scale))
-    if algo in FALCON_VARIANTS:
-        if FALCON_VARIANTS[algo][0] and not task.rules:
+    falcon = falcon_algo(algo)
+    if falcon is not None:
+        if FALCON_VARIANTS.get(falcon[0], (False,))[0] and not task.rules:
             raise SystemExit(f"{name} has no rule set")
-        budget = max(1, int(task.steps * scale))
-        result = run_falcon(task, seed, budget, every, eval_episodes, final_episodes, algo)
+        steps = AUTO_BUDGETS.get(name, task.steps) if falcon[0] in AUTO_VARIANTS else task.steps
+        budget = max(1, int(steps * scale))
+        result = run_falcon(task, seed, budget, every, eval_episodes, final_episodes, *falcon)
     elif algo == "qlearning":
         budget = max(1, int(task.steps * scale))
         chosen = setting or TUNED[name]["qlearning"]
@@ -462,8 +498,9 @@ def applicable(name: str, algo: str) -> bool:
         return (algo, task.env_id) in ZOO
     if algo == "dqn":
         return (algo, task.env_id) in ZOO or "dqn" in TUNED.get(name, {})
-    if algo in FALCON_VARIANTS and FALCON_VARIANTS[algo][0]:
-        return bool(task.rules)
+    falcon = falcon_algo(algo)
+    if falcon is not None and FALCON_VARIANTS.get(falcon[0], (False,))[0]:
+        return bool(task.rules) and task.rule_file(falcon[1]).exists()
     return True
 
 

@@ -23,6 +23,12 @@ from tdfalcon.rewards import DiscountedMinMax, RewardScaling, Unit
 
 RULES = pathlib.Path(__file__).resolve().parent / "rules"
 
+#: A task's rule sets: the full set, and imperfect variants of it written beside it where a
+#: task has them (``cartpole-partial.rules`` and so on; docs/results/gymnasium.md,
+#: "Imperfect rules"): ``partial`` keeps some of the rules and leaves the states of the others
+#: uncovered, ``wrong`` reverses the action of one rule.
+RULE_SETS = ("full", "partial", "wrong")
+
 
 @dataclasses.dataclass
 class Task:
@@ -42,13 +48,22 @@ class Task:
     def make(self) -> tdfalcon.FalconObservation:
         return tdfalcon.FalconObservation(gym.make(self.env_id, **self.make_kwargs), **self.wrap)
 
-    def make_agent(self, env, seed: int, rules: bool, extra: Optional[Dict[str, Any]] = None):
-        """The task's agent (with its rule set when ``rules``); ``extra`` overrides settings
-        on top of the task's (e.g. :data:`RULES_KEEP`)."""
+    def rule_file(self, rule_set: str = "full") -> pathlib.Path:
+        """The file of one of the task's rule sets: ``"full"`` (:attr:`rules`) or an imperfect
+        variant beside it, ``"partial"`` or ``"wrong"`` (:data:`RULE_SETS`)."""
+        if rule_set not in RULE_SETS:
+            raise ValueError(f"unknown rule set {rule_set!r} (expected one of {', '.join(RULE_SETS)})")
+        if rule_set == "full":
+            return RULES / self.rules
+        return RULES / f"{pathlib.Path(self.rules).stem}-{rule_set}.rules"
+
+    def make_agent(self, env, seed: int, rules: bool, extra: Optional[Dict[str, Any]] = None, rule_set: str = "full"):
+        """The task's agent (with its rule set ``rule_set`` when ``rules``); ``extra``
+        overrides settings on top of the task's (e.g. :data:`RULES_KEEP`)."""
         settings = dict(self.rules_agent if rules else self.agent, **(extra or {}))
         agent = tdfalcon.agent_for(env, seed=seed, **settings)
         if rules:
-            agent.insert_rules(RULES / self.rules, schema=env.schema)
+            agent.insert_rules(self.rule_file(rule_set), schema=env.schema)
         return agent
 
 
@@ -167,10 +182,10 @@ TASKS: Dict[str, Task] = {
 }
 
 
-def run(task: Task, seed: int, rules: bool, steps: Optional[int] = None, eval_every: int = 20, eval_episodes: int = 20, progress: bool = True, episodes: int = 10**9, extra: Optional[Dict[str, Any]] = None):
+def run(task: Task, seed: int, rules: bool, steps: Optional[int] = None, eval_every: int = 20, eval_episodes: int = 20, progress: bool = True, episodes: int = 10**9, extra: Optional[Dict[str, Any]] = None, rule_set: str = "full"):
     """Train one agent; returns (agent, history, seconds)."""
     env = task.make()
-    agent = task.make_agent(env, seed, rules, extra)
+    agent = task.make_agent(env, seed, rules, extra, rule_set)
     start = time.perf_counter()
     history = tdfalcon.train(
         agent,
@@ -190,6 +205,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("task", choices=sorted(TASKS))
     parser.add_argument("--rules", action="store_true", help="insert the task's rule set first")
+    parser.add_argument("--rule-set", choices=RULE_SETS, default="full", help="with --rules: the full set or an imperfect variant of it (cartpole and mountaincar)")
     parser.add_argument("--keep", choices=["keep", "refine"], help="with --rules: keep the rules while learning (RULES_KEEP) or keep and refine them (RULES_REFINE)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--steps", type=int, help="training env steps (default: the task's budget)")
@@ -202,9 +218,9 @@ def main() -> None:
     env = task.make()
     print(env.schema)
     if args.rules:
-        probe = task.make_agent(env, args.seed, True, extra)
+        probe = task.make_agent(env, args.seed, True, extra, args.rule_set)
         print(f"rules inserted: {probe.node_count} nodes; greedy before training:", tdfalcon.evaluate(probe, env, args.eval_episodes, seed=args.seed)["mean_return"])
-    agent, history, seconds = run(task, args.seed, args.rules, args.steps, args.eval_every, args.eval_episodes, episodes=args.episodes, extra=extra)
+    agent, history, seconds = run(task, args.seed, args.rules, args.steps, args.eval_every, args.eval_episodes, episodes=args.episodes, extra=extra, rule_set=args.rule_set)
     for e in history.evaluations[-5:]:
         print(f"after {e['env_steps']:>7} steps ({e['episode']} episodes): greedy return {e['mean_return']:.3f}, {e['nodes']} nodes")
     print(f"{history.env_steps} steps in {seconds:.1f} s; {agent.node_count} nodes; threshold {task.threshold}")

@@ -20,6 +20,35 @@ def test_rule_set_parses_and_is_inserted(name):
     assert agent.node_count == count
 
 
+IMPERFECT = [(name, rule_set) for name in ("cartpole", "mountaincar") for rule_set in ("partial", "wrong")]
+
+
+@pytest.mark.parametrize("name, rule_set", IMPERFECT)
+def test_imperfect_rule_sets_are_variants_of_the_full_set_that_fall_short_alone(name, rule_set):
+    """A partial set is some of the full set's rules; a wrong set is the full set with one
+    rule's action reversed. Alone, each ends below both the threshold and the full set
+    (CartPole: about 55 and 19 against 500; MountainCar: about -190 and -200 against -119.6;
+    docs/results/gymnasium.md, "Imperfect rules")."""
+    task = gym_tasks.TASKS[name]
+    env = task.make()
+    full = [line for line in task.rule_file().read_text().splitlines() if line and not line.startswith("#")]
+    variant = [line for line in task.rule_file(rule_set).read_text().splitlines() if line and not line.startswith("#")]
+    if rule_set == "partial":
+        assert 0 < len(variant) < len(full) and set(variant) <= set(full)
+    else:
+        assert len(variant) == len(full) and sum(a != b for a, b in zip(full, variant)) == 1
+    agent = task.make_agent(env, seed=0, rules=True, rule_set=rule_set)
+    assert agent.node_count == env.schema.check_rules(task.rule_file(rule_set))
+    alone = tdfalcon.evaluate(agent, env, 3, seed=0)["mean_return"]
+    full_alone = tdfalcon.evaluate(task.make_agent(env, seed=0, rules=True), env, 3, seed=0)["mean_return"]
+    assert alone < min(task.threshold, full_alone)
+
+
+def test_an_unknown_rule_set_is_refused():
+    with pytest.raises(ValueError, match="unknown rule set 'half'"):
+        gym_tasks.TASKS["cartpole"].rule_file("half")
+
+
 @pytest.mark.parametrize("name, episodes", [("cartpole", 3), ("cliffwalking", 3), ("frozenlake", 3)])
 def test_deterministic_rule_sets_alone_reach_the_threshold(name, episodes):
     task = gym_tasks.TASKS[name]

@@ -22,7 +22,7 @@ Any other task (see ``docs/results/gymnasium.md``):
   the same in Rust).
 - :mod:`tdfalcon.rewards` -- reward scalings into [0, 1] (:class:`MinMax`,
   :class:`DiscountedMinMax`, :class:`RunningMinMax`).
-- :func:`train`, :func:`evaluate`, :class:`History`, :func:`agent_for` -- the training driver.
+- :func:`train`, :func:`evaluate`, :class:`History`, :func:`agent_for`, :func:`settings_for` -- the training driver.
 
 Errors raised by the Rust library keep its messages: ``ValueError`` for bad parameters and
 inputs (:class:`RulesError` and :class:`AgentFileError` are ``ValueError`` subclasses),
@@ -58,7 +58,7 @@ from .env import MinefieldEnv, run_episode
 from . import rewards
 from .rewards import DiscountedMinMax, MinMax, RunningMinMax
 from .spaces import FalconObservation, SpaceEncoder
-from .training import History, agent_for, evaluate, train
+from .training import History, agent_for, evaluate, settings_for, train
 
 __version__ = _tdfalcon.__version__
 
@@ -74,6 +74,7 @@ __all__ = [
     "SpaceEncoder",
     "agent_for",
     "evaluate",
+    "settings_for",
     "rewards",
     "train",
     "FusionART",

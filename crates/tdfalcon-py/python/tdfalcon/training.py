@@ -26,10 +26,10 @@ import gymnasium as gym
 import numpy as np
 
 from . import _tdfalcon
-from .rewards import DiscountedMinMax, MinMax, RewardScaling, Unit, scaling_for
+from .rewards import DiscountedMinMax, MinMax, RewardScaling, RunningMinMax, Unit, scaling_for
 from .spaces import FalconObservation, SpaceEncoder
 
-__all__ = ["History", "train", "evaluate", "agent_for", "EVAL_SEED_OFFSET", "EVAL_MAX_STEPS"]
+__all__ = ["History", "train", "evaluate", "agent_for", "settings_for", "EVAL_SEED_OFFSET", "EVAL_MAX_STEPS"]
 
 VectorEnv = gym.vector.VectorEnv
 
@@ -53,6 +53,58 @@ def agent_for(schema_or_env: Any, preset: str = "default", *, seed: int = 0, **o
     if not isinstance(schema, _tdfalcon.Schema):
         raise TypeError(f"expected a tdfalcon.Schema or an environment with one, got {type(schema_or_env).__name__}")
     return _tdfalcon.TDFalcon(preset, state_width=schema.state_width, actions=schema.action_count, seed=seed, **overrides)
+
+
+def settings_for(schema_or_env: Any, budget: int, reward_scaling: Optional[RewardScaling] = None) -> Dict[str, Any]:
+    """One settings rule for any task: the keyword arguments of :func:`agent_for` derived from
+    the task's observations, its reward scaling and the training budget, with no per-task
+    tuning (docs/results/gymnasium-settings.md measures it on every task of the Gymnasium
+    table).
+
+    - **Q-learning over the nodes.** Per-action evaluation with the action vigilance 1,
+      overwrite reward learning and no reward vigilance: each node holds one state box, one
+      action and one Q, which the learning presentation that resonates with ``(S, a)`` sets to
+      the Q-learning target, so ``Q(s, a)`` is read from the node that learned it.
+    - **State vigilance** 1 when every state attribute is categorical (one node per cell and
+      action: a Q table), 0.9 otherwise.
+    - **Initial Q**: the scaled value of a zero return, ``u(0)`` of the reward scaling (0 for
+      :class:`~tdfalcon.rewards.Unit`), as a Q table initialised to 0.
+    - **Discount** 0.99; **ε** from 1 to 0.05, linearly over the first half of ``budget``
+      environment steps.
+
+    Args:
+        schema_or_env: a :class:`tdfalcon.Schema` or an environment with one (a
+            :class:`FalconObservation`).
+        budget: the training environment steps (a positive integer).
+        reward_scaling: the scaling :func:`train` will get (``None``: rewards already in
+            [0, 1]); :class:`~tdfalcon.rewards.MinMax` and its discounted form must have 0
+            within their bounds, and :class:`~tdfalcon.rewards.RunningMinMax`, whose bounds are
+            not known before training, is refused.
+    """
+    schema = getattr(schema_or_env, "schema", schema_or_env)
+    if not isinstance(schema, _tdfalcon.Schema):
+        raise TypeError(f"expected a tdfalcon.Schema or an environment with one, got {type(schema_or_env).__name__}")
+    budget = _count(budget, "budget", 1)
+    categorical = all(a["kind"] == "categorical" for a in schema.state_attributes)
+    return dict(
+        selection={"mode": "per-action-evaluation", "per_action_action_vigilance": 1.0},
+        learning={"reward_learning": "overwrite"},
+        reward={"vigilance": 0.0},
+        state={"vigilance": 1.0 if categorical else 0.9},
+        td={"discount": 0.99, "initial_q": _zero_return(reward_scaling)},
+        exploration={"epsilon_start": 1.0, "epsilon_floor": 0.05, "epsilon_decay": 0.95 / (0.5 * budget)},
+    )
+
+
+def _zero_return(scaling: Optional[RewardScaling]) -> float:
+    """``u(0)``: the Q a zero return scales to."""
+    if scaling is None or isinstance(scaling, Unit):
+        return 0.0
+    if isinstance(scaling, RunningMinMax) or not isinstance(scaling, MinMax):
+        raise ValueError(f"settings_for needs a reward scaling with declared bounds (Unit, MinMax, DiscountedMinMax), got {scaling!r}")
+    if not scaling.low <= 0.0 <= scaling.high:
+        raise ValueError(f"settings_for: a zero return is outside the scaling's bounds [{scaling.low}, {scaling.high}]")
+    return scaling.unit(0.0)
 
 
 @dataclasses.dataclass
