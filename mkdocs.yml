@@ -126,6 +126,7 @@ nav:
       - results/rule-extraction.md
       - results/gymnasium.md
       - results/gymnasium-baselines.md
+      - results/gymnasium-settings.md
       - results/gymnasium-speed.md
       - results/ablation.md
       - results/speed.md

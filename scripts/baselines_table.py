@@ -46,6 +46,16 @@ def rules_alone(r: dict) -> Optional[float]:
     return None
 
 
+def wanted(key: tuple, tasks: Optional[str], algos: Optional[str]) -> bool:
+    """Whether (task, algorithm) passes the --tasks and --algos filters."""
+    task, algo = key
+    if tasks and task not in tasks.split(","):
+        return False
+    if algos:
+        return any(algo.startswith(a[:-1]) if a.endswith("*") else algo == a for a in algos.split(","))
+    return True
+
+
 def median_steps(rs: List[dict]) -> str:
     m = statistics.median(s if s is not None else float("inf") for s in map(steps_to_threshold, rs))
     return "never" if m == float("inf") else f"{m:.0f}"
@@ -57,6 +67,8 @@ def main() -> None:
     p.add_argument("--stored", type=pathlib.Path)
     p.add_argument("--per-seed", action="store_true")
     p.add_argument("--seeds", type=int, default=10, help="only seeds 0..N-1 (the reported ones)")
+    p.add_argument("--tasks", help="only these tasks (comma-separated)")
+    p.add_argument("--algos", help="only these algorithms (comma-separated; a name ending in * is a prefix)")
     args = p.parse_args()
     runs = load(args.runs, args.seeds)
     groups: Dict[tuple, List[dict]] = {}
@@ -70,11 +82,13 @@ def main() -> None:
                 stored.setdefault((r["task"], r["algo"]), []).append(dict(r, source="stored: " + str(args.stored)))
         for key, rs in stored.items():
             by_seed = {r["seed"]: r for r in rs}
-            for fresh in groups.get(key, []):
+            for fresh in groups.get(key, []) if wanted(key, args.tasks, args.algos) else []:
                 old = by_seed.get(fresh["seed"])
                 checks.append((key, fresh["seed"], fresh["final"], old["final"] if old else None))
-            if key[1] in ORDER:
+            # Stored rows of the fixed order, or of any algorithm --algos names.
+            if key[1] in ORDER or args.algos and wanted(key, None, args.algos):
                 groups[key] = rs
+    groups = {key: rs for key, rs in groups.items() if wanted(key, args.tasks, args.algos)}
     tasks = list(dict.fromkeys(r["task"] for rs in groups.values() for r in rs))
     # The algorithms of ORDER first, then any other (rule-set variants such as
     # falcon-rules-keep:partial) in name order.

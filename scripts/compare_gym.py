@@ -77,6 +77,12 @@ ZOO: Dict[Tuple[str, str], Dict[str, Any]] = {
         "train_freq": 16, "gradient_steps": 8, "exploration_fraction": 0.2,
         "exploration_final_eps": 0.07, "policy_kwargs": "dict(net_arch=[256, 256])",
     },
+    ("dqn", "Acrobot-v1"): {
+        "n_timesteps": 1e5, "policy": "MlpPolicy", "learning_rate": 6.3e-4, "batch_size": 128,
+        "buffer_size": 50000, "learning_starts": 0, "gamma": 0.99, "target_update_interval": 250,
+        "train_freq": 4, "gradient_steps": -1, "exploration_fraction": 0.12,
+        "exploration_final_eps": 0.1, "policy_kwargs": "dict(net_arch=[256, 256])",
+    },
     ("ppo", "CartPole-v1"): {
         "n_envs": 8, "n_timesteps": 1e5, "policy": "MlpPolicy", "n_steps": 32, "batch_size": 256,
         "gae_lambda": 0.8, "gamma": 0.98, "n_epochs": 20, "ent_coef": 0.0,
@@ -95,12 +101,7 @@ DQN_GRID: Dict[str, Dict[str, Any]] = {
         {k: v for k, v in ZOO[("dqn", "CartPole-v1")].items() if k != "n_timesteps"},
         exploration_fraction=0.5, exploration_final_eps=0.05,
     ),
-    "zoo-acrobot": {
-        "policy": "MlpPolicy", "learning_rate": 6.3e-4, "batch_size": 128, "buffer_size": 50000,
-        "learning_starts": 0, "gamma": 0.99, "target_update_interval": 250, "train_freq": 4,
-        "gradient_steps": -1, "exploration_fraction": 0.12, "exploration_final_eps": 0.1,
-        "policy_kwargs": "dict(net_arch=[256, 256])",
-    },
+    "zoo-acrobot": {k: v for k, v in ZOO[("dqn", "Acrobot-v1")].items() if k != "n_timesteps"},
 }
 
 #: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
@@ -135,7 +136,22 @@ TAXI = gym_tasks.Task(
     100_000,
     True,
 )
-TASKS: Dict[str, gym_tasks.Task] = dict(gym_tasks.TASKS, taxi=TAXI)
+#: A check task outside the table of docs/results/gymnasium.md, for the settings rule
+#: (docs/results/gymnasium-settings.md): Acrobot-v1 unchanged, its observation bounds the
+#: space's, the continuous tasks' settings for ``falcon``, the zoo's DQN budget.
+ACROBOT = gym_tasks.Task(
+    "Acrobot-v1",
+    {},
+    dict(actions=["Left", "None", "Right"], action_name="Torque"),
+    lambda: DiscountedMinMax(-1.0, 0.0),
+    gym_tasks.CONTINUOUS,
+    gym_tasks.CONTINUOUS_RULES,
+    "",  # no rule set
+    -100.0,  # gymnasium.spec("Acrobot-v1").reward_threshold
+    100_000,
+    False,
+)
+TASKS: Dict[str, gym_tasks.Task] = dict(gym_tasks.TASKS, taxi=TAXI, acrobot=ACROBOT)
 
 #: Evaluation interval per task: the smallest budget of any algorithm on it / 20.
 EVAL_EVERY = {
@@ -145,6 +161,7 @@ EVAL_EVERY = {
     "frozenlake": 1_000,
     "frozenlake-slippery": 5_000,
     "taxi": 5_000,
+    "acrobot": 5_000,
 }
 
 ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
