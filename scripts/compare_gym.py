@@ -116,7 +116,7 @@ QLEARNING_GRID: Dict[str, Dict[str, float]] = {
 #: (docs/gymnasium/baselines-tuning.jsonl): task -> {algorithm: setting name}.
 TUNED: Dict[str, Dict[str, str]] = {
     "cliffwalking": {"qlearning": "a0.5-f0.1"},
-    "frozenlake": {"qlearning": "a0.5-f0.5"},
+    "frozenlake": {"qlearning": "a0.5-f0.5", "dqn": "zoo-acrobot"},
     "frozenlake-slippery": {"qlearning": "a0.1-f0.1"},
     "taxi": {"qlearning": "a0.5-f0.5"},
 }
