@@ -10,6 +10,8 @@ Measured, each ``--repeats`` times (the median is reported, every repeat is prin
   wrapped in a ``FalconObservation`` (the settings of examples/gym_tasks.py).
 - ``train-16``: the same on ``gym.make_vec("CartPole-v1", num_envs=16,
   vectorization_mode="vector_entry_point")``, at each ``--vigilance`` (more nodes at higher).
+- ``env-16``: the numpy-vectorised CartPole of 16 copies alone, stepped with random actions
+  and nothing learning: the most environment steps a second any learner can reach on it here.
 - ``python-loop``: the loop a user writes by hand, ``begin_episode`` / ``step`` through a
   wrapper with the numpy encoder (``SpaceEncoder.encode``), the same steps.
 
@@ -187,6 +189,21 @@ def train_vector(steps: int, n: int, seed: int, vigilance: float) -> dict:
     return measured(steps, time.perf_counter() - start, envs, agent, len(h))
 
 
+def env_vector(steps: int, n: int, seed: int) -> dict:
+    """The vector environment alone: random actions drawn beforehand, its own autoreset."""
+    import gymnasium as gym
+
+    envs = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
+    calls = steps // n
+    actions = np.random.default_rng(seed).integers(0, 2, size=(calls, n))
+    start = time.perf_counter()
+    envs.reset(seed=seed)
+    for a in actions:
+        envs.step(a)
+    wall = time.perf_counter() - start
+    return {"steps_per_s": calls * n / wall, "env_us": wall / (calls * n) * 1e6}
+
+
 def sb3(algo: str, steps: int, seed: int) -> dict:
     import torch
     from stable_baselines3 import DQN, PPO
@@ -221,6 +238,8 @@ def main() -> None:
     parser.add_argument("--vigilance", type=float, nargs="+", default=[0.85, 0.9],
                         help="state vigilances of the vector runs (0.85: the docs' setting)")
     parser.add_argument("--sb3-python", help="an interpreter with stable-baselines3 and torch")
+    parser.add_argument("--vector-only", action="store_true",
+                        help="only the rows of the vector environment (env-16 and train-16)")
     parser.add_argument("--only", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.only:
@@ -231,8 +250,10 @@ def main() -> None:
     cost = timing_cost()
     print(f"timing wrapper: {cost:.2f} µs a call (left in the overheads)", flush=True)
     for r in range(args.repeats):
-        results.append(timed("train", train_single, args.steps, r, 0.85))
-        results.append(timed("python-loop", python_loop, args.steps, r, 0.85))
+        if not args.vector_only:
+            results.append(timed("train", train_single, args.steps, r, 0.85))
+            results.append(timed("python-loop", python_loop, args.steps, r, 0.85))
+        results.append(timed("env-16 alone, random actions", env_vector, args.steps, 16, r))
         for v in args.vigilance:
             results.append(timed(f"train-16 (vigilance {v})", train_vector, args.steps, 16, r, v))
     if args.sb3_python:

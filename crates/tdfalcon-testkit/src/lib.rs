@@ -1,6 +1,7 @@
 //! Test support of the workspace (not published): a counting global allocator, for tests
 //! that hold a loop to zero heap allocations (the agent loop once warm, an environment's
-//! step). A test binary installs it with
+//! step), and the agent configurations those tests cover ([`configurations`]). A test binary
+//! installs the allocator with
 //!
 //! ```ignore
 //! #[global_allocator]
@@ -11,6 +12,9 @@
 //! same time do not disturb them; without the allocator installed every count is 0, so a
 //! test should first check that [`allocations`] sees a known allocation.
 
+mod configurations;
+
+pub use configurations::{Configuration, configurations};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

@@ -14,6 +14,9 @@ use super::td_falcon::{ACTION, AgentError, GreedyAction, REWARD, STATE, TdFalcon
 use crate::art::{SearchOptions, Winner};
 use crate::rules::RuleRef;
 
+/// The reward input `R = (1, 0)` of direct code access.
+const SUCCESS: [f32; 2] = [1.0, 0.0];
+
 /// Tolerance of the "state satisfies the antecedent" test (`coverage ≥ rule_coverage`).
 const COVERAGE_TOLERANCE: f32 = 1e-6;
 
@@ -55,25 +58,22 @@ impl std::fmt::Display for Provenance {
 impl TdFalcon {
     /// The nodes holding a rule that is still in force (not superseded), in increasing order.
     pub fn rule_nodes(&self) -> Vec<usize> {
-        let mut nodes: Vec<usize> = self
-            .rule_base()
-            .entries()
+        self.rule_nodes_iter().collect()
+    }
+
+    /// [`TdFalcon::rule_nodes`] without a vector: the rule base's nodes in force, kept sorted
+    /// by the agent, that the network holds.
+    pub(super) fn rule_nodes_iter(&self) -> impl Iterator<Item = usize> + '_ {
+        let nodes = self.node_count();
+        self.rule_nodes_in_force()
             .iter()
-            .filter(|e| e.superseded_by.is_none())
-            .map(|e| e.node)
-            .filter(|&n| n < self.node_count())
-            .collect();
-        nodes.sort_unstable();
-        nodes.dedup();
-        nodes
+            .copied()
+            .filter(move |&n| n < nodes)
     }
 
     /// Whether `node` holds a rule still in force.
     pub fn is_rule_node(&self, node: usize) -> bool {
-        self.rule_base()
-            .entries()
-            .iter()
-            .any(|e| e.node == node && e.superseded_by.is_none())
+        self.rule_nodes_in_force().binary_search(&node).is_ok()
     }
 
     /// Where node `node` came from and since when; `None` past the last node.
@@ -99,12 +99,10 @@ impl TdFalcon {
     /// The share `|S ∧ w| / |w|` of node `node`'s state template that `state` satisfies (1 for
     /// an empty template: a rule without conditions holds everywhere).
     pub fn state_coverage(&self, state: &[f32], node: usize) -> Result<f32, AgentError> {
-        let w = self.network().weights(node, STATE)?;
-        let norm: f32 = w.iter().sum();
+        let (overlap, norm) = self.network().overlap_and_norm(node, STATE, state)?;
         if norm <= 0.0 {
             return Ok(1.0);
         }
-        let overlap: f32 = state.iter().zip(&w).map(|(s, w)| s.min(*w)).sum();
         Ok(overlap / norm)
     }
 
@@ -129,59 +127,24 @@ impl TdFalcon {
             return Ok(winner);
         }
         let vigilance = self.params().performance_vigilance();
-        let mut candidates = Vec::new();
-        for node in self.rule_nodes() {
+        let input = [Some(state), Some(self.ones()), Some(&SUCCESS[..])];
+        let actions = self.action_count() as f32;
+        let mut best = winner;
+        for node in self.rule_nodes_iter() {
             if Some(node) == winner.map(|w| w.node) || !self.satisfies_rule(state, node)? {
                 continue;
             }
-            let action = self.network().weights(node, ACTION)?;
-            let action_match = action.iter().sum::<f32>() / action.len() as f32;
+            let action_match = self.network().weights_iter(node, ACTION)?.sum::<f32>() / actions;
             let reward_match = self.network().weight(node, REWARD, 0)?.min(1.0);
-            if action_match >= vigilance[ACTION] && reward_match >= vigilance[REWARD] {
-                candidates.push(node);
+            if action_match < vigilance[ACTION] || reward_match < vigilance[REWARD] {
+                continue;
             }
-        }
-        if candidates.is_empty() {
-            return Ok(winner);
-        }
-        let ones = vec![1.0; self.action_count()];
-        let reward = [1.0, 0.0];
-        let choice =
-            self.network()
-                .choice_values(&[Some(state), Some(&ones[..]), Some(&reward[..])])?;
-        let mut best = winner;
-        for node in candidates {
-            if best.is_none_or(|b| choice[node] > b.choice) {
-                best = Some(Winner {
-                    node,
-                    choice: choice[node],
-                });
+            let choice = self.network().node_choice(node, &input, None)?;
+            if best.is_none_or(|b| choice > b.choice) {
+                best = Some(Winner { node, choice });
             }
         }
         Ok(best)
-    }
-
-    /// The choice value `T_j = Σ_k γ_k |x_k ∧ w_k| / (α_k + |w_k|)` of one node, over the
-    /// present channels that `in_choice` counts (`None`: every present channel).
-    fn node_choice(
-        &self,
-        node: usize,
-        input: &[Option<&[f32]>],
-        in_choice: Option<&[bool]>,
-    ) -> Result<f32, AgentError> {
-        let channels = self.network().params().channels();
-        let mut choice = 0.0f32;
-        for (k, x) in input.iter().enumerate() {
-            let Some(x) = x else { continue };
-            if in_choice.is_some_and(|m| !m[k]) {
-                continue;
-            }
-            let w = self.network().weights(node, k)?;
-            let overlap: f32 = x.iter().zip(&w).map(|(x, w)| x.min(*w)).sum();
-            let norm: f32 = w.iter().sum();
-            choice += channels[k].gamma * overlap / (channels[k].alpha + norm);
-        }
-        Ok(choice)
     }
 
     /// Rule refinement in learning (`knowledge.rule_learning_match = "constrained"`): the rule node that
@@ -205,21 +168,14 @@ impl TdFalcon {
             self.params().reward.vigilance,
         ];
         let mut best: Option<Winner> = None;
-        for node in self.rule_nodes() {
-            if !self.satisfies_rule(state, node)? {
+        for node in self.rule_nodes_iter() {
+            if !self.satisfies_rule(state, node)?
+                || self.network().channel_match(node, ACTION, a)? < vigilance[0]
+                || self.network().channel_match(node, REWARD, r)? < vigilance[1]
+            {
                 continue;
             }
-            let matches = self
-                .network()
-                .match_values(node, &[None, Some(a), Some(r)])?;
-            let passes = [ACTION, REWARD]
-                .iter()
-                .zip(vigilance)
-                .all(|(&k, v)| matches[k].is_some_and(|m| m >= v));
-            if !passes {
-                continue;
-            }
-            let choice = self.node_choice(node, input, Some(in_choice))?;
+            let choice = self.network().node_choice(node, input, Some(in_choice))?;
             if best.is_none_or(|b| choice > b.choice) {
                 best = Some(Winner { node, choice });
             }
@@ -273,9 +229,7 @@ impl TdFalcon {
         }
         let p = self.params();
         let vigilance = p.performance_vigilance();
-        let ones = vec![1.0; self.action_count()];
-        let reward = [1.0, 0.0];
-        let input = [Some(state), Some(&ones[..]), Some(&reward[..])];
+        let input = [Some(state), Some(self.ones()), Some(&SUCCESS[..])];
         // With rule trust, a rule is preferred as strongly as it is trusted.
         let rule_bonus = |node: usize| {
             if self.is_rule_node(node) {
@@ -288,26 +242,25 @@ impl TdFalcon {
             node: w.node,
             choice: w.choice + rule_bonus(w.node),
         });
-        for node in self.rule_nodes() {
+        let network = self.network();
+        for node in self.rule_nodes_iter() {
             if Some(node) == winner.map(|w| w.node) {
                 continue;
             }
-            let matches = self.network().match_values(node, &input)?;
             let state_passes = match p.knowledge.rule_match {
                 RuleMatch::Constrained => self.satisfies_rule(state, node)?,
                 RuleMatch::Input => {
-                    matches[STATE].is_some_and(|m| m >= vigilance[STATE])
+                    network.channel_match(node, STATE, state)? >= vigilance[STATE]
                         && self.state_coverage(state, node)? >= p.performance.coverage
                 }
             };
             let passes = state_passes
-                && [ACTION, REWARD]
-                    .iter()
-                    .all(|&k| matches[k].is_some_and(|m| m >= vigilance[k]));
+                && network.channel_match(node, ACTION, self.ones())? >= vigilance[ACTION]
+                && network.channel_match(node, REWARD, &SUCCESS)? >= vigilance[REWARD];
             if !passes {
                 continue;
             }
-            let choice = self.node_choice(node, &input, None)? + rule_bonus(node);
+            let choice = network.node_choice(node, &input, None)? + rule_bonus(node);
             if best.is_none_or(|b| choice > b.choice) {
                 best = Some(Winner { node, choice });
             }
@@ -331,6 +284,17 @@ impl TdFalcon {
     /// the action vigilance 1 (it holds `a`) and the performance coverage, and every rule node
     /// whose antecedent `S` satisfies (the lower Q wins). `None`: untried (nothing answers).
     pub fn predicted_q(&self, state: &[f32]) -> Result<Vec<Option<f32>>, AgentError> {
+        let mut predicted = Vec::new();
+        self.fill_predicted_q(state, &mut predicted)?;
+        Ok(predicted)
+    }
+
+    /// [`TdFalcon::predicted_q`] into `predicted` (its buffer reused).
+    fn fill_predicted_q(
+        &self,
+        state: &[f32],
+        predicted: &mut Vec<Option<f32>>,
+    ) -> Result<(), AgentError> {
         let p = self.params();
         let vigilance = [p.exploration.state_vigilance, 1.0, 0.0];
         let coverage = [p.performance.coverage, 0.0, 0.0];
@@ -339,26 +303,31 @@ impl TdFalcon {
             coverage: Some(&coverage),
             ..SearchOptions::default()
         };
-        let winners =
-            self.network()
-                .evaluate_one_hot(&[Some(state), None, None], ACTION, &options)?;
-        let mut predicted = Vec::with_capacity(winners.len());
-        for w in winners {
-            predicted.push(w.map(|w| self.node_q(w.node)).transpose()?);
-        }
-        for node in self.rule_nodes() {
+        predicted.clear();
+        self.network().evaluate_one_hot_with(
+            &[Some(state), None, None],
+            ACTION,
+            &options,
+            |winners| -> Result<(), AgentError> {
+                for w in winners {
+                    predicted.push(w.map(|w| self.node_q(w.node)).transpose()?);
+                }
+                Ok(())
+            },
+        )??;
+        for node in self.rule_nodes_iter() {
             if !self.trusted(node) || !self.satisfies_rule(state, node)? {
                 continue;
             }
             let q = self.node_q(node)?;
-            let action = self.network().weights(node, ACTION)?;
-            for (a, &wa) in action.iter().enumerate() {
+            let action = self.network().weights_iter(node, ACTION)?;
+            for (a, wa) in action.enumerate() {
                 if wa >= 1.0 {
                     predicted[a] = Some(predicted[a].map_or(q, |p| p.min(q)));
                 }
             }
         }
-        Ok(predicted)
+        Ok(())
     }
 
     /// The action of an exploring step, or of a step where no node answers, under
@@ -368,33 +337,40 @@ impl TdFalcon {
         state: &[f32],
         mask: &[bool],
     ) -> Result<usize, AgentError> {
-        let candidates: Vec<usize> = match self.params().exploration.choice {
-            ExplorationChoice::Uniform => return Ok(self.random_feasible(mask)),
+        match self.params().exploration.choice {
+            ExplorationChoice::Uniform => Ok(self.random_feasible(mask)),
             ExplorationChoice::KnowledgeBased => {
-                let predicted = self.predicted_q(state)?;
-                let fail_q = self.params().exploration.fail_q;
-                let favourable_q = self.params().exploration.favourable_q;
-                let safe: Vec<usize> = feasible(mask)
-                    .filter(|&a| predicted[a].is_none_or(|q| q >= fail_q))
-                    .collect();
-                let preferred: Vec<usize> = safe
-                    .iter()
-                    .copied()
-                    .filter(|&a| match predicted[a] {
-                        None => true,
-                        Some(q) => favourable_q.is_some_and(|f| q >= f),
-                    })
-                    .collect();
-                if !preferred.is_empty() {
-                    preferred
-                } else if !safe.is_empty() {
-                    safe
-                } else {
-                    feasible(mask).collect()
-                }
+                // The agent's buffer, so that a warm step allocates nothing.
+                let mut predicted = self.take_predicted();
+                let action = self
+                    .fill_predicted_q(state, &mut predicted)
+                    .map(|()| self.knowledge_based_pick(&predicted, mask));
+                self.give_back_predicted(predicted);
+                action
             }
+        }
+    }
+
+    /// Knowledge-based exploration's draw: uniform among the feasible actions that are
+    /// preferred (untried, or predicted at least `favourable_q`) and not predicted to fail;
+    /// failing those, among the ones not predicted to fail; failing those, among all.
+    fn knowledge_based_pick(&mut self, predicted: &[Option<f32>], mask: &[bool]) -> usize {
+        let fail_q = self.params().exploration.fail_q;
+        let favourable_q = self.params().exploration.favourable_q;
+        // 2: preferred and safe, 1: safe, 0: predicted to fail.
+        let rank = |a: usize| match predicted[a] {
+            None => 2,
+            Some(q) if q < fail_q => 0,
+            Some(q) if favourable_q.is_some_and(|f| q >= f) => 2,
+            Some(_) => 1,
         };
-        Ok(self.pick_uniform(&candidates))
+        let best = feasible(mask).map(rank).max().unwrap_or(0);
+        let count = feasible(mask).filter(|&a| rank(a) >= best).count();
+        let pick = self.draw_index(count);
+        feasible(mask)
+            .filter(|&a| rank(a) >= best)
+            .nth(pick)
+            .unwrap_or(0)
     }
 }
 

@@ -1,6 +1,8 @@
 //! The TD-FALCON agent: ε-greedy action selection over a fusion ART network, and TD learning
 //! of Q values in its reward channel (docs/concepts/td-falcon.md §2).
 
+use std::sync::OnceLock;
+
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
@@ -123,14 +125,45 @@ pub struct Transition<'a> {
 
 /// The evidence of rule trust (`agent::trust`), saved with the agent (old files load with
 /// none).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 pub struct TrustState {
     /// Per node, the sum of its labels so far (without the prior).
     pub labels: Vec<f32>,
-    /// The rule nodes that decided in the running trial, once per exploited decision.
+    /// The rule nodes that decided in the running trial, once per exploited decision, as
+    /// read from a file; the agent counts its own decisions per node (a list would grow with
+    /// the trial), and saves both as this list.
     pub decisions: Vec<usize>,
+    /// Per node, its exploited decisions in the running trial since the agent was made or
+    /// loaded.
+    #[serde(skip)]
+    pub(crate) decision_counts: Vec<u32>,
     /// The reward of the running trial's absorbing transition, once it is learned.
     pub terminal_reward: Option<f32>,
+}
+
+/// [`TrustState`] as saved: the decisions one entry per decision.
+#[derive(Serialize)]
+#[serde(rename = "TrustState")]
+struct SavedTrustState<'a> {
+    labels: &'a [f32],
+    decisions: Vec<usize>,
+    terminal_reward: Option<f32>,
+}
+
+impl Serialize for TrustState {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let counted = self
+            .decision_counts
+            .iter()
+            .enumerate()
+            .flat_map(|(node, &count)| std::iter::repeat_n(node, count as usize));
+        SavedTrustState {
+            labels: &self.labels,
+            decisions: self.decisions.iter().copied().chain(counted).collect(),
+            terminal_reward: self.terminal_reward,
+        }
+        .serialize(serializer)
+    }
 }
 
 /// The TD target of a transition (docs/concepts/td-falcon.md §2.3).
@@ -192,6 +225,12 @@ pub struct TdFalcon {
     /// Nodes whose creation trial has been settled (recorded, or unknown because they came
     /// with a file saved before provenance was recorded); later nodes are recorded when noted.
     noted_nodes: usize,
+    /// The rule base's nodes in force, sorted and once each: worked out on first use after
+    /// the rule base changes, so that the knowledge mechanisms walk the rule nodes in order
+    /// without building the list every step.
+    rule_nodes: OnceLock<Vec<usize>>,
+    /// Knowledge-based exploration's predicted Q per action, kept to avoid reallocating.
+    predicted: Vec<Option<f32>>,
 }
 
 /// Up to this many actions, the one-hot vectors are kept (so `Q(s, a)` allocates nothing).
@@ -364,7 +403,43 @@ impl TdFalcon {
             inputs: FixedInputs::new(actions),
             greedy_cache: GreedyCache::default(),
             sa_pass: PrefixPass::default(),
+            rule_nodes: OnceLock::new(),
+            predicted: Vec::new(),
         }
+    }
+
+    /// The rule base's nodes in force (not superseded), sorted, once each; nodes past the
+    /// network's last are not left out here.
+    pub(super) fn rule_nodes_in_force(&self) -> &[usize] {
+        self.rule_nodes.get_or_init(|| {
+            let mut nodes: Vec<usize> = self
+                .state
+                .rule_base
+                .entries()
+                .iter()
+                .filter(|e| e.superseded_by.is_none())
+                .map(|e| e.node)
+                .collect();
+            nodes.sort_unstable();
+            nodes.dedup();
+            nodes
+        })
+    }
+
+    /// `A = (1,…,1)` of direct code access.
+    pub(super) fn ones(&self) -> &[f32] {
+        &self.inputs.ones
+    }
+
+    /// The buffer of knowledge-based exploration's predictions, to fill (give it back with
+    /// [`TdFalcon::give_back_predicted`]).
+    pub(super) fn take_predicted(&mut self) -> Vec<Option<f32>> {
+        std::mem::take(&mut self.predicted)
+    }
+
+    /// Give back the buffer [`TdFalcon::take_predicted`] lent.
+    pub(super) fn give_back_predicted(&mut self, predicted: Vec<Option<f32>>) {
+        self.predicted = predicted;
     }
 
     /// The evidence of rule trust.
@@ -401,10 +476,9 @@ impl TdFalcon {
         }
     }
 
-    /// Draw a uniform index into `candidates` (not empty) from the agent's generator.
-    pub(super) fn pick_uniform(&mut self, candidates: &[usize]) -> usize {
-        let pick = self.state.rng.random_range(0..candidates.len());
-        candidates[pick]
+    /// Draw a uniform index below `count` (at least 1) from the agent's generator.
+    pub(super) fn draw_index(&mut self, count: usize) -> usize {
+        self.state.rng.random_range(0..count)
     }
 
     /// The parameters.
@@ -432,6 +506,7 @@ impl TdFalcon {
     pub fn rule_base_mut(&mut self) -> &mut RuleBase {
         // Which nodes are rules changes direct code access (`knowledge.rule_match = constrained`).
         self.greedy_cache.valid = false;
+        self.rule_nodes = OnceLock::new();
         &mut self.state.rule_base
     }
 

@@ -59,7 +59,13 @@ impl TdFalcon {
     /// Note an exploited decision of node `node` (a label once the trial ends).
     pub(super) fn note_decision(&mut self, node: usize) {
         if self.params().trust.rule_trust && self.is_rule_node(node) {
-            self.trust_state_mut().decisions.push(node);
+            let nodes = self.node_count();
+            let counts = &mut self.trust_state_mut().decision_counts;
+            if counts.len() < nodes {
+                // Within the room reserved when the nodes were committed.
+                counts.resize(nodes, 0);
+            }
+            counts[node] += 1;
         }
     }
 
@@ -83,12 +89,19 @@ impl TdFalcon {
         if ts.labels.len() < nodes {
             ts.labels.resize(nodes, 0.0);
         }
-        // drain, not take: the list keeps its capacity, so trials after the first allocate
-        // nothing here.
+        // One label per decision, added one at a time (as many additions as decisions).
         for node in ts.decisions.drain(..) {
             if let Some(l) = ts.labels.get_mut(node) {
                 *l += label;
             }
+        }
+        for (node, count) in ts.decision_counts.iter_mut().enumerate() {
+            if let Some(l) = ts.labels.get_mut(node) {
+                for _ in 0..*count {
+                    *l += label;
+                }
+            }
+            *count = 0;
         }
     }
 

@@ -281,10 +281,13 @@ impl TdFalcon {
             }
             _ => {
                 let node = self.state.network.commit(&input)?;
-                // Room for the new node's selection count, so that `act` never allocates.
+                // Room for the new node's selection and decision counts, so that `act` never
+                // allocates.
                 let nodes = self.state.network.node_count();
                 let selections = &mut self.state.selections;
                 selections.reserve(nodes.saturating_sub(selections.len()));
+                let decisions = &mut self.state.trust.decision_counts;
+                decisions.reserve(nodes.saturating_sub(decisions.len()));
                 Ok(learned(node, true, perfect_mismatch))
             }
         }

@@ -282,6 +282,54 @@ impl FusionArt {
             .collect()
     }
 
+    /// The choice value `T_j` of node `node` alone, over the present channels that
+    /// `in_choice` admits (`None`: every present one): the bits a pass over every node gives
+    /// it ([`FusionArt::choice_values`]; overlaps summed in the same order, the stored norms),
+    /// without the pass. The input's values are the caller's to check.
+    pub fn node_choice(
+        &self,
+        node: usize,
+        input: &Input<'_>,
+        in_choice: Option<&[bool]>,
+    ) -> Result<f32, ArtError> {
+        self.check_shape(input)?;
+        self.check_node(node)?;
+        let mut t = 0.0f32;
+        for (k, c) in self.params.channels().iter().enumerate() {
+            let gamma = choice_weight(c, k, input, in_choice);
+            if let (Some(x), true) = (input[k], gamma != 0.0) {
+                t += gamma * self.store.overlap(k, node, x) / (c.alpha + self.store.norm(k, node));
+            }
+        }
+        Ok(t)
+    }
+
+    /// `|x ∧ w|` and `|w|` of node `node`'s template on `channel`, read in place (the values
+    /// of `x` are the caller's to check).
+    pub fn overlap_and_norm(
+        &self,
+        node: usize,
+        channel: usize,
+        x: &[f32],
+    ) -> Result<(f32, f32), ArtError> {
+        self.check_node(node)?;
+        self.check_channel_index(channel)?;
+        Ok((
+            self.store.overlap(channel, node, x),
+            self.store.norm(channel, node),
+        ))
+    }
+
+    /// The match value `m_node^channel = |x ∧ w| / |x|` of one channel, as
+    /// [`FusionArt::match_values`] gives it, without a vector (the values of `x` are the
+    /// caller's to check).
+    pub fn channel_match(&self, node: usize, channel: usize, x: &[f32]) -> Result<f32, ArtError> {
+        self.check_node(node)?;
+        self.check_channel_index(channel)?;
+        let norm: f32 = x.iter().sum();
+        Ok(match_value(self.store.overlap(channel, node, x), norm))
+    }
+
     /// `x ∧ w_node^channel`: the node's read-out onto a channel (paper equation 7).
     pub fn readout(&self, node: usize, channel: usize, x: &[f32]) -> Result<Vec<f32>, ArtError> {
         self.check_node(node)?;

@@ -520,4 +520,63 @@ mod tests {
             }
         }
     }
+
+    /// One node's choice value, match value and overlap give the bits of the queries over
+    /// every node (`choice_values`, `match_values`) and of the plain sums, with channels
+    /// absent, left out of the choice, and networks from one node to past one group (where
+    /// the whole-network pass takes the sparse kernel).
+    #[test]
+    fn one_node_s_values_are_the_whole_network_s() {
+        let mut rng = Pcg64Mcg::seed_from_u64(23);
+        let widths = [18, 5, 2];
+        for nodes in [1, 9, 64, 65, 130] {
+            let mut p = FusionArtParams::new();
+            for (k, &w) in widths.iter().enumerate() {
+                p = p.channel(
+                    ChannelParams::new(w)
+                        .alpha([0.1, 0.001, 0.01][k])
+                        .gamma(1.0 / 3.0),
+                );
+            }
+            let mut net = FusionArt::new(p.check().unwrap());
+            for _ in 0..nodes {
+                let w: Vec<Vec<f32>> = widths.iter().map(|&n| vector(n, &mut rng)).collect();
+                net.commit(&[Some(&w[0][..]), Some(&w[1][..]), Some(&w[2][..])])
+                    .unwrap();
+            }
+            for round in 0..6 {
+                let x: Vec<Vec<f32>> = widths.iter().map(|&n| vector(n, &mut rng)).collect();
+                let mut input = [Some(&x[0][..]), Some(&x[1][..]), Some(&x[2][..])];
+                if round % 3 == 1 {
+                    input[2] = None;
+                }
+                let choices = net.choice_values(&input).unwrap();
+                let in_choice = [true, round % 2 == 0, false];
+                let gammas = net.choice_weights(&input, Some(&in_choice));
+                let mut partial = Vec::new();
+                net.all_choices(&input, &gammas, &mut partial);
+                for node in 0..nodes {
+                    let one = net.node_choice(node, &input, None).unwrap();
+                    assert_eq!(one.to_bits(), choices[node].to_bits(), "node {node}");
+                    let one = net.node_choice(node, &input, Some(&in_choice)).unwrap();
+                    assert_eq!(one.to_bits(), partial[node].to_bits(), "node {node}");
+                    let matches = net.match_values(node, &input).unwrap();
+                    for (k, x) in input.iter().enumerate() {
+                        let Some(x) = x else { continue };
+                        let m = net.channel_match(node, k, x).unwrap();
+                        assert_eq!(Some(m.to_bits()), matches[k].map(f32::to_bits));
+                        let w = net.weights(node, k).unwrap();
+                        let (overlap, norm) = net.overlap_and_norm(node, k, x).unwrap();
+                        let sum: f32 = w.iter().sum();
+                        let plain: f32 = x.iter().zip(&w).map(|(x, w)| x.min(*w)).sum();
+                        assert_eq!(
+                            (overlap.to_bits(), norm.to_bits()),
+                            (plain.to_bits(), sum.to_bits())
+                        );
+                    }
+                }
+                assert!(net.node_choice(nodes, &input, None).is_err());
+            }
+        }
+    }
 }
