@@ -22,7 +22,9 @@ timing wrapper's own cost (printed first).
 - ``sb3-dqn``, ``sb3-ppo``, ``sb3-ppo-16``: ``model.learn(total_timesteps)`` of SB3 with its
   defaults on CartPole-v1 (one torch thread), in a separate interpreter that has SB3.
 
-Every line has the load average (1 minute) before and after: the machine may be shared.
+Every line has the load average (1 minute) before and after: the machine may be shared. The
+vector rows also give steps per second of the process's CPU time (``time.process_time``),
+which depends less on what else the machine runs.
 """
 
 from __future__ import annotations
@@ -183,10 +185,11 @@ def train_vector(steps: int, n: int, seed: int, vigilance: float) -> dict:
     agent, wrapped, _ = falcon_agent(seed, vigilance)
     _, TimedVector = timed_classes()
     envs = TimedVector(gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point"))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     h = tdfalcon.train(agent, envs, 10**9, max_env_steps=steps, seed=seed, eval_episodes=0, progress=False,
                        reward_scaling=DiscountedMinMax(0.0, 1.0), encoder=wrapped.encoder)
-    return measured(steps, time.perf_counter() - start, envs, agent, len(h))
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return dict(measured(steps, wall, envs, agent, len(h)), steps_per_cpu_s=steps / cpu)
 
 
 def env_vector(steps: int, n: int, seed: int) -> dict:
@@ -196,12 +199,13 @@ def env_vector(steps: int, n: int, seed: int) -> dict:
     envs = gym.make_vec("CartPole-v1", num_envs=n, vectorization_mode="vector_entry_point")
     calls = steps // n
     actions = np.random.default_rng(seed).integers(0, 2, size=(calls, n))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     envs.reset(seed=seed)
     for a in actions:
         envs.step(a)
-    wall = time.perf_counter() - start
-    return {"steps_per_s": calls * n / wall, "env_us": wall / (calls * n) * 1e6}
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return {"steps_per_s": calls * n / wall, "steps_per_cpu_s": calls * n / cpu,
+            "env_us": wall / (calls * n) * 1e6}
 
 
 def sb3(algo: str, steps: int, seed: int) -> dict:
@@ -264,8 +268,9 @@ def main() -> None:
                 line = out.stdout.strip().splitlines()[-1]
                 print(line, flush=True)
                 results.append(json.loads(line))
-    print("\n| run | steps/s | overhead µs/step | of which agent.step µs | env µs/step | nodes | load (1 min) |")
-    print("|---|---|---|---|---|---|---|")
+    print("\n| run | steps/s | steps/CPU-s | overhead µs/step | of which agent.step µs | env µs/step | nodes "
+          "| load (1 min) |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["name"] for r in results):
         rows = [r for r in results if r["name"] == name]
         loads = [x for r in rows for x in (r["load_before"], r["load_after"])]
@@ -273,7 +278,8 @@ def main() -> None:
         def cell(key, form):
             return form.format(statistics.median(r[key] for r in rows)) if key in rows[0] else "–"
 
-        print(f"| {name} | {cell('steps_per_s', '{:,.0f}')} | {cell('overhead_us', '{:.2f}')} | "
+        print(f"| {name} | {cell('steps_per_s', '{:,.0f}')} | {cell('steps_per_cpu_s', '{:,.0f}')} | "
+              f"{cell('overhead_us', '{:.2f}')} | "
               f"{cell('learning_step_us', '{:.2f}')} | {cell('env_us', '{:.2f}')} | {cell('nodes', '{:.0f}')} | {min(loads):.1f}–{max(loads):.1f} |")
 
 
