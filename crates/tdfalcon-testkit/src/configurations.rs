@@ -17,6 +17,9 @@ pub struct Configuration {
     pub params: TdFalconParams,
 }
 
+/// A change of parameters.
+type Change = fn(&mut TdFalconParams);
+
 /// Every preset under every selection mode, then the default preset with one option changed
 /// at a time, then every knowledge and trust mechanism at once.
 pub fn configurations() -> Vec<Configuration> {
@@ -35,7 +38,40 @@ pub fn configurations() -> Vec<Configuration> {
             });
         }
     }
-    let options: Vec<(&str, fn(&mut TdFalconParams))> = vec![
+    for (option, change) in options() {
+        let mut params = TdFalconParams::project_default();
+        change(&mut params);
+        out.push(Configuration {
+            name: format!("default + {option}"),
+            params,
+        });
+    }
+    for mode in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
+        let mut params = TdFalconParams::trust();
+        params.selection.mode = mode;
+        params.knowledge.rule_match = RuleMatch::Constrained;
+        params.knowledge.rule_learning_match = RuleMatch::Constrained;
+        params.knowledge.rule_choice_bonus = 0.5;
+        params.knowledge.rule_state_learning_rate = Some(0.0);
+        params.learning.credit_deciding_node = Credit::Always;
+        out.push(Configuration {
+            name: format!("trust + every knowledge mechanism, {mode:?}"),
+            params,
+        });
+    }
+    out
+}
+
+/// The options that change a step's path, each as a change of the default preset.
+fn options() -> Vec<(&'static str, Change)> {
+    let mut out = knowledge_options();
+    out.extend(learning_options());
+    out
+}
+
+/// The options of the knowledge mechanisms, exploration and trust.
+fn knowledge_options() -> Vec<(&'static str, Change)> {
+    vec![
         ("knowledge.rule_match = constrained", |p| {
             p.knowledge.rule_match = RuleMatch::Constrained;
         }),
@@ -82,6 +118,12 @@ pub fn configurations() -> Vec<Configuration> {
             p.trust.decision_tracking_rate = Some(0.05);
             p.trust.decision_tracking_rules = false;
         }),
+    ]
+}
+
+/// The options of learning, the TD update, selection and the performance search.
+fn learning_options() -> Vec<(&'static str, Change)> {
+    vec![
         ("learning.credit_deciding_node = never", |p| {
             p.learning.credit_deciding_node = Credit::Never;
         }),
@@ -129,27 +171,5 @@ pub fn configurations() -> Vec<Configuration> {
             p.performance.state_vigilance = Some(0.5);
             p.performance.coverage = 0.0;
         }),
-    ];
-    for (option, change) in options {
-        let mut params = TdFalconParams::project_default();
-        change(&mut params);
-        out.push(Configuration {
-            name: format!("default + {option}"),
-            params,
-        });
-    }
-    for mode in [Selection::DirectCodeAccess, Selection::PerActionEvaluation] {
-        let mut params = TdFalconParams::trust();
-        params.selection.mode = mode;
-        params.knowledge.rule_match = RuleMatch::Constrained;
-        params.knowledge.rule_learning_match = RuleMatch::Constrained;
-        params.knowledge.rule_choice_bonus = 0.5;
-        params.knowledge.rule_state_learning_rate = Some(0.0);
-        params.learning.credit_deciding_node = Credit::Always;
-        out.push(Configuration {
-            name: format!("trust + every knowledge mechanism, {mode:?}"),
-            params,
-        });
-    }
-    out
+    ]
 }
