@@ -46,8 +46,10 @@ CRATES = [
 
 # The core, the tasks, the experiment, the front ends; a crate depends only on lower layers.
 CRATE_LAYERS = {
-    "tdfalcon-testkit": 0,
     "tdfalcon": 0,
+    # Test support (a dev-dependency of the core and the task): the allocation tests'
+    # configurations are built from the core's parameters.
+    "tdfalcon-testkit": 1,
     "tdfalcon-minefield": 1,
     "tdfalcon-experiment": 2,
     "tdfalcon-cli": 3,
