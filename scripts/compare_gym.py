@@ -165,17 +165,19 @@ EVAL_EVERY = {
 }
 
 ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
-FALCON_VARIANTS: Dict[str, Tuple[bool, Dict[str, Any]]] = {
+#: TD-FALCON variants: (rules inserted, settings over the task's own). ``None`` for the
+#: settings: those of :func:`tdfalcon.settings_for` (the task's spaces, scaling and budget)
+#: instead of the task's.
+FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon": (False, {}),
+    "falcon-auto": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
 }
-#: TD-FALCON variants whose settings come from :func:`tdfalcon.settings_for` (the task's
-#: spaces, scaling and budget) instead of the task's own.
-AUTO_VARIANTS = {"falcon-auto"}
-#: Budgets of those variants where they differ from the task's: CartPole-v1's 100 000 steps,
-#: within which the goal asks for 475 (the rule's ε schedule spans half the budget).
+#: Budgets of the settings_for variant where they differ from the task's: CartPole-v1's
+#: 100 000 steps, within which the goal asks for 475 (the rule's ε schedule spans half the
+#: budget).
 AUTO_BUDGETS = {"cartpole": 100_000}
 
 
@@ -254,8 +256,6 @@ def falcon_algo(algo: str) -> Optional[Tuple[str, str]]:
     ``VARIANT:RULE_SET`` (``falcon-rules-keep:partial``: :data:`gym_tasks.RULE_SETS`), or
     ``None`` for another algorithm."""
     variant, _, rule_set = algo.partition(":")
-    if variant in AUTO_VARIANTS and not rule_set:
-        return variant, "full"
     if variant not in FALCON_VARIANTS:
         return None
     if rule_set and (not FALCON_VARIANTS[variant][0] or rule_set not in gym_tasks.RULE_SETS):
@@ -265,12 +265,11 @@ def falcon_algo(algo: str) -> Optional[Tuple[str, str]]:
 
 def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str, rule_set: str = "full") -> Dict[str, Any]:
     env, eval_env = task.make(), task.make()
-    if variant in AUTO_VARIANTS:
-        rules, extra = False, {}
+    rules, extra = FALCON_VARIANTS[variant]
+    if extra is None:
         settings = tdfalcon.settings_for(env, budget, task.scaling())
         agent = tdfalcon.agent_for(env, seed=seed, **settings)
     else:
-        rules, extra = FALCON_VARIANTS[variant]
         settings = dict(task.rules_agent if rules else task.agent, **extra)
         agent = task.make_agent(env, seed, rules, extra, rule_set)
     out: Dict[str, Any] = {}
@@ -291,7 +290,7 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
         curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
         hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rule_file(rule_set).name if rules else None),
         source=(
-            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" if variant in AUTO_VARIANTS
+            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" if extra is None
             else "crates/tdfalcon-py/examples/gym_tasks.py (docs/results/gymnasium.md)" if task is not TAXI
             else "scripts/compare_gym.py TAXI (gym_tasks.tabular)"
         ),
@@ -446,9 +445,10 @@ def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes:
     every = max(1, int(EVAL_EVERY[name] * scale))
     falcon = falcon_algo(algo)
     if falcon is not None:
-        if FALCON_VARIANTS.get(falcon[0], (False,))[0] and not task.rules:
+        rules, extra = FALCON_VARIANTS[falcon[0]]
+        if rules and not task.rules:
             raise SystemExit(f"{name} has no rule set")
-        steps = AUTO_BUDGETS.get(name, task.steps) if falcon[0] in AUTO_VARIANTS else task.steps
+        steps = AUTO_BUDGETS.get(name, task.steps) if extra is None else task.steps
         budget = max(1, int(steps * scale))
         result = run_falcon(task, seed, budget, every, eval_episodes, final_episodes, *falcon)
     elif algo == "qlearning":
@@ -516,7 +516,7 @@ def applicable(name: str, algo: str) -> bool:
     if algo == "dqn":
         return (algo, task.env_id) in ZOO or "dqn" in TUNED.get(name, {})
     falcon = falcon_algo(algo)
-    if falcon is not None and FALCON_VARIANTS.get(falcon[0], (False,))[0]:
+    if falcon is not None and FALCON_VARIANTS[falcon[0]][0]:
         return bool(task.rules) and task.rule_file(falcon[1]).exists()
     return True
 
