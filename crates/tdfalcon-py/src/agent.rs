@@ -13,7 +13,7 @@ use tdfalcon::agent::{
 use tdfalcon::limits::{MAX_AGENT_FILE_BYTES, MAX_NETWORK_WIDTH};
 
 use crate::art::{PyFusionArt, art_error, py_index, weights_array};
-use crate::convert::{json_to_py, mask_into, shortest_f32, unit_vector_into};
+use crate::convert::{json_to_py, shortest_f32, unit_vector_into};
 use crate::errors::{agent_file_error, value_error};
 use crate::schema::PySchema;
 use args::{
@@ -28,7 +28,7 @@ mod knowledge;
 mod loops;
 mod vector;
 
-use access::busy;
+use access::{busy, read_obs_and_mask};
 use episode::{OpenEpisode, StepInputs};
 pub use vector::PyVectorLoop;
 
@@ -209,19 +209,12 @@ impl PyTdFalcon {
         action_mask: Option<&Bound<'py, PyAny>>,
         return_info: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let d = Self::read_then(
-            slf,
-            |inputs, count| {
-                unit_vector_into(obs, "obs", &mut inputs.state)?;
-                mask_into(action_mask, count, "action_mask", &mut inputs.mask)
-            },
-            |this, ()| {
-                let inputs = &this.inputs;
-                this.agent
-                    .act(&inputs.state, &inputs.mask)
-                    .map_err(agent_error)
-            },
-        )?;
+        let d = Self::read_then(slf, read_obs_and_mask(obs, action_mask), |this, ()| {
+            let inputs = &this.inputs;
+            this.agent
+                .act(&inputs.state, &inputs.mask)
+                .map_err(agent_error)
+        })?;
         if return_info {
             Ok((d.action, choice_dict(py, d.choice)?)
                 .into_pyobject(py)?
@@ -239,25 +232,18 @@ impl PyTdFalcon {
         obs: &Bound<'_, PyAny>,
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Option<usize>> {
-        Self::read_then(
-            slf,
-            |inputs, count| {
-                unit_vector_into(obs, "obs", &mut inputs.state)?;
-                mask_into(action_mask, count, "action_mask", &mut inputs.mask)
-            },
-            |this, ()| {
-                let inputs = &this.inputs;
-                this.agent
-                    .network()
-                    .check_channel(STATE, &inputs.state)
-                    .map_err(art_error)?;
-                let g = this
-                    .agent
-                    .greedy_action(&inputs.state, &inputs.mask)
-                    .map_err(agent_error)?;
-                Ok(g.map(|g| g.action))
-            },
-        )
+        Self::read_then(slf, read_obs_and_mask(obs, action_mask), |this, ()| {
+            let inputs = &this.inputs;
+            this.agent
+                .network()
+                .check_channel(STATE, &inputs.state)
+                .map_err(art_error)?;
+            let g = this
+                .agent
+                .greedy_action(&inputs.state, &inputs.mask)
+                .map_err(agent_error)?;
+            Ok(g.map(|g| g.action))
+        })
     }
 
     /// `Q(s, a)` of every action by per-action evaluation (float32, one per action; the

@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 use super::PyTdFalcon;
 use super::episode::StepInputs;
+use crate::convert::{mask_into, unit_vector_into};
 
 /// The error of a call on an agent that `run_episode` is running an episode with.
 fn in_use(thread: std::thread::ThreadId) -> PyErr {
@@ -60,5 +61,17 @@ impl PyTdFalcon {
         let read = read?;
         this.usable()?;
         work(&mut this, read)
+    }
+}
+
+/// The `read` of [`PyTdFalcon::read_then`] for a call given a state and its feasibility mask
+/// (`act`, `greedy`, `begin_episode`): both into the step buffers.
+pub(super) fn read_obs_and_mask<'a, 'py>(
+    obs: &'a Bound<'py, PyAny>,
+    action_mask: Option<&'a Bound<'py, PyAny>>,
+) -> impl FnOnce(&mut StepInputs, usize) -> PyResult<()> + 'a {
+    move |inputs, count| {
+        unit_vector_into(obs, "obs", &mut inputs.state)?;
+        mask_into(action_mask, count, "action_mask", &mut inputs.mask)
     }
 }

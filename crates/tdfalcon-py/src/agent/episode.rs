@@ -13,8 +13,8 @@ use tdfalcon::agent::{
 use super::args::{
     agent_error, bool_arg, episode_dict, episode_summary, int_arg, next_mask_into, unit_reward,
 };
-use super::{PyTdFalcon, busy};
-use crate::convert::{mask_into, unit_vector_into};
+use super::{PyTdFalcon, busy, read_obs_and_mask};
+use crate::convert::unit_vector_into;
 use crate::env::{PyMinefield, outcome_name};
 use crate::gym::{Interruptible, PyEnv};
 
@@ -157,18 +157,11 @@ impl PyTdFalcon {
         action_mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<usize> {
         // Read into the step's buffers first: a refused call leaves the open episode as it was.
-        Self::read_then(
-            slf,
-            |inputs, count| {
-                unit_vector_into(obs, "obs", &mut inputs.state)?;
-                mask_into(action_mask, count, "action_mask", &mut inputs.mask)
-            },
-            |this, ()| {
-                let action = this.episode.begin(&mut this.agent, &mut this.inputs)?;
-                this.episode.thread = Some(std::thread::current().id());
-                Ok(action)
-            },
-        )
+        Self::read_then(slf, read_obs_and_mask(obs, action_mask), |this, ()| {
+            let action = this.episode.begin(&mut this.agent, &mut this.inputs)?;
+            this.episode.thread = Some(std::thread::current().id());
+            Ok(action)
+        })
     }
 
     pub(super) fn step_impl(
