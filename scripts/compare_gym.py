@@ -105,11 +105,13 @@ DQN_GRID: Dict[str, Dict[str, Any]] = {
 }
 
 #: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
-#: from 1 to 0.05). "a0.1-f0.5" is the baseline docs/results/gymnasium.md used before tuning.
+#: from 1 to 0.05): 15 settings, more than TD-FALCON's settings rule was chosen from on any
+#: discrete task (6-9, docs/results/gymnasium-settings.md). "a0.1-f0.5" is the baseline
+#: docs/results/gymnasium.md used before tuning.
 QLEARNING_GRID: Dict[str, Dict[str, float]] = {
     f"a{a}-f{f}": {"alpha": a, "gamma": 0.99, "epsilon_start": 1.0, "epsilon_final": 0.05, "epsilon_fraction": f}
-    for a in (0.1, 0.5)
-    for f in (0.1, 0.5)
+    for a in (0.05, 0.1, 0.2, 0.5, 1.0)
+    for f in (0.1, 0.25, 0.5)
 }
 
 #: The settings scripts/tune_baselines.py chose on the tuning seeds 100-104
@@ -117,8 +119,8 @@ QLEARNING_GRID: Dict[str, Dict[str, float]] = {
 TUNED: Dict[str, Dict[str, str]] = {
     "cliffwalking": {"qlearning": "a0.5-f0.1"},
     "frozenlake": {"qlearning": "a0.5-f0.5", "dqn": "zoo-acrobot"},
-    "frozenlake-slippery": {"qlearning": "a0.1-f0.1"},
-    "taxi": {"qlearning": "a0.5-f0.5"},
+    "frozenlake-slippery": {"qlearning": "a0.1-f0.25"},
+    "taxi": {"qlearning": "a0.2-f0.1"},
 }
 
 #: Seeds reserved for tuning: never reported.

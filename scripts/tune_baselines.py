@@ -2,6 +2,7 @@
 
     python scripts/tune_baselines.py --out docs/gymnasium/baselines-tuning.jsonl
     python scripts/tune_baselines.py --algos qlearning --tasks taxi
+    python scripts/tune_baselines.py --table --out docs/gymnasium/baselines-tuning.jsonl
 
 Every setting of ``compare_gym.QLEARNING_GRID`` (tabular Q-learning) and
 ``compare_gym.DQN_GRID`` (SB3 DQN) runs on the tuning seeds (``compare_gym.TUNING_SEEDS``,
@@ -19,10 +20,6 @@ import pathlib
 import statistics
 from typing import Dict, List
 
-import compare_gym
-
-DISCRETE = [name for name, task in compare_gym.TASKS.items() if task.discrete]
-GRIDS = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_GRID}
 
 
 def median_steps(runs: List[dict]) -> float:
@@ -53,35 +50,48 @@ def choose(runs: List[dict]) -> Dict[str, Dict[str, str]]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", default=",".join(DISCRETE))
+    p.add_argument("--tasks", help="comma-separated (default: every discrete task)")
     p.add_argument("--algos", default="qlearning,dqn")
     p.add_argument("--settings", help="comma-separated grid settings (default: the whole grid)")
-    p.add_argument("--seed-list", default=",".join(str(s) for s in compare_gym.TUNING_SEEDS))
+    p.add_argument("--seed-list", help="comma-separated tuning seeds (default: all of them)")
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--final-episodes", type=int, default=100)
     p.add_argument("--out", default="baselines-tuning.jsonl")
     p.add_argument("--summary", action="store_true", help="only print the table and the choices of --out")
+    p.add_argument("--table", action="store_true", help="only print the table of --out (docs/results/gymnasium-baselines.md)")
     args = p.parse_args()
     out = pathlib.Path(args.out)
-    seeds = [int(s) for s in args.seed_list.split(",")]
+    runs = [json.loads(line) for line in out.read_text().splitlines()] if out.exists() else []
+    if not (args.summary or args.table):
+        run_sweep(args, out, runs)
+    tuned = choose([r for r in runs if r["algo"] in args.algos.split(",")])
+    if not args.table:
+        print("\nTUNED =", json.dumps(tuned, indent=4))
+
+
+def run_sweep(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -> None:
+    """Run every setting not yet in ``out`` on every tuning seed, appending to ``out`` and
+    ``runs``. (Imports the comparison, and with it Gymnasium, only here: printing the table
+    needs neither.)"""
+    import compare_gym
+
+    grids = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_GRID}
+    tasks = args.tasks or ",".join(name for name, task in compare_gym.TASKS.items() if task.discrete)
+    seeds = [int(s) for s in args.seed_list.split(",")] if args.seed_list else list(compare_gym.TUNING_SEEDS)
     if any(s not in compare_gym.TUNING_SEEDS for s in seeds):
         raise SystemExit(f"tuning seeds are {list(compare_gym.TUNING_SEEDS)}")
-    runs = [json.loads(line) for line in out.read_text().splitlines()] if out.exists() else []
     done = {(r["task"], r["algo"], r["hyperparams"]["setting"], r["seed"]) for r in runs}
-    if not args.summary:
-        for task in args.tasks.split(","):
-            for algo in args.algos.split(","):
-                settings = args.settings.split(",") if args.settings else list(GRIDS[algo])
-                for setting in settings:
-                    for seed in seeds:
-                        if (task, algo, setting, seed) in done:
-                            continue
-                        r = compare_gym.run_one(task, algo, seed, args.eval_episodes, args.final_episodes, setting=setting)
-                        compare_gym.append_line(out, r)
-                        runs.append(r)
-                        print(f"{task:20} {algo:10} {setting:26} seed {seed}: final {r['final']:.3f}, to threshold {r['steps_to_threshold']}, {r['seconds']:.1f} s", flush=True)
-    tuned = choose(runs)
-    print("\nTUNED =", json.dumps(tuned, indent=4))
+    for task in tasks.split(","):
+        for algo in args.algos.split(","):
+            settings = args.settings.split(",") if args.settings else list(grids[algo])
+            for setting in settings:
+                for seed in seeds:
+                    if (task, algo, setting, seed) in done:
+                        continue
+                    r = compare_gym.run_one(task, algo, seed, args.eval_episodes, args.final_episodes, setting=setting)
+                    compare_gym.append_line(out, r)
+                    runs.append(r)
+                    print(f"{task:20} {algo:10} {setting:26} seed {seed}: final {r['final']:.3f}, to threshold {r['steps_to_threshold']}, {r['seconds']:.1f} s", flush=True)
 
 
 if __name__ == "__main__":
