@@ -121,6 +121,7 @@ TUNED: Dict[str, Dict[str, str]] = {
     "frozenlake": {"qlearning": "a0.5-f0.5", "dqn": "zoo-acrobot"},
     "frozenlake-slippery": {"qlearning": "a0.1-f0.25"},
     "taxi": {"qlearning": "a0.2-f0.1"},
+    "frozenlake8x8": {"qlearning": "a1.0-f0.5"},
 }
 
 #: Seeds reserved for tuning: never reported.
@@ -153,7 +154,22 @@ ACROBOT = gym_tasks.Task(
     100_000,
     False,
 )
-TASKS: Dict[str, gym_tasks.Task] = dict(gym_tasks.TASKS, taxi=TAXI, acrobot=ACROBOT)
+#: A second check task outside the table, discrete: FrozenLake-v1 on its 8 × 8 map, not
+#: slippery (one reward, at the goal 14 moves from the start), the largest discrete budget of
+#: the table.
+FROZENLAKE8X8 = gym_tasks.Task(
+    "FrozenLake-v1",
+    {"map_name": "8x8", "is_slippery": False},
+    dict(names=["Cell"], actions=["Left", "Down", "Right", "Up"], action_name="Move"),
+    gym_tasks.Unit,
+    gym_tasks.tabular(100_000),
+    gym_tasks.tabular_rules(100_000),
+    "",  # no rule set
+    1.0,  # the optimum
+    100_000,
+    True,
+)
+TASKS: Dict[str, gym_tasks.Task] = dict(gym_tasks.TASKS, taxi=TAXI, acrobot=ACROBOT, frozenlake8x8=FROZENLAKE8X8)
 
 #: Evaluation interval per task: the smallest budget of any algorithm on it / 20.
 EVAL_EVERY = {
@@ -164,6 +180,7 @@ EVAL_EVERY = {
     "frozenlake-slippery": 5_000,
     "taxi": 5_000,
     "acrobot": 5_000,
+    "frozenlake8x8": 5_000,
 }
 
 ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
