@@ -16,6 +16,8 @@ Algorithms (docs/results/gymnasium-baselines.md):
   evaluation is never counted as reaching the threshold.
 - ``falcon-auto``: TD-FALCON without rules, its settings from :func:`tdfalcon.settings_for`
   (the same rule on every task: the task's spaces, reward scaling and budget).
+- ``falcon-auto-untried``: ``falcon-auto`` with ``selection.untried_actions = "initial-q"``
+  (:data:`AUTO_OVERRIDES`).
 - ``falcon-rules:partial``, ``falcon-rules-keep:wrong`` and so on: a rules variant with an
   imperfect rule set of the task (``gym_tasks.RULE_SETS``; CartPole and MountainCar have
   them), written ``examples/rules/<task>-<set>.rules``.
@@ -190,9 +192,16 @@ ALGOS = ["falcon", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo
 FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon": (False, {}),
     "falcon-auto": (False, None),
+    "falcon-auto-untried": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
+}
+#: Options on top of settings_for's, per variant whose settings are settings_for's:
+#: ``falcon-auto-untried`` counts the actions no node answers for at the initial Q, with random
+#: tie-breaking (docs/results/gymnasium-settings.md, "Outside the table: FrozenLake 8 × 8").
+AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
+    "falcon-auto-untried": {"selection": {"untried_actions": "initial-q"}},
 }
 #: Budgets of the settings_for variant where they differ from the task's: CartPole-v1's
 #: 100 000 steps, within which the goal asks for 475 (the rule's ε schedule spans half the
@@ -287,6 +296,8 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
     rules, extra = FALCON_VARIANTS[variant]
     if extra is None:
         settings = tdfalcon.settings_for(env, budget, task.scaling())
+        for section, values in AUTO_OVERRIDES.get(variant, {}).items():
+            settings[section] = dict(settings.get(section, {}), **values)
         agent = tdfalcon.agent_for(env, seed=seed, **settings)
     else:
         settings = dict(task.rules_agent if rules else task.agent, **extra)
@@ -309,7 +320,7 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
         curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
         hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rule_file(rule_set).name if rules else None),
         source=(
-            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" if extra is None
+            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" + (f", with {AUTO_OVERRIDES[variant]}" if variant in AUTO_OVERRIDES else "") if extra is None
             else "crates/tdfalcon-py/examples/gym_tasks.py (docs/results/gymnasium.md)" if task is not TAXI
             else "scripts/compare_gym.py TAXI (gym_tasks.tabular)"
         ),

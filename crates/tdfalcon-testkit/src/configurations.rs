@@ -7,6 +7,7 @@
 use tdfalcon::agent::{
     Credit, DecayUnit, Exploration, ExplorationChoice, MismatchLearning, Preset, QReadout, QUpdate,
     RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
+    UntriedActions,
 };
 
 /// One configuration: a name for messages and its parameters.
@@ -164,6 +165,13 @@ fn learning_options() -> Vec<(&'static str, Change)> {
             "selection.per_action_action_vigilance = 1, per-action evaluation",
             |p| {
                 p.selection.per_action_action_vigilance = 1.0;
+                p.selection.mode = Selection::PerActionEvaluation;
+            },
+        ),
+        (
+            "selection.untried_actions = initial-q, per-action evaluation",
+            |p| {
+                p.selection.untried_actions = UntriedActions::InitialQ;
                 p.selection.mode = Selection::PerActionEvaluation;
             },
         ),

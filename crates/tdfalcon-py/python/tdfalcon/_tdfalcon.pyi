@@ -82,6 +82,8 @@ class SelectionOverrides(TypedDict, total=False):
     """How a node's Q is read from its reward weights: w₁, or the centre of its reward box."""
     per_action_action_vigilance: float
     """The action vigilance of per-action evaluation and of Q(s, a) reads (1: the winner holds the action)."""
+    untried_actions: Literal["skipped", "initial-q"]
+    """Per-action evaluation: leave out the actions no node answers for, or let them compete at ``td.initial_q`` with ties broken at random (a Q table's choice)."""
 
 class PerformanceOverrides(TypedDict, total=False):
     """The performance search of direct code access (action selection and max Q(s')): its vigilances and coverage, ``performance={...}``."""

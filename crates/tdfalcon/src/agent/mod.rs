@@ -20,7 +20,7 @@ pub use params::{
     ExplorationSettings, KnowledgeSettings, LearningSettings, MismatchLearning,
     PerformanceSettings, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection,
     SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate, TrustSettings,
-    UnknownPreset, ValidTdFalconParams,
+    UnknownPreset, UntriedActions, ValidTdFalconParams,
 };
 pub use td_falcon::TrustState;
 pub use td_falcon::{

@@ -10,12 +10,12 @@ use super::{
     ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice, ExplorationSettings,
     KnowledgeSettings, LearningSettings, MismatchLearning, PerformanceSettings, QReadout, QUpdate,
     RewardLearning, RuleMatch, Selection, SelectionSettings, TdAlgorithm, TdFalconParams,
-    TdSettings, TerminalUpdate, TrustSettings,
+    TdSettings, TerminalUpdate, TrustSettings, UntriedActions,
 };
 use crate::overrides::OverrideError;
 
 /// Every flat name with the `section.key` it stands for.
-pub const FLAT_KEYS: [(&str, &str); 40] = [
+pub const FLAT_KEYS: [(&str, &str); 41] = [
     ("learning_rate", "td.learning_rate"),
     ("discount", "td.discount"),
     ("initial_q", "td.initial_q"),
@@ -32,6 +32,7 @@ pub const FLAT_KEYS: [(&str, &str); 40] = [
         "per_action_action_vigilance",
         "selection.per_action_action_vigilance",
     ),
+    ("untried_actions", "selection.untried_actions"),
     ("performance_vigilance_state", "performance.state_vigilance"),
     (
         "performance_vigilance_action",
@@ -249,6 +250,7 @@ impl From<FlatParams> for TdFalconParams {
                 mode: p.selection,
                 q_readout: p.q_readout,
                 per_action_action_vigilance: p.per_action_action_vigilance,
+                untried_actions: UntriedActions::Skipped,
             },
             performance: PerformanceSettings {
                 state_vigilance: p.performance_vigilance_state,

@@ -20,7 +20,7 @@ pub(crate) use flat::FlatParams;
 pub use flat::{FLAT_KEYS, migrate_flat_keys};
 pub use variants::{
     Credit, DecayUnit, Exploration, ExplorationChoice, MismatchLearning, QUpdate, RewardLearning,
-    RuleMatch, Selection, TdAlgorithm, TerminalUpdate,
+    RuleMatch, Selection, TdAlgorithm, TerminalUpdate, UntriedActions,
 };
 
 /// The parameters of one FALCON channel (its width comes from the environment).
@@ -120,6 +120,10 @@ pub struct SelectionSettings {
     /// Action-channel vigilance of per-action evaluation and of `Q(s, a)` reads: 1 makes the
     /// winner for `(S, e_a)` a node holding action `a`; 0 is the paper (no vigilance test).
     pub per_action_action_vigilance: f32,
+    /// Per-action evaluation: whether the actions no node answers for compete at
+    /// `td.initial_q` in the exploiting choice.
+    #[serde(default)]
+    pub untried_actions: UntriedActions,
 }
 
 /// The performance search of direct code access (action selection and `max Q(s')`): its
@@ -381,6 +385,7 @@ impl TdFalconParams {
                 mode: Selection::DirectCodeAccess,
                 q_readout: QReadout::First,
                 per_action_action_vigilance: 0.0,
+                untried_actions: UntriedActions::Skipped,
             },
             performance: PerformanceSettings {
                 state_vigilance: None,

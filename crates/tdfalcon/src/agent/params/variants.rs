@@ -145,3 +145,19 @@ pub enum RuleMatch {
     /// `rule_coverage`, however few attributes it constrains. Learned nodes are unchanged.
     Constrained,
 }
+
+/// How per-action evaluation's exploiting choice treats the actions no node answers for (a
+/// variation point of ours; docs/results/gymnasium-settings.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum UntriedActions {
+    /// Left out: the best of the actions some node answers for, ties to the lowest (and no
+    /// node answering is [`crate::agent::Choice::NoNode`]).
+    #[default]
+    Skipped,
+    /// Counted at `td.initial_q`, as a Q table initialised to it, with ties among the best
+    /// broken uniformly at random in `act` (to the lowest in `act_greedy`, which draws
+    /// nothing). Without it a state where one action has been tried repeats that action
+    /// whatever the others might be worth.
+    InitialQ,
+}

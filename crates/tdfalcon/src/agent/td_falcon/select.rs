@@ -4,7 +4,7 @@
 use rand::RngExt;
 
 use super::{ACTION, AgentError, Choice, Decision, GreedyAction, STATE, TdFalcon};
-use crate::agent::params::{Exploration, Selection};
+use crate::agent::params::{Exploration, Selection, UntriedActions};
 use crate::art::{SearchOptions, arg_max};
 use crate::channels::one_hot;
 
@@ -215,6 +215,51 @@ impl TdFalcon {
         arg_max(answered).map(|((action, node), _)| GreedyAction { action, node })
     }
 
+    /// Whether the exploiting choice counts the actions no node answers for at the initial Q
+    /// (per-action evaluation with [`UntriedActions::InitialQ`]).
+    fn counts_untried(&self) -> bool {
+        let selection = &self.state.params.selection;
+        selection.mode == Selection::PerActionEvaluation
+            && selection.untried_actions == UntriedActions::InitialQ
+    }
+
+    /// The largest Q among the feasible actions, an action no node answers for counting at
+    /// `initial`, and how many feasible actions have it; `None` when none is feasible.
+    fn best_counting_untried(
+        values: &[Option<(usize, f32)>],
+        mask: &[bool],
+        initial: f32,
+    ) -> Option<(f32, usize)> {
+        let mut best: Option<(f32, usize)> = None;
+        for (v, _) in values.iter().zip(mask).filter(|(_, m)| **m) {
+            let q = v.map_or(initial, |(_, q)| q);
+            best = match best {
+                Some((b, ties)) if q == b => Some((b, ties + 1)),
+                Some((b, _)) if q < b => best,
+                _ => Some((q, 1)),
+            };
+        }
+        best
+    }
+
+    /// The `k`-th (from 0) feasible action whose Q, counted as in
+    /// [`TdFalcon::best_counting_untried`], is `best`, with the node answering for it.
+    fn kth_best(
+        values: &[Option<(usize, f32)>],
+        mask: &[bool],
+        initial: f32,
+        best: f32,
+        k: usize,
+    ) -> (usize, Option<usize>) {
+        values
+            .iter()
+            .zip(mask)
+            .enumerate()
+            .filter(|(_, (v, m))| **m && v.map_or(initial, |(_, q)| q) == best)
+            .nth(k)
+            .map_or((0, None), |(a, (v, _))| (a, v.map(|(node, _)| node)))
+    }
+
     /// `max_a' Q(s', a')` as the selection variant computes it; the initial Q when no node
     /// answers.
     pub fn max_q(&self, state: &[f32], mask: &[bool]) -> Result<f32, AgentError> {
@@ -303,6 +348,28 @@ impl TdFalcon {
             Some(greedy) => greedy,
             None => self.greedy_action_cached(state, mask)?,
         };
+        if self.counts_untried() {
+            // The cache holds this state's per-action values (filled by the greedy query).
+            let initial = self.state.params.td.initial_q;
+            if let Some((best, ties)) =
+                Self::best_counting_untried(&self.greedy_cache.values, mask, initial)
+            {
+                let k = if ties > 1 {
+                    self.state.rng.random_range(0..ties)
+                } else {
+                    0
+                };
+                let (action, node) =
+                    Self::kth_best(&self.greedy_cache.values, mask, initial, best, k);
+                return Ok(match node {
+                    Some(node) => self.exploited(GreedyAction { action, node }),
+                    None => Decision {
+                        action,
+                        choice: Choice::NoNode,
+                    },
+                });
+            }
+        }
         match greedy {
             Some(greedy) => Ok(self.exploited(greedy)),
             None => Ok(Decision {
@@ -329,10 +396,32 @@ impl TdFalcon {
     /// learns nothing, so evaluating an agent never changes what it does afterwards. When no
     /// node answers for the state, the action is the **lowest-indexed feasible action**
     /// (with [`Choice::NoNode`]), a fixed rule so that an evaluation is a function of the
-    /// network alone.
+    /// network alone. With [`UntriedActions::InitialQ`] (per-action evaluation) the actions no
+    /// node answers for compete at the initial Q, ties to the lowest.
     pub fn act_greedy(&self, state: &[f32], mask: &[bool]) -> Result<Decision, AgentError> {
         self.check_mask(mask)?;
         self.state.network.check_channel(STATE, state)?;
+        if self.counts_untried() {
+            let initial = self.state.params.td.initial_q;
+            // The best feasible action, an unanswered one at the initial Q, ties to the lowest.
+            let best = self.with_q_values(state, |values| {
+                let mut best: Option<(usize, Option<usize>, f32)> = None;
+                for (a, v) in values.enumerate() {
+                    let v = v?;
+                    let q = v.map_or(initial, |(_, q)| q);
+                    if mask[a] && best.is_none_or(|(_, _, b)| q > b) {
+                        best = Some((a, v.map(|(node, _)| node), q));
+                    }
+                }
+                Ok(best)
+            })?;
+            if let Some((action, node, _)) = best {
+                return Ok(Decision {
+                    action,
+                    choice: node.map_or(Choice::NoNode, |node| Choice::Exploited { node }),
+                });
+            }
+        }
         Ok(match self.greedy_action(state, mask)? {
             Some(GreedyAction { action, node }) => Decision {
                 action,
