@@ -95,19 +95,22 @@ fn initial_q_prefers_an_untried_action_over_a_worse_tried_one() {
 
 #[test]
 fn direct_code_access_ignores_the_option() {
-    let make = |untried| {
+    // One node, for action 1 at Q 0.9; the two untried actions would count at 0.95 and win
+    // if the option reached direct code access.
+    let decisions = |untried| {
         let mut p = TdFalconParams::project_default();
         p.selection.untried_actions = untried;
+        p.selection.per_action_action_vigilance = 1.0;
+        p.td.initial_q = 0.95;
         p.exploration.epsilon_start = 0.0;
         p.exploration.epsilon_floor = 0.0;
         let mut agent = TdFalcon::new(p, 2, 3, 7).unwrap();
         try_action(&mut agent, 1, 0.9);
-        (0..20)
-            .map(|_| agent.act(&CELL, &ALL).unwrap())
-            .collect::<Vec<_>>()
+        let mut out = vec![agent.act_greedy(&CELL, &ALL).unwrap()];
+        out.extend((0..20).map(|_| agent.act(&CELL, &ALL).unwrap()));
+        out
     };
-    assert_eq!(
-        make(UntriedActions::Skipped),
-        make(UntriedActions::InitialQ)
-    );
+    let skipped = decisions(UntriedActions::Skipped);
+    assert!(skipped.iter().all(|d| d.action == 1), "{skipped:?}");
+    assert_eq!(skipped, decisions(UntriedActions::InitialQ));
 }

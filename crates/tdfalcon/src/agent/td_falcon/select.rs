@@ -223,41 +223,43 @@ impl TdFalcon {
             && selection.untried_actions == UntriedActions::InitialQ
     }
 
-    /// The largest Q among the feasible actions, an action no node answers for counting at
-    /// `initial`, and how many feasible actions have it; `None` when none is feasible.
-    fn best_counting_untried(
-        values: &[Option<(usize, f32)>],
-        mask: &[bool],
-        initial: f32,
-    ) -> Option<(f32, usize)> {
-        let mut best: Option<(f32, usize)> = None;
-        for (v, _) in values.iter().zip(mask).filter(|(_, m)| **m) {
-            let q = v.map_or(initial, |(_, q)| q);
-            best = match best {
-                Some((b, ties)) if q == b => Some((b, ties + 1)),
-                Some((b, _)) if q < b => best,
-                _ => Some((q, 1)),
-            };
-        }
-        best
+    /// The Q an action counts with in per-action evaluation: its answering node's, or
+    /// `initial` when no node answers for it.
+    fn counted_q(value: Option<(usize, f32)>, initial: f32) -> f32 {
+        value.map_or(initial, |(_, q)| q)
     }
 
-    /// The `k`-th (from 0) feasible action whose Q, counted as in
-    /// [`TdFalcon::best_counting_untried`], is `best`, with the node answering for it.
-    fn kth_best(
-        values: &[Option<(usize, f32)>],
-        mask: &[bool],
-        initial: f32,
-        best: f32,
-        k: usize,
-    ) -> (usize, Option<usize>) {
-        values
-            .iter()
-            .zip(mask)
-            .enumerate()
-            .filter(|(_, (v, m))| **m && v.map_or(initial, |(_, q)| q) == best)
-            .nth(k)
-            .map_or((0, None), |(a, (v, _))| (a, v.map(|(node, _)| node)))
+    /// Per-action evaluation's exploiting decision with [`UntriedActions::InitialQ`], from the
+    /// state's values in the greedy cache: among the feasible actions of largest Q (an
+    /// unanswered one at the initial Q), one drawn uniformly, the draw made only when there is
+    /// a tie. `None` when no action is feasible.
+    fn exploit_counting_untried(&mut self, mask: &[bool]) -> Option<Decision> {
+        let initial = self.state.params.td.initial_q;
+        let values = &self.greedy_cache.values;
+        let feasible = || {
+            values
+                .iter()
+                .enumerate()
+                .zip(mask)
+                .filter(|(_, m)| **m)
+                .map(|((a, v), _)| (a, *v, Self::counted_q(*v, initial)))
+        };
+        let best = feasible().map(|(_, _, q)| q).reduce(f32::max)?;
+        let ties = feasible().filter(|&(_, _, q)| q == best).count();
+        // The generator is a field apart from the cache, so `feasible` stays borrowed.
+        let k = if ties > 1 {
+            self.state.rng.random_range(0..ties)
+        } else {
+            0
+        };
+        let (action, value, _) = feasible().filter(|&(_, _, q)| q == best).nth(k)?;
+        Some(match value {
+            Some((node, _)) => self.exploited(GreedyAction { action, node }),
+            None => Decision {
+                action,
+                choice: Choice::NoNode,
+            },
+        })
     }
 
     /// `max_a' Q(s', a')` as the selection variant computes it; the initial Q when no node
@@ -279,7 +281,7 @@ impl TdFalcon {
             }
             Selection::PerActionEvaluation => {
                 let initial = self.state.params.td.initial_q;
-                let value = |v: Option<(usize, f32)>| v.map_or(initial, |(_, q)| q);
+                let value = |v: Option<(usize, f32)>| Self::counted_q(v, initial);
                 if cached {
                     Ok(self
                         .greedy_cache
@@ -348,27 +350,11 @@ impl TdFalcon {
             Some(greedy) => greedy,
             None => self.greedy_action_cached(state, mask)?,
         };
-        if self.counts_untried() {
-            // The cache holds this state's per-action values (filled by the greedy query).
-            let initial = self.state.params.td.initial_q;
-            if let Some((best, ties)) =
-                Self::best_counting_untried(&self.greedy_cache.values, mask, initial)
-            {
-                let k = if ties > 1 {
-                    self.state.rng.random_range(0..ties)
-                } else {
-                    0
-                };
-                let (action, node) =
-                    Self::kth_best(&self.greedy_cache.values, mask, initial, best, k);
-                return Ok(match node {
-                    Some(node) => self.exploited(GreedyAction { action, node }),
-                    None => Decision {
-                        action,
-                        choice: Choice::NoNode,
-                    },
-                });
-            }
+        // The greedy query filled the cache with this state's per-action values.
+        if self.counts_untried()
+            && let Some(decision) = self.exploit_counting_untried(mask)
+        {
+            return Ok(decision);
         }
         match greedy {
             Some(greedy) => Ok(self.exploited(greedy)),
@@ -408,7 +394,7 @@ impl TdFalcon {
                 let mut best: Option<(usize, Option<usize>, f32)> = None;
                 for (a, v) in values.enumerate() {
                     let v = v?;
-                    let q = v.map_or(initial, |(_, q)| q);
+                    let q = Self::counted_q(v, initial);
                     if mask[a] && best.is_none_or(|(_, _, b)| q > b) {
                         best = Some((a, v.map(|(node, _)| node), q));
                     }
