@@ -42,6 +42,7 @@ final return, the algorithm's hyperparameters, where they come from, and package
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import pathlib
@@ -331,10 +332,13 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
 # ----------------------------------------------------------------------------- Q-learning
 
 
-def run_qlearning(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, setting: str) -> Dict[str, Any]:
-    hp = QLEARNING_GRID[setting]
-    env = gym.make(task.env_id, **task.make_kwargs)
-    eval_env = gym.make(task.env_id, **task.make_kwargs)
+def run_qlearning(make_env: Callable[[], gym.Env], seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, hp: Dict[str, Any]) -> Dict[str, Any]:
+    """Tabular Q-learning on the environments ``make_env`` makes (a ``Discrete`` observation
+    space), with the settings ``hp`` (as :data:`QLEARNING_GRID`'s), evaluated on the task's
+    grid (:class:`Marks`, :func:`greedy_eval`). ``scripts/grid_q.py`` runs it on cells of a
+    continuous task."""
+    env = make_env()
+    eval_env = make_env()
     n_s, n_a = env.observation_space.n, env.action_space.n
     q = np.zeros((n_s, n_a))
     rng = np.random.default_rng(seed)
@@ -364,7 +368,7 @@ def run_qlearning(task: gym_tasks.Task, seed: int, budget: int, every: int, eval
             obs, _ = env.reset()
     seconds = time.perf_counter() - start
     curve.append([budget, greedy_eval(policy, eval_env, final_episodes, seed)])
-    return dict(curve=curve, seconds=seconds, model_bytes=q.nbytes, hyperparams=dict(hp, setting=setting, q_init=0.0, tie_breaking="uniform random"))
+    return dict(curve=curve, seconds=seconds, model_bytes=q.nbytes, hyperparams=dict(hp, q_init=0.0, tie_breaking="uniform random"))
 
 
 # ----------------------------------------------------------------------------- SB3
@@ -484,7 +488,8 @@ def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes:
     elif algo == "qlearning":
         budget = max(1, int(task.steps * scale))
         chosen = setting or TUNED[name]["qlearning"]
-        result = run_qlearning(task, seed, budget, every, eval_episodes, final_episodes, chosen)
+        make_env = functools.partial(gym.make, task.env_id, **task.make_kwargs)
+        result = run_qlearning(make_env, seed, budget, every, eval_episodes, final_episodes, dict(QLEARNING_GRID[chosen], setting=chosen))
         result["source"] = f"grid: {chosen}" if setting else f"tuned: {chosen} (scripts/tune_baselines.py)"
     elif algo in ("dqn", "ppo"):
         if setting is not None:

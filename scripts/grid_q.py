@@ -11,8 +11,8 @@ The observation is cut into a grid of equal cells within the bounds TD-FALCON's 
 values outside are clipped to the edge cells), ``--grid`` cells per attribute in the order of
 the observation. Tabular Q-learning as the comparison's baseline (Q initialised to 0, ties
 broken uniformly, the raw reward, discount 0.99, ε from 1 (``--epsilon-start``) to 0.05 over half the budget,
-constant learning rate), with evaluations of 20 greedy episodes every tenth of the budget and
-100 after it, from the comparison's starts (``compare_gym.greedy_eval``). One JSON line per
+constant learning rate): ``compare_gym.run_qlearning`` itself, with 20 greedy episodes every
+tenth of the budget (at the end of the episode running then) and 100 after it. One JSON line per
 seed, then one for the grid; ``--table`` prints the table of such lines.
 """
 
@@ -33,6 +33,8 @@ TASKS: Dict[str, Dict[str, Any]] = {
 
 
 def run(task: str, grid: List[int], alpha: float, seed: int, epsilon_start: float = 1.0) -> Dict[str, Any]:
+    """The comparison's tabular Q-learning (``compare_gym.run_qlearning``) on the cells of
+    ``grid``, evaluated every tenth of the budget."""
     # Imported here: printing the table needs neither Gymnasium nor numpy.
     import gymnasium as gym
     import numpy as np
@@ -40,43 +42,30 @@ def run(task: str, grid: List[int], alpha: float, seed: int, epsilon_start: floa
     import compare_gym
 
     spec = TASKS[task]
-    budget, threshold = spec["budget"], spec["threshold"]
-    every = budget // 10
     bounds = np.array(spec["bounds"])
     cells = np.array(grid)
     lows, widths = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
 
-    def cell(obs: np.ndarray) -> int:
-        index = np.clip(((obs - lows) / widths * cells).astype(int), 0, cells - 1)
-        return int(np.ravel_multi_index(index, cells))
+    class Cells(gym.ObservationWrapper):
+        """The index of the grid cell holding the observation (edge cells past the bounds)."""
 
-    env, eval_env = gym.make(spec["env_id"]), gym.make(spec["env_id"])
-    actions = env.action_space.n
-    q = np.zeros((int(cells.prod()), actions))
-    rng = np.random.default_rng(seed)
-    env.action_space.seed(seed)
-    curve: List[List[float]] = []
+        def __init__(self, env: gym.Env) -> None:
+            super().__init__(env)
+            self.observation_space = gym.spaces.Discrete(int(cells.prod()))
 
-    def policy(obs, info, eval_rng):
-        return compare_gym.random_argmax(q[cell(obs)], eval_rng)
+        def observation(self, obs: np.ndarray) -> int:
+            index = np.clip(((obs - lows) / widths * cells).astype(int), 0, cells - 1)
+            return int(np.ravel_multi_index(index, cells))
 
-    obs, _ = env.reset(seed=seed)
-    s = cell(obs)
-    for step in range(1, budget + 1):
-        eps = max(0.05, epsilon_start - (epsilon_start - 0.05) * step / (0.5 * budget))
-        a = int(rng.integers(actions)) if rng.random() < eps else compare_gym.random_argmax(q[s], rng)
-        obs, r, term, trunc, _ = env.step(a)
-        s2 = cell(obs)
-        target = r if term else r + 0.99 * q[s2].max()
-        q[s, a] += alpha * (target - q[s, a])
-        s = s2
-        if term or trunc:
-            obs, _ = env.reset()
-            s = cell(obs)
-        if step % every == 0:
-            curve.append([step, compare_gym.greedy_eval(policy, eval_env, 100 if step == budget else 20, seed)])
-    reached = next((st for st, v in curve if v >= threshold), None)
-    return dict(task=task, grid=grid, alpha=alpha, epsilon_start=epsilon_start, seed=seed, curve=curve, final=curve[-1][1], best=max(v for _, v in curve), steps_to_threshold=reached)
+    budget = spec["budget"]
+    hp = dict(alpha=alpha, gamma=0.99, epsilon_start=epsilon_start, epsilon_final=0.05, epsilon_fraction=0.5)
+    result = compare_gym.run_qlearning(lambda: Cells(gym.make(spec["env_id"])), seed, budget, budget // 10, 20, 100, hp)
+    curve = result["curve"]
+    reached = next((st for st, v in curve if v >= spec["threshold"]), None)
+    return dict(
+        task=task, grid=grid, alpha=alpha, epsilon_start=epsilon_start, seed=seed, curve=curve, final=curve[-1][1],
+        best=max(v for _, v in curve), steps_to_threshold=reached, hyperparams=result["hyperparams"], versions=compare_gym.versions(),
+    )
 
 
 def table(path: pathlib.Path) -> None:
