@@ -185,7 +185,7 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
     }
     let file = json_file(&dir.path().join("p1.json"));
     assert_eq!(file["format"], "falcon-agent");
-    assert_eq!(file["version"], 3);
+    assert_eq!(file["version"], 4);
     assert_eq!(file["metadata"]["environment"], "minefield");
     assert_eq!(file["agent"]["network"]["nodes"], 8);
     assert_eq!(
@@ -295,10 +295,13 @@ fn bad_agent_files_are_clean_errors() {
     let mut v1 = binary_bytes.clone();
     v1[8] = 1;
     cases.push(("v1.falcon".into(), v1, "version 1"));
+    let mut v3 = binary_bytes.clone();
+    v3[8] = 3;
+    cases.push(("v3.falcon".into(), v3, "version 3"));
     let text = String::from_utf8(json_bytes.clone()).unwrap();
     cases.push((
         "v9.json".into(),
-        text.replacen("\"version\": 3", "\"version\": 9", 1)
+        text.replacen("\"version\": 4", "\"version\": 9", 1)
             .into_bytes(),
         "version 9",
     ));

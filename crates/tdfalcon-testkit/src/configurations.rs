@@ -5,9 +5,9 @@
 //! computes (rates, thresholds) are left at their presets' values.
 
 use tdfalcon::agent::{
-    Credit, DecayUnit, Exploration, ExplorationChoice, MismatchLearning, Preset, QReadout, QUpdate,
-    RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams, TerminalUpdate,
-    UntriedActions,
+    Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
+    Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams,
+    TerminalUpdate, UntriedActions,
 };
 
 /// One configuration: a name for messages and its parameters.
@@ -172,6 +172,20 @@ fn learning_options() -> Vec<(&'static str, Change)> {
             "selection.untried_actions = initial-q, per-action evaluation",
             |p| {
                 p.selection.untried_actions = UntriedActions::InitialQ;
+                p.selection.mode = Selection::PerActionEvaluation;
+            },
+        ),
+        (
+            "td.learning_rate_schedule = visits, per-action evaluation",
+            |p| {
+                p.td.learning_rate_schedule = LearningRateSchedule::Visits;
+                p.selection.mode = Selection::PerActionEvaluation;
+            },
+        ),
+        (
+            "td.learning_rate_schedule = sign-changes, per-action evaluation",
+            |p| {
+                p.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
                 p.selection.mode = Selection::PerActionEvaluation;
             },
         ),

@@ -17,10 +17,10 @@ pub use explore::{Origin, Provenance};
 pub use file::{AgentFile, AgentFileError, FileProblem, Format, Metadata};
 pub use params::{
     AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice,
-    ExplorationSettings, KnowledgeSettings, LearningSettings, MismatchLearning,
-    PerformanceSettings, Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection,
-    SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate, TrustSettings,
-    UnknownPreset, UntriedActions, ValidTdFalconParams,
+    ExplorationSettings, KnowledgeSettings, LearningRateSchedule, LearningSettings,
+    MismatchLearning, PerformanceSettings, Preset, QReadout, QUpdate, RewardLearning, RuleMatch,
+    Selection, SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate,
+    TrustSettings, UnknownPreset, UntriedActions, ValidTdFalconParams,
 };
 pub use td_falcon::TrustState;
 pub use td_falcon::{

@@ -315,6 +315,15 @@ pub struct TdFalconData<P = ValidTdFalconParams, N = FusionArt, R = Pcg64Mcg> {
     /// The evidence of rule trust (`trust.rule_trust`).
     #[serde(default)]
     pub(crate) trust: TrustState,
+    /// Per node, the count its learning rate falls with (`td.learning_rate_schedule`): its
+    /// TD updates (`visits`) or the sign changes of its TD error (`sign-changes`); empty
+    /// under `constant`.
+    #[serde(default)]
+    pub(crate) rate_counts: Vec<u64>,
+    /// Per node, the sign of its last nonzero TD error (−1, 0 before any, 1), kept under
+    /// `td.learning_rate_schedule = "sign-changes"` only.
+    #[serde(default)]
+    pub(crate) td_signs: Vec<i8>,
 }
 
 /// A saved agent as read, nothing checked yet: parameters in layout `P` (the sections, or
@@ -343,6 +352,8 @@ impl<P> RawAgentData<P> {
             rule_base: self.rule_base,
             node_since: self.node_since,
             trust: self.trust,
+            rate_counts: self.rate_counts,
+            td_signs: self.td_signs,
         }
     }
 }
@@ -383,6 +394,8 @@ impl TdFalcon {
             rule_base: RuleBase::default(),
             node_since: Vec::new(),
             trust: Default::default(),
+            rate_counts: Vec::new(),
+            td_signs: Vec::new(),
         }))
     }
 
@@ -459,8 +472,17 @@ impl TdFalcon {
 
     /// Lengths of the per-node records as held: (selection counts, creation trials), for the
     /// file loader's check that they fit the nodes.
-    pub(super) fn record_lengths(&self) -> (usize, usize) {
-        (self.state.selections.len(), self.state.node_since.len())
+    /// The TD error signs of `td.learning_rate_schedule = "sign-changes"`, per node.
+    pub(super) fn td_signs(&self) -> &[i8] {
+        &self.state.td_signs
+    }
+
+    pub(super) fn record_lengths(&self) -> (usize, usize, usize) {
+        (
+            self.state.selections.len(),
+            self.state.node_since.len(),
+            self.state.rate_counts.len().max(self.state.td_signs.len()),
+        )
     }
 
     /// Record the creation trial of nodes committed since the last call.
@@ -543,6 +565,13 @@ impl TdFalcon {
     /// How many exploiting selections node `node` decided.
     pub fn selection_count(&self, node: usize) -> u64 {
         self.state.selections.get(node).copied().unwrap_or(0)
+    }
+
+    /// The count node `node`'s learning rate falls with (`td.learning_rate_schedule`): its
+    /// TD updates so far (`visits`) or its TD error's sign changes so far (`sign-changes`);
+    /// 0 under `constant`.
+    pub fn rate_count(&self, node: usize) -> u64 {
+        self.state.rate_counts.get(node).copied().unwrap_or(0)
     }
 
     /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.

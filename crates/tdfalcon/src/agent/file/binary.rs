@@ -9,8 +9,11 @@ use super::{
     Metadata,
 };
 use crate::agent::params::FlatParams;
-use crate::agent::td_falcon::RawAgentData;
-use crate::agent::{TdFalcon, TdFalconParams};
+use crate::agent::td_falcon::{RawAgentData, RngState, TdFalconData};
+use crate::agent::{TdFalcon, TdFalconParams, TrustState};
+use crate::art::FusionArtParams;
+use crate::art::network::NetworkData;
+use crate::rules::RuleBase;
 
 #[derive(Serialize)]
 struct BinaryOut<'a> {
@@ -19,12 +22,12 @@ struct BinaryOut<'a> {
     agent: &'a TdFalcon,
 }
 
-/// The payload as read, nothing checked; `P` is the parameters' layout of its format version.
+/// The payload as read, nothing checked; `A` is the agent's layout of its format version.
 #[derive(Serialize, Deserialize)]
-pub(super) struct BinaryIn<P = TdFalconParams> {
+pub(super) struct BinaryIn<A = RawAgentData> {
     pub(super) falcon: String,
     pub(super) metadata: Metadata,
-    pub(super) agent: RawAgentData<P>,
+    pub(super) agent: A,
 }
 
 /// The binary file of an agent and its metadata.
@@ -96,17 +99,18 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
         return Err(FileProblem::Checksum { expected, found });
     }
     if u64::from(version) <= LAST_FLAT_VERSION {
-        let (falcon, metadata, agent) = decode_payload::<FlatParams>(payload)?;
-        return Ok((falcon, metadata, agent.map_params(TdFalconParams::from)));
+        let data: BinaryIn<AgentV2> = decode_payload(payload)?;
+        let agent = data.agent.into_raw().map_params(TdFalconParams::from);
+        return Ok((data.falcon, data.metadata, agent));
     }
-    decode_payload(payload)
+    let data: BinaryIn = decode_payload(payload)?;
+    Ok((data.falcon, data.metadata, data.agent))
 }
 
-/// The payload's library version, metadata and agent data, its parameters in layout `P`.
-fn decode_payload<P: DeserializeOwned>(
-    payload: &[u8],
-) -> Result<(String, Metadata, RawAgentData<P>), FileProblem> {
-    let (data, rest): (BinaryIn<P>, &[u8]) =
+/// The whole payload as `T` (postcard is not self-describing: `T` is the layout of the
+/// file's version).
+fn decode_payload<T: DeserializeOwned>(payload: &[u8]) -> Result<T, FileProblem> {
+    let (data, rest): (T, &[u8]) =
         postcard::take_from_bytes(payload).map_err(|e| FileProblem::Corrupt(e.to_string()))?;
     if !rest.is_empty() {
         return Err(FileProblem::Corrupt(format!(
@@ -114,7 +118,39 @@ fn decode_payload<P: DeserializeOwned>(
             rest.len()
         )));
     }
-    Ok((data.falcon, data.metadata, data.agent))
+    Ok(data)
+}
+
+/// The agent of a version-2 binary file: flat parameters, and no learning-rate counts.
+#[derive(Deserialize)]
+struct AgentV2 {
+    params: FlatParams,
+    network: NetworkData<FusionArtParams>,
+    rng: RngState,
+    epsilon: f32,
+    trials: u64,
+    selections: Vec<u64>,
+    rule_base: RuleBase,
+    node_since: Vec<Option<u64>>,
+    trust: TrustState,
+}
+
+impl AgentV2 {
+    fn into_raw(self) -> RawAgentData<FlatParams> {
+        TdFalconData {
+            params: self.params,
+            network: self.network,
+            rng: self.rng,
+            epsilon: self.epsilon,
+            trials: self.trials,
+            selections: self.selections,
+            rule_base: self.rule_base,
+            node_since: self.node_since,
+            trust: self.trust,
+            rate_counts: Vec::new(),
+            td_signs: Vec::new(),
+        }
+    }
 }
 
 /// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).

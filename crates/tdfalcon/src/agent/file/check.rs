@@ -30,6 +30,8 @@ impl TryFrom<RawAgentData> for TdFalcon {
             rule_base: raw.rule_base,
             node_since: raw.node_since,
             trust: raw.trust,
+            rate_counts: raw.rate_counts,
+            td_signs: raw.td_signs,
         });
         validate(&agent)?;
         Ok(agent)
@@ -72,34 +74,8 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
     if !(0.0..=1.0).contains(&epsilon) {
         return Err(format!("epsilon {epsilon} is not in [0, 1]"));
     }
-    // Counters that could not be reached by running, and would overflow when counted on.
-    const COUNTER_LIMIT: u64 = 1 << 62;
-    if agent.trials() >= COUNTER_LIMIT {
-        return Err(format!(
-            "trial count {} is out of range (at most 2^62)",
-            agent.trials()
-        ));
-    }
+    check_counts(agent)?;
     let nodes = agent.node_count();
-    if let Some(j) = (0..nodes).find(|&j| agent.selection_count(j) >= COUNTER_LIMIT) {
-        return Err(format!(
-            "node {j}'s selection count {} is out of range (at most 2^62)",
-            agent.selection_count(j)
-        ));
-    }
-    // Selection counts grow as nodes are first selected (never past the nodes); creation
-    // trials are recorded for every node, or for none (a file written before they were).
-    let (selections, since) = agent.record_lengths();
-    if selections > nodes {
-        return Err(format!(
-            "{selections} selection counts for {nodes} nodes (at most one per node)"
-        ));
-    }
-    if since != 0 && since != nodes {
-        return Err(format!(
-            "{since} node creation trials (`node_since`) for {nodes} nodes (one per node, or none)"
-        ));
-    }
     if let Some(e) = agent.rule_base().entries().iter().find(|e| e.node >= nodes) {
         return Err(format!(
             "rule {} is recorded at node {} but the network has {nodes} nodes",
@@ -110,6 +86,52 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
     for e in agent.rule_base().entries() {
         check_rule_record(e, channels[STATE].width, channels[ACTION].width)
             .map_err(|problem| format!("rule {}: {problem}", e.rule.reference()))?;
+    }
+    Ok(())
+}
+
+/// The trial count and the per-node counts: each below a bound no run reaches (so counting on
+/// cannot overflow), and no more per-node counts than nodes; creation trials are recorded for
+/// every node, or for none (a file written before they were).
+fn check_counts(agent: &TdFalcon) -> Result<(), String> {
+    const COUNTER_LIMIT: u64 = 1 << 62;
+    if agent.trials() >= COUNTER_LIMIT {
+        return Err(format!(
+            "trial count {} is out of range (at most 2^62)",
+            agent.trials()
+        ));
+    }
+    let nodes = agent.node_count();
+    type Count = fn(&TdFalcon, usize) -> u64;
+    let per_node: [(&str, Count); 2] = [
+        ("selection", TdFalcon::selection_count),
+        ("learning-rate", TdFalcon::rate_count),
+    ];
+    for (what, count) in per_node {
+        if let Some(j) = (0..nodes).find(|&j| count(agent, j) >= COUNTER_LIMIT) {
+            return Err(format!(
+                "node {j}'s {what} count {} is out of range (at most 2^62)",
+                count(agent, j)
+            ));
+        }
+    }
+    if let Some(sign) = agent.td_signs().iter().find(|s| !(-1..=1).contains(*s)) {
+        return Err(format!(
+            "a TD error sign (`td_signs`) is {sign}; signs are -1, 0 or 1"
+        ));
+    }
+    let (selections, since, rates) = agent.record_lengths();
+    for (what, len) in [("selection", selections), ("learning-rate", rates)] {
+        if len > nodes {
+            return Err(format!(
+                "{len} {what} counts for {nodes} nodes (at most one per node)"
+            ));
+        }
+    }
+    if since != 0 && since != nodes {
+        return Err(format!(
+            "{since} node creation trials (`node_since`) for {nodes} nodes (one per node, or none)"
+        ));
     }
     Ok(())
 }

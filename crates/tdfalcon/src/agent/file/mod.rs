@@ -23,14 +23,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! # Format (version 3)
+//! # Format (version 4)
 //!
 //! **JSON** (chosen by a `.json` extension, [`Format::Json`]): one object,
 //!
 //! ```text
 //! {
 //!   "format": "falcon-agent",
-//!   "version": 3,
+//!   "version": 4,
 //!   "falcon": "0.1.0",              // the library version that wrote it (information only)
 //!   "metadata": { "key": "value", ... },
 //!   "agent": {
@@ -92,14 +92,18 @@ pub const FORMAT_NAME: &str = "falcon-agent";
 /// are still read, their parameters moved into the sections (see
 /// [`FLAT_KEYS`](crate::agent::params::FLAT_KEYS)). Version 2 had added the knowledge options
 /// and node provenance to the agent, in both forms; a version-1 JSON file is still read (the
-/// fields added in version 2 take their defaults), a version-1 binary file is not.
-pub const FORMAT_VERSION: u32 = 3;
+/// fields added in version 2 take their defaults), a version-1 binary file is not. Version 4
+/// adds options (`selection.untried_actions`, `td.learning_rate_schedule`) and the per-node
+/// update counts; a version-3 JSON file is read (they take their defaults), a version-3
+/// binary file is not: postcard is not self-describing, and version 3's binary layout did not
+/// stay fixed.
+pub const FORMAT_VERSION: u32 = 4;
 
 /// The JSON format versions this library reads (see [`FORMAT_VERSION`]).
-pub const JSON_VERSIONS_READ: [u64; 3] = [1, 2, 3];
+pub const JSON_VERSIONS_READ: [u64; 4] = [1, 2, 3, 4];
 
 /// The binary format versions this library reads (see [`FORMAT_VERSION`]).
-pub const BINARY_VERSIONS_READ: [u32; 2] = [2, 3];
+pub const BINARY_VERSIONS_READ: [u32; 2] = [2, 4];
 
 /// The last format version with the flat parameter layout.
 const LAST_FLAT_VERSION: u64 = 2;
@@ -164,7 +168,7 @@ pub enum FileProblem {
     },
     /// Another format version.
     #[error(
-        "format version {found} is not supported: this build of tdfalcon reads versions 2 and {FORMAT_VERSION}, and version 1 in JSON form (a version-1 binary file can be saved as JSON by the build that wrote it)"
+        "format version {found} is not supported: this build of tdfalcon reads versions 2 and {FORMAT_VERSION}, and versions 1 and 3 in JSON form (a version-1 or version-3 binary file can be saved as JSON by the build that wrote it)"
     )]
     UnsupportedVersion {
         /// The file's version.
@@ -474,7 +478,8 @@ mod tests {
     #[test]
     fn other_versions_are_refused() {
         let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
-        for version in [1, 4] {
+        // Version 3's binary layout is not read (it changed within the version).
+        for version in [1, 3, 5] {
             bytes[8] = version;
             assert!(matches!(
                 AgentFile::from_bytes(&bytes),
@@ -483,7 +488,7 @@ mod tests {
         }
         let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
             .unwrap()
-            .replace("\"version\": 3", "\"version\": 7");
+            .replace("\"version\": 4", "\"version\": 7");
         assert!(matches!(
             AgentFile::from_bytes(json.as_bytes()),
             Err(FileProblem::UnsupportedVersion { found: 7 })

@@ -8,17 +8,19 @@ use serde_json::{Map, Value};
 
 use super::{
     ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice, ExplorationSettings,
-    KnowledgeSettings, LearningSettings, MismatchLearning, PerformanceSettings, QReadout, QUpdate,
-    RewardLearning, RuleMatch, Selection, SelectionSettings, TdAlgorithm, TdFalconParams,
-    TdSettings, TerminalUpdate, TrustSettings, UntriedActions,
+    KnowledgeSettings, LearningRateSchedule, LearningSettings, MismatchLearning,
+    PerformanceSettings, QReadout, QUpdate, RewardLearning, RuleMatch, Selection,
+    SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate, TrustSettings,
+    UntriedActions,
 };
 use crate::overrides::OverrideError;
 
 /// Every flat name with the `section.key` it stands for.
-pub const FLAT_KEYS: [(&str, &str); 41] = [
+pub const FLAT_KEYS: [(&str, &str); 42] = [
     ("learning_rate", "td.learning_rate"),
     ("discount", "td.discount"),
     ("initial_q", "td.initial_q"),
+    ("learning_rate_schedule", "td.learning_rate_schedule"),
     ("algorithm", "td.algorithm"),
     ("q_update", "td.q_update"),
     ("terminal_update", "td.terminal_update"),
@@ -239,6 +241,7 @@ impl From<FlatParams> for TdFalconParams {
                 algorithm: p.algorithm,
                 q_update: p.q_update,
                 terminal_update: p.terminal_update,
+                learning_rate_schedule: LearningRateSchedule::Constant,
             },
             learning: LearningSettings {
                 perfect_mismatch: p.perfect_mismatch,

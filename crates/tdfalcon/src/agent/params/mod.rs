@@ -19,8 +19,8 @@ mod variants;
 pub(crate) use flat::FlatParams;
 pub use flat::{FLAT_KEYS, migrate_flat_keys};
 pub use variants::{
-    Credit, DecayUnit, Exploration, ExplorationChoice, MismatchLearning, QUpdate, RewardLearning,
-    RuleMatch, Selection, TdAlgorithm, TerminalUpdate, UntriedActions,
+    Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
+    QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, UntriedActions,
 };
 
 /// The parameters of one FALCON channel (its width comes from the environment).
@@ -89,6 +89,10 @@ pub struct TdSettings {
     pub q_update: QUpdate,
     /// The target of terminal transitions.
     pub terminal_update: TerminalUpdate,
+    /// Whether the learning rate is `learning_rate` for every update, or falls with a node's
+    /// updates to that floor.
+    #[serde(default)]
+    pub learning_rate_schedule: LearningRateSchedule,
 }
 
 /// What a learning presentation of `(S, a, (Q_new, 1 − Q_new))` changes in the network.
@@ -374,6 +378,7 @@ impl TdFalconParams {
                 algorithm: TdAlgorithm::QLearning,
                 q_update: QUpdate::Bounded,
                 terminal_update: TerminalUpdate::Td,
+                learning_rate_schedule: LearningRateSchedule::Constant,
             },
             learning: LearningSettings {
                 perfect_mismatch: MismatchLearning::CommitNode,

@@ -161,3 +161,25 @@ pub enum UntriedActions {
     /// whatever the others might be worth.
     InitialQ,
 }
+
+/// The learning rate of a TD update (a variation point of ours;
+/// docs/results/gymnasium-settings.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LearningRateSchedule {
+    /// `td.learning_rate` for every update (the paper).
+    #[default]
+    Constant,
+    /// Per node: `max(td.learning_rate, 1 / n)`, `n` counting this update among the updates
+    /// of the node whose Q it reads (an inserted rule's Q counts as one). A node's first
+    /// targets are averaged, so one unlucky outcome of a stochastic task does not set its
+    /// value, and `td.learning_rate` is the floor the rate falls to (the rate of a
+    /// non-stationary target). A Q-learning table's visit-count rate.
+    Visits,
+    /// Per node: `max(td.learning_rate, 1 / n)`, `n` one more than the sign changes of the
+    /// node's TD error so far (and one more for an inserted rule): Kesten's rule (1958). The
+    /// rate stays at 1 while a node's errors keep their sign (a value still travelling to its
+    /// target, as on a deterministic task) and falls only where they alternate (noise
+    /// around it, as on a stochastic task).
+    SignChanges,
+}

@@ -5,7 +5,8 @@ use super::{
     ACTION, AgentError, LearnReport, Learned, REWARD, STATE, TdFalcon, TdTarget, Transition,
 };
 use crate::agent::params::{
-    Credit, MismatchLearning, QUpdate, RewardLearning, TdAlgorithm, TerminalUpdate,
+    Credit, LearningRateSchedule, MismatchLearning, QUpdate, RewardLearning, TdAlgorithm,
+    TerminalUpdate,
 };
 use crate::art::network::PrefixPass;
 use crate::art::{ArtError, SearchOptions, arg_max_of};
@@ -14,8 +15,8 @@ impl TdFalcon {
     /// The TD target `Q_new` for a transition (docs/concepts/td-falcon.md §2.3 and the options of 2.4).
     pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
         self.check_transition(t)?;
-        let q = self.q_value(t.state, t.action)?;
-        self.td_target_from(t, q)
+        let node = self.q_node(t.state, t.action)?;
+        self.td_target_from(t, node)
     }
 
     fn check_transition(&self, t: &Transition<'_>) -> Result<(), AgentError> {
@@ -43,8 +44,17 @@ impl TdFalcon {
         Ok(())
     }
 
-    /// The TD target of a checked transition whose `Q(s, a)` is `q`.
-    fn td_target_from(&self, t: &Transition<'_>, q: f32) -> Result<TdTarget, AgentError> {
+    /// The TD target of a checked transition whose `Q(s, a)` is read from `node` (the
+    /// initial Q when `None`).
+    fn td_target_from(
+        &self,
+        t: &Transition<'_>,
+        node: Option<usize>,
+    ) -> Result<TdTarget, AgentError> {
+        let q = match node {
+            Some(node) => self.node_q(node)?,
+            None => self.state.params.td.initial_q,
+        };
         if t.terminated && self.state.params.td.terminal_update == TerminalUpdate::Direct {
             return Ok(TdTarget {
                 q_old: q,
@@ -65,7 +75,7 @@ impl TdFalcon {
             }
         };
         let td = t.reward + self.state.params.td.discount * next - q;
-        let alpha = self.state.params.td.learning_rate;
+        let alpha = self.learning_rate_of(node);
         let q_new = match self.state.params.td.q_update {
             QUpdate::Bounded => q + alpha * td * (1.0 - q),
             QUpdate::BoundedBothWays if td >= 0.0 => q + alpha * td * (1.0 - q),
@@ -77,6 +87,54 @@ impl TdFalcon {
             q_new: q_new.clamp(0.0, 1.0),
             td_error: td,
         })
+    }
+
+    /// The learning rate of an update of the Q read from `node` (`td.learning_rate_schedule`).
+    fn learning_rate_of(&self, node: Option<usize>) -> f32 {
+        let td = &self.state.params.td;
+        match td.learning_rate_schedule {
+            LearningRateSchedule::Constant => td.learning_rate,
+            LearningRateSchedule::Visits | LearningRateSchedule::SignChanges => {
+                // One more than the node's count, and one more for a rule (its inserted Q
+                // counts as one update).
+                let n = node.map_or(1, |j| {
+                    self.rate_count(j) + u64::from(self.is_rule_node(j)) + 1
+                });
+                td.learning_rate.max(1.0 / n as f32)
+            }
+        }
+    }
+
+    /// Count an update of `node` whose TD error was `td_error` in the count its learning rate
+    /// falls with (`td.learning_rate_schedule`).
+    fn count_update(&mut self, node: usize, td_error: f32) {
+        let schedule = self.state.params.td.learning_rate_schedule;
+        if schedule == LearningRateSchedule::Constant {
+            return;
+        }
+        let counts = &mut self.state.rate_counts;
+        if counts.len() <= node {
+            counts.resize(node + 1, 0);
+        }
+        if schedule == LearningRateSchedule::Visits {
+            counts[node] += 1;
+            return;
+        }
+        let signs = &mut self.state.td_signs;
+        if signs.len() <= node {
+            signs.resize(node + 1, 0);
+        }
+        let sign = if td_error > 0.0 {
+            1
+        } else if td_error < 0.0 {
+            -1
+        } else {
+            return;
+        };
+        if signs[node] == -sign {
+            counts[node] += 1;
+        }
+        signs[node] = sign;
     }
 
     /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
@@ -130,21 +188,19 @@ impl TdFalcon {
         // Q(s, a): with no vigilance the winner for (S, a) is the first arg-max of T_j; an
         // action vigilance (`selection.per_action_action_vigilance`) can pass over it, so then the
         // plain query.
-        let q_old = if self.state.params.selection.per_action_action_vigilance > 0.0 {
-            self.q_value(t.state, t.action)?
+        let read = if self.state.params.selection.per_action_action_vigilance > 0.0 {
+            self.q_node(t.state, t.action)?
         } else {
-            match arg_max_of(pass.choices()) {
-                Some((node, _)) => self.node_q(node)?,
-                None => self.state.params.td.initial_q,
-            }
+            arg_max_of(pass.choices()).map(|(node, _)| node)
         };
-        let target = self.td_target_from(t, q_old)?;
+        let target = self.td_target_from(t, read)?;
         if t.terminated {
             self.note_terminal(t.reward);
         }
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();
+        self.count_update(learned.node, target.td_error);
         self.credit_decision(t, target.q_new, learned.node)?;
         self.track_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;
@@ -288,6 +344,12 @@ impl TdFalcon {
                 selections.reserve(nodes.saturating_sub(selections.len()));
                 let decisions = &mut self.state.trust.decision_counts;
                 decisions.reserve(nodes.saturating_sub(decisions.len()));
+                if self.state.params.td.learning_rate_schedule != LearningRateSchedule::Constant {
+                    let counts = &mut self.state.rate_counts;
+                    counts.reserve(nodes.saturating_sub(counts.len()));
+                    let signs = &mut self.state.td_signs;
+                    signs.reserve(nodes.saturating_sub(signs.len()));
+                }
                 Ok(learned(node, true, perfect_mismatch))
             }
         }

@@ -10,8 +10,16 @@ use crate::channels::one_hot;
 
 impl TdFalcon {
     /// `Q(s, a)`: the Q of the winner for `S` and one-hot `a`, reward left out, no vigilance
-    /// test; the initial Q when the network is empty.
+    /// test (but `selection.per_action_action_vigilance`); the initial Q when no node answers.
     pub fn q_value(&self, state: &[f32], action: usize) -> Result<f32, AgentError> {
+        match self.q_node(state, action)? {
+            Some(node) => self.node_q(node),
+            None => Ok(self.state.params.td.initial_q),
+        }
+    }
+
+    /// The node [`TdFalcon::q_value`] reads `Q(s, a)` from; `None` when no node answers.
+    pub(super) fn q_node(&self, state: &[f32], action: usize) -> Result<Option<usize>, AgentError> {
         self.check_action(action)?;
         let built;
         let a = match self.inputs.one_hot(self.action_count(), action) {
@@ -35,8 +43,8 @@ impl TdFalcon {
             .network
             .best_match(&[Some(state), Some(a), None], &options)?
         {
-            Some(w) => self.node_q(w.node),
-            None => Ok(self.state.params.td.initial_q),
+            Some(w) => Ok(Some(w.node)),
+            None => Ok(None),
         }
     }
 
