@@ -18,6 +18,8 @@ Algorithms (docs/results/gymnasium-baselines.md):
   (the same rule on every task: the task's spaces, reward scaling and budget).
 - ``falcon-auto-untried``: ``falcon-auto`` with ``selection.untried_actions = "initial-q"``
   (:data:`AUTO_OVERRIDES`).
+- ``falcon-auto-constant``: ``falcon-auto`` with the constant learning rate 0.5 of the
+  ``default`` preset instead of the rule's per-node rate.
 - ``falcon-rules:partial``, ``falcon-rules-keep:wrong`` and so on: a rules variant with an
   imperfect rule set of the task (``gym_tasks.RULE_SETS``; CartPole and MountainCar have
   them), written ``examples/rules/<task>-<set>.rules``.
@@ -108,12 +110,13 @@ DQN_GRID: Dict[str, Dict[str, Any]] = {
 }
 
 #: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
-#: from 1 to 0.05): 15 settings, more than TD-FALCON's settings rule was chosen from on any
-#: discrete task (6-9, docs/results/gymnasium-settings.md). "a0.1-f0.5" is the baseline
-#: docs/results/gymnasium.md used before tuning.
+#: from 1 to 0.05): 21 settings, as many as TD-FALCON's settings rule was chosen from on a
+#: discrete task (6-9 settings and 13 learning-rate schedules,
+#: docs/results/gymnasium-settings.md). "a0.1-f0.5" is the baseline docs/results/gymnasium.md
+#: used before tuning.
 QLEARNING_GRID: Dict[str, Dict[str, float]] = {
     f"a{a}-f{f}": {"alpha": a, "gamma": 0.99, "epsilon_start": 1.0, "epsilon_final": 0.05, "epsilon_fraction": f}
-    for a in (0.05, 0.1, 0.2, 0.5, 1.0)
+    for a in (0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0)
     for f in (0.1, 0.25, 0.5)
 }
 
@@ -194,15 +197,19 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon": (False, {}),
     "falcon-auto": (False, None),
     "falcon-auto-untried": (False, None),
+    "falcon-auto-constant": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
 }
 #: Options on top of settings_for's, per variant whose settings are settings_for's:
 #: ``falcon-auto-untried`` counts the actions no node answers for at the initial Q, with random
-#: tie-breaking (docs/results/gymnasium-settings.md, "Outside the table: FrozenLake 8 × 8").
+#: tie-breaking (docs/results/gymnasium-settings.md, "Outside the table: FrozenLake 8 × 8");
+#: ``falcon-auto-constant`` has the preset's constant learning rate (ibid., "Per-node learning
+#: rates").
 AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-untried": {"selection": {"untried_actions": "initial-q"}},
+    "falcon-auto-constant": {"td": {"learning_rate_schedule": "constant", "learning_rate": 0.5}},
 }
 #: Budgets of the settings_for variant where they differ from the task's: CartPole-v1's
 #: 100 000 steps, within which the goal asks for 475 (the rule's ε schedule spans half the

@@ -34,6 +34,13 @@ def test_the_initial_q_is_the_scaled_value_of_a_zero_return(scaling, q):
     assert td["discount"] == 0.99
 
 
+def test_the_learning_rate_is_kestens_per_node_rate_with_a_floor_of_a_tenth():
+    td = tdfalcon.settings_for(_cartpole(), 1000)["td"]
+    assert (td["learning_rate_schedule"], td["learning_rate"]) == ("sign-changes", 0.1)
+    agent = tdfalcon.agent_for(_cartpole(), seed=0, **tdfalcon.settings_for(_cartpole(), 1000))
+    assert agent.params["td"]["learning_rate_schedule"] == "sign-changes"
+
+
 def test_epsilon_reaches_its_floor_at_half_the_budget():
     e = tdfalcon.settings_for(_cartpole(), 20_000)["exploration"]
     assert e["epsilon_start"] - e["epsilon_decay"] * 10_000 == pytest.approx(e["epsilon_floor"])

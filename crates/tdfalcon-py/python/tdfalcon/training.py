@@ -69,6 +69,10 @@ def settings_for(schema_or_env: Any, budget: int, reward_scaling: Optional[Rewar
       action: a Q table), 0.9 otherwise.
     - **Initial Q**: the scaled value of a zero return, ``u(0)`` of the reward scaling (0 for
       :class:`~tdfalcon.rewards.Unit`), as a Q table initialised to 0.
+    - **Learning rate** per node (``td.learning_rate_schedule = "sign-changes"``, Kesten's
+      rule): 1 while a node's TD errors keep their sign, falling as 1/n with their sign
+      changes to a floor of 0.1, so values travel at full speed where targets are consistent
+      and are averaged where outcomes are noisy.
     - **Discount** 0.99; **ε** from 1 to 0.05, linearly over the first half of ``budget``
       environment steps.
 
@@ -91,7 +95,12 @@ def settings_for(schema_or_env: Any, budget: int, reward_scaling: Optional[Rewar
         learning={"reward_learning": "overwrite"},
         reward={"vigilance": 0.0},
         state={"vigilance": 1.0 if categorical else 0.9},
-        td={"discount": 0.99, "initial_q": _zero_return(reward_scaling)},
+        td={
+            "discount": 0.99,
+            "initial_q": _zero_return(reward_scaling),
+            "learning_rate_schedule": "sign-changes",
+            "learning_rate": 0.1,
+        },
         exploration={"epsilon_start": 1.0, "epsilon_floor": 0.05, "epsilon_decay": 0.95 / (0.5 * budget)},
     )
 
