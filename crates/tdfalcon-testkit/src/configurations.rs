@@ -189,6 +189,14 @@ fn learning_options() -> Vec<(&'static str, Change)> {
                 p.selection.mode = Selection::PerActionEvaluation;
             },
         ),
+        (
+            "td.trace_decay = 0.9, overwrite learning, per-action evaluation",
+            |p| {
+                p.td.trace_decay = 0.9;
+                p.learning.reward_learning = RewardLearning::Overwrite;
+                p.selection.mode = Selection::PerActionEvaluation;
+            },
+        ),
         ("performance.state_vigilance = 0.5, coverage = 0", |p| {
             p.performance.state_vigilance = Some(0.5);
             p.performance.coverage = 0.0;

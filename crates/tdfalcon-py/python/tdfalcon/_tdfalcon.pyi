@@ -60,6 +60,8 @@ class TdOverrides(TypedDict, total=False):
     """The Q update rule: the paper's bounded one (absorbing at Q = 1), bounded both ways, or unbounded and clamped to [0, 1]."""
     terminal_update: Literal["td", "direct"]
     """The target of a terminal transition: TD with max Q(s') = 0, or Q_new = r."""
+    trace_decay: float
+    """λ of eligibility traces in [0, 1]: each TD error also moves the Q of the episode's earlier nodes, k steps back by (γλ)^k of it (0: none)."""
     learning_rate_schedule: Literal["constant", "visits", "sign-changes"]
     """α for every update, or per node max(learning_rate, 1/n), n one more than the node's updates (visits) or its TD error's sign changes (sign-changes, Kesten's rule) so far."""
 

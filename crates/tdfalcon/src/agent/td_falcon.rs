@@ -324,6 +324,10 @@ pub struct TdFalconData<P = ValidTdFalconParams, N = FusionArt, R = Pcg64Mcg> {
     /// `td.learning_rate_schedule = "sign-changes"` only.
     #[serde(default)]
     pub(crate) td_signs: Vec<i8>,
+    /// The running episode's eligibility traces (`td.trace_decay`): its earlier nodes, each
+    /// with its trace in (0, 1]; empty between episodes.
+    #[serde(default)]
+    pub(crate) traces: Vec<(usize, f32)>,
 }
 
 /// A saved agent as read, nothing checked yet: parameters in layout `P` (the sections, or
@@ -354,6 +358,7 @@ impl<P> RawAgentData<P> {
             trust: self.trust,
             rate_counts: self.rate_counts,
             td_signs: self.td_signs,
+            traces: self.traces,
         }
     }
 }
@@ -396,6 +401,7 @@ impl TdFalcon {
             trust: Default::default(),
             rate_counts: Vec::new(),
             td_signs: Vec::new(),
+            traces: Vec::new(),
         }))
     }
 
@@ -472,6 +478,11 @@ impl TdFalcon {
 
     /// Lengths of the per-node records as held: (selection counts, creation trials), for the
     /// file loader's check that they fit the nodes.
+    /// The running episode's eligibility traces: `(node, trace)`.
+    pub fn traces(&self) -> &[(usize, f32)] {
+        &self.state.traces
+    }
+
     /// The TD error signs of `td.learning_rate_schedule = "sign-changes"`, per node.
     pub(super) fn td_signs(&self) -> &[i8] {
         &self.state.td_signs
@@ -576,6 +587,7 @@ impl TdFalcon {
 
     /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.
     pub fn end_trial(&mut self) {
+        self.state.traces.clear();
         if self.state.params.trust.rule_trust {
             self.label_trial();
             self.greedy_cache.valid = false;

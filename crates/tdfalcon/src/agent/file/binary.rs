@@ -149,6 +149,7 @@ impl AgentV2 {
             trust: self.trust,
             rate_counts: Vec::new(),
             td_signs: Vec::new(),
+            traces: Vec::new(),
         }
     }
 }

@@ -32,6 +32,7 @@ impl TryFrom<RawAgentData> for TdFalcon {
             trust: raw.trust,
             rate_counts: raw.rate_counts,
             td_signs: raw.td_signs,
+            traces: raw.traces,
         });
         validate(&agent)?;
         Ok(agent)
@@ -118,6 +119,15 @@ fn check_counts(agent: &TdFalcon) -> Result<(), String> {
     if let Some(sign) = agent.td_signs().iter().find(|s| !(-1..=1).contains(*s)) {
         return Err(format!(
             "a TD error sign (`td_signs`) is {sign}; signs are -1, 0 or 1"
+        ));
+    }
+    if let Some((node, trace)) = agent
+        .traces()
+        .iter()
+        .find(|(node, trace)| *node >= nodes || !(*trace > 0.0 && *trace <= 1.0))
+    {
+        return Err(format!(
+            "an eligibility trace ({trace} at node {node}) needs a node of the network's {nodes} and a trace in (0, 1]"
         ));
     }
     let (selections, since, rates) = agent.record_lengths();

@@ -16,11 +16,12 @@ use super::{
 use crate::overrides::OverrideError;
 
 /// Every flat name with the `section.key` it stands for.
-pub const FLAT_KEYS: [(&str, &str); 42] = [
+pub const FLAT_KEYS: [(&str, &str); 43] = [
     ("learning_rate", "td.learning_rate"),
     ("discount", "td.discount"),
     ("initial_q", "td.initial_q"),
     ("learning_rate_schedule", "td.learning_rate_schedule"),
+    ("trace_decay", "td.trace_decay"),
     ("algorithm", "td.algorithm"),
     ("q_update", "td.q_update"),
     ("terminal_update", "td.terminal_update"),
@@ -242,6 +243,7 @@ impl From<FlatParams> for TdFalconParams {
                 q_update: p.q_update,
                 terminal_update: p.terminal_update,
                 learning_rate_schedule: LearningRateSchedule::Constant,
+                trace_decay: 0.0,
             },
             learning: LearningSettings {
                 perfect_mismatch: p.perfect_mismatch,

@@ -93,6 +93,10 @@ pub struct TdSettings {
     /// updates to that floor.
     #[serde(default)]
     pub learning_rate_schedule: LearningRateSchedule,
+    /// λ of eligibility traces in [0, 1]: each TD error also moves the Q of the episode's
+    /// earlier nodes, the one k steps back by `(γλ)^k` of it (0: no traces, the paper).
+    #[serde(default)]
+    pub trace_decay: f32,
 }
 
 /// What a learning presentation of `(S, a, (Q_new, 1 − Q_new))` changes in the network.
@@ -379,6 +383,7 @@ impl TdFalconParams {
                 q_update: QUpdate::Bounded,
                 terminal_update: TerminalUpdate::Td,
                 learning_rate_schedule: LearningRateSchedule::Constant,
+                trace_decay: 0.0,
             },
             learning: LearningSettings {
                 perfect_mismatch: MismatchLearning::CommitNode,
@@ -541,6 +546,7 @@ impl TdFalconParams {
             ("td.learning_rate", td.learning_rate),
             ("td.discount", td.discount),
             ("td.initial_q", td.initial_q),
+            ("td.trace_decay", td.trace_decay),
             ("performance.action_vigilance", perf.action_vigilance),
             ("performance.reward_vigilance", perf.reward_vigilance),
             ("performance.coverage", perf.coverage),

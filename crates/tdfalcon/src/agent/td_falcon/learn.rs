@@ -11,6 +11,27 @@ use crate::agent::params::{
 use crate::art::network::PrefixPass;
 use crate::art::{ArtError, SearchOptions, arg_max_of};
 
+/// The trace below which a node leaves the eligibility traces (`td.trace_decay`): a bound on
+/// their length, `ln(TRACE_CUTOFF) / ln(γλ)` nodes.
+pub const TRACE_CUTOFF: f32 = 0.01;
+
+/// The most nodes the eligibility traces hold (the oldest leaves first): the bound when
+/// `γλ` is 1 or so near it that the cutoff takes longer.
+pub const TRACE_LIMIT: usize = 1024;
+
+/// How many nodes the traces hold at most with decay `γλ` per step.
+fn trace_bound(decay: f32) -> usize {
+    if decay <= 0.0 {
+        return 1;
+    }
+    let steps = (TRACE_CUTOFF.ln() / decay.ln()).ceil();
+    if steps.is_finite() && steps >= 0.0 {
+        (steps as usize + 1).min(TRACE_LIMIT)
+    } else {
+        TRACE_LIMIT
+    }
+}
+
 impl TdFalcon {
     /// The TD target `Q_new` for a transition (docs/concepts/td-falcon.md §2.3 and the options of 2.4).
     pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
@@ -103,6 +124,57 @@ impl TdFalcon {
                 td.learning_rate.max(1.0 / n as f32)
             }
         }
+    }
+
+    /// Eligibility traces (`td.trace_decay`): every trace of the episode's earlier nodes
+    /// decays by `γλ`, the TD error of this step moves their Q by `α·δ·e` (`e` the trace, `α`
+    /// the node's learning rate), a trace below [`TRACE_CUTOFF`] is dropped, and `learner`,
+    /// the node that learned this step, gets the trace 1. The episode's traces end with a
+    /// terminal transition (and with [`TdFalcon::end_trial`]). Under fuzzy-AND reward
+    /// learning a node's value only falls, so a trace update only lowers it.
+    fn learn_traces(
+        &mut self,
+        t: &Transition<'_>,
+        td_error: f32,
+        learner: usize,
+    ) -> Result<(), AgentError> {
+        let td = &self.state.params.td;
+        if td.trace_decay <= 0.0 {
+            return Ok(());
+        }
+        let decay = td.discount * td.trace_decay;
+        let bound = trace_bound(decay);
+        let mut traces = std::mem::take(&mut self.state.traces);
+        // Room for the longest list once, so that a warm step allocates nothing.
+        traces.reserve(bound.saturating_sub(traces.len()));
+        for (node, trace) in &mut traces {
+            *trace *= decay;
+            let (node, trace) = (*node, *trace);
+            if node == learner {
+                continue;
+            }
+            let q = self.node_q(node)?;
+            let moved = (q + self.learning_rate_of(Some(node)) * td_error * trace).clamp(0.0, 1.0);
+            let q_new = match self.state.params.learning.reward_learning {
+                RewardLearning::FuzzyAnd => q.min(moved),
+                RewardLearning::Overwrite => moved,
+            };
+            self.state
+                .network
+                .overwrite(node, REWARD, &[q_new, 1.0 - q_new])?;
+        }
+        if t.terminated {
+            traces.clear();
+        } else {
+            traces.retain(|&(node, trace)| trace >= TRACE_CUTOFF && node != learner);
+            if traces.len() >= bound {
+                // The oldest (the list is in the order the nodes learned).
+                traces.remove(0);
+            }
+            traces.push((learner, 1.0));
+        }
+        self.state.traces = traces;
+        Ok(())
     }
 
     /// Count an update of `node` whose TD error was `td_error` in the count its learning rate
@@ -201,6 +273,7 @@ impl TdFalcon {
         let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();
         self.count_update(learned.node, target.td_error);
+        self.learn_traces(t, target.td_error, learned.node)?;
         self.credit_decision(t, target.q_new, learned.node)?;
         self.track_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;

@@ -1,0 +1,95 @@
+//! `td.trace_decay`: eligibility traces carry each TD error back to the episode's earlier
+//! nodes.
+
+use tdfalcon::agent::{
+    QUpdate, RewardLearning, Selection, TdFalcon, TdFalconParams, TerminalUpdate, Transition,
+};
+
+/// A per-action agent over three one-hot cells and two actions, a node per cell and action,
+/// overwrite learning, `Q + α·TD` with α 1, discount 1 and initial Q 0.
+fn agent(trace_decay: f32) -> TdFalcon {
+    let mut p = TdFalconParams::project_default();
+    p.selection.mode = Selection::PerActionEvaluation;
+    p.selection.per_action_action_vigilance = 1.0;
+    p.state.vigilance = 1.0;
+    p.reward.vigilance = 0.0;
+    p.performance.reward_vigilance = 0.0;
+    p.learning.reward_learning = RewardLearning::Overwrite;
+    p.td.q_update = QUpdate::UnboundedClamped;
+    p.td.terminal_update = TerminalUpdate::Td;
+    p.td.initial_q = 0.0;
+    p.td.learning_rate = 1.0;
+    p.td.discount = 1.0;
+    p.td.trace_decay = trace_decay;
+    TdFalcon::new(p, 3, 2, 5).unwrap()
+}
+
+const CELLS: [[f32; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+const BOTH: [bool; 2] = [true, true];
+
+/// One episode A → B → C → end, action 0 throughout, reward 1 at the end; the Q of action 0
+/// in each cell afterwards.
+fn episode(agent: &mut TdFalcon) -> Vec<f32> {
+    for (i, cell) in CELLS.iter().enumerate() {
+        let last = i == CELLS.len() - 1;
+        agent
+            .learn(&Transition {
+                state: cell,
+                action: 0,
+                reward: if last { 1.0 } else { 0.0 },
+                next_state: if last { cell } else { &CELLS[i + 1] },
+                next_mask: &BOTH,
+                terminated: last,
+                next_action: None,
+                decided_by: None,
+            })
+            .unwrap();
+    }
+    agent.end_trial();
+    CELLS.iter().map(|c| agent.q_value(c, 0).unwrap()).collect()
+}
+
+#[test]
+fn without_traces_the_reward_reaches_only_the_last_cell() {
+    assert_eq!(episode(&mut agent(0.0)), [0.0, 0.0, 1.0]);
+}
+
+#[test]
+fn traces_carry_the_terminal_error_back_by_lambda_per_step() {
+    // The terminal TD error 1 reaches B with the trace γλ = 0.5 and A with 0.25.
+    assert_eq!(episode(&mut agent(0.5)), [0.25, 0.5, 1.0]);
+    assert_eq!(episode(&mut agent(1.0)), [1.0, 1.0, 1.0]);
+}
+
+#[test]
+fn traces_end_with_the_episode_and_are_checked_on_load() {
+    let mut a = agent(0.5);
+    episode(&mut a);
+    assert!(a.traces().is_empty());
+    // Mid-episode the traces are saved with the agent and checked when read.
+    a.learn(&Transition {
+        state: &CELLS[0],
+        action: 1,
+        reward: 0.0,
+        next_state: &CELLS[1],
+        next_mask: &BOTH,
+        terminated: false,
+        next_action: None,
+        decided_by: None,
+    })
+    .unwrap();
+    assert_eq!(a.traces().len(), 1);
+    let json = serde_json::to_string(&a).unwrap();
+    let loaded: TdFalcon = serde_json::from_str(&json).unwrap();
+    assert_eq!(loaded.traces(), a.traces());
+    let node = a.traces()[0].0;
+    let bad = json.replace(
+        &format!("\"traces\":[[{node},1.0]]"),
+        "\"traces\":[[99,1.0]]",
+    );
+    assert_ne!(bad, json);
+    let e = serde_json::from_str::<TdFalcon>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("eligibility trace"), "{e}");
+}
