@@ -20,6 +20,7 @@ Algorithms (docs/results/gymnasium-baselines.md):
   (:data:`AUTO_OVERRIDES`).
 - ``falcon-auto-constant``: ``falcon-auto`` with the constant learning rate 0.5 of the
   ``default`` preset instead of the rule's per-node rate.
+- ``falcon-auto-traces``: ``falcon-auto`` with eligibility traces, ``td.trace_decay = 0.5``.
 - ``falcon-rules:partial``, ``falcon-rules-keep:wrong`` and so on: a rules variant with an
   imperfect rule set of the task (``gym_tasks.RULE_SETS``; CartPole and MountainCar have
   them), written ``examples/rules/<task>-<set>.rules``.
@@ -198,6 +199,7 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-auto": (False, None),
     "falcon-auto-untried": (False, None),
     "falcon-auto-constant": (False, None),
+    "falcon-auto-traces": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
@@ -210,6 +212,7 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
 AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-untried": {"selection": {"untried_actions": "initial-q"}},
     "falcon-auto-constant": {"td": {"learning_rate_schedule": "constant", "learning_rate": 0.5}},
+    "falcon-auto-traces": {"td": {"trace_decay": 0.5}},
 }
 #: Budgets of the settings_for variant where they differ from the task's: CartPole-v1's
 #: 100 000 steps, within which the goal asks for 475 (the rule's ε schedule spans half the
