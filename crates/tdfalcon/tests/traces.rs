@@ -1,20 +1,14 @@
 //! `td.trace_decay`: eligibility traces carry each TD error back to the episode's earlier
 //! nodes.
 
-use tdfalcon::agent::{
-    QUpdate, RewardLearning, Selection, TdFalcon, TdFalconParams, TerminalUpdate, Transition,
-};
+mod q_table;
 
-/// A per-action agent over three one-hot cells and two actions, a node per cell and action,
-/// overwrite learning, `Q + α·TD` with α 1, discount 1 and initial Q 0.
+use tdfalcon::agent::{QUpdate, TdFalcon, TerminalUpdate, Transition};
+
+/// A Q-table agent ([`q_table::q_table_params`]) over three one-hot cells and two actions,
+/// `Q + α·TD` with α 1, discount 1 and initial Q 0.
 fn agent(trace_decay: f32) -> TdFalcon {
-    let mut p = TdFalconParams::project_default();
-    p.selection.mode = Selection::PerActionEvaluation;
-    p.selection.per_action_action_vigilance = 1.0;
-    p.state.vigilance = 1.0;
-    p.reward.vigilance = 0.0;
-    p.performance.reward_vigilance = 0.0;
-    p.learning.reward_learning = RewardLearning::Overwrite;
+    let mut p = q_table::q_table_params();
     p.td.q_update = QUpdate::UnboundedClamped;
     p.td.terminal_update = TerminalUpdate::Td;
     p.td.initial_q = 0.0;
@@ -83,13 +77,10 @@ fn traces_end_with_the_episode_and_are_checked_on_load() {
     let loaded: TdFalcon = serde_json::from_str(&json).unwrap();
     assert_eq!(loaded.traces(), a.traces());
     let node = a.traces()[0].0;
-    let bad = json.replace(
+    let e = q_table::load_error(
+        &json,
         &format!("\"traces\":[[{node},1.0]]"),
         "\"traces\":[[99,1.0]]",
     );
-    assert_ne!(bad, json);
-    let e = serde_json::from_str::<TdFalcon>(&bad)
-        .unwrap_err()
-        .to_string();
     assert!(e.contains("eligibility trace"), "{e}");
 }

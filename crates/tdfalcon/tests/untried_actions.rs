@@ -1,19 +1,15 @@
 //! `selection.untried_actions`: per-action evaluation's exploiting choice with the actions no
 //! node answers for left out (the default) or counted at `td.initial_q`.
 
-use tdfalcon::agent::{Choice, Selection, TdFalcon, TdFalconParams, Transition, UntriedActions};
+mod q_table;
 
-/// A per-action agent over two one-hot cells and three actions, greedy (ε 0), a node per
-/// cell and action (state and action vigilance 1), overwrite learning, no reward vigilance.
+use tdfalcon::agent::{Choice, TdFalcon, TdFalconParams, Transition, UntriedActions};
+
+/// A greedy (ε 0) Q-table agent ([`q_table::q_table_params`]) over two one-hot cells and
+/// three actions.
 fn agent(untried: UntriedActions, initial_q: f32) -> TdFalcon {
-    let mut p = TdFalconParams::project_default();
-    p.selection.mode = Selection::PerActionEvaluation;
-    p.selection.per_action_action_vigilance = 1.0;
+    let mut p = q_table::q_table_params();
     p.selection.untried_actions = untried;
-    p.state.vigilance = 1.0;
-    p.reward.vigilance = 0.0;
-    p.performance.reward_vigilance = 0.0;
-    p.learning.reward_learning = tdfalcon::agent::RewardLearning::Overwrite;
     p.td.initial_q = initial_q;
     p.exploration.epsilon_start = 0.0;
     p.exploration.epsilon_floor = 0.0;

@@ -2,22 +2,16 @@
 //! `max(td.learning_rate, 1/n)`, `n` one more than its updates so far (`visits`) or than the
 //! sign changes of its TD error so far (`sign-changes`).
 
-use tdfalcon::agent::{
-    LearningRateSchedule, QUpdate, RewardLearning, Selection, TdFalcon, TdFalconParams,
-    TerminalUpdate, Transition,
-};
+mod q_table;
 
-/// A per-action agent over two one-hot cells and two actions with a node per cell and action,
-/// overwrite learning and the plain update `Q + α·TD` (clamped), TD targets at terminal
-/// transitions too, so that a terminal reward `r` moves a node's Q by `α·(r − Q)`.
+use q_table::load_error;
+use tdfalcon::agent::{LearningRateSchedule, QUpdate, TdFalcon, TerminalUpdate, Transition};
+
+/// A Q-table agent ([`q_table::q_table_params`]) over two one-hot cells and two actions with
+/// the plain update `Q + α·TD` (clamped), TD targets at terminal transitions too, so that a
+/// terminal reward `r` moves a node's Q by `α·(r − Q)`.
 fn agent(schedule: LearningRateSchedule, learning_rate: f32) -> TdFalcon {
-    let mut p = TdFalconParams::project_default();
-    p.selection.mode = Selection::PerActionEvaluation;
-    p.selection.per_action_action_vigilance = 1.0;
-    p.state.vigilance = 1.0;
-    p.reward.vigilance = 0.0;
-    p.performance.reward_vigilance = 0.0;
-    p.learning.reward_learning = RewardLearning::Overwrite;
+    let mut p = q_table::q_table_params();
     p.td.q_update = QUpdate::UnboundedClamped;
     p.td.terminal_update = TerminalUpdate::Td;
     p.td.initial_q = 0.0;
@@ -98,11 +92,7 @@ fn the_counts_are_saved_and_a_loaded_agent_learns_on_at_the_same_rates() {
     assert_eq!(a, b);
     assert!((a - 2.0 / 3.0).abs() < 1e-6);
     // A count for a node the network does not have is refused.
-    let bad = json.replace("\"rate_counts\":[2]", "\"rate_counts\":[2,5]");
-    assert_ne!(bad, json);
-    let e = serde_json::from_str::<TdFalcon>(&bad)
-        .unwrap_err()
-        .to_string();
+    let e = load_error(&json, "\"rate_counts\":[2]", "\"rate_counts\":[2,5]");
     assert!(e.contains("2 learning-rate counts for 1 nodes"), "{e}");
 }
 
@@ -122,10 +112,6 @@ fn sign_changes_keep_the_rate_while_errors_keep_their_sign() {
     }
     assert_eq!(agent.rate_count(0), 3);
     let json = serde_json::to_string(&agent).unwrap();
-    let bad = json.replace("\"td_signs\":[-1]", "\"td_signs\":[5]");
-    assert_ne!(bad, json);
-    let e = serde_json::from_str::<TdFalcon>(&bad)
-        .unwrap_err()
-        .to_string();
+    let e = load_error(&json, "\"td_signs\":[-1]", "\"td_signs\":[5]");
     assert!(e.contains("signs are -1, 0 or 1"), "{e}");
 }

@@ -22,8 +22,8 @@ pub use params::{
     Selection, SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate,
     TrustSettings, UnknownPreset, UntriedActions, ValidTdFalconParams,
 };
-pub use td_falcon::TrustState;
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,
     TdFalcon, TdFalconData, TdTarget, Transition,
 };
+pub use td_falcon::{LearningState, TrustState};

@@ -15,7 +15,10 @@ pub use crate::channels::{ACTION, REWARD, STATE};
 use crate::rules::RuleBase;
 
 mod learn;
+mod learning_state;
 mod select;
+
+pub use learning_state::LearningState;
 
 /// Errors of the agent.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -297,7 +300,7 @@ impl GreedyCache {
 /// `TryFrom<RawAgentData> for TdFalcon` then checks as a whole.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TdFalconData<P = ValidTdFalconParams, N = FusionArt, R = Pcg64Mcg> {
+pub struct TdFalconData<P = ValidTdFalconParams, N = FusionArt, R = Pcg64Mcg, L = LearningState> {
     pub(crate) params: P,
     pub(crate) network: N,
     pub(crate) rng: R,
@@ -315,26 +318,17 @@ pub struct TdFalconData<P = ValidTdFalconParams, N = FusionArt, R = Pcg64Mcg> {
     /// The evidence of rule trust (`trust.rule_trust`).
     #[serde(default)]
     pub(crate) trust: TrustState,
-    /// Per node, the count its learning rate falls with (`td.learning_rate_schedule`): its
-    /// TD updates (`visits`) or the sign changes of its TD error (`sign-changes`); empty
-    /// under `constant`.
+    /// The learning-rate counts and eligibility traces (`td.learning_rate_schedule`,
+    /// `td.trace_decay`); `()` in the layout of a version-2 binary file, which has none.
     #[serde(default)]
-    pub(crate) rate_counts: Vec<u64>,
-    /// Per node, the sign of its last nonzero TD error (−1, 0 before any, 1), kept under
-    /// `td.learning_rate_schedule = "sign-changes"` only.
-    #[serde(default)]
-    pub(crate) td_signs: Vec<i8>,
-    /// The running episode's eligibility traces (`td.trace_decay`): its earlier nodes, each
-    /// with its trace in (0, 1]; empty between episodes.
-    #[serde(default)]
-    pub(crate) traces: Vec<(usize, f32)>,
+    pub(crate) learning_state: L,
 }
 
 /// A saved agent as read, nothing checked yet: parameters in layout `P` (the sections, or
-/// the flat layout of format version 2), the network's saved form and the random
-/// generator's state.
-pub(crate) type RawAgentData<P = TdFalconParams> =
-    TdFalconData<P, NetworkData<FusionArtParams>, RngState>;
+/// the flat layout of format version 2), the network's saved form, the random generator's
+/// state, and the learning state in layout `L`.
+pub(crate) type RawAgentData<P = TdFalconParams, L = LearningState> =
+    TdFalconData<P, NetworkData<FusionArtParams>, RngState, L>;
 
 /// The random generator's saved state (a PCG-64 MCG state, odd in a valid file).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
@@ -343,11 +337,16 @@ pub(crate) struct RngState {
     pub(crate) state: u128,
 }
 
-impl<P> RawAgentData<P> {
-    /// The same data with its parameters converted (the flat layout into the sections).
-    pub(crate) fn map_params<Q>(self, f: impl FnOnce(P) -> Q) -> RawAgentData<Q> {
+impl<P, L> RawAgentData<P, L> {
+    /// The same data with its parameters and learning state converted (an older layout into
+    /// this one).
+    pub(crate) fn convert<Q, M>(
+        self,
+        params: impl FnOnce(P) -> Q,
+        learning_state: impl FnOnce(L) -> M,
+    ) -> RawAgentData<Q, M> {
         TdFalconData {
-            params: f(self.params),
+            params: params(self.params),
             network: self.network,
             rng: self.rng,
             epsilon: self.epsilon,
@@ -356,9 +355,7 @@ impl<P> RawAgentData<P> {
             rule_base: self.rule_base,
             node_since: self.node_since,
             trust: self.trust,
-            rate_counts: self.rate_counts,
-            td_signs: self.td_signs,
-            traces: self.traces,
+            learning_state: learning_state(self.learning_state),
         }
     }
 }
@@ -399,9 +396,7 @@ impl TdFalcon {
             rule_base: RuleBase::default(),
             node_since: Vec::new(),
             trust: Default::default(),
-            rate_counts: Vec::new(),
-            td_signs: Vec::new(),
-            traces: Vec::new(),
+            learning_state: LearningState::default(),
         }))
     }
 
@@ -476,24 +471,20 @@ impl TdFalcon {
         self.state.node_since.get(node).copied().flatten()
     }
 
+    /// The running episode's eligibility traces: `(node, trace)`, oldest first.
+    pub fn traces(&self) -> &[(usize, f32)] {
+        &self.state.learning_state.traces
+    }
+
+    /// The learning-rate counts and eligibility traces, for the file loader's check.
+    pub(super) fn learning_state(&self) -> &LearningState {
+        &self.state.learning_state
+    }
+
     /// Lengths of the per-node records as held: (selection counts, creation trials), for the
     /// file loader's check that they fit the nodes.
-    /// The running episode's eligibility traces: `(node, trace)`.
-    pub fn traces(&self) -> &[(usize, f32)] {
-        &self.state.traces
-    }
-
-    /// The TD error signs of `td.learning_rate_schedule = "sign-changes"`, per node.
-    pub(super) fn td_signs(&self) -> &[i8] {
-        &self.state.td_signs
-    }
-
-    pub(super) fn record_lengths(&self) -> (usize, usize, usize) {
-        (
-            self.state.selections.len(),
-            self.state.node_since.len(),
-            self.state.rate_counts.len().max(self.state.td_signs.len()),
-        )
+    pub(super) fn record_lengths(&self) -> (usize, usize) {
+        (self.state.selections.len(), self.state.node_since.len())
     }
 
     /// Record the creation trial of nodes committed since the last call.
@@ -582,12 +573,12 @@ impl TdFalcon {
     /// TD updates so far (`visits`) or its TD error's sign changes so far (`sign-changes`);
     /// 0 under `constant`.
     pub fn rate_count(&self, node: usize) -> u64 {
-        self.state.rate_counts.get(node).copied().unwrap_or(0)
+        self.state.learning_state.rate_count(node)
     }
 
     /// End a trial; ε decreases linearly, never below its floor, when it decays per trial.
     pub fn end_trial(&mut self) {
-        self.state.traces.clear();
+        self.state.learning_state.traces.clear();
         if self.state.params.trust.rule_trust {
             self.label_trial();
             self.greedy_cache.valid = false;

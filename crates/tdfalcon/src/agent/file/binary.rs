@@ -9,11 +9,8 @@ use super::{
     Metadata,
 };
 use crate::agent::params::FlatParams;
-use crate::agent::td_falcon::{RawAgentData, RngState, TdFalconData};
-use crate::agent::{TdFalcon, TdFalconParams, TrustState};
-use crate::art::FusionArtParams;
-use crate::art::network::NetworkData;
-use crate::rules::RuleBase;
+use crate::agent::td_falcon::RawAgentData;
+use crate::agent::{LearningState, TdFalcon, TdFalconParams};
 
 #[derive(Serialize)]
 struct BinaryOut<'a> {
@@ -99,8 +96,11 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
         return Err(FileProblem::Checksum { expected, found });
     }
     if u64::from(version) <= LAST_FLAT_VERSION {
-        let data: BinaryIn<AgentV2> = decode_payload(payload)?;
-        let agent = data.agent.into_raw().map_params(TdFalconParams::from);
+        // Version 2: flat parameters, and no learning state.
+        let data: BinaryIn<RawAgentData<FlatParams, ()>> = decode_payload(payload)?;
+        let agent = data
+            .agent
+            .convert(TdFalconParams::from, |()| LearningState::default());
         return Ok((data.falcon, data.metadata, agent));
     }
     let data: BinaryIn = decode_payload(payload)?;
@@ -119,39 +119,6 @@ fn decode_payload<T: DeserializeOwned>(payload: &[u8]) -> Result<T, FileProblem>
         )));
     }
     Ok(data)
-}
-
-/// The agent of a version-2 binary file: flat parameters, and no learning-rate counts.
-#[derive(Deserialize)]
-struct AgentV2 {
-    params: FlatParams,
-    network: NetworkData<FusionArtParams>,
-    rng: RngState,
-    epsilon: f32,
-    trials: u64,
-    selections: Vec<u64>,
-    rule_base: RuleBase,
-    node_since: Vec<Option<u64>>,
-    trust: TrustState,
-}
-
-impl AgentV2 {
-    fn into_raw(self) -> RawAgentData<FlatParams> {
-        TdFalconData {
-            params: self.params,
-            network: self.network,
-            rng: self.rng,
-            epsilon: self.epsilon,
-            trials: self.trials,
-            selections: self.selections,
-            rule_base: self.rule_base,
-            node_since: self.node_since,
-            trust: self.trust,
-            rate_counts: Vec::new(),
-            td_signs: Vec::new(),
-            traces: Vec::new(),
-        }
-    }
 }
 
 /// CRC-32 (IEEE 802.3 polynomial, reflected, as in zlib and PNG).

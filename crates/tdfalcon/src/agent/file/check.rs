@@ -30,9 +30,7 @@ impl TryFrom<RawAgentData> for TdFalcon {
             rule_base: raw.rule_base,
             node_since: raw.node_since,
             trust: raw.trust,
-            rate_counts: raw.rate_counts,
-            td_signs: raw.td_signs,
-            traces: raw.traces,
+            learning_state: raw.learning_state,
         });
         validate(&agent)?;
         Ok(agent)
@@ -91,9 +89,8 @@ fn validate(agent: &TdFalcon) -> Result<(), String> {
     Ok(())
 }
 
-/// The trial count and the per-node counts: each below a bound no run reaches (so counting on
-/// cannot overflow), and no more per-node counts than nodes; creation trials are recorded for
-/// every node, or for none (a file written before they were).
+/// The trial count and the per-node records: counts below a bound no run reaches (so
+/// counting on cannot overflow), and no more per-node records than nodes.
 fn check_counts(agent: &TdFalcon) -> Result<(), String> {
     const COUNTER_LIMIT: u64 = 1 << 62;
     if agent.trials() >= COUNTER_LIMIT {
@@ -103,47 +100,26 @@ fn check_counts(agent: &TdFalcon) -> Result<(), String> {
         ));
     }
     let nodes = agent.node_count();
-    type Count = fn(&TdFalcon, usize) -> u64;
-    let per_node: [(&str, Count); 2] = [
-        ("selection", TdFalcon::selection_count),
-        ("learning-rate", TdFalcon::rate_count),
-    ];
-    for (what, count) in per_node {
-        if let Some(j) = (0..nodes).find(|&j| count(agent, j) >= COUNTER_LIMIT) {
-            return Err(format!(
-                "node {j}'s {what} count {} is out of range (at most 2^62)",
-                count(agent, j)
-            ));
-        }
-    }
-    if let Some(sign) = agent.td_signs().iter().find(|s| !(-1..=1).contains(*s)) {
+    if let Some(j) = (0..nodes).find(|&j| agent.selection_count(j) >= COUNTER_LIMIT) {
         return Err(format!(
-            "a TD error sign (`td_signs`) is {sign}; signs are -1, 0 or 1"
+            "node {j}'s selection count {} is out of range (at most 2^62)",
+            agent.selection_count(j)
         ));
     }
-    if let Some((node, trace)) = agent
-        .traces()
-        .iter()
-        .find(|(node, trace)| *node >= nodes || !(*trace > 0.0 && *trace <= 1.0))
-    {
+    // Selection counts grow as nodes are first selected (never past the nodes); creation
+    // trials are recorded for every node, or for none (a file written before they were).
+    let (selections, since) = agent.record_lengths();
+    if selections > nodes {
         return Err(format!(
-            "an eligibility trace ({trace} at node {node}) needs a node of the network's {nodes} and a trace in (0, 1]"
+            "{selections} selection counts for {nodes} nodes (at most one per node)"
         ));
-    }
-    let (selections, since, rates) = agent.record_lengths();
-    for (what, len) in [("selection", selections), ("learning-rate", rates)] {
-        if len > nodes {
-            return Err(format!(
-                "{len} {what} counts for {nodes} nodes (at most one per node)"
-            ));
-        }
     }
     if since != 0 && since != nodes {
         return Err(format!(
             "{since} node creation trials (`node_since`) for {nodes} nodes (one per node, or none)"
         ));
     }
-    Ok(())
+    agent.learning_state().check(nodes, COUNTER_LIMIT)
 }
 
 /// A recorded rule holds what insertion records: vectors of the channels' widths with values

@@ -92,7 +92,9 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
     };
     if version <= LAST_FLAT_VERSION {
         let data: In<FlatParams> = serde_json::from_slice(bytes).map_err(json_problem)?;
-        let agent = data.agent.map_params(TdFalconParams::from);
+        let agent = data
+            .agent
+            .convert(TdFalconParams::from, std::convert::identity);
         return Ok((data.falcon, data.metadata, agent));
     }
     let data: In<TdFalconParams> = serde_json::from_slice(bytes).map_err(json_problem)?;

@@ -38,7 +38,9 @@
 //!     "network": { "params": ..., "nodes": N, "weights": [[...], [...], [...]] },
 //!     "rng": { "state": ... },    // PCG-64 MCG state (a 128-bit integer)
 //!     "epsilon": 0.45, "trials": 100, "selections": [...],
-//!     "rule_base": { "entries": [...] }
+//!     "rule_base": { "entries": [...] },
+//!     "node_since": [...], "trust": { ... },
+//!     "learning_state": { "rate_counts": [...], "td_signs": [...], "traces": [...] }
 //!   }
 //! }
 //! ```
@@ -93,8 +95,8 @@ pub const FORMAT_NAME: &str = "falcon-agent";
 /// [`FLAT_KEYS`](crate::agent::params::FLAT_KEYS)). Version 2 had added the knowledge options
 /// and node provenance to the agent, in both forms; a version-1 JSON file is still read (the
 /// fields added in version 2 take their defaults), a version-1 binary file is not. Version 4
-/// adds options (`selection.untried_actions`, `td.learning_rate_schedule`) and the per-node
-/// update counts; a version-3 JSON file is read (they take their defaults), a version-3
+/// adds options (`selection.untried_actions`, `td.learning_rate_schedule`,
+/// `td.trace_decay`) and the learning state they keep; a version-3 JSON file is read (they take their defaults), a version-3
 /// binary file is not: postcard is not self-describing, and version 3's binary layout did not
 /// stay fixed.
 pub const FORMAT_VERSION: u32 = 4;

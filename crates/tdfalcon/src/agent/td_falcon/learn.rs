@@ -1,6 +1,7 @@
 //! TD learning: the target of a transition and the learning presentation that stores it
 //! (docs/concepts/td-falcon.md §2.3, §2.4).
 
+use super::learning_state::{TRACE_CUTOFF, trace_bound};
 use super::{
     ACTION, AgentError, LearnReport, Learned, REWARD, STATE, TdFalcon, TdTarget, Transition,
 };
@@ -10,27 +11,6 @@ use crate::agent::params::{
 };
 use crate::art::network::PrefixPass;
 use crate::art::{ArtError, SearchOptions, arg_max_of};
-
-/// The trace below which a node leaves the eligibility traces (`td.trace_decay`): a bound on
-/// their length, `ln(TRACE_CUTOFF) / ln(γλ)` nodes.
-pub const TRACE_CUTOFF: f32 = 0.01;
-
-/// The most nodes the eligibility traces hold (the oldest leaves first): the bound when
-/// `γλ` is 1 or so near it that the cutoff takes longer.
-pub const TRACE_LIMIT: usize = 1024;
-
-/// How many nodes the traces hold at most with decay `γλ` per step.
-fn trace_bound(decay: f32) -> usize {
-    if decay <= 0.0 {
-        return 1;
-    }
-    let steps = (TRACE_CUTOFF.ln() / decay.ln()).ceil();
-    if steps.is_finite() && steps >= 0.0 {
-        (steps as usize + 1).min(TRACE_LIMIT)
-    } else {
-        TRACE_LIMIT
-    }
-}
 
 impl TdFalcon {
     /// The TD target `Q_new` for a transition (docs/concepts/td-falcon.md §2.3 and the options of 2.4).
@@ -130,8 +110,7 @@ impl TdFalcon {
     /// decays by `γλ`, the TD error of this step moves their Q by `α·δ·e` (`e` the trace, `α`
     /// the node's learning rate), a trace below [`TRACE_CUTOFF`] is dropped, and `learner`,
     /// the node that learned this step, gets the trace 1. The episode's traces end with a
-    /// terminal transition (and with [`TdFalcon::end_trial`]). Under fuzzy-AND reward
-    /// learning a node's value only falls, so a trace update only lowers it.
+    /// terminal transition (and with [`TdFalcon::end_trial`]).
     fn learn_traces(
         &mut self,
         t: &Transition<'_>,
@@ -144,7 +123,7 @@ impl TdFalcon {
         }
         let decay = td.discount * td.trace_decay;
         let bound = trace_bound(decay);
-        let mut traces = std::mem::take(&mut self.state.traces);
+        let mut traces = std::mem::take(&mut self.state.learning_state.traces);
         // Room for the longest list once, so that a warm step allocates nothing.
         traces.reserve(bound.saturating_sub(traces.len()));
         for (node, trace) in &mut traces {
@@ -154,14 +133,8 @@ impl TdFalcon {
                 continue;
             }
             let q = self.node_q(node)?;
-            let moved = (q + self.learning_rate_of(Some(node)) * td_error * trace).clamp(0.0, 1.0);
-            let q_new = match self.state.params.learning.reward_learning {
-                RewardLearning::FuzzyAnd => q.min(moved),
-                RewardLearning::Overwrite => moved,
-            };
-            self.state
-                .network
-                .overwrite(node, REWARD, &[q_new, 1.0 - q_new])?;
+            let moved = q + self.learning_rate_of(Some(node)) * td_error * trace;
+            self.set_node_q(node, moved.clamp(0.0, 1.0))?;
         }
         if t.terminated {
             traces.clear();
@@ -173,40 +146,8 @@ impl TdFalcon {
             }
             traces.push((learner, 1.0));
         }
-        self.state.traces = traces;
+        self.state.learning_state.traces = traces;
         Ok(())
-    }
-
-    /// Count an update of `node` whose TD error was `td_error` in the count its learning rate
-    /// falls with (`td.learning_rate_schedule`).
-    fn count_update(&mut self, node: usize, td_error: f32) {
-        let schedule = self.state.params.td.learning_rate_schedule;
-        if schedule == LearningRateSchedule::Constant {
-            return;
-        }
-        let counts = &mut self.state.rate_counts;
-        if counts.len() <= node {
-            counts.resize(node + 1, 0);
-        }
-        if schedule == LearningRateSchedule::Visits {
-            counts[node] += 1;
-            return;
-        }
-        let signs = &mut self.state.td_signs;
-        if signs.len() <= node {
-            signs.resize(node + 1, 0);
-        }
-        let sign = if td_error > 0.0 {
-            1
-        } else if td_error < 0.0 {
-            -1
-        } else {
-            return;
-        };
-        if signs[node] == -sign {
-            counts[node] += 1;
-        }
-        signs[node] = sign;
     }
 
     /// Learn one transition: compute the TD target and present `(S, a, (Q_new, 1 − Q_new))`;
@@ -272,7 +213,10 @@ impl TdFalcon {
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();
-        self.count_update(learned.node, target.td_error);
+        let schedule = self.state.params.td.learning_rate_schedule;
+        self.state
+            .learning_state
+            .count_update(schedule, learned.node, target.td_error);
         self.learn_traces(t, target.td_error, learned.node)?;
         self.credit_decision(t, target.q_new, learned.node)?;
         self.track_decision(t, target.q_new, learned.node)?;
@@ -307,15 +251,21 @@ impl TdFalcon {
             && node != learner
             && node < self.state.network.node_count()
         {
-            // Keep the template a point (w₁ + w₂ = 1): a fuzzy AND with R would widen the
-            // reward box and the node would stop matching any reward. Under fuzzy-AND reward
-            // learning a node's value only falls, so the credit only lowers it.
-            let q = match self.state.params.learning.reward_learning {
-                RewardLearning::FuzzyAnd => self.node_q(node)?.min(q_new),
-                RewardLearning::Overwrite => q_new,
-            };
-            self.state.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
+            self.set_node_q(node, q_new)?;
         }
+        Ok(())
+    }
+
+    /// Set node `node`'s Q to `q` outside a learning presentation (the credit of the deciding
+    /// node, eligibility traces). The reward template stays a point (w₁ + w₂ = 1): a fuzzy
+    /// AND with R would widen the reward box and the node would stop matching any reward.
+    /// Under fuzzy-AND reward learning a node's value only falls, so `q` only lowers it.
+    fn set_node_q(&mut self, node: usize, q: f32) -> Result<(), AgentError> {
+        let q = match self.state.params.learning.reward_learning {
+            RewardLearning::FuzzyAnd => self.node_q(node)?.min(q),
+            RewardLearning::Overwrite => q,
+        };
+        self.state.network.overwrite(node, REWARD, &[q, 1.0 - q])?;
         Ok(())
     }
 
@@ -417,12 +367,8 @@ impl TdFalcon {
                 selections.reserve(nodes.saturating_sub(selections.len()));
                 let decisions = &mut self.state.trust.decision_counts;
                 decisions.reserve(nodes.saturating_sub(decisions.len()));
-                if self.state.params.td.learning_rate_schedule != LearningRateSchedule::Constant {
-                    let counts = &mut self.state.rate_counts;
-                    counts.reserve(nodes.saturating_sub(counts.len()));
-                    let signs = &mut self.state.td_signs;
-                    signs.reserve(nodes.saturating_sub(signs.len()));
-                }
+                let schedule = self.state.params.td.learning_rate_schedule;
+                self.state.learning_state.reserve(schedule, nodes);
                 Ok(learned(node, true, perfect_mismatch))
             }
         }
