@@ -185,7 +185,7 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
     }
     let file = json_file(&dir.path().join("p1.json"));
     assert_eq!(file["format"], "falcon-agent");
-    assert_eq!(file["version"], 4);
+    assert_eq!(file["version"], 5);
     assert_eq!(file["metadata"]["environment"], "minefield");
     assert_eq!(file["agent"]["network"]["nodes"], 8);
     assert_eq!(
@@ -301,7 +301,7 @@ fn bad_agent_files_are_clean_errors() {
     let text = String::from_utf8(json_bytes.clone()).unwrap();
     cases.push((
         "v9.json".into(),
-        text.replacen("\"version\": 4", "\"version\": 9", 1)
+        text.replacen("\"version\": 5", "\"version\": 9", 1)
             .into_bytes(),
         "version 9",
     ));

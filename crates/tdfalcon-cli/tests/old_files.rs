@@ -1,7 +1,8 @@
-//! Files written in format version 2 (the flat parameter layout) go on as they would have: a
-//! saved agent continued by `tdfalcon train --from` becomes the agent the writing build saved
-//! after the same trials, and a configuration file with the flat `[agent]` keys trains the
-//! agent it trained. The fixtures and their commands: `crates/tdfalcon/tests/fixtures/format-v2`.
+//! Files written in format versions 2 (the flat parameter layout) and 4 go on as they would
+//! have: a saved agent continued by `tdfalcon train --from` becomes the agent the writing
+//! build saved after the same trials, and a configuration file with the flat `[agent]` keys
+//! trains the agent it trained. The fixtures and their commands:
+//! `crates/tdfalcon/tests/fixtures/format-v2` and `format-v4`.
 
 use std::path::{Path, PathBuf};
 
@@ -9,10 +10,14 @@ use assert_cmd::Command;
 use tdfalcon::agent::AgentFile;
 use tempfile::TempDir;
 
+/// A fixture of format version 2, or `format-vN/NAME` of another version.
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../tdfalcon/tests/fixtures/format-v2")
-        .join(name)
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tdfalcon/tests/fixtures");
+    if name.starts_with("format-") {
+        fixtures.join(name)
+    } else {
+        fixtures.join("format-v2").join(name)
+    }
 }
 
 /// Run `tdfalcon` in the repository's root folder.
@@ -49,8 +54,10 @@ fn an_old_agent_trains_on_as_it_did() {
         "knowledge-n.falcon",
         "trust-p1n.falcon",
         "old-flat.json",
+        "format-v4/trust-traces.falcon",
+        "format-v4/trust-traces.json",
     ] {
-        let out = dir.path().join(format!("{name}.json"));
+        let out = dir.path().join(format!("{}.json", name.replace('/', "-")));
         let from = fixture(name);
         run(&[
             "train".as_ref(),

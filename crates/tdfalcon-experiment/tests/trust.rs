@@ -2,7 +2,10 @@
 //! hand-built minefield states with worked-out values.
 
 use minefield::{Bearing, Move, encode_state};
-use tdfalcon::agent::{Choice, Preset, TdFalcon, TdFalconParams, Transition};
+use tdfalcon::agent::{
+    Choice, Credit, Preset, RuleMatch, Selection, TdFalcon, TdFalconParams, Transition,
+    TrustEvidence,
+};
 use tdfalcon::rules::parse_rules;
 
 /// A fresh agent of the default preset with `change` applied and the rules `text` inserted.
@@ -223,4 +226,180 @@ fn a_rules_confidence_is_its_trust_before_any_evidence_and_evidence_moves_it() {
     assert!(agent.trusted(0));
     // A rule without CONFIDENCE starts at the prior's trust.
     assert!((agent_with(FRONT_RULE, greedy).trust(0) - 0.64 / 0.68).abs() < 1e-6);
+}
+
+/// Rule trust from each decision's TD error (`trust.evidence = "td-error"`), greedy, ε 0.
+/// No credit of the deciding node, so the rule keeps the Q its decisions are measured against.
+fn td_error_evidence(p: &mut TdFalconParams) {
+    greedy(p);
+    p.trust.evidence = TrustEvidence::TdError;
+    p.learning.credit_deciding_node = Credit::Never;
+}
+
+#[test]
+fn td_error_evidence_labels_each_decision_by_its_target() {
+    let mut agent = agent_with(FRONT_RULE, td_error_evidence);
+    let (margin, rate) = (agent.params().trust.refutation_margin, 0.02);
+    assert_eq!((margin, agent.params().trust.refutation_rate), (0.5, rate));
+    let s = clear_front();
+    let elsewhere = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
+    fn step<'a>(s: &'a [f32], next: &'a [f32], terminated: bool) -> Transition<'a> {
+        Transition {
+            state: s,
+            action: Move::Right.index(),
+            reward: 0.0,
+            next_state: next,
+            next_mask: &ALL_FEASIBLE,
+            terminated,
+            next_action: None,
+            decided_by: Some(0),
+        }
+    }
+    // Into a state the rule answers for: target 0 + γ·1 = γ, within the margin of the rule's
+    // Q of 1 (γ = 0.9): confirmed, +0.02.
+    let gamma = agent.params().td.discount;
+    assert!(gamma >= 1.0 - margin);
+    agent.learn(&step(&s, &s, false)).unwrap();
+    let delta = 2.0 + rate;
+    let trust = |d: f32| 1.0 / (1.0 + 0.25f32.powf(d));
+    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    // A terminal transition with reward 0: target 0, more than 0.5 below 1: refuted, −0.98.
+    agent.learn(&step(&s, &elsewhere, true)).unwrap();
+    let delta = delta + rate - 1.0;
+    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    // The trial's end adds no outcome labels, and the trial's decisions count for nothing.
+    for _ in 0..3 {
+        agent.act(&s, &ALL_FEASIBLE).unwrap();
+    }
+    agent.end_trial();
+    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    // A transition decided by no node, or by a learned node, labels nothing.
+    agent
+        .learn(&Transition {
+            decided_by: None,
+            ..step(&s, &elsewhere, true)
+        })
+        .unwrap();
+    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    // Two more refutations: Δ = 1.04 − 1.96 < 0, the rule loses its say.
+    agent.learn(&step(&s, &elsewhere, true)).unwrap();
+    agent.learn(&step(&s, &elsewhere, true)).unwrap();
+    assert!(agent.node_q(0).unwrap() > margin);
+    assert!((agent.trust(0) - trust(delta + 2.0 * (rate - 1.0))).abs() < 1e-6);
+    assert!(!agent.trusted(0));
+}
+
+#[test]
+fn td_error_evidence_parameters_are_checked_by_name() {
+    for (change, name) in [
+        (
+            Box::new(|p: &mut TdFalconParams| p.trust.refutation_margin = 1.5)
+                as Box<dyn Fn(&mut TdFalconParams)>,
+            "trust.refutation_margin",
+        ),
+        (
+            Box::new(|p| p.trust.refutation_rate = f32::NAN),
+            "trust.refutation_rate",
+        ),
+    ] {
+        let mut p = TdFalconParams::project_default();
+        change(&mut p);
+        let err = p.check().unwrap_err().to_string();
+        assert!(err.contains(name), "{err}");
+    }
+}
+
+/// Per-action evaluation with the rule choice bonus 1, rules answering where their antecedent
+/// holds, ε 0.
+fn per_action_rules(p: &mut TdFalconParams) {
+    td_error_evidence(p);
+    p.exploration.greedy_exploitation = false;
+    p.selection.mode = Selection::PerActionEvaluation;
+    p.selection.per_action_action_vigilance = 1.0;
+    p.knowledge.rule_choice_bonus = 1.0;
+    p.knowledge.rule_match = RuleMatch::Constrained;
+}
+
+#[test]
+fn per_action_evaluation_follows_a_trusted_rule_and_counts_its_q() {
+    let mut agent = agent_with(FRONT_RULE, per_action_rules);
+    let s = clear_front();
+    // A learned value for another action in the rule's box, above the rule's own action's.
+    let front = agent
+        .learn_value(&s, Move::Front.index(), 0.9)
+        .unwrap()
+        .node;
+    assert_ne!(front, 0);
+    let d = agent.act_greedy(&s, &ALL_FEASIBLE).unwrap();
+    assert_eq!(
+        (d.action, d.choice),
+        (Move::Right.index(), Choice::Exploited { node: 0 })
+    );
+    assert_eq!(
+        agent.act(&s, &ALL_FEASIBLE).unwrap().action,
+        Move::Right.index()
+    );
+    // max Q(s) counts the rule's Q of 1.
+    assert_eq!(agent.max_q(&s, &ALL_FEASIBLE).unwrap(), 1.0);
+    // Outside the rule's antecedent (an obstacle in front) the rule offers nothing.
+    let blocked = encode_state(&[0.1, 0.1, 1.0, 0.1, 0.1], Bearing::Front);
+    assert_ne!(
+        agent.act_greedy(&blocked, &ALL_FEASIBLE).unwrap().choice,
+        Choice::Exploited { node: 0 }
+    );
+    // Refuted three times, the rule loses its say: the learned action decides.
+    let elsewhere = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
+    for _ in 0..3 {
+        agent
+            .learn(&Transition {
+                state: &s,
+                action: Move::Right.index(),
+                reward: 0.0,
+                next_state: &elsewhere,
+                next_mask: &ALL_FEASIBLE,
+                terminated: true,
+                next_action: None,
+                decided_by: Some(0),
+            })
+            .unwrap();
+    }
+    assert!(!agent.trusted(0));
+    let d = agent.act_greedy(&s, &ALL_FEASIBLE).unwrap();
+    assert_eq!(d.action, Move::Front.index());
+    assert_eq!(
+        agent.max_q(&s, &ALL_FEASIBLE).unwrap(),
+        agent.node_q(front).unwrap()
+    );
+}
+
+#[test]
+fn alternatives_evidence_refutes_a_decision_only_against_a_better_other_action() {
+    let mut agent = agent_with(FRONT_RULE, |p| {
+        per_action_rules(p);
+        p.trust.evidence = TrustEvidence::Alternatives;
+    });
+    let s = clear_front();
+    let elsewhere = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
+    let failure = Transition {
+        state: &s,
+        action: Move::Right.index(),
+        reward: 0.0,
+        next_state: &elsewhere,
+        next_mask: &ALL_FEASIBLE,
+        terminated: true,
+        next_action: None,
+        decided_by: Some(0),
+    };
+    let trust = |d: f32| 1.0 / (1.0 + 0.25f32.powf(d));
+    // No other action has a value in the state yet: no label, whatever the target.
+    agent.learn(&failure).unwrap();
+    assert!((agent.trust(0) - trust(2.0)).abs() < 1e-6);
+    // Another action worth 0.3: the target 0 is within the margin 0.5 of it, confirmed.
+    agent.learn_value(&s, Move::Left.index(), 0.3).unwrap();
+    agent.learn(&failure).unwrap();
+    assert!((agent.trust(0) - trust(2.02)).abs() < 1e-6);
+    // Another worth 0.9: the target is more than 0.5 below it, refuted.
+    agent.learn_value(&s, Move::Front.index(), 0.9).unwrap();
+    agent.learn(&failure).unwrap();
+    assert!((agent.trust(0) - trust(2.02 - 0.98)).abs() < 1e-6);
 }

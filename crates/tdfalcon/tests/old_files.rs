@@ -1,10 +1,12 @@
-//! Agent files written in format version 2 (the flat parameter layout) load to the agent that
+//! Agent files written in format versions 2 (the flat parameter layout) and 4 load to the agent that
 //! was saved: the parameters of its preset, its nodes, and in either form the same agent. The
 //! fixtures and the commands that made them are in `tests/fixtures/format-v2`.
 
 use std::path::{Path, PathBuf};
 
-use tdfalcon::agent::{AgentFile, Format, TdFalcon, TdFalconParams};
+use tdfalcon::agent::{
+    AgentFile, Format, LearningRateSchedule, TdFalcon, TdFalconParams, TrustEvidence,
+};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -71,4 +73,24 @@ fn an_old_agent_acts_as_the_saved_one_did() {
         json.act_greedy(&state, &mask).unwrap(),
         binary.act_greedy(&state, &mask).unwrap()
     );
+}
+
+#[test]
+fn both_forms_of_a_version_4_file_load_to_the_saved_agent() {
+    // Written before rule trust's TD-error evidence: the options take their defaults.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v4");
+    let json = AgentFile::load(dir.join("trust-traces.json")).unwrap_or_else(|e| panic!("{e}"));
+    let binary = AgentFile::load(dir.join("trust-traces.falcon")).unwrap_or_else(|e| panic!("{e}"));
+    let mut params = TdFalconParams::trust();
+    params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
+    params.td.trace_decay = 0.5;
+    for file in [&json, &binary] {
+        assert_eq!(file.agent.params(), &params);
+        assert_eq!(file.agent.params().trust.evidence, TrustEvidence::Outcome);
+        assert_eq!(file.agent.rule_base().len(), 13);
+        assert_eq!(file.agent.node_count(), 35);
+        // The learning state came along: some node has counted sign changes.
+        assert!((0..35).any(|n| file.agent.rate_count(n) > 0));
+    }
+    assert_eq!(state(&json.agent), state(&binary.agent));
 }

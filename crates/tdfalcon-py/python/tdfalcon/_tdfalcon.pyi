@@ -139,7 +139,7 @@ class KnowledgeOverrides(TypedDict, total=False):
     rule_state_learning_rate: Optional[float]
     """β of rule nodes' state templates (None: the state channel's β; 0 keeps a rule's box)."""
     rule_choice_bonus: float
-    """Added to an answering rule node's choice value in direct code access (≥ 1: rules decide over learned nodes)."""
+    """Added to an answering rule node's choice value in direct code access, and to an answering trusted rule node's Q in per-action evaluation (≥ 1: rules decide over learned nodes)."""
 
 class TrustOverrides(TypedDict, total=False):
     """Trust that follows evidence, and decision tracking: ``trust={...}``."""
@@ -158,6 +158,12 @@ class TrustOverrides(TypedDict, total=False):
     """Rate at which the node that decided moves its Q towards the TD target at non-terminal transitions (None: off)."""
     decision_tracking_rules: bool
     """Whether decision tracking also moves rule nodes."""
+    evidence: Literal["outcome", "td-error", "alternatives"]
+    """Rule trust's labels: each decision labelled by its trial's outcome, or by its own TD target, against the rule's Q (``"td-error"``) or against the best learned Q of another action in the state (``"alternatives"``); the last two for tasks without a success signal."""
+    refutation_margin: float
+    """Under ``evidence="td-error"``: how far below the rule node's Q a decision's TD target must fall to refute it."""
+    refutation_rate: float
+    """Under ``evidence="td-error"``: the fraction of refuted decisions at which a rule's trust neither rises nor falls."""
 
 class AgentOverrides(TypedDict, total=False):
     """Every keyword of ``TDFalcon(...)`` and ``agent_for(...)`` besides the preset and sizes.

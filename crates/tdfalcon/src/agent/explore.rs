@@ -17,6 +17,17 @@ use crate::rules::RuleRef;
 /// The reward input `R = (1, 0)` of direct code access.
 const SUCCESS: [f32; 2] = [1.0, 0.0];
 
+/// A rule node's offer in per-action evaluation ([`TdFalcon::rule_offer`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct RuleOffer {
+    /// The rule's action and node.
+    pub decision: GreedyAction,
+    /// The node's Q.
+    pub q: f32,
+    /// Its Q raised by the rule choice bonus (scaled by its trust).
+    pub score: f32,
+}
+
 /// Tolerance of the "state satisfies the antecedent" test (`coverage ≥ rule_coverage`).
 const COVERAGE_TOLERANCE: f32 = 1e-6;
 
@@ -227,8 +238,6 @@ impl TdFalcon {
         if bonus <= 0.0 {
             return Ok(winner);
         }
-        let p = self.params();
-        let vigilance = p.performance_vigilance();
         let input = [Some(state), Some(self.ones()), Some(&SUCCESS[..])];
         // With rule trust, a rule is preferred as strongly as it is trusted.
         let rule_bonus = |node: usize| {
@@ -242,27 +251,67 @@ impl TdFalcon {
             node: w.node,
             choice: w.choice + rule_bonus(w.node),
         });
-        let network = self.network();
         for node in self.rule_nodes_iter() {
-            if Some(node) == winner.map(|w| w.node) {
+            if Some(node) == winner.map(|w| w.node) || !self.rule_answers(state, node)? {
                 continue;
             }
-            let state_passes = match p.knowledge.rule_match {
-                RuleMatch::Constrained => self.satisfies_rule(state, node)?,
-                RuleMatch::Input => {
-                    network.channel_match(node, STATE, state)? >= vigilance[STATE]
-                        && self.state_coverage(state, node)? >= p.performance.coverage
-                }
-            };
-            let passes = state_passes
-                && network.channel_match(node, ACTION, self.ones())? >= vigilance[ACTION]
-                && network.channel_match(node, REWARD, &SUCCESS)? >= vigilance[REWARD];
-            if !passes {
-                continue;
-            }
-            let choice = network.node_choice(node, &input, None)? + rule_bonus(node);
+            let choice = self.network().node_choice(node, &input, None)? + rule_bonus(node);
             if best.is_none_or(|b| choice > b.choice) {
                 best = Some(Winner { node, choice });
+            }
+        }
+        Ok(best)
+    }
+
+    /// Whether rule node `node` answers for `state`: it meets the performance vigilances and
+    /// coverage, its state match as `knowledge.rule_match` says.
+    fn rule_answers(&self, state: &[f32], node: usize) -> Result<bool, AgentError> {
+        let p = self.params();
+        let vigilance = p.performance_vigilance();
+        let network = self.network();
+        let state_passes = match p.knowledge.rule_match {
+            RuleMatch::Constrained => self.satisfies_rule(state, node)?,
+            RuleMatch::Input => {
+                network.channel_match(node, STATE, state)? >= vigilance[STATE]
+                    && self.state_coverage(state, node)? >= p.performance.coverage
+            }
+        };
+        Ok(state_passes
+            && network.channel_match(node, ACTION, self.ones())? >= vigilance[ACTION]
+            && network.channel_match(node, REWARD, &SUCCESS)? >= vigilance[REWARD])
+    }
+
+    /// The rule choice bonus in per-action evaluation (`knowledge.rule_choice_bonus`): among
+    /// the trusted rule nodes that answer for `state` with a feasible action, the one of
+    /// largest `Q + bonus`, as its decision, its Q and that score. The greedy action is its
+    /// action when the score exceeds every action's Q (with a bonus of 1 always), and its Q
+    /// counts in `max Q(s)`. A rule below the trust threshold offers nothing. `None` with no
+    /// bonus.
+    pub(super) fn rule_offer(
+        &self,
+        state: &[f32],
+        mask: &[bool],
+    ) -> Result<Option<RuleOffer>, AgentError> {
+        let bonus = self.params().knowledge.rule_choice_bonus;
+        if bonus <= 0.0 {
+            return Ok(None);
+        }
+        let mut best: Option<RuleOffer> = None;
+        for node in self.rule_nodes_iter() {
+            if !self.trusted(node) || !self.rule_answers(state, node)? {
+                continue;
+            }
+            let Some(GreedyAction { action, .. }) = self.greedy_of_node(Some(node), mask)? else {
+                continue;
+            };
+            let q = self.node_q(node)?;
+            let score = q + bonus * self.trust(node);
+            if best.is_none_or(|b| score > b.score) {
+                best = Some(RuleOffer {
+                    decision: GreedyAction { action, node },
+                    q,
+                    score,
+                });
             }
         }
         Ok(best)

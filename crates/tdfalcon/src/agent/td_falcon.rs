@@ -8,6 +8,7 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::explore::RuleOffer;
 use super::params::{AgentParamError, DecayUnit, TdFalconParams, ValidTdFalconParams};
 use crate::art::network::{NetworkData, PrefixPass};
 use crate::art::{ArtError, FusionArt, FusionArtParams, ParamError, PerfectMismatch};
@@ -278,6 +279,8 @@ struct GreedyCache {
     direct: Option<usize>,
     /// Per-action evaluation: per action, the deciding node and its Q.
     values: Vec<Option<(usize, f32)>>,
+    /// Per-action evaluation: the offer of a rule (`knowledge.rule_choice_bonus`).
+    rule: Option<RuleOffer>,
 }
 
 impl GreedyCache {

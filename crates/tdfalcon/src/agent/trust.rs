@@ -18,7 +18,8 @@
 //! non-terminal transition moves its Q towards the target: a looping node's value decays
 //! with the discount until it stops answering.
 
-use super::td_falcon::{AgentError, REWARD, TdFalcon, Transition};
+use super::params::TrustEvidence;
+use super::td_falcon::{AgentError, REWARD, TdFalcon, TdTarget, Transition};
 
 impl TdFalcon {
     /// The trust of node `node` in [0, 1]: 1 for a learned node or with `trust.rule_trust` off.
@@ -56,9 +57,15 @@ impl TdFalcon {
         labels[node] = evidence;
     }
 
+    /// Whether rule trust labels decisions by their trial's outcome.
+    fn labels_outcomes(&self) -> bool {
+        let trust = &self.params().trust;
+        trust.rule_trust && trust.evidence == TrustEvidence::Outcome
+    }
+
     /// Note an exploited decision of node `node` (a label once the trial ends).
     pub(super) fn note_decision(&mut self, node: usize) {
-        if self.params().trust.rule_trust && self.is_rule_node(node) {
+        if self.labels_outcomes() && self.is_rule_node(node) {
             let nodes = self.node_count();
             let counts = &mut self.trust_state_mut().decision_counts;
             if counts.len() < nodes {
@@ -71,7 +78,7 @@ impl TdFalcon {
 
     /// Note the reward of an absorbing transition (the trial's outcome).
     pub(super) fn note_terminal(&mut self, reward: f32) {
-        if self.params().trust.rule_trust {
+        if self.labels_outcomes() {
             self.trust_state_mut().terminal_reward = Some(reward);
         }
     }
@@ -103,6 +110,63 @@ impl TdFalcon {
             }
             *count = 0;
         }
+    }
+
+    /// Under `trust.evidence = "td-error"` or `"alternatives"`: label the decision of the rule
+    /// node that chose the transition's action by its TD target, refuted when the target falls
+    /// more than `trust.refutation_margin` below the node's Q (`td-error`) or below the best
+    /// learned Q of another action in the state (`alternatives`, which labels nothing while
+    /// there is none). Called before the transition is learned, with the node's Q as it was
+    /// claimed.
+    pub(super) fn label_decision(
+        &mut self,
+        t: &Transition<'_>,
+        target: &TdTarget,
+    ) -> Result<(), AgentError> {
+        let trust = self.params().trust;
+        let Some(node) = t.decided_by else {
+            return Ok(());
+        };
+        if !trust.rule_trust
+            || trust.evidence == TrustEvidence::Outcome
+            || node >= self.node_count()
+            || !self.is_rule_node(node)
+        {
+            return Ok(());
+        }
+        // The target before the bounded update moves the read Q towards it.
+        let target_value = target.q_old + target.td_error;
+        let standard = match trust.evidence {
+            TrustEvidence::Alternatives => {
+                let values = self.q_values(t.state)?;
+                let best_other = values
+                    .iter()
+                    .enumerate()
+                    .filter(|&(a, _)| a != t.action)
+                    .filter_map(|(_, v)| *v)
+                    .filter(|&(n, _)| !self.is_rule_node(n))
+                    .map(|(_, q)| q)
+                    .reduce(f32::max);
+                match best_other {
+                    Some(q) => q,
+                    None => return Ok(()),
+                }
+            }
+            _ => self.node_q(node)?,
+        };
+        let refuted = target_value < standard - trust.refutation_margin;
+        let label = if refuted {
+            trust.refutation_rate - 1.0
+        } else {
+            trust.refutation_rate
+        };
+        let nodes = self.node_count();
+        let labels = &mut self.trust_state_mut().labels;
+        if labels.len() < nodes {
+            labels.resize(nodes, 0.0);
+        }
+        labels[node] += label;
+        Ok(())
     }
 
     /// Decision tracking (`trust.decision_tracking_rate`): the deciding node of a non-terminal

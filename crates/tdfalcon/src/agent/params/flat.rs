@@ -16,7 +16,7 @@ use super::{
 use crate::overrides::OverrideError;
 
 /// Every flat name with the `section.key` it stands for.
-pub const FLAT_KEYS: [(&str, &str); 43] = [
+pub const FLAT_KEYS: [(&str, &str); 46] = [
     ("learning_rate", "td.learning_rate"),
     ("discount", "td.discount"),
     ("initial_q", "td.initial_q"),
@@ -72,6 +72,9 @@ pub const FLAT_KEYS: [(&str, &str); 43] = [
     ("rule_trust_success_reward", "trust.success_reward"),
     ("decision_tracking_rate", "trust.decision_tracking_rate"),
     ("decision_tracking_rules", "trust.decision_tracking_rules"),
+    ("rule_trust_evidence", "trust.evidence"),
+    ("rule_trust_refutation_margin", "trust.refutation_margin"),
+    ("rule_trust_refutation_rate", "trust.refutation_rate"),
 ];
 
 /// The `section.key` a flat name stands for.
@@ -291,6 +294,7 @@ impl From<FlatParams> for TdFalconParams {
                 success_reward: p.rule_trust_success_reward,
                 decision_tracking_rate: p.decision_tracking_rate,
                 decision_tracking_rules: p.decision_tracking_rules,
+                ..TrustSettings::off()
             },
         }
     }

@@ -14,13 +14,16 @@ use crate::overrides::{OverrideError, with_overrides};
 use crate::rules::InsertOptions;
 
 mod flat;
+mod v4;
 mod variants;
 
 pub(crate) use flat::FlatParams;
 pub use flat::{FLAT_KEYS, migrate_flat_keys};
+pub(crate) use v4::ParamsV4;
 pub use variants::{
     Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
-    QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, UntriedActions,
+    QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, TrustEvidence,
+    UntriedActions,
 };
 
 /// The parameters of one FALCON channel (its width comes from the environment).
@@ -251,6 +254,45 @@ pub struct TrustSettings {
     /// keeps the value its author gave it until a terminal credit or rule trust says
     /// otherwise).
     pub decision_tracking_rules: bool,
+    /// What rule trust's labels are: the trial's outcome, or the TD target of each decision
+    /// against the rule's Q or against the other actions' values.
+    #[serde(default)]
+    pub evidence: TrustEvidence,
+    /// Under `evidence = "td-error"` or `"alternatives"`: how far below its standard (the rule
+    /// node's Q, or the best other action's) a decision's TD target must fall for the decision
+    /// to be refuted.
+    #[serde(default = "default_refutation_margin")]
+    pub refutation_margin: f32,
+    /// Under `evidence = "td-error"` or `"alternatives"`: the fraction of refuted decisions at which a rule's
+    /// trust neither rises nor falls.
+    #[serde(default = "default_refutation_rate")]
+    pub refutation_rate: f32,
+}
+
+impl TrustSettings {
+    /// Rule trust and decision tracking off, their parameters at their defaults.
+    pub fn off() -> Self {
+        Self {
+            rule_trust: false,
+            consistency: 0.8,
+            prior: 2.0,
+            threshold: 0.5,
+            success_reward: 0.5,
+            decision_tracking_rate: None,
+            decision_tracking_rules: true,
+            evidence: TrustEvidence::Outcome,
+            refutation_margin: default_refutation_margin(),
+            refutation_rate: default_refutation_rate(),
+        }
+    }
+}
+
+fn default_refutation_margin() -> f32 {
+    0.5
+}
+
+fn default_refutation_rate() -> f32 {
+    0.02
 }
 
 /// Named parameter sets.
@@ -423,15 +465,7 @@ impl TdFalconParams {
                 rule_state_learning_rate: None,
                 rule_choice_bonus: 0.0,
             },
-            trust: TrustSettings {
-                rule_trust: false,
-                consistency: 0.8,
-                prior: 2.0,
-                threshold: 0.5,
-                success_reward: 0.5,
-                decision_tracking_rate: None,
-                decision_tracking_rules: true,
-            },
+            trust: TrustSettings::off(),
         }
     }
 
@@ -562,6 +596,8 @@ impl TdFalconParams {
             ("knowledge.rule_coverage", kn.rule_coverage),
             ("trust.threshold", tr.threshold),
             ("trust.success_reward", tr.success_reward),
+            ("trust.refutation_margin", tr.refutation_margin),
+            ("trust.refutation_rate", tr.refutation_rate),
             (
                 "selection.per_action_action_vigilance",
                 sel.per_action_action_vigilance,

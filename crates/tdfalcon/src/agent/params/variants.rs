@@ -183,3 +183,29 @@ pub enum LearningRateSchedule {
     /// around it, as on a stochastic task).
     SignChanges,
 }
+
+/// What a rule's trust labels are (`trust.evidence`; our design,
+/// docs/results/imperfect-knowledge.md).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrustEvidence {
+    /// Each exploited decision of a rule node is labelled once its trial ends: positive when
+    /// the trial ends in success (`trust.success_reward`), negative otherwise. Needs a task
+    /// whose trials end in a success or a failure.
+    #[default]
+    Outcome,
+    /// Each exploited decision of a rule node is labelled at its own transition: **refuted**
+    /// when the TD target `r + γ·max Q(s')` falls more than `trust.refutation_margin` below
+    /// the rule node's Q (the value it claimed), confirmed otherwise. A confirmed decision
+    /// adds `trust.refutation_rate` to the rule's evidence and a refuted one subtracts `1 −`
+    /// that rate, so a rule's trust rises while fewer than that fraction of its decisions are
+    /// refuted and falls otherwise. For tasks without a success signal (a balance kept until
+    /// a time limit, a failure that ends an episode).
+    TdError,
+    /// As `TdError`, but a decision is refuted when its TD target falls more than
+    /// `trust.refutation_margin` below the best Q of another action in the state (as
+    /// per-action evaluation reads it; rule nodes' values left out), and it labels nothing
+    /// while no other action has a value there. A state past saving then refutes no rule,
+    /// since every action in it fails.
+    Alternatives,
+}

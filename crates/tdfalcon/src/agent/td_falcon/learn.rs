@@ -210,6 +210,7 @@ impl TdFalcon {
         if t.terminated {
             self.note_terminal(t.reward);
         }
+        self.label_decision(t, &target)?;
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();

@@ -4,6 +4,7 @@
 use rand::RngExt;
 
 use super::{ACTION, AgentError, Choice, Decision, GreedyAction, STATE, TdFalcon};
+use crate::agent::explore::RuleOffer;
 use crate::agent::params::{Exploration, Selection, UntriedActions};
 use crate::art::{SearchOptions, arg_max};
 use crate::channels::one_hot;
@@ -154,17 +155,20 @@ impl TdFalcon {
                 let node = self.direct_access(state)?;
                 self.greedy_of_node(node, mask)
             }
-            Selection::PerActionEvaluation => self.with_q_values(state, |values| {
-                let mut best: Option<((usize, usize), f32)> = None;
-                for (a, v) in values.enumerate() {
-                    if let (true, Some((node, q))) = (mask[a], v?)
-                        && best.is_none_or(|(_, b)| q > b)
-                    {
-                        best = Some(((a, node), q));
+            Selection::PerActionEvaluation => {
+                let best = self.with_q_values(state, |values| {
+                    let mut best: Option<(GreedyAction, f32)> = None;
+                    for (a, v) in values.enumerate() {
+                        if let (true, Some((node, q))) = (mask[a], v?)
+                            && best.is_none_or(|(_, b)| q > b)
+                        {
+                            best = Some((GreedyAction { action: a, node }, q));
+                        }
                     }
-                }
-                Ok(best.map(|((action, node), _)| GreedyAction { action, node }))
-            }),
+                    Ok(best)
+                })?;
+                Ok(Self::prefer_offer(best, self.rule_offer(state, mask)?))
+            }
         }
     }
 
@@ -184,7 +188,8 @@ impl TdFalcon {
             }
             Selection::PerActionEvaluation => {
                 self.fill_q_values(state, &mut cache.values)?;
-                Self::greedy_of_values(&cache.values, mask)
+                cache.rule = self.rule_offer(state, mask)?;
+                Self::prefer_offer(Self::greedy_of_values(&cache.values, mask), cache.rule)
             }
         };
         cache.state.clear();
@@ -196,7 +201,7 @@ impl TdFalcon {
 
     /// Direct code access's action: the read-out `x ∧ w` with `x = (1,…,1)` is `w` itself, so
     /// the arg-max of the node's action weights among feasible actions, ties to the lowest.
-    fn greedy_of_node(
+    pub(in crate::agent) fn greedy_of_node(
         &self,
         node: Option<usize>,
         mask: &[bool],
@@ -214,13 +219,30 @@ impl TdFalcon {
         Ok(arg_max(feasible).map(|(action, _)| GreedyAction { action, node }))
     }
 
-    /// Per-action evaluation's action: the feasible action of largest Q among those a node
-    /// answers (ties to the lowest).
-    fn greedy_of_values(values: &[Option<(usize, f32)>], mask: &[bool]) -> Option<GreedyAction> {
+    /// Per-action evaluation's action and its Q: the feasible action of largest Q among those
+    /// a node answers (ties to the lowest).
+    fn greedy_of_values(
+        values: &[Option<(usize, f32)>],
+        mask: &[bool],
+    ) -> Option<(GreedyAction, f32)> {
         let answered = (0..mask.len())
             .filter(|&a| mask[a])
             .filter_map(|a| values[a].map(|(node, q)| ((a, node), q)));
-        arg_max(answered).map(|((action, node), _)| GreedyAction { action, node })
+        arg_max(answered).map(|((action, node), q)| (GreedyAction { action, node }, q))
+    }
+
+    /// The greedy decision of per-action evaluation given a rule's offer
+    /// ([`TdFalcon::rule_offer`]): the offer when its score exceeds the best action's Q `best`
+    /// (or no action is answered), else the best action.
+    fn prefer_offer(
+        best: Option<(GreedyAction, f32)>,
+        offer: Option<RuleOffer>,
+    ) -> Option<GreedyAction> {
+        match (best, offer) {
+            (Some((_, q)), Some(o)) if o.score > q => Some(o.decision),
+            (None, Some(o)) => Some(o.decision),
+            (best, _) => best.map(|(g, _)| g),
+        }
     }
 
     /// Whether the exploiting choice counts the actions no node answers for at the initial Q
@@ -253,6 +275,11 @@ impl TdFalcon {
                 .map(|((a, v), _)| (a, *v, Self::counted_q(*v, initial)))
         };
         let best = feasible().map(|(_, _, q)| q).reduce(f32::max)?;
+        if let Some(offer) = self.greedy_cache.rule
+            && offer.score > best
+        {
+            return Some(self.exploited(offer.decision));
+        }
         let ties = feasible().filter(|&(_, _, q)| q == best).count();
         // The generator is a field apart from the cache, so `feasible` stays borrowed.
         let k = if ties > 1 {
@@ -290,17 +317,20 @@ impl TdFalcon {
             Selection::PerActionEvaluation => {
                 let initial = self.state.params.td.initial_q;
                 let value = |v: Option<(usize, f32)>| Self::counted_q(v, initial);
-                if cached {
-                    Ok(self
+                // An offering rule's Q counts among the actions' (it is the value of its
+                // decision).
+                let (max, offer) = if cached {
+                    let max = self
                         .greedy_cache
                         .values
                         .iter()
                         .zip(mask)
                         .filter(|(_, m)| **m)
                         .map(|(v, _)| value(*v))
-                        .fold(f32::NEG_INFINITY, f32::max))
+                        .fold(f32::NEG_INFINITY, f32::max);
+                    (max, self.greedy_cache.rule)
                 } else {
-                    self.with_q_values(state, |values| {
+                    let max = self.with_q_values(state, |values| {
                         let mut max = f32::NEG_INFINITY;
                         for (v, &m) in values.zip(mask) {
                             let v = v?;
@@ -309,8 +339,10 @@ impl TdFalcon {
                             }
                         }
                         Ok(max)
-                    })
-                }
+                    })?;
+                    (max, self.rule_offer(state, mask)?)
+                };
+                Ok(offer.map_or(max, |o| max.max(o.q)))
             }
         }
     }
@@ -409,6 +441,16 @@ impl TdFalcon {
                 }
                 Ok(best)
             })?;
+            if let Some(offer) = self.rule_offer(state, mask)?
+                && best.is_none_or(|(_, _, q)| offer.score > q)
+            {
+                return Ok(Decision {
+                    action: offer.decision.action,
+                    choice: Choice::Exploited {
+                        node: offer.decision.node,
+                    },
+                });
+            }
             if let Some((action, node, _)) = best {
                 return Ok(Decision {
                     action,
