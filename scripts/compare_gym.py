@@ -21,6 +21,14 @@ Algorithms (docs/results/gymnasium-baselines.md):
 - ``falcon-auto-constant``: ``falcon-auto`` with the constant learning rate 0.5 of the
   ``default`` preset instead of the rule's per-node rate.
 - ``falcon-auto-traces``: ``falcon-auto`` with eligibility traces, ``td.trace_decay = 0.5``.
+- ``falcon-rules-trust``: ``falcon-rules-keep`` with rule trust labelled by each decision's
+  TD error (``gym_tasks.RULES_TRUST``).
+- ``falcon-auto-rules``: the rules inserted into ``falcon-auto``'s agent and kept under its
+  per-action evaluation, with the same trust (``gym_tasks.RULES_OFFER``), and eligibility
+  traces ``td.trace_decay = 0.5`` (chosen on the tuning seeds,
+  docs/results/imperfect-knowledge.md).
+- ``falcon-auto-rules-alternatives``: ``falcon-auto-rules`` with the trust evidence
+  ``"alternatives"`` (a decision refuted against the other actions' values) at margin 0.25.
 - ``falcon-rules:partial``, ``falcon-rules-keep:wrong`` and so on: a rules variant with an
   imperfect rule set of the task (``gym_tasks.RULE_SETS``; CartPole and MountainCar have
   them), written ``examples/rules/<task>-<set>.rules``.
@@ -127,7 +135,7 @@ TUNED: Dict[str, Dict[str, str]] = {
     "cliffwalking": {"qlearning": "a0.5-f0.1", "dqn": "zoo-acrobot"},
     "frozenlake": {"qlearning": "a0.5-f0.5", "dqn": "zoo-acrobot"},
     "frozenlake-slippery": {"qlearning": "a0.1-f0.25"},
-    "taxi": {"qlearning": "a0.2-f0.1"},
+    "taxi": {"qlearning": "a0.2-f0.1", "dqn": "zoo-acrobot"},
     "frozenlake8x8": {"qlearning": "a1.0-f0.5"},
 }
 
@@ -203,6 +211,9 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
+    "falcon-rules-trust": (True, gym_tasks.RULES_TRUST),
+    "falcon-auto-rules": (True, None),
+    "falcon-auto-rules-alternatives": (True, None),
 }
 #: Options on top of settings_for's, per variant whose settings are settings_for's:
 #: ``falcon-auto-untried`` counts the actions no node answers for at the initial Q, with random
@@ -213,6 +224,12 @@ AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-untried": {"selection": {"untried_actions": "initial-q"}},
     "falcon-auto-constant": {"td": {"learning_rate_schedule": "constant", "learning_rate": 0.5}},
     "falcon-auto-traces": {"td": {"trace_decay": 0.5}},
+    "falcon-auto-rules": dict(gym_tasks.RULES_OFFER, td={"trace_decay": 0.5}),
+    "falcon-auto-rules-alternatives": dict(
+        gym_tasks.RULES_OFFER,
+        td={"trace_decay": 0.5},
+        trust=dict(gym_tasks.RULES_OFFER["trust"], evidence="alternatives", refutation_margin=0.25),
+    ),
 }
 #: Budgets of the settings_for variant where they differ from the task's: CartPole-v1's
 #: 100 000 steps, within which the goal asks for 475 (the rule's ε schedule spans half the
@@ -310,6 +327,8 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
         for section, values in AUTO_OVERRIDES.get(variant, {}).items():
             settings[section] = dict(settings.get(section, {}), **values)
         agent = tdfalcon.agent_for(env, seed=seed, **settings)
+        if rules:
+            agent.insert_rules(task.rule_file(rule_set), schema=env.schema)
     else:
         settings = dict(task.rules_agent if rules else task.agent, **extra)
         agent = task.make_agent(env, seed, rules, extra, rule_set)

@@ -87,6 +87,20 @@ RULES_KEEP = dict(rule_choice_bonus=1.0, credit_deciding_node="never")
 #: RULES_KEEP, and a rule node whose antecedent holds also learns the transitions of its
 #: action (its Q is refined) with its box kept as inserted.
 RULES_REFINE = dict(RULES_KEEP, rule_learning_match="constrained", rule_state_learning_rate=0.0)
+#: RULES_KEEP with rule trust labelled by each decision's TD error (docs/results/imperfect-knowledge.md,
+#: "Evidence without a success signal"): a rule whose decisions are followed by TD targets far
+#: below its Q (a failure right after it) loses its say; the outcome labels of the minefield
+#: would count every CartPole episode as a failure.
+RULES_TRUST = dict(RULES_KEEP, trust={"rule_trust": True, "evidence": "td-error"})
+#: Rules kept under per-action evaluation (the settings of ``tdfalcon.settings_for``): a trusted
+#: rule answers where its antecedent holds and its action is taken there (its Q plus the choice
+#: bonus of 1 exceeds every action's), and learning decides everywhere else; trust as in
+#: RULES_TRUST.
+RULES_OFFER = dict(
+    knowledge={"rule_choice_bonus": 1.0, "rule_match": "constrained"},
+    learning={"credit_deciding_node": "never"},
+    trust={"rule_trust": True, "evidence": "td-error"},
+)
 
 
 def tabular(steps: int) -> Dict[str, Any]:
