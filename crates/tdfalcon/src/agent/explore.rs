@@ -10,23 +10,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::params::{ExplorationChoice, RuleMatch};
-use super::td_falcon::{ACTION, AgentError, GreedyAction, REWARD, STATE, TdFalcon};
+use super::td_falcon::{ACTION, AgentError, GreedyAction, REWARD, RuleOffer, STATE, TdFalcon};
 use crate::art::{SearchOptions, Winner};
 use crate::rules::RuleRef;
 
 /// The reward input `R = (1, 0)` of direct code access.
 const SUCCESS: [f32; 2] = [1.0, 0.0];
-
-/// A rule node's offer in per-action evaluation ([`TdFalcon::rule_offer`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct RuleOffer {
-    /// The rule's action and node.
-    pub decision: GreedyAction,
-    /// The node's Q.
-    pub q: f32,
-    /// Its Q raised by the rule choice bonus (scaled by its trust).
-    pub score: f32,
-}
 
 /// Tolerance of the "state satisfies the antecedent" test (`coverage ≥ rule_coverage`).
 const COVERAGE_TOLERANCE: f32 = 1e-6;

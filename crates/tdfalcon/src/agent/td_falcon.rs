@@ -8,7 +8,6 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::explore::RuleOffer;
 use super::params::{AgentParamError, DecayUnit, TdFalconParams, ValidTdFalconParams};
 use crate::art::network::{NetworkData, PrefixPass};
 use crate::art::{ArtError, FusionArt, FusionArtParams, ParamError, PerfectMismatch};
@@ -265,6 +264,17 @@ impl FixedInputs {
     fn one_hot(&self, actions: usize, action: usize) -> Option<&[f32]> {
         self.identity.get(action * actions..(action + 1) * actions)
     }
+}
+
+/// A rule node's offer in per-action evaluation ([`TdFalcon::rule_offer`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RuleOffer {
+    /// The rule's action and node.
+    pub decision: GreedyAction,
+    /// The node's Q.
+    pub q: f32,
+    /// Its Q raised by the rule choice bonus (scaled by its trust).
+    pub score: f32,
 }
 
 /// The selection query's result for one state, under the network as it was: the loop chooses

@@ -3,8 +3,7 @@
 
 use rand::RngExt;
 
-use super::{ACTION, AgentError, Choice, Decision, GreedyAction, STATE, TdFalcon};
-use crate::agent::explore::RuleOffer;
+use super::{ACTION, AgentError, Choice, Decision, GreedyAction, RuleOffer, STATE, TdFalcon};
 use crate::agent::params::{Exploration, Selection, UntriedActions};
 use crate::art::{SearchOptions, arg_max};
 use crate::channels::one_hot;
