@@ -138,15 +138,18 @@ impl TdFalcon {
         let target_value = target.q_old + target.td_error;
         let standard = match trust.evidence {
             TrustEvidence::Alternatives => {
-                let values = self.q_values(t.state)?;
-                let best_other = values
-                    .iter()
-                    .enumerate()
-                    .filter(|&(a, _)| a != t.action)
-                    .filter_map(|(_, v)| *v)
-                    .filter(|&(n, _)| !self.is_rule_node(n))
-                    .map(|(_, q)| q)
-                    .reduce(f32::max);
+                // The best other action's learned value, read without a buffer.
+                let best_other = self.with_q_values(t.state, |values| {
+                    let mut best: Option<f32> = None;
+                    for (a, v) in values.enumerate() {
+                        if let (true, Some((n, q))) = (a != t.action, v?)
+                            && !self.is_rule_node(n)
+                        {
+                            best = Some(best.map_or(q, |b: f32| b.max(q)));
+                        }
+                    }
+                    Ok(best)
+                })?;
                 match best_other {
                     Some(q) => q,
                     None => return Ok(()),

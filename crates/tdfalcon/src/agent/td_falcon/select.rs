@@ -74,7 +74,7 @@ impl TdFalcon {
 
     /// Hand `read` the per-action values of [`TdFalcon::q_values`], computed as it reads them,
     /// without a buffer of their own.
-    fn with_q_values<R>(
+    pub(in crate::agent) fn with_q_values<R>(
         &self,
         state: &[f32],
         read: impl FnOnce(
