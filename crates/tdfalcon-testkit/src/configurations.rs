@@ -7,7 +7,7 @@
 use tdfalcon::agent::{
     Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
     Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams,
-    TerminalUpdate, UntriedActions,
+    TerminalUpdate, TrustEvidence, UntriedActions,
 };
 
 /// One configuration: a name for messages and its parameters.
@@ -112,6 +112,20 @@ fn knowledge_options() -> Vec<(&'static str, Change)> {
             p.exploration.epsilon_decay_unit = DecayUnit::Trial;
         }),
         ("trust.rule_trust", |p| p.trust.rule_trust = true),
+        ("trust.evidence = td-error", |p| {
+            p.trust.rule_trust = true;
+            p.trust.evidence = TrustEvidence::TdError;
+        }),
+        (
+            "trust.evidence = alternatives, rules kept in per-action evaluation",
+            |p| {
+                p.trust.rule_trust = true;
+                p.trust.evidence = TrustEvidence::Alternatives;
+                p.selection.mode = Selection::PerActionEvaluation;
+                p.knowledge.rule_choice_bonus = 1.0;
+                p.knowledge.rule_match = RuleMatch::Constrained;
+            },
+        ),
         ("trust.decision_tracking_rate = 0.05", |p| {
             p.trust.decision_tracking_rate = Some(0.05);
         }),

@@ -163,10 +163,11 @@ impl TdFalcon {
         } else {
             trust.refutation_rate
         };
-        let nodes = self.node_count();
+        // Only as long as the rule node needs (rule nodes come first): a warm step that
+        // committed a learned node allocates nothing here.
         let labels = &mut self.trust_state_mut().labels;
-        if labels.len() < nodes {
-            labels.resize(nodes, 0.0);
+        if labels.len() <= node {
+            labels.resize(node + 1, 0.0);
         }
         labels[node] += label;
         Ok(())
