@@ -319,8 +319,16 @@ def falcon_algo(algo: str) -> Optional[Tuple[str, str]]:
     return variant, rule_set or "full"
 
 
-def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str, rule_set: str = "full") -> Dict[str, Any]:
-    env, eval_env = task.make(), task.make()
+def falcon_budget(name: str, variant: str) -> int:
+    """The training budget of a TD-FALCON variant on task ``name``: the settings rule's
+    (:data:`AUTO_BUDGETS`) for a variant with settings_for's settings, else the task's."""
+    task = TASKS[name]
+    return AUTO_BUDGETS.get(name, task.steps) if FALCON_VARIANTS[variant][1] is None else task.steps
+
+
+def falcon_agent(task: gym_tasks.Task, env, seed: int, budget: int, variant: str, rule_set: str = "full"):
+    """A fresh agent of a TD-FALCON variant (with the task's rule set ``rule_set`` when the
+    variant has rules) and the settings it was made with."""
     rules, extra = FALCON_VARIANTS[variant]
     if extra is None:
         settings = tdfalcon.settings_for(env, budget, task.scaling())
@@ -332,6 +340,13 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
     else:
         settings = dict(task.rules_agent if rules else task.agent, **extra)
         agent = task.make_agent(env, seed, rules, extra, rule_set)
+    return agent, settings
+
+
+def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str, rule_set: str = "full") -> Dict[str, Any]:
+    env, eval_env = task.make(), task.make()
+    rules, extra = FALCON_VARIANTS[variant]
+    agent, settings = falcon_agent(task, env, seed, budget, variant, rule_set)
     out: Dict[str, Any] = {}
     if rules:
         out["rules_alone"] = tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]
@@ -508,11 +523,9 @@ def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes:
     every = max(1, int(EVAL_EVERY[name] * scale))
     falcon = falcon_algo(algo)
     if falcon is not None:
-        rules, extra = FALCON_VARIANTS[falcon[0]]
-        if rules and not task.rules:
+        if FALCON_VARIANTS[falcon[0]][0] and not task.rules:
             raise SystemExit(f"{name} has no rule set")
-        steps = AUTO_BUDGETS.get(name, task.steps) if extra is None else task.steps
-        budget = max(1, int(steps * scale))
+        budget = max(1, int(falcon_budget(name, falcon[0]) * scale))
         result = run_falcon(task, seed, budget, every, eval_episodes, final_episodes, *falcon)
     elif algo == "qlearning":
         budget = max(1, int(task.steps * scale))

@@ -29,18 +29,10 @@ def main() -> None:
     if any(s not in compare_gym.TUNING_SEEDS for s in seeds):
         raise SystemExit(f"tuning seeds are {list(compare_gym.TUNING_SEEDS)}")
     task = compare_gym.TASKS[args.task]
-    _, extra = compare_gym.FALCON_VARIANTS[args.variant]
-    budget = compare_gym.AUTO_BUDGETS.get(args.task, task.steps) if extra is None else task.steps
+    budget = compare_gym.falcon_budget(args.task, args.variant)
     for seed in seeds:
         env = task.make()
-        if extra is None:
-            settings = tdfalcon.settings_for(env, budget, task.scaling())
-            for section, values in compare_gym.AUTO_OVERRIDES.get(args.variant, {}).items():
-                settings[section] = dict(settings.get(section, {}), **values)
-            agent = tdfalcon.agent_for(env, seed=seed, **settings)
-            agent.insert_rules(task.rule_file(args.rule_set), schema=env.schema)
-        else:
-            agent = task.make_agent(env, seed, True, extra, args.rule_set)
+        agent, _ = compare_gym.falcon_agent(task, env, seed, budget, args.variant, args.rule_set)
         names = [r["rule"] for r in agent.refinement_report()]
         print(f"seed {seed}: steps, then the decisions of {', '.join(names)}")
         marks = [budget * k // 10 for k in range(1, 10)]

@@ -236,56 +236,79 @@ fn td_error_evidence(p: &mut TdFalconParams) {
     p.learning.credit_deciding_node = Credit::Never;
 }
 
+/// A state far from the front rule's box.
+fn away() -> [f32; minefield::STATE_WIDTH] {
+    encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back)
+}
+
+/// The front rule's (node 0) decision to move right in `state`, with reward 0.
+fn rule_step<'a>(state: &'a [f32], next: &'a [f32], terminated: bool) -> Transition<'a> {
+    Transition {
+        state,
+        action: Move::Right.index(),
+        reward: 0.0,
+        next_state: next,
+        next_mask: &ALL_FEASIBLE,
+        terminated,
+        next_action: None,
+        decided_by: Some(0),
+    }
+}
+
+/// The trust of evidence Δ under the consistency 0.8: 1 / (1 + (1/4)^Δ).
+fn trust_at(delta: f32) -> f32 {
+    1.0 / (1.0 + 0.25f32.powf(delta))
+}
+
 #[test]
 fn td_error_evidence_labels_each_decision_by_its_target() {
     let mut agent = agent_with(FRONT_RULE, td_error_evidence);
     let (margin, rate) = (agent.params().trust.refutation_margin, 0.02);
     assert_eq!((margin, agent.params().trust.refutation_rate), (0.5, rate));
-    let s = clear_front();
-    let elsewhere = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
-    fn step<'a>(s: &'a [f32], next: &'a [f32], terminated: bool) -> Transition<'a> {
-        Transition {
-            state: s,
-            action: Move::Right.index(),
-            reward: 0.0,
-            next_state: next,
-            next_mask: &ALL_FEASIBLE,
-            terminated,
-            next_action: None,
-            decided_by: Some(0),
-        }
-    }
+    let (s, elsewhere) = (clear_front(), away());
     // Into a state the rule answers for: target 0 + γ·1 = γ, within the margin of the rule's
     // Q of 1 (γ = 0.9): confirmed, +0.02.
     let gamma = agent.params().td.discount;
     assert!(gamma >= 1.0 - margin);
-    agent.learn(&step(&s, &s, false)).unwrap();
+    agent.learn(&rule_step(&s, &s, false)).unwrap();
     let delta = 2.0 + rate;
-    let trust = |d: f32| 1.0 / (1.0 + 0.25f32.powf(d));
-    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(delta)).abs() < 1e-6);
     // A terminal transition with reward 0: target 0, more than 0.5 below 1: refuted, −0.98.
-    agent.learn(&step(&s, &elsewhere, true)).unwrap();
+    agent.learn(&rule_step(&s, &elsewhere, true)).unwrap();
     let delta = delta + rate - 1.0;
-    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(delta)).abs() < 1e-6);
     // The trial's end adds no outcome labels, and the trial's decisions count for nothing.
     for _ in 0..3 {
         agent.act(&s, &ALL_FEASIBLE).unwrap();
     }
     agent.end_trial();
-    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(delta)).abs() < 1e-6);
     // A transition decided by no node, or by a learned node, labels nothing.
-    agent
-        .learn(&Transition {
-            decided_by: None,
-            ..step(&s, &elsewhere, true)
-        })
-        .unwrap();
-    assert!((agent.trust(0) - trust(delta)).abs() < 1e-6);
+    let learned = agent
+        .learn_value(&elsewhere, Move::Left.index(), 0.7)
+        .unwrap()
+        .node;
+    for decided_by in [None, Some(learned)] {
+        agent
+            .learn(&Transition {
+                decided_by,
+                ..rule_step(&s, &elsewhere, true)
+            })
+            .unwrap();
+        assert!((agent.trust(0) - trust_at(delta)).abs() < 1e-6);
+    }
+    // The learned node gathered no evidence either (trust() reads 1 for it regardless).
+    // (The saved agent's random state is a u128, beyond serde_json's values: read the array.)
+    let json = serde_json::to_string(&agent).unwrap();
+    let at = json.rfind("\"trust\":{\"labels\":").unwrap() + "\"trust\":{\"labels\":".len();
+    let end = at + json[at..].find(']').unwrap() + 1;
+    let labels: Vec<f32> = serde_json::from_str(&json[at..end]).unwrap();
+    assert!(labels.get(learned).is_none_or(|&l| l == 0.0), "{labels:?}");
     // Two more refutations: Δ = 1.04 − 1.96 < 0, the rule loses its say.
-    agent.learn(&step(&s, &elsewhere, true)).unwrap();
-    agent.learn(&step(&s, &elsewhere, true)).unwrap();
+    agent.learn(&rule_step(&s, &elsewhere, true)).unwrap();
+    agent.learn(&rule_step(&s, &elsewhere, true)).unwrap();
     assert!(agent.node_q(0).unwrap() > margin);
-    assert!((agent.trust(0) - trust(delta + 2.0 * (rate - 1.0))).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(delta + 2.0 * (rate - 1.0))).abs() < 1e-6);
     assert!(!agent.trusted(0));
 }
 
@@ -348,20 +371,9 @@ fn per_action_evaluation_follows_a_trusted_rule_and_counts_its_q() {
         Choice::Exploited { node: 0 }
     );
     // Refuted three times, the rule loses its say: the learned action decides.
-    let elsewhere = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
+    let elsewhere = away();
     for _ in 0..3 {
-        agent
-            .learn(&Transition {
-                state: &s,
-                action: Move::Right.index(),
-                reward: 0.0,
-                next_state: &elsewhere,
-                next_mask: &ALL_FEASIBLE,
-                terminated: true,
-                next_action: None,
-                decided_by: Some(0),
-            })
-            .unwrap();
+        agent.learn(&rule_step(&s, &elsewhere, true)).unwrap();
     }
     assert!(!agent.trusted(0));
     let d = agent.act_greedy(&s, &ALL_FEASIBLE).unwrap();
@@ -378,28 +390,17 @@ fn alternatives_evidence_refutes_a_decision_only_against_a_better_other_action()
         per_action_rules(p);
         p.trust.evidence = TrustEvidence::Alternatives;
     });
-    let s = clear_front();
-    let elsewhere = encode_state(&[0.5, 0.5, 0.5, 0.5, 0.5], Bearing::Back);
-    let failure = Transition {
-        state: &s,
-        action: Move::Right.index(),
-        reward: 0.0,
-        next_state: &elsewhere,
-        next_mask: &ALL_FEASIBLE,
-        terminated: true,
-        next_action: None,
-        decided_by: Some(0),
-    };
-    let trust = |d: f32| 1.0 / (1.0 + 0.25f32.powf(d));
+    let (s, elsewhere) = (clear_front(), away());
+    let failure = rule_step(&s, &elsewhere, true);
     // No other action has a value in the state yet: no label, whatever the target.
     agent.learn(&failure).unwrap();
-    assert!((agent.trust(0) - trust(2.0)).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(2.0)).abs() < 1e-6);
     // Another action worth 0.3: the target 0 is within the margin 0.5 of it, confirmed.
     agent.learn_value(&s, Move::Left.index(), 0.3).unwrap();
     agent.learn(&failure).unwrap();
-    assert!((agent.trust(0) - trust(2.02)).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(2.02)).abs() < 1e-6);
     // Another worth 0.9: the target is more than 0.5 below it, refuted.
     agent.learn_value(&s, Move::Front.index(), 0.9).unwrap();
     agent.learn(&failure).unwrap();
-    assert!((agent.trust(0) - trust(2.02 - 0.98)).abs() < 1e-6);
+    assert!((agent.trust(0) - trust_at(2.02 - 0.98)).abs() < 1e-6);
 }

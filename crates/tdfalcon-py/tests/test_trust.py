@@ -1,39 +1,30 @@
 """Rule trust labelled by each decision's TD error, and rules kept under per-action evaluation,
-on a real CartPole-v1 with a rule set of one reversed rule."""
+on a real CartPole-v1 with the example rule set of one reversed rule
+(examples/rules/cartpole-wrong.rules: FallingRight pushes left)."""
 
-import gymnasium as gym
+import pathlib
+import sys
+
 import pytest
 
 import tdfalcon
-from tdfalcon.rewards import DiscountedMinMax
 
-# The CartPole rule set with FallingRight reversed (examples/rules/cartpole-wrong.rules).
-WRONG = """
-FallingRight: IF PoleAngle >= 0 AND PoleAngularVelocity >= 0 THEN Push Left
-FallingLeft:  IF PoleAngle <= 0 AND PoleAngularVelocity <= 0 THEN Push Left
-RecoverRight: IF PoleAngle <= 0 AND PoleAngularVelocity >= 0.3 THEN Push Right
-RecoverLeft:  IF PoleAngle >= 0 AND PoleAngularVelocity <= -0.3 THEN Push Left
-"""
-BOUNDS = {"CartPosition": (-2.4, 2.4), "CartVelocity": (-3.0, 3.0), "PoleAngle": (-0.21, 0.21), "PoleAngularVelocity": (-3.5, 3.5)}
-NAMES = ["CartPosition", "CartVelocity", "PoleAngle", "PoleAngularVelocity"]
-KEPT = dict(
-    knowledge={"rule_choice_bonus": 1.0, "rule_match": "constrained"},
-    learning={"credit_deciding_node": "never"},
-)
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "examples"))
+import gym_tasks  # noqa: E402
 
-
-def _cartpole():
-    return tdfalcon.FalconObservation(gym.make("CartPole-v1"), names=NAMES, bounds=BOUNDS, actions=["Left", "Right"], action_name="Push")
+CARTPOLE = gym_tasks.TASKS["cartpole"]
 
 
 def _trained(trust, steps=6000):
-    env = _cartpole()
-    settings = tdfalcon.settings_for(env, steps, DiscountedMinMax(0.0, 1.0))
-    for section, values in dict(KEPT, trust=trust).items():
+    """The settings rule's agent with the wrong set kept as gym_tasks.RULES_OFFER keeps it,
+    its trust replaced by ``trust``; each rule's exploiting decisions after ``steps``."""
+    env = CARTPOLE.make()
+    settings = tdfalcon.settings_for(env, steps, CARTPOLE.scaling())
+    for section, values in dict(gym_tasks.RULES_OFFER, trust=trust).items():
         settings[section] = {**settings.get(section, {}), **values}
     agent = tdfalcon.agent_for(env, seed=3, **settings)
-    agent.insert_rules(WRONG, schema=env.schema)
-    tdfalcon.train(agent, env, 10**9, eval_episodes=0, reward_scaling=DiscountedMinMax(0.0, 1.0), seed=3, max_env_steps=steps, progress=False)
+    agent.insert_rules(CARTPOLE.rule_file("wrong"), schema=env.schema)
+    tdfalcon.train(agent, env, 10**9, eval_episodes=0, reward_scaling=CARTPOLE.scaling(), seed=3, max_env_steps=steps, progress=False)
     return {r["rule"]: r["selections"] for r in agent.refinement_report()}, agent
 
 
@@ -59,4 +50,4 @@ def test_the_td_error_silences_the_reversed_rule_and_keeps_the_recovery_rules():
 )
 def test_bad_evidence_options_are_refused_by_name(trust, match):
     with pytest.raises(ValueError, match=match):
-        tdfalcon.agent_for(_cartpole(), seed=0, trust=trust)
+        tdfalcon.agent_for(CARTPOLE.make(), seed=0, trust=trust)
