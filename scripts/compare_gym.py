@@ -21,6 +21,8 @@ Algorithms (docs/results/gymnasium-baselines.md):
 - ``falcon-auto-constant``: ``falcon-auto`` with the constant learning rate 0.5 of the
   ``default`` preset instead of the rule's per-node rate.
 - ``falcon-auto-traces``: ``falcon-auto`` with eligibility traces, ``td.trace_decay = 0.5``.
+- ``falcon-auto-watkins``: ``falcon-auto-traces`` with the traces cut at every action that
+  was not an exploited decision (``td.trace_cut = "watkins"``, Watkins's Q(λ)).
 - ``falcon-rules-trust``: ``falcon-rules-keep`` with rule trust labelled by each decision's
   TD error (``gym_tasks.RULES_TRUST``).
 - ``falcon-auto-rules``: the rules inserted into ``falcon-auto``'s agent and kept under its
@@ -208,6 +210,7 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-auto-untried": (False, None),
     "falcon-auto-constant": (False, None),
     "falcon-auto-traces": (False, None),
+    "falcon-auto-watkins": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
@@ -224,6 +227,7 @@ AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-untried": {"selection": {"untried_actions": "initial-q"}},
     "falcon-auto-constant": {"td": {"learning_rate_schedule": "constant", "learning_rate": 0.5}},
     "falcon-auto-traces": {"td": {"trace_decay": 0.5}},
+    "falcon-auto-watkins": {"td": {"trace_decay": 0.5, "trace_cut": "watkins"}},
     "falcon-auto-rules": dict(gym_tasks.RULES_OFFER, td={"trace_decay": 0.5}),
     "falcon-auto-rules-alternatives": dict(
         gym_tasks.RULES_OFFER,

@@ -7,7 +7,7 @@
 use tdfalcon::agent::{
     Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
     Preset, QReadout, QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TdFalconParams,
-    TerminalUpdate, TrustEvidence, UntriedActions,
+    TerminalUpdate, TraceCut, TrustEvidence, UntriedActions,
 };
 
 /// One configuration: a name for messages and its parameters.
@@ -207,6 +207,15 @@ fn learning_options() -> Vec<(&'static str, Change)> {
             "td.trace_decay = 0.9, overwrite learning, per-action evaluation",
             |p| {
                 p.td.trace_decay = 0.9;
+                p.learning.reward_learning = RewardLearning::Overwrite;
+                p.selection.mode = Selection::PerActionEvaluation;
+            },
+        ),
+        (
+            "td.trace_decay = 0.9, td.trace_cut = watkins, per-action evaluation",
+            |p| {
+                p.td.trace_decay = 0.9;
+                p.td.trace_cut = TraceCut::Watkins;
                 p.learning.reward_learning = RewardLearning::Overwrite;
                 p.selection.mode = Selection::PerActionEvaluation;
             },

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use tdfalcon::agent::{
-    AgentFile, Format, LearningRateSchedule, TdFalcon, TdFalconParams, TrustEvidence,
+    AgentFile, Format, LearningRateSchedule, TdFalcon, TdFalconParams, TraceCut, TrustEvidence,
 };
 
 fn fixture(name: &str) -> PathBuf {
@@ -91,6 +91,28 @@ fn both_forms_of_a_version_4_file_load_to_the_saved_agent() {
         assert_eq!(file.agent.node_count(), 35);
         // The learning state came along: some node has counted sign changes.
         assert!((0..35).any(|n| file.agent.rate_count(n) > 0));
+    }
+    assert_eq!(state(&json.agent), state(&binary.agent));
+}
+
+#[test]
+fn both_forms_of_a_version_5_file_load_to_the_saved_agent() {
+    // Written before `td.trace_cut`: it takes its default.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v5");
+    let json = AgentFile::load(dir.join("evidence-traces.json")).unwrap_or_else(|e| panic!("{e}"));
+    let binary =
+        AgentFile::load(dir.join("evidence-traces.falcon")).unwrap_or_else(|e| panic!("{e}"));
+    let mut params = TdFalconParams::trust();
+    params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
+    params.td.trace_decay = 0.5;
+    params.trust.evidence = TrustEvidence::TdError;
+    params.trust.refutation_margin = 0.3;
+    for file in [&json, &binary] {
+        assert_eq!(file.agent.params(), &params);
+        assert_eq!(file.agent.params().td.trace_cut, TraceCut::Never);
+        assert_eq!(file.agent.rule_base().len(), 13);
+        assert_eq!(file.agent.node_count(), 38);
+        assert!((0..38).any(|n| file.agent.rate_count(n) > 0));
     }
     assert_eq!(state(&json.agent), state(&binary.agent));
 }

@@ -3,11 +3,17 @@
 
 mod q_table;
 
-use tdfalcon::agent::{QUpdate, TdFalcon, TerminalUpdate, Transition};
+use tdfalcon::agent::{
+    Credit, QUpdate, TdFalcon, TdFalconParams, TerminalUpdate, TraceCut, Transition,
+};
 
 /// A Q-table agent ([`q_table::q_table_params`]) over three one-hot cells and two actions,
 /// `Q + α·TD` with α 1, discount 1 and initial Q 0.
 fn agent(trace_decay: f32) -> TdFalcon {
+    TdFalcon::new(params(trace_decay), 3, 2, 5).unwrap()
+}
+
+fn params(trace_decay: f32) -> TdFalconParams {
     let mut p = q_table::q_table_params();
     p.td.q_update = QUpdate::UnboundedClamped;
     p.td.terminal_update = TerminalUpdate::Td;
@@ -15,7 +21,7 @@ fn agent(trace_decay: f32) -> TdFalcon {
     p.td.learning_rate = 1.0;
     p.td.discount = 1.0;
     p.td.trace_decay = trace_decay;
-    TdFalcon::new(p, 3, 2, 5).unwrap()
+    p
 }
 
 const CELLS: [[f32; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -24,6 +30,12 @@ const BOTH: [bool; 2] = [true, true];
 /// One episode A → B → C → end, action 0 throughout, reward 1 at the end; the Q of action 0
 /// in each cell afterwards.
 fn episode(agent: &mut TdFalcon) -> Vec<f32> {
+    episode_deciding(agent, [None; 3])
+}
+
+/// [`episode`] with `decided_by` of each step: `None` an explored action, `Some` an
+/// exploited decision.
+fn episode_deciding(agent: &mut TdFalcon, decided_by: [Option<usize>; 3]) -> Vec<f32> {
     for (i, cell) in CELLS.iter().enumerate() {
         let last = i == CELLS.len() - 1;
         agent
@@ -35,7 +47,7 @@ fn episode(agent: &mut TdFalcon) -> Vec<f32> {
                 next_mask: &BOTH,
                 terminated: last,
                 next_action: None,
-                decided_by: None,
+                decided_by: decided_by[i],
             })
             .unwrap();
     }
@@ -53,6 +65,56 @@ fn traces_carry_the_terminal_error_back_by_lambda_per_step() {
     // The terminal TD error 1 reaches B with the trace γλ = 0.5 and A with 0.25.
     assert_eq!(episode(&mut agent(0.5)), [0.25, 0.5, 1.0]);
     assert_eq!(episode(&mut agent(1.0)), [1.0, 1.0, 1.0]);
+}
+
+/// An agent with traces cut as `cut`, whose node 0 holds action 1 in C at Q 0 (a node for
+/// the episodes' exploited decisions to name; no node is credited).
+fn cutting_agent(cut: TraceCut) -> TdFalcon {
+    let mut p = params(0.5);
+    p.td.trace_cut = cut;
+    p.learning.credit_deciding_node = Credit::Never;
+    let mut a = TdFalcon::new(p, 3, 2, 5).unwrap();
+    a.learn(&Transition {
+        state: &CELLS[2],
+        action: 1,
+        reward: 0.0,
+        next_state: &CELLS[2],
+        next_mask: &BOTH,
+        terminated: true,
+        next_action: None,
+        decided_by: None,
+    })
+    .unwrap();
+    a.end_trial();
+    a
+}
+
+#[test]
+fn watkins_cut_drops_the_traces_at_an_explored_action() {
+    let (exploited, explored) = (Some(0), None);
+    // B's action explored: A's trace is dropped before C's terminal error, B's is not.
+    let mixed = [exploited, explored, exploited];
+    assert_eq!(
+        episode_deciding(&mut cutting_agent(TraceCut::Watkins), mixed),
+        [0.0, 0.5, 1.0]
+    );
+    // C's action explored: only C learns the reward.
+    let last_explored = [exploited, exploited, explored];
+    assert_eq!(
+        episode_deciding(&mut cutting_agent(TraceCut::Watkins), last_explored),
+        [0.0, 0.0, 1.0]
+    );
+    // The first action explored: there is nothing to drop yet.
+    let first_explored = [explored, exploited, exploited];
+    assert_eq!(
+        episode_deciding(&mut cutting_agent(TraceCut::Watkins), first_explored),
+        [0.25, 0.5, 1.0]
+    );
+    // Never cut: the same episodes as without decisions.
+    assert_eq!(
+        episode_deciding(&mut cutting_agent(TraceCut::Never), mixed),
+        [0.25, 0.5, 1.0]
+    );
 }
 
 #[test]

@@ -62,6 +62,8 @@ class TdOverrides(TypedDict, total=False):
     """The target of a terminal transition: TD with max Q(s') = 0, or Q_new = r."""
     trace_decay: float
     """λ of eligibility traces in [0, 1]: each TD error also moves the Q of the episode's earlier nodes, k steps back by (γλ)^k of it (0: none)."""
+    trace_cut: Literal["never", "watkins"]
+    """Where the traces are cut within an episode: never, or at every action that was not an exploited decision (Watkins's Q(λ))."""
     learning_rate_schedule: Literal["constant", "visits", "sign-changes"]
     """α for every update, or per node max(learning_rate, 1/n), n one more than the node's updates (visits) or its TD error's sign changes (sign-changes, Kesten's rule) so far."""
 

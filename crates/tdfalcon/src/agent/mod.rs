@@ -20,7 +20,7 @@ pub use params::{
     ExplorationSettings, KnowledgeSettings, LearningRateSchedule, LearningSettings,
     MismatchLearning, PerformanceSettings, Preset, QReadout, QUpdate, RewardLearning, RuleMatch,
     Selection, SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate,
-    TrustEvidence, TrustSettings, UnknownPreset, UntriedActions, ValidTdFalconParams,
+    TraceCut, TrustEvidence, TrustSettings, UnknownPreset, UntriedActions, ValidTdFalconParams,
 };
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,

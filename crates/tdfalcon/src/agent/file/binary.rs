@@ -8,7 +8,7 @@ use super::{
     BINARY_HEADER_LEN, BINARY_VERSIONS_READ, FORMAT_VERSION, FileProblem, LAST_FLAT_VERSION, MAGIC,
     Metadata,
 };
-use crate::agent::params::{FlatParams, ParamsV4};
+use crate::agent::params::{FlatParams, ParamsV4, ParamsV5};
 use crate::agent::td_falcon::RawAgentData;
 use crate::agent::{LearningState, TdFalcon, TdFalconParams};
 
@@ -106,6 +106,12 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
     if version == 4 {
         // Version 4: trust without its TD-error evidence options.
         let data: BinaryIn<RawAgentData<ParamsV4, LearningState>> = decode_payload(payload)?;
+        let agent = data.agent.convert(TdFalconParams::from, |state| state);
+        return Ok((data.falcon, data.metadata, agent));
+    }
+    if version == 5 {
+        // Version 5: traces without `td.trace_cut`.
+        let data: BinaryIn<RawAgentData<ParamsV5, LearningState>> = decode_payload(payload)?;
         let agent = data.agent.convert(TdFalconParams::from, |state| state);
         return Ok((data.falcon, data.metadata, agent));
     }

@@ -10,18 +10,19 @@ use super::{
     ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice, ExplorationSettings,
     KnowledgeSettings, LearningRateSchedule, LearningSettings, MismatchLearning,
     PerformanceSettings, QReadout, QUpdate, RewardLearning, RuleMatch, Selection,
-    SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate, TrustSettings,
-    UntriedActions,
+    SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate, TraceCut,
+    TrustSettings, UntriedActions,
 };
 use crate::overrides::OverrideError;
 
 /// Every flat name with the `section.key` it stands for.
-pub const FLAT_KEYS: [(&str, &str); 46] = [
+pub const FLAT_KEYS: [(&str, &str); 47] = [
     ("learning_rate", "td.learning_rate"),
     ("discount", "td.discount"),
     ("initial_q", "td.initial_q"),
     ("learning_rate_schedule", "td.learning_rate_schedule"),
     ("trace_decay", "td.trace_decay"),
+    ("trace_cut", "td.trace_cut"),
     ("algorithm", "td.algorithm"),
     ("q_update", "td.q_update"),
     ("terminal_update", "td.terminal_update"),
@@ -247,6 +248,7 @@ impl From<FlatParams> for TdFalconParams {
                 terminal_update: p.terminal_update,
                 learning_rate_schedule: LearningRateSchedule::Constant,
                 trace_decay: 0.0,
+                trace_cut: TraceCut::Never,
             },
             learning: LearningSettings {
                 perfect_mismatch: p.perfect_mismatch,

@@ -15,15 +15,17 @@ use crate::rules::InsertOptions;
 
 mod flat;
 mod v4;
+mod v5;
 mod variants;
 
 pub(crate) use flat::FlatParams;
 pub use flat::{FLAT_KEYS, migrate_flat_keys};
 pub(crate) use v4::ParamsV4;
+pub(crate) use v5::ParamsV5;
 pub use variants::{
     Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
-    QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, TrustEvidence,
-    UntriedActions,
+    QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, TraceCut,
+    TrustEvidence, UntriedActions,
 };
 
 /// The parameters of one FALCON channel (its width comes from the environment).
@@ -100,6 +102,9 @@ pub struct TdSettings {
     /// earlier nodes, the one k steps back by `(γλ)^k` of it (0: no traces, the paper).
     #[serde(default)]
     pub trace_decay: f32,
+    /// Where the traces are cut within an episode.
+    #[serde(default)]
+    pub trace_cut: TraceCut,
 }
 
 /// What a learning presentation of `(S, a, (Q_new, 1 − Q_new))` changes in the network.
@@ -426,6 +431,7 @@ impl TdFalconParams {
                 terminal_update: TerminalUpdate::Td,
                 learning_rate_schedule: LearningRateSchedule::Constant,
                 trace_decay: 0.0,
+                trace_cut: TraceCut::Never,
             },
             learning: LearningSettings {
                 perfect_mismatch: MismatchLearning::CommitNode,

@@ -1,13 +1,15 @@
 //! The parameter layout of agent file format version 4, field for field: postcard (the
 //! binary form) reads fields by position, so a version-4 binary file is read through this
 //! layout. Version 5 added rule trust's TD-error evidence (`trust.evidence`,
-//! `trust.refutation_margin`, `trust.refutation_rate`); a version-4 file takes their defaults.
+//! `trust.refutation_margin`, `trust.refutation_rate`), version 6 `td.trace_cut`; a version-4
+//! file takes their defaults.
 
 use serde::Deserialize;
 
+use super::v5::TdSettingsV5;
 use super::{
     ChannelSettings, ExplorationSettings, KnowledgeSettings, LearningSettings, PerformanceSettings,
-    SelectionSettings, TdFalconParams, TdSettings, TrustSettings,
+    SelectionSettings, TdFalconParams, TrustSettings,
 };
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -16,7 +18,7 @@ pub(crate) struct ParamsV4 {
     action: ChannelSettings,
     reward: ChannelSettings,
     match_tracking_epsilon: f32,
-    td: TdSettings,
+    td: TdSettingsV5,
     learning: LearningSettings,
     selection: SelectionSettings,
     performance: PerformanceSettings,
@@ -44,7 +46,7 @@ impl From<ParamsV4> for TdFalconParams {
             action: p.action,
             reward: p.reward,
             match_tracking_epsilon: p.match_tracking_epsilon,
-            td: p.td,
+            td: p.td.into(),
             learning: p.learning,
             selection: p.selection,
             performance: p.performance,

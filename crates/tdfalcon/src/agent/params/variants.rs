@@ -184,6 +184,22 @@ pub enum LearningRateSchedule {
     SignChanges,
 }
 
+/// Where eligibility traces are cut (`td.trace_cut`; docs/concepts/td-falcon.md §2.3).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TraceCut {
+    /// Never within an episode: a TD error reaches back along the whole path, exploratory
+    /// steps included (naive Q(λ)).
+    #[default]
+    Never,
+    /// At every action that was not an exploited decision of the agent
+    /// ([`Transition::decided_by`](crate::agent::Transition::decided_by) `None`): the
+    /// earlier nodes' traces are dropped before the step's TD error moves them, so a random
+    /// step's outcome is not credited to the greedy path that led to it (Watkins's Q(λ),
+    /// Watkins 1989; Sutton & Barto 2018, §12.10).
+    Watkins,
+}
+
 /// What a rule's trust labels are (`trust.evidence`; our design,
 /// docs/results/imperfect-knowledge.md).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]

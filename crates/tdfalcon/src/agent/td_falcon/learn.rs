@@ -7,7 +7,7 @@ use super::{
 };
 use crate::agent::params::{
     Credit, LearningRateSchedule, MismatchLearning, QUpdate, RewardLearning, TdAlgorithm,
-    TerminalUpdate,
+    TerminalUpdate, TraceCut,
 };
 use crate::art::network::PrefixPass;
 use crate::art::{ArtError, SearchOptions, arg_max_of};
@@ -110,7 +110,9 @@ impl TdFalcon {
     /// decays by `γλ`, the TD error of this step moves their Q by `α·δ·e` (`e` the trace, `α`
     /// the node's learning rate), a trace below [`TRACE_CUTOFF`] is dropped, and `learner`,
     /// the node that learned this step, gets the trace 1. The episode's traces end with a
-    /// terminal transition (and with [`TdFalcon::end_trial`]).
+    /// terminal transition (and with [`TdFalcon::end_trial`]); with `td.trace_cut`
+    /// `watkins`, also with an action that was not an exploited decision, before its TD
+    /// error moves them.
     fn learn_traces(
         &mut self,
         t: &Transition<'_>,
@@ -124,6 +126,9 @@ impl TdFalcon {
         let decay = td.discount * td.trace_decay;
         let bound = trace_bound(decay);
         let mut traces = std::mem::take(&mut self.state.learning_state.traces);
+        if td.trace_cut == TraceCut::Watkins && t.decided_by.is_none() {
+            traces.clear();
+        }
         // Room for the longest list once, so that a warm step allocates nothing.
         traces.reserve(bound.saturating_sub(traces.len()));
         for (node, trace) in &mut traces {
