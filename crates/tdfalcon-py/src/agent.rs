@@ -335,6 +335,41 @@ impl PyTdFalcon {
         Ok(d)
     }
 
+    /// Learn a given value: a learning presentation of `(obs, action, (q, 1 − q))`, as `learn`
+    /// presents its TD target, for targets worked out by the caller (a Monte Carlo return, an
+    /// n-step return, a value shared between agents). No TD target, traces, credit or trust
+    /// label, and the step is not ended. `q` is in [0, 1]. Returns `{"node", "committed"}`.
+    #[pyo3(signature = (obs, action, q))]
+    fn learn_value<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+        action: i64,
+        q: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let learned = Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                let action = action_index(action, count)?;
+                if !(q.is_finite() && (0.0..=1.0).contains(&q)) {
+                    return Err(PyValueError::new_err(format!("q {q} is not in [0, 1]")));
+                }
+                Ok(action)
+            },
+            |this, action| {
+                let inputs = &this.inputs;
+                this.agent
+                    .learn_value(&inputs.state, action, q as f32)
+                    .map_err(agent_error)
+            },
+        )?;
+        let d = PyDict::new(py);
+        d.set_item(intern!(py, "node"), learned.node)?;
+        d.set_item(intern!(py, "committed"), learned.committed)?;
+        Ok(d)
+    }
+
     /// Start an episode of the fused step: `act(obs, action_mask)`, remembering the state,
     /// the action and the node that decided it for the `step` that follows. Returns the
     /// action. An episode still open is dropped (its last transition is not learned). The

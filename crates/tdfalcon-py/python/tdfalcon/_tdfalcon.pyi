@@ -596,6 +596,23 @@ class TDFalcon:
         dict
             ``{"q_old", "q_new", "td_error", "node", "committed"}``.
         """
+    def learn_value(self, obs: ArrayLike, action: int, q: float) -> Dict[str, Any]:
+        """Learn a given value: a learning presentation of ``(obs, action, (q, 1 − q))``, as
+        ``learn`` presents its TD target, for targets the caller works out (a Monte Carlo
+        return, an n-step return, a value shared between agents).
+
+        No TD target, traces, credit or trust label, and the step is not ended.
+
+        Returns
+        -------
+        dict
+            ``{"node", "committed"}``.
+
+        Raises
+        ------
+        ValueError
+            For ``q`` outside [0, 1] (or NaN), a state outside [0, 1] or an action out of range.
+        """
     def begin_episode(self, obs: ArrayLike, action_mask: Optional[ArrayLike] = None) -> int:
         """Start an episode of the fused step: ``act(obs, action_mask)``, remembering the
         state, the action and the node that decided it for the ``step`` that follows.
