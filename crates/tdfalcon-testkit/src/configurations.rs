@@ -67,6 +67,7 @@ pub fn configurations() -> Vec<Configuration> {
 fn options() -> Vec<(&'static str, Change)> {
     let mut out = knowledge_options();
     out.extend(learning_options());
+    out.extend(rate_and_trace_options());
     out
 }
 
@@ -189,6 +190,16 @@ fn learning_options() -> Vec<(&'static str, Change)> {
                 p.selection.mode = Selection::PerActionEvaluation;
             },
         ),
+        ("performance.state_vigilance = 0.5, coverage = 0", |p| {
+            p.performance.state_vigilance = Some(0.5);
+            p.performance.coverage = 0.0;
+        }),
+    ]
+}
+
+/// The options of the TD update's rates and traces, under per-action evaluation.
+fn rate_and_trace_options() -> Vec<(&'static str, Change)> {
+    vec![
         (
             "td.learning_rate_schedule = visits, per-action evaluation",
             |p| {
@@ -220,9 +231,5 @@ fn learning_options() -> Vec<(&'static str, Change)> {
                 p.selection.mode = Selection::PerActionEvaluation;
             },
         ),
-        ("performance.state_vigilance = 0.5, coverage = 0", |p| {
-            p.performance.state_vigilance = Some(0.5);
-            p.performance.coverage = 0.0;
-        }),
     ]
 }
