@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
+use tdfalcon::agent::file::FORMAT_VERSION;
 use tempfile::TempDir;
 
 fn tdfalcon() -> Command {
@@ -185,7 +186,7 @@ fn zero_trials_with_p1_saves_the_8_rule_nodes() {
     }
     let file = json_file(&dir.path().join("p1.json"));
     assert_eq!(file["format"], "falcon-agent");
-    assert_eq!(file["version"], 5);
+    assert_eq!(file["version"], FORMAT_VERSION);
     assert_eq!(file["metadata"]["environment"], "minefield");
     assert_eq!(file["agent"]["network"]["nodes"], 8);
     assert_eq!(
@@ -301,8 +302,12 @@ fn bad_agent_files_are_clean_errors() {
     let text = String::from_utf8(json_bytes.clone()).unwrap();
     cases.push((
         "v9.json".into(),
-        text.replacen("\"version\": 5", "\"version\": 9", 1)
-            .into_bytes(),
+        text.replacen(
+            &format!("\"version\": {FORMAT_VERSION}"),
+            "\"version\": 9",
+            1,
+        )
+        .into_bytes(),
         "version 9",
     ));
     cases.push((
