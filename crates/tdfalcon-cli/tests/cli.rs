@@ -300,16 +300,12 @@ fn bad_agent_files_are_clean_errors() {
     v3[8] = 3;
     cases.push(("v3.falcon".into(), v3, "version 3"));
     let text = String::from_utf8(json_bytes.clone()).unwrap();
-    cases.push((
-        "v9.json".into(),
-        text.replacen(
-            &format!("\"version\": {FORMAT_VERSION}"),
-            "\"version\": 9",
-            1,
-        )
-        .into_bytes(),
-        "version 9",
-    ));
+    let v9 = text.replacen(
+        &format!("\"version\": {FORMAT_VERSION}"),
+        "\"version\": 9",
+        1,
+    );
+    cases.push(("v9.json".into(), v9.into_bytes(), "version 9"));
     cases.push((
         "other.json".into(),
         text.replacen("falcon-agent", "something-else", 1)
