@@ -136,7 +136,7 @@ QLEARNING_GRID: Dict[str, Dict[str, float]] = {
 TUNED: Dict[str, Dict[str, str]] = {
     "cliffwalking": {"qlearning": "a0.5-f0.1", "dqn": "zoo-acrobot"},
     "frozenlake": {"qlearning": "a0.5-f0.5", "dqn": "zoo-acrobot"},
-    "frozenlake-slippery": {"qlearning": "a0.1-f0.25"},
+    "frozenlake-slippery": {"qlearning": "a0.1-f0.25", "dqn": "zoo-acrobot"},
     "taxi": {"qlearning": "a0.2-f0.1", "dqn": "zoo-acrobot"},
     "frozenlake8x8": {"qlearning": "a1.0-f0.5"},
 }
