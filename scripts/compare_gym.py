@@ -49,7 +49,10 @@ the greedy policy is evaluated for ``--eval-episodes`` episodes from fixed start
 ``--final-episodes``. "Steps to threshold" is the first evaluation after learning began at or
 above the task's threshold. Each run appends one line to ``--out`` (a JSON-lines file): the curve,
 final return, the algorithm's hyperparameters, where they come from, and package versions;
-``scripts/baselines_table.py`` makes the table of it.
+on a task with a ``Discrete`` observation space also ``policies``, the actions each
+evaluation's greedy policy may take in each state (``scripts/exact_returns.py`` computes their
+exact expected returns from the task's model). ``scripts/baselines_table.py`` makes the table
+of it.
 """
 
 from __future__ import annotations
@@ -347,6 +350,18 @@ def falcon_agent(task: gym_tasks.Task, env, seed: int, budget: int, variant: str
     return agent, settings
 
 
+def falcon_policy(agent, env: tdfalcon.FalconObservation) -> List[List[int]]:
+    """The actions ``tdfalcon.evaluate`` may take in each state of a ``Discrete`` observation
+    space: the greedy one, or every feasible one (chosen uniformly) where no node answers."""
+    base, n = env.unwrapped, agent.action_count
+    table = []
+    for s in range(env.env.observation_space.n):
+        mask = np.asarray(base.action_mask(s), dtype=bool) if hasattr(base, "action_mask") else None
+        a = agent.greedy(env.observation(s), mask)
+        table.append([a] if a is not None else (np.flatnonzero(mask).tolist() if mask is not None and mask.any() else list(range(n))))
+    return table
+
+
 def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_episodes: int, final_episodes: int, variant: str, rule_set: str = "full") -> Dict[str, Any]:
     env, eval_env = task.make(), task.make()
     rules, extra = FALCON_VARIANTS[variant]
@@ -355,16 +370,25 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
     if rules:
         out["rules_alone"] = tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]
     curve: List[List[float]] = []
+    policies: List[List[List[int]]] = []
     marks = Marks(every, budget)
+    tabular = isinstance(eval_env.env.observation_space, gym.spaces.Discrete)
+
+    def evaluate(episodes: int, steps: int) -> None:
+        curve.append([steps, tdfalcon.evaluate(agent, eval_env, episodes, seed=seed)["mean_return"]])
+        if tabular:
+            policies.append(falcon_policy(agent, eval_env))
 
     def on_record(record):
         if record["kind"] == "episode" and record["env_steps"] < budget and marks.due(record["env_steps"]):
-            curve.append([record["env_steps"], tdfalcon.evaluate(agent, eval_env, eval_episodes, seed=seed)["mean_return"]])
+            evaluate(eval_episodes, record["env_steps"])
 
     start = time.perf_counter()
     tdfalcon.train(agent, env, 10**9, eval_episodes=0, callbacks=[on_record], reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False)
     seconds = time.perf_counter() - start
-    curve.append([budget, tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]])
+    evaluate(final_episodes, budget)
+    if tabular:
+        out["policies"] = policies
     out.update(
         curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
         hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rule_file(rule_set).name if rules else None),
@@ -398,6 +422,12 @@ def run_qlearning(make_env: Callable[[], gym.Env], seed: int, budget: int, every
     def policy(obs, info, eval_rng):
         return random_argmax(q[obs], eval_rng)
 
+    policies: List[List[List[int]]] = []
+
+    def evaluate(episodes: int, at: int) -> None:
+        curve.append([at, greedy_eval(policy, eval_env, episodes, seed)])
+        policies.append([np.flatnonzero(row == row.max()).tolist() for row in q])
+
     steps = 0
     start = time.perf_counter()
     obs, _ = env.reset(seed=seed)
@@ -412,11 +442,11 @@ def run_qlearning(make_env: Callable[[], gym.Env], seed: int, budget: int, every
         obs = nxt
         if term or trunc:
             if steps < budget and marks.due(steps):
-                curve.append([steps, greedy_eval(policy, eval_env, eval_episodes, seed)])
+                evaluate(eval_episodes, steps)
             obs, _ = env.reset()
     seconds = time.perf_counter() - start
-    curve.append([budget, greedy_eval(policy, eval_env, final_episodes, seed)])
-    return dict(curve=curve, seconds=seconds, model_bytes=q.nbytes, hyperparams=dict(hp, q_init=0.0, tie_breaking="uniform random"))
+    evaluate(final_episodes, budget)
+    return dict(curve=curve, policies=policies, seconds=seconds, model_bytes=q.nbytes, hyperparams=dict(hp, q_init=0.0, tie_breaking="uniform random"))
 
 
 # ----------------------------------------------------------------------------- SB3
@@ -477,10 +507,13 @@ def run_sb3(algo: str, task: gym_tasks.Task, seed: int, budget: int, every: int,
     model = {"dqn": DQN, "ppo": PPO}[algo](policy, env, seed=seed, verbose=0, device="cpu", **kwargs)
     discrete_obs = isinstance(env.observation_space, gym.spaces.Discrete)
 
+    policies: List[List[List[int]]] = []
+
     def evaluate(episodes: int) -> float:
         if discrete_obs:
             # The greedy action of every state at once (what predict(deterministic=True) gives).
             table = model.predict(np.arange(env.observation_space.n), deterministic=True)[0]
+            policies.append([[int(a)] for a in table])
             return greedy_eval(lambda obs, info, rng: int(table[obs]), eval_env, episodes, seed)
 
         def act(obs):
@@ -505,10 +538,13 @@ def run_sb3(algo: str, task: gym_tasks.Task, seed: int, budget: int, every: int,
     seconds = time.perf_counter() - start
     curve.append([int(model.num_timesteps), evaluate(final_episodes)])
     net = model.q_net if algo == "dqn" else model.policy
-    return dict(
+    out = dict(
         curve=curve, seconds=seconds, model_bytes=4 * sum(p.numel() for p in net.parameters()),
         hyperparams=dict(entry, n_timesteps=budget, torch_threads=torch.get_num_threads()), source=source,
     )
+    if discrete_obs:
+        out["policies"] = policies
+    return out
 
 
 # ----------------------------------------------------------------------------- driver

@@ -1,0 +1,194 @@
+"""The exact expected return of each run's final greedy policy on the discrete tasks, computed
+from the task's model, beside the sampled final return of docs/results/gymnasium-baselines.md.
+
+    python scripts/exact_returns.py docs/gymnasium/baselines-runs.jsonl --tasks frozenlake-slippery,taxi
+
+The table's final return is a sample: 100 greedy episodes whose starts and slips are seeded
+``seed + EVAL_SEED_OFFSET + k``, so run seeds 0-9 share 91 of their 100 episodes and the
+spread over seeds leaves the sample's own error out. Gymnasium's toy-text environments carry
+their model (``env.unwrapped.P`` and the start distribution), so the expected return of a
+stationary policy within the time limit is a finite-horizon sum, with no noise.
+
+A run's policies are its record's ``policies``: at each evaluation of its curve, the actions
+the greedy evaluation may take in each state (chosen uniformly where there are several). A
+record stored before ``compare_gym.py`` wrote that field is run again (TD-FALCON and
+Q-learning, seconds each); the new run's curve must equal the stored one exactly, or the
+script stops. On a task whose transitions and start are deterministic (FrozenLake without
+slips, CliffWalking) a deterministic policy's evaluation is exact already, so a DQN or PPO
+record without the field keeps its own curve there; elsewhere it is counted as missing. Each
+policy is also replayed on the run's own evaluation episodes, which must give the stored
+value of that evaluation exactly (the check that the recorded policy is the one evaluated).
+"Steps to threshold, exact" is the first evaluation whose policy's expected return is at or
+above the task's threshold; its median over seeds counts a seed that never got there as
+never, as the table's does. Taxi's registered threshold, 8, is above its optimum (7.93), so
+every task also gets a threshold the optimum can reach: within 5 % of it, ``optimum -
+0.05 |optimum|``.
+
+Two references per task: the best stationary policy for the agents' discount 0.99 (value
+iteration, evaluated like the runs) and the optimum within the time limit (a policy that may
+change with the steps left; no stationary policy does better).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import statistics
+import sys
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import gymnasium as gym
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import baselines_table  # noqa: E402
+import compare_gym  # noqa: E402
+
+DISCRETE = ("frozenlake", "frozenlake-slippery", "cliffwalking", "taxi", "frozenlake8x8")
+
+
+class Model:
+    """A toy-text task's transitions as arrays: ``next[s, a, j]`` with probability
+    ``prob[s, a, j]``, reward ``reward[s, a, j]`` and ``ends[s, a, j]``; the start distribution;
+    the time limit."""
+
+    def __init__(self, record: dict) -> None:
+        env = gym.make(record["env_id"], **record["make_kwargs"])
+        base = env.unwrapped
+        self.horizon = int(env.spec.max_episode_steps)
+        self.start = np.asarray(base.initial_state_distrib, dtype=float)
+        table = base.P
+        n_s, n_a = len(table), len(table[0])
+        width = max(len(table[s][a]) for s in range(n_s) for a in range(n_a))
+        self.prob = np.zeros((n_s, n_a, width))
+        self.next = np.zeros((n_s, n_a, width), dtype=int)
+        self.reward = np.zeros((n_s, n_a, width))
+        self.ends = np.zeros((n_s, n_a, width), dtype=bool)
+        for s in range(n_s):
+            for a in range(n_a):
+                for j, (p, s2, r, done) in enumerate(table[s][a]):
+                    self.prob[s, a, j], self.next[s, a, j], self.reward[s, a, j], self.ends[s, a, j] = p, s2, r, done
+        self.env = env
+        #: One outcome for every move and one start: a deterministic policy's episodes are all alike.
+        self.deterministic = bool((self.prob[..., 0] == 1.0).all() and (self.start == 1.0).any())
+
+    def q_backup(self, v: np.ndarray, gamma: float = 1.0) -> np.ndarray:
+        """Q(s, a) = E[r + gamma v(s')], v(s') counted only where the step does not end."""
+        return (self.prob * (self.reward + gamma * np.where(self.ends, 0.0, v[self.next]))).sum(-1)
+
+    def expected_return(self, policy: Sequence[Sequence[int]]) -> float:
+        """The expected undiscounted return within the time limit of a stationary policy that
+        picks uniformly among ``policy[s]``."""
+        pi = np.zeros(self.prob.shape[:2])
+        for s, actions in enumerate(policy):
+            pi[s, actions] = 1.0 / len(actions)
+        v = np.zeros(len(policy))
+        for _ in range(self.horizon):
+            v = (pi * self.q_backup(v)).sum(-1)
+        return float(self.start @ v)
+
+    def optimum(self) -> float:
+        """The best expected return within the time limit (a policy of the steps left)."""
+        v = np.zeros(self.prob.shape[0])
+        for _ in range(self.horizon):
+            v = self.q_backup(v).max(-1)
+        return float(self.start @ v)
+
+    def discounted_optimal_policy(self, gamma: float = 0.99) -> List[List[int]]:
+        """The greedy policy of the optimal Q for ``gamma`` (value iteration), ties kept."""
+        v = np.zeros(self.prob.shape[0])
+        for _ in range(100_000):
+            q = self.q_backup(v, gamma)
+            if np.abs(q.max(-1) - v).max() < 1e-13:
+                break
+            v = q.max(-1)
+        return [np.flatnonzero(row >= row.max() - 1e-9).tolist() for row in q]
+
+    def replay(self, policy: Sequence[Sequence[int]], episodes: int, seed: int) -> float:
+        """The policy's mean return on a run's evaluation episodes (the draws among several
+        actions as the evaluations make them)."""
+
+        def act(obs, info, rng):
+            actions = policy[int(obs)]
+            return actions[0] if len(actions) == 1 else actions[rng.integers(len(actions))]
+
+        return compare_gym.greedy_eval(act, self.env, episodes, seed)
+
+
+def policies_of(record: dict) -> Optional[List[List[List[int]]]]:
+    """The record's policies, one per evaluation; a TD-FALCON or Q-learning run without them is
+    run again."""
+    if "policies" in record:
+        return record["policies"]
+    if record["algo"] in ("dqn", "ppo"):
+        return None
+    if record["algo"] != "qlearning" and compare_gym.falcon_algo(record["algo"]) is None:
+        return None
+    again = compare_gym.run_one(record["task"], record["algo"], record["seed"], record["eval_episodes"], record["final_episodes"])
+    if again["curve"] != record["curve"]:
+        raise SystemExit(f"{record['task']} {record['algo']} seed {record['seed']}: the run again gives another curve")
+    return again["policies"]
+
+
+def exact_curve(model: Model, record: dict) -> Optional[List[Tuple[int, float]]]:
+    """The run's curve with each evaluation's exact expected return, after checking that each
+    recorded policy replays to the stored value."""
+    policies = policies_of(record)
+    if policies is None:
+        return record["curve"] if model.deterministic and record["algo"] in ("dqn", "ppo") else None
+    curve = []
+    for i, ((steps, value), policy) in enumerate(zip(record["curve"], policies)):
+        episodes = record["final_episodes"] if i == len(policies) - 1 else record["eval_episodes"]
+        if model.replay(policy, episodes, record["seed"]) != value:
+            raise SystemExit(f"{record['task']} {record['algo']} seed {record['seed']}: the policy of evaluation {i} does not replay to the stored value")
+        curve.append((steps, model.expected_return(policy)))
+    return curve
+
+
+def spread(values: List[float]) -> str:
+    """Mean ± standard deviation over seeds, as baselines_table.py writes them."""
+    mean = statistics.fmean(values)
+    return f"{mean:.3f} ± {statistics.pstdev(values):.3f}" if len(values) > 1 else f"{mean:.3f}"
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("runs", type=pathlib.Path, help="a compare_gym.py runs file")
+    p.add_argument("--tasks", default=",".join(DISCRETE))
+    p.add_argument("--algos", help="comma-separated (default: every algorithm of the file)")
+    p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1")
+    args = p.parse_args()
+    tasks = args.tasks.split(",")
+    records = [r for r in map(json.loads, args.runs.read_text().splitlines()) if r["task"] in tasks and r["seed"] < args.seeds]
+    if args.algos:
+        records = [r for r in records if r["algo"] in args.algos.split(",")]
+    groups: Dict[tuple, List[dict]] = {}
+    for r in records:
+        groups.setdefault((r["task"], r["algo"]), []).append(r)
+    print("| task | algorithm | runs | final, sampled (mean ± sd) | final, exact (mean ± sd) | exact, worst – best run | median steps to threshold, sampled | median steps, exact | median steps to within 5 % of the optimum, exact |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for task in tasks:
+        keys = sorted((k for k in groups if k[0] == task), key=lambda k: baselines_table.ORDER.index(k[1]) if k[1] in baselines_table.ORDER else len(baselines_table.ORDER))
+        if not keys:
+            continue
+        model = Model(groups[keys[0]][0])
+        optimum = model.optimum()
+        near = optimum - 0.05 * abs(optimum)
+        for key in keys:
+            runs = sorted(groups[key], key=lambda r: r["seed"])
+            exact = [dict(r, curve=c) for r in runs if (c := exact_curve(model, r)) is not None]
+            finals = [r["curve"][-1][1] for r in exact]
+            cells = (
+                (spread(finals), f"{min(finals):.3f} – {max(finals):.3f}", baselines_table.median_steps(exact),
+                 baselines_table.median_steps([dict(r, threshold=near) for r in exact]))
+                if exact else ("—",) * 4
+            )
+            count = f"{len(runs)}" + (f" ({len(runs) - len(exact)} without policies)" if len(exact) < len(runs) else "")
+            print(f"| {task} | {key[1]} | {count} | {spread([r['final'] for r in runs])} | {' | '.join(cells[:2])} | {baselines_table.median_steps(runs)} | {' | '.join(cells[2:])} |")
+        print(f"| {task} | the best policy for γ 0.99 | — | — | {model.expected_return(model.discounted_optimal_policy()):.3f} | — | — | — | — |")
+        print(f"| {task} | the optimum within the time limit (within 5 %: {near:.3f}) | — | — | {optimum:.3f} | — | — | — | — |")
+
+
+if __name__ == "__main__":
+    main()
