@@ -18,7 +18,7 @@ use crate::errors::{agent_file_error, value_error};
 use crate::schema::PySchema;
 use args::{
     action_index, agent_error, channel_index, choice_dict, file_error, int_arg, next_mask_into,
-    params_with, preset_by_name, unit_reward, width_arg,
+    params_with, preset_by_name, unit_reward, unit_value, width_arg,
 };
 
 mod access;
@@ -351,16 +351,12 @@ impl PyTdFalcon {
             slf,
             |inputs, count| {
                 unit_vector_into(obs, "obs", &mut inputs.state)?;
-                let action = action_index(action, count)?;
-                if !(q.is_finite() && (0.0..=1.0).contains(&q)) {
-                    return Err(PyValueError::new_err(format!("q {q} is not in [0, 1]")));
-                }
-                Ok(action)
+                Ok((action_index(action, count)?, unit_value(q, "q")?))
             },
-            |this, action| {
+            |this, (action, q)| {
                 let inputs = &this.inputs;
                 this.agent
-                    .learn_value(&inputs.state, action, q as f32)
+                    .learn_value(&inputs.state, action, q)
                     .map_err(agent_error)
             },
         )?;

@@ -189,11 +189,16 @@ pub(super) fn width_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
 
 /// A reward as the agent takes it: finite, in [0, 1].
 pub(super) fn unit_reward(reward: f64) -> PyResult<f32> {
-    if reward.is_finite() && (0.0..=1.0).contains(&reward) {
-        Ok(reward as f32)
+    unit_value(reward, "reward")
+}
+
+/// A finite value in [0, 1] (a reward, a Q), or a `ValueError` naming it.
+pub(super) fn unit_value(value: f64, name: &str) -> PyResult<f32> {
+    if value.is_finite() && (0.0..=1.0).contains(&value) {
+        Ok(value as f32)
     } else {
         Err(PyValueError::new_err(format!(
-            "reward {reward} is not in [0, 1]"
+            "{name} {value} is not in [0, 1]"
         )))
     }
 }
