@@ -56,6 +56,12 @@ def wanted(key: tuple, tasks: Optional[str], algos: Optional[str]) -> bool:
     return True
 
 
+def mean_sd(values: List[float]) -> str:
+    """Mean ± standard deviation over seeds (one value: the value)."""
+    mean = statistics.fmean(values)
+    return f"{mean:.3f} ± {statistics.pstdev(values):.3f}" if len(values) > 1 else f"{mean:.3f}"
+
+
 def median_steps(rs: List[dict]) -> str:
     m = statistics.median(s if s is not None else float("inf") for s in map(steps_to_threshold, rs))
     return "never" if m == float("inf") else f"{m:.0f}"
@@ -105,7 +111,7 @@ def main() -> None:
             alone = [a for a in map(rules_alone, rs) if a is not None]
             budgets = sorted({r["budget"] for r in rs})
             print(
-                f"| {task} | {algo} | {len(rs)} | {'/'.join(str(b) for b in budgets)} | {statistics.fmean(finals):.3f} ± {statistics.pstdev(finals):.3f} | "
+                f"| {task} | {algo} | {len(rs)} | {'/'.join(str(b) for b in budgets)} | {mean_sd(finals)} | "
                 f"{reached}/{len(rs)} (≥ {rs[0]['threshold']:g}) | {median_steps(rs)} | "
                 f"{f'{statistics.fmean(alone):.3f}' if alone else '—'} | {statistics.fmean(r['seconds'] for r in rs):.1f} | {rs[0].get('source', '').split(' @ ')[0]} |"
             )

@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
-import statistics
 import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -77,23 +76,28 @@ class Model:
         """Q(s, a) = E[r + gamma v(s')], v(s') counted only where the step does not end."""
         return (self.prob * (self.reward + gamma * np.where(self.ends, 0.0, v[self.next]))).sum(-1)
 
+    def state_values(self, policy: Optional[Sequence[Sequence[int]]] = None) -> np.ndarray:
+        """Each state's expected return within the time limit under ``policy`` (uniform among
+        ``policy[s]``), or the best one with ``None``."""
+        pi = None
+        if policy is not None:
+            pi = np.zeros(self.prob.shape[:2])
+            for s, actions in enumerate(policy):
+                pi[s, actions] = 1.0 / len(actions)
+        v = np.zeros(self.prob.shape[0])
+        for _ in range(self.horizon):
+            q = self.q_backup(v)
+            v = q.max(-1) if pi is None else (pi * q).sum(-1)
+        return v
+
     def expected_return(self, policy: Sequence[Sequence[int]]) -> float:
         """The expected undiscounted return within the time limit of a stationary policy that
         picks uniformly among ``policy[s]``."""
-        pi = np.zeros(self.prob.shape[:2])
-        for s, actions in enumerate(policy):
-            pi[s, actions] = 1.0 / len(actions)
-        v = np.zeros(len(policy))
-        for _ in range(self.horizon):
-            v = (pi * self.q_backup(v)).sum(-1)
-        return float(self.start @ v)
+        return float(self.start @ self.state_values(policy))
 
     def optimum(self) -> float:
         """The best expected return within the time limit (a policy of the steps left)."""
-        v = np.zeros(self.prob.shape[0])
-        for _ in range(self.horizon):
-            v = self.q_backup(v).max(-1)
-        return float(self.start @ v)
+        return float(self.start @ self.state_values())
 
     def discounted_optimal_policy(self, gamma: float = 0.99) -> List[List[int]]:
         """The greedy policy of the optimal Q for ``gamma`` (value iteration), ties kept."""
@@ -146,10 +150,22 @@ def exact_curve(model: Model, record: dict) -> Optional[List[Tuple[int, float]]]
     return curve
 
 
-def spread(values: List[float]) -> str:
-    """Mean ± standard deviation over seeds, as baselines_table.py writes them."""
-    mean = statistics.fmean(values)
-    return f"{mean:.3f} ± {statistics.pstdev(values):.3f}" if len(values) > 1 else f"{mean:.3f}"
+def detail(model: Model, record: dict) -> None:
+    """One run: its exact curve, and where its final policy falls short of the optimum."""
+    curve = exact_curve(model, record)
+    if curve is None:
+        raise SystemExit(f"{record['task']} {record['algo']} seed {record['seed']} has no policies")
+    print(f"{record['task']} {record['algo']} seed {record['seed']}")
+    print("exact curve: " + ", ".join(f"{steps}: {value:.3f}" for steps, value in curve))
+    policy = policies_of(record)[-1]
+    best = model.state_values()
+    loss = best - model.state_values(policy)
+    starts = np.flatnonzero(model.start > 0)
+    short = starts[loss[starts] > 1e-9]
+    print(f"starts below the optimum: {len(short)} of {len(starts)}" + (f" (losses {', '.join(f'{x:g}' for x in sorted(loss[short]))})" if len(short) else ""))
+    q = model.q_backup(best)
+    wrong = [s for s, actions in enumerate(policy) if all(q[s, a] < q[s].max() - 1e-6 for a in actions)]
+    print(f"states whose every greedy action is below the best: {len(wrong)}")
 
 
 def main() -> None:
@@ -158,8 +174,16 @@ def main() -> None:
     p.add_argument("--tasks", default=",".join(DISCRETE))
     p.add_argument("--algos", help="comma-separated (default: every algorithm of the file)")
     p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1")
+    p.add_argument("--detail", metavar="ALGO:SEED", help="one run of the one task of --tasks: its exact curve and where its final policy loses")
     args = p.parse_args()
     tasks = args.tasks.split(",")
+    if args.detail:
+        algo, seed = args.detail.rsplit(":", 1)
+        run = [r for r in map(json.loads, args.runs.read_text().splitlines()) if r["task"] == tasks[0] and r["algo"] == algo and r["seed"] == int(seed)]
+        if len(tasks) != 1 or len(run) != 1:
+            raise SystemExit("--detail needs one task in --tasks and one run of it in the file")
+        detail(Model(run[0]), run[0])
+        return
     records = [r for r in map(json.loads, args.runs.read_text().splitlines()) if r["task"] in tasks and r["seed"] < args.seeds]
     if args.algos:
         records = [r for r in records if r["algo"] in args.algos.split(",")]
@@ -180,12 +204,12 @@ def main() -> None:
             exact = [dict(r, curve=c) for r in runs if (c := exact_curve(model, r)) is not None]
             finals = [r["curve"][-1][1] for r in exact]
             cells = (
-                (spread(finals), f"{min(finals):.3f} – {max(finals):.3f}", baselines_table.median_steps(exact),
+                (baselines_table.mean_sd(finals), f"{min(finals):.3f} – {max(finals):.3f}", baselines_table.median_steps(exact),
                  baselines_table.median_steps([dict(r, threshold=near) for r in exact]))
                 if exact else ("—",) * 4
             )
             count = f"{len(runs)}" + (f" ({len(runs) - len(exact)} without policies)" if len(exact) < len(runs) else "")
-            print(f"| {task} | {key[1]} | {count} | {spread([r['final'] for r in runs])} | {' | '.join(cells[:2])} | {baselines_table.median_steps(runs)} | {' | '.join(cells[2:])} |")
+            print(f"| {task} | {key[1]} | {count} | {baselines_table.mean_sd([r['final'] for r in runs])} | {' | '.join(cells[:2])} | {baselines_table.median_steps(runs)} | {' | '.join(cells[2:])} |")
         print(f"| {task} | the best policy for γ 0.99 | — | — | {model.expected_return(model.discounted_optimal_policy()):.3f} | — | — | — | — |")
         print(f"| {task} | the optimum within the time limit (within 5 %: {near:.3f}) | — | — | {optimum:.3f} | — | — | — | — |")
 

@@ -57,10 +57,13 @@ def test_expected_return_agrees_with_the_environment(task, episodes):
 def test_no_stationary_policy_beats_the_optimum():
     m = model("frozenlake-slippery")
     best = m.optimum()
+    best_by_state = m.state_values()
     assert m.expected_return(m.discounted_optimal_policy()) <= best + 1e-12
     rng = np.random.default_rng(0)
     for _ in range(20):
-        assert m.expected_return([[int(a)] for a in rng.integers(4, size=16)]) <= best + 1e-12
+        policy = [[int(a)] for a in rng.integers(4, size=16)]
+        assert m.expected_return(policy) <= best + 1e-12
+        assert (m.state_values(policy) <= best_by_state + 1e-12).all()
 
 
 def test_recorded_policies_replay_to_the_curve():
