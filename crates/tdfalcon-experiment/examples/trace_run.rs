@@ -1,6 +1,9 @@
 //! Trace one run of a scheme trial by trial: the outcome, who decided the steps (rule nodes,
 //! learned nodes, exploration, no node) and, at chosen trials, every step of the trial with
-//! the deciding node's provenance and Q, and the Q and trust of every rule node.
+//! the deciding node's provenance and Q, and the Q and trust of every rule node. At an explored
+//! or no-node step the line adds the Q that knowledge-based exploration predicted for the
+//! action taken and the rules whose antecedent held and whose action it was, both as the agent
+//! stood at the start of the trial.
 //! usage: cargo run --release -p tdfalcon-experiment --example trace_run -- CONFIG SCHEME RUN TRIALS [TRACED...]
 //! (RUN counts from 1, as in `report.md`; TRACED are trial numbers counting from 1.)
 use minefield::{Minefield, Move, Outcome};
@@ -39,7 +42,10 @@ fn main() -> anyhow::Result<()> {
             field_seed(spec.seed, run, trial),
             Mode::Learn,
             |s| {
-                let who = count_decider(&before, s.choice, &mut counts);
+                let mut who = count_decider(&before, s.choice, &mut counts);
+                if verbose && !matches!(s.choice, Choice::Exploited { .. }) {
+                    who.push_str(&advice(&before, s.state, s.action));
+                }
                 if verbose {
                     lines.push(format!(
                         "    {:>2} {} {:<13} -> {:<13} {}",
@@ -94,6 +100,35 @@ fn count_decider(agent: &TdFalcon, choice: Choice, counts: &mut [usize; 4]) -> S
             format!("node {node} Q {q:.3} {prov}")
         }
     }
+}
+
+/// For an explored or no-node step: the predicted Q of `action` and the rules advising it.
+fn advice(agent: &TdFalcon, state: &[f32], action: usize) -> String {
+    let predicted = agent
+        .predicted_q(state)
+        .ok()
+        .and_then(|p| p.get(action).copied().flatten())
+        .map_or("untried".to_string(), |q| format!("{q:.2}"));
+    let advising: Vec<String> = agent
+        .rule_nodes()
+        .into_iter()
+        .filter(|&n| {
+            agent
+                .state_coverage(state, n)
+                .is_ok_and(|c| c >= 1.0 - 1e-6)
+        })
+        .filter(|&n| {
+            agent
+                .network()
+                .weights(n, tdfalcon::channels::ACTION)
+                .is_ok_and(|w| w.get(action).is_some_and(|&x| x >= 1.0))
+        })
+        .map(|n| agent.provenance(n).map_or("?".into(), |p| p.to_string()))
+        .collect();
+    format!(
+        " predicted {predicted} advised by [{}]",
+        advising.join(", ")
+    )
 }
 
 /// The five sonar readings (the first of each complement pair), `1` an adjacent obstacle.
