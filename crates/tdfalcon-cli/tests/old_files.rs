@@ -1,8 +1,8 @@
-//! Files written in format versions 2 (the flat parameter layout), 4 and 5 go on as they would
+//! Files written in format versions 2 (the flat parameter layout) and 4 to 6 go on as they would
 //! have: a saved agent continued by `tdfalcon train --from` becomes the agent the writing
 //! build saved after the same trials, and a configuration file with the flat `[agent]` keys
 //! trains the agent it trained. The fixtures and their commands:
-//! `crates/tdfalcon/tests/fixtures/format-v2`, `format-v4` and `format-v5`.
+//! `crates/tdfalcon/tests/fixtures/format-v2`, `format-v4`, `format-v5` and `format-v6`.
 
 use std::path::{Path, PathBuf};
 
@@ -58,6 +58,8 @@ fn an_old_agent_trains_on_as_it_did() {
         "format-v4/trust-traces.json",
         "format-v5/evidence-traces.falcon",
         "format-v5/evidence-traces.json",
+        "format-v6/watkins-trust.falcon",
+        "format-v6/watkins-trust.json",
     ] {
         let out = dir.path().join(format!("{}.json", name.replace('/', "-")));
         let from = fixture(name);

@@ -404,3 +404,73 @@ fn alternatives_evidence_refutes_a_decision_only_against_a_better_other_action()
     agent.learn(&failure).unwrap();
     assert!((agent.trust(0) - trust_at(2.02 - 0.98)).abs() < 1e-6);
 }
+
+/// Two rules for a blocked front: node 0 moves into the obstacle, node 1 to the left.
+const BLOCKED_FRONT_RULES: &str =
+    "A: IF FrontSonar = 1 THEN Move Front\nB: IF FrontSonar = 1 THEN Move Left";
+
+fn blocked_front() -> [f32; minefield::STATE_WIDTH] {
+    encode_state(&[0.1, 0.1, 1.0, 0.1, 0.1], Bearing::Front)
+}
+
+/// A move to the front in `state` that no node decided, with reward 0.
+fn front_step<'a>(state: &'a [f32], terminated: bool, decided_by: Option<usize>) -> Transition<'a> {
+    Transition {
+        state,
+        action: Move::Front.index(),
+        reward: 0.0,
+        next_state: state,
+        next_mask: &ALL_FEASIBLE,
+        terminated,
+        next_action: None,
+        decided_by,
+    }
+}
+
+/// Node 0's and node 1's Q after learning `t` under the default preset, with or without the
+/// credit of advising rules (and the deciding node's credit off).
+fn rule_qs_after(t: &Transition<'_>, credit_advisers: bool) -> (f32, f32) {
+    let mut agent = agent_with(BLOCKED_FRONT_RULES, |p| {
+        p.knowledge.credit_advising_rules = credit_advisers;
+        p.learning.credit_deciding_node = Credit::Never;
+    });
+    agent.learn(t).unwrap();
+    (agent.node_q(0).unwrap(), agent.node_q(1).unwrap())
+}
+
+#[test]
+fn advising_rules_are_credited_with_a_terminal_target() {
+    let inserted = agent_with(BLOCKED_FRONT_RULES, |_| {}).node_q(0).unwrap();
+    assert!(
+        inserted > 0.9,
+        "an inserted rule claims a high Q: {inserted}"
+    );
+    let blocked = blocked_front();
+    // A terminal move into the obstacle that no node decided: the direct terminal target is the
+    // reward 0, and the rule advising the move takes it; the rule advising another move keeps
+    // its Q, and without the option the learning presentation commits a learned node instead
+    // (the target fails node 0's reward vigilance).
+    assert_eq!(
+        rule_qs_after(&front_step(&blocked, true, None), true),
+        (0.0, inserted)
+    );
+    assert_eq!(
+        rule_qs_after(&front_step(&blocked, true, None), false),
+        (inserted, inserted)
+    );
+    // Not a terminal transition, or outside the rule's antecedent: no credit.
+    assert_eq!(
+        rule_qs_after(&front_step(&blocked, false, None), true),
+        (inserted, inserted)
+    );
+    let clear = clear_front();
+    assert_eq!(
+        rule_qs_after(&front_step(&clear, true, None), true),
+        (inserted, inserted)
+    );
+    // The deciding node is credited by `learning.credit_deciding_node` alone (off here).
+    assert_eq!(
+        rule_qs_after(&front_step(&blocked, true, Some(0)), true),
+        (inserted, inserted)
+    );
+}

@@ -77,6 +77,9 @@ fn knowledge_options() -> Vec<(&'static str, Change)> {
         ("knowledge.rule_match = constrained", |p| {
             p.knowledge.rule_match = RuleMatch::Constrained;
         }),
+        ("knowledge.credit_advising_rules = true", |p| {
+            p.knowledge.credit_advising_rules = true;
+        }),
         ("knowledge.rule_learning_match = constrained", |p| {
             p.knowledge.rule_learning_match = RuleMatch::Constrained;
         }),

@@ -1,6 +1,6 @@
-//! Agent files written in format versions 2 (the flat parameter layout) and 4 load to the agent that
-//! was saved: the parameters of its preset, its nodes, and in either form the same agent. The
-//! fixtures and the commands that made them are in `tests/fixtures/format-v2`.
+//! Agent files written in format versions 2 (the flat parameter layout) and 4 to 6 load to the
+//! agent that was saved: the parameters of its preset, its nodes, and in either form the same
+//! agent. The fixtures and the commands that made them are in `tests/fixtures/format-v*`.
 
 use std::path::{Path, PathBuf};
 
@@ -12,6 +12,14 @@ fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures/format-v2")
         .join(name)
+}
+
+/// The trust preset as builds before format version 7 wrote it: without the credit of
+/// advising rules, which older files take as false.
+fn trust_before_v7() -> TdFalconParams {
+    let mut params = TdFalconParams::trust();
+    params.knowledge.credit_advising_rules = false;
+    params
 }
 
 fn load(name: &str) -> AgentFile {
@@ -28,7 +36,7 @@ fn both_forms_of_each_old_file_load_to_the_saved_agent() {
     let cases = [
         ("default-p1", TdFalconParams::project_default(), 22, 8),
         ("knowledge-n", TdFalconParams::knowledge(), 26, 5),
-        ("trust-p1n", TdFalconParams::trust(), 20, 13),
+        ("trust-p1n", trust_before_v7(), 20, 13),
     ];
     for (name, params, nodes, rules) in cases {
         let json = load(&format!("{name}.json"));
@@ -81,7 +89,7 @@ fn both_forms_of_a_version_4_file_load_to_the_saved_agent() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v4");
     let json = AgentFile::load(dir.join("trust-traces.json")).unwrap_or_else(|e| panic!("{e}"));
     let binary = AgentFile::load(dir.join("trust-traces.falcon")).unwrap_or_else(|e| panic!("{e}"));
-    let mut params = TdFalconParams::trust();
+    let mut params = trust_before_v7();
     params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
     params.td.trace_decay = 0.5;
     for file in [&json, &binary] {
@@ -102,7 +110,7 @@ fn both_forms_of_a_version_5_file_load_to_the_saved_agent() {
     let json = AgentFile::load(dir.join("evidence-traces.json")).unwrap_or_else(|e| panic!("{e}"));
     let binary =
         AgentFile::load(dir.join("evidence-traces.falcon")).unwrap_or_else(|e| panic!("{e}"));
-    let mut params = TdFalconParams::trust();
+    let mut params = trust_before_v7();
     params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
     params.td.trace_decay = 0.5;
     params.trust.evidence = TrustEvidence::TdError;
@@ -113,6 +121,29 @@ fn both_forms_of_a_version_5_file_load_to_the_saved_agent() {
         assert_eq!(file.agent.rule_base().len(), 13);
         assert_eq!(file.agent.node_count(), 38);
         assert!((0..38).any(|n| file.agent.rate_count(n) > 0));
+    }
+    assert_eq!(state(&json.agent), state(&binary.agent));
+}
+
+#[test]
+fn both_forms_of_a_version_6_file_load_to_the_saved_agent() {
+    // Written before `knowledge.credit_advising_rules`: it takes its default.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v6");
+    let json = AgentFile::load(dir.join("watkins-trust.json")).unwrap_or_else(|e| panic!("{e}"));
+    let binary =
+        AgentFile::load(dir.join("watkins-trust.falcon")).unwrap_or_else(|e| panic!("{e}"));
+    let mut params = trust_before_v7();
+    params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
+    params.td.trace_decay = 0.5;
+    params.td.trace_cut = TraceCut::Watkins;
+    params.trust.evidence = TrustEvidence::TdError;
+    params.trust.refutation_margin = 0.3;
+    for file in [&json, &binary] {
+        assert_eq!(file.agent.params(), &params);
+        assert!(!file.agent.params().knowledge.credit_advising_rules);
+        assert_eq!(file.agent.rule_base().len(), 16);
+        assert_eq!(file.agent.node_count(), 35);
+        assert!((0..35).any(|n| file.agent.rate_count(n) > 0));
     }
     assert_eq!(state(&json.agent), state(&binary.agent));
 }

@@ -142,6 +142,8 @@ class KnowledgeOverrides(TypedDict, total=False):
     """β of rule nodes' state templates (None: the state channel's β; 0 keeps a rule's box)."""
     rule_choice_bonus: float
     """Added to an answering rule node's choice value in direct code access, and to an answering trusted rule node's Q in per-action evaluation (≥ 1: rules decide over learned nodes)."""
+    credit_advising_rules: bool
+    """At a terminal transition, credit every rule node that advised the action taken (its antecedent held, its action was taken) with the target, as the deciding node is."""
 
 class TrustOverrides(TypedDict, total=False):
     """Trust that follows evidence, and decision tracking: ``trust={...}``."""

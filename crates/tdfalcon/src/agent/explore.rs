@@ -306,6 +306,22 @@ impl TdFalcon {
         Ok(best)
     }
 
+    /// Whether rule node `node` advises `action` in `state`: the state satisfies its
+    /// antecedent and its action template holds `action`.
+    pub(super) fn advises(
+        &self,
+        state: &[f32],
+        node: usize,
+        action: usize,
+    ) -> Result<bool, AgentError> {
+        let holds_action = self
+            .network()
+            .weights_iter(node, ACTION)?
+            .nth(action)
+            .is_some_and(|w| w >= 1.0);
+        Ok(holds_action && self.satisfies_rule(state, node)?)
+    }
+
     /// Greedy exploitation: whether the greedy decision comes from a rule node with
     /// `Q ≥ greedy_exploitation_q`, to be followed without ε exploration.
     pub(super) fn follows_rule(&self, greedy: Option<GreedyAction>) -> Result<bool, AgentError> {

@@ -8,7 +8,7 @@ use super::{
     BINARY_HEADER_LEN, BINARY_VERSIONS_READ, FORMAT_VERSION, FileProblem, LAST_FLAT_VERSION, MAGIC,
     Metadata,
 };
-use crate::agent::params::{FlatParams, ParamsV4, ParamsV5};
+use crate::agent::params::{FlatParams, ParamsV4, ParamsV5, ParamsV6};
 use crate::agent::td_falcon::RawAgentData;
 use crate::agent::{LearningState, TdFalcon, TdFalconParams};
 
@@ -112,6 +112,12 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
     if version == 5 {
         // Version 5: traces without `td.trace_cut`.
         let data: BinaryIn<RawAgentData<ParamsV5, LearningState>> = decode_payload(payload)?;
+        let agent = data.agent.convert(TdFalconParams::from, |state| state);
+        return Ok((data.falcon, data.metadata, agent));
+    }
+    if version == 6 {
+        // Version 6: knowledge settings without `knowledge.credit_advising_rules`.
+        let data: BinaryIn<RawAgentData<ParamsV6, LearningState>> = decode_payload(payload)?;
         let agent = data.agent.convert(TdFalconParams::from, |state| state);
         return Ok((data.falcon, data.metadata, agent));
     }

@@ -23,14 +23,14 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! # Format (version 6)
+//! # Format (version 7)
 //!
 //! **JSON** (chosen by a `.json` extension, [`Format::Json`]): one object,
 //!
 //! ```text
 //! {
 //!   "format": "falcon-agent",
-//!   "version": 6,
+//!   "version": 7,
 //!   "falcon": "0.1.0",              // the library version that wrote it (information only)
 //!   "metadata": { "key": "value", ... },
 //!   "agent": {
@@ -100,15 +100,16 @@ pub const FORMAT_NAME: &str = "falcon-agent";
 /// binary file is not: postcard is not self-describing, and version 3's binary layout did not
 /// stay fixed. Version 5 adds rule trust's TD-error evidence (`trust.evidence`,
 /// `trust.refutation_margin`, `trust.refutation_rate`), version 6 where eligibility traces
-/// are cut (`td.trace_cut`); version-4 and version-5 files are read in both forms (the
-/// options take their defaults).
-pub const FORMAT_VERSION: u32 = 6;
+/// are cut (`td.trace_cut`), version 7 the credit of advising rules
+/// (`knowledge.credit_advising_rules`); version-4 to version-6 files are read in both forms
+/// (the options take their defaults).
+pub const FORMAT_VERSION: u32 = 7;
 
 /// The JSON format versions this library reads (see [`FORMAT_VERSION`]).
-pub const JSON_VERSIONS_READ: [u64; 6] = [1, 2, 3, 4, 5, 6];
+pub const JSON_VERSIONS_READ: [u64; 7] = [1, 2, 3, 4, 5, 6, 7];
 
 /// The binary format versions this library reads (see [`FORMAT_VERSION`]).
-pub const BINARY_VERSIONS_READ: [u32; 4] = [2, 4, 5, 6];
+pub const BINARY_VERSIONS_READ: [u32; 5] = [2, 4, 5, 6, 7];
 
 /// The last format version with the flat parameter layout.
 const LAST_FLAT_VERSION: u64 = 2;
@@ -173,7 +174,7 @@ pub enum FileProblem {
     },
     /// Another format version.
     #[error(
-        "format version {found} is not supported: this build of tdfalcon reads versions 2, 4, 5 and {FORMAT_VERSION}, and versions 1 and 3 in JSON form (a version-1 or version-3 binary file can be saved as JSON by the build that wrote it)"
+        "format version {found} is not supported: this build of tdfalcon reads versions 2, 4, 5, 6 and {FORMAT_VERSION}, and versions 1 and 3 in JSON form (a version-1 or version-3 binary file can be saved as JSON by the build that wrote it)"
     )]
     UnsupportedVersion {
         /// The file's version.
@@ -484,7 +485,7 @@ mod tests {
     fn other_versions_are_refused() {
         let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
         // Version 3's binary layout is not read (it changed within the version).
-        for version in [1, 3, 7] {
+        for version in [1, 3, 8] {
             bytes[8] = version;
             assert!(matches!(
                 AgentFile::from_bytes(&bytes),
@@ -493,10 +494,10 @@ mod tests {
         }
         let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
             .unwrap()
-            .replace("\"version\": 6", "\"version\": 7");
+            .replace("\"version\": 7", "\"version\": 8");
         assert!(matches!(
             AgentFile::from_bytes(json.as_bytes()),
-            Err(FileProblem::UnsupportedVersion { found: 7 })
+            Err(FileProblem::UnsupportedVersion { found: 8 })
         ));
     }
 

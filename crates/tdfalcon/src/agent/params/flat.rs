@@ -287,6 +287,7 @@ impl From<FlatParams> for TdFalconParams {
                 rule_learning_match: p.rule_learning_match,
                 rule_state_learning_rate: p.rule_state_learning_rate,
                 rule_choice_bonus: p.rule_choice_bonus,
+                credit_advising_rules: false,
             },
             trust: TrustSettings {
                 rule_trust: p.rule_trust,

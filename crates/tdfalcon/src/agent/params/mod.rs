@@ -16,12 +16,14 @@ use crate::rules::InsertOptions;
 mod flat;
 mod v4;
 mod v5;
+mod v6;
 mod variants;
 
 pub(crate) use flat::FlatParams;
 pub use flat::{FLAT_KEYS, migrate_flat_keys};
 pub(crate) use v4::ParamsV4;
 pub(crate) use v5::ParamsV5;
+pub(crate) use v6::ParamsV6;
 pub use variants::{
     Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
     QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, TraceCut,
@@ -224,6 +226,15 @@ pub struct KnowledgeSettings {
     /// answers and gets no bonus. Under `knowledge.rule_learning_match = "constrained"` the rule node
     /// claiming a learning presentation gets it too against the learning search's winner.
     pub rule_choice_bonus: f32,
+    /// At a terminal transition, every rule node whose antecedent the state satisfies and
+    /// whose action was taken, besides the deciding and the learning node, is credited with
+    /// the transition's target as `learning.credit_deciding_node` credits the decider (under
+    /// fuzzy-AND reward learning its Q only falls). Our design
+    /// (docs/results/imperfect-knowledge.md): a rule that never wins a decision but advises
+    /// knowledge-based exploration, such as one moving into an adjacent mine, learns what its
+    /// advice leads to. `false` is the paper.
+    #[serde(default)]
+    pub credit_advising_rules: bool,
 }
 
 /// Trust that follows evidence and decision tracking (docs/results/imperfect-knowledge.md).
@@ -470,6 +481,7 @@ impl TdFalconParams {
                 rule_learning_match: RuleMatch::Input,
                 rule_state_learning_rate: None,
                 rule_choice_bonus: 0.0,
+                credit_advising_rules: false,
             },
             trust: TrustSettings::off(),
         }
@@ -523,10 +535,11 @@ impl TdFalconParams {
     }
 
     /// The knowledge preset with trust that follows evidence: rule trust (prior 2 labels,
-    /// consistency 0.8, threshold 0.5) and decision tracking at rate 0.05 for learned nodes
-    /// and for rules whose trust fell below the threshold.
+    /// consistency 0.8, threshold 0.5), decision tracking at rate 0.05 for learned nodes
+    /// and for rules whose trust fell below the threshold, and the credit of advising rules.
     pub fn trust() -> Self {
         let mut p = Self::knowledge();
+        p.knowledge.credit_advising_rules = true;
         p.trust.rule_trust = true;
         p.trust.decision_tracking_rate = Some(0.05);
         p.trust.decision_tracking_rules = false;

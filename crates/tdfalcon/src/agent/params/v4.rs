@@ -1,15 +1,16 @@
 //! The parameter layout of agent file format version 4, field for field: postcard (the
 //! binary form) reads fields by position, so a version-4 binary file is read through this
 //! layout. Version 5 added rule trust's TD-error evidence (`trust.evidence`,
-//! `trust.refutation_margin`, `trust.refutation_rate`), version 6 `td.trace_cut`; a version-4
-//! file takes their defaults.
+//! `trust.refutation_margin`, `trust.refutation_rate`), version 6 `td.trace_cut`, version 7
+//! `knowledge.credit_advising_rules`; a version-4 file takes their defaults.
 
 use serde::Deserialize;
 
 use super::v5::TdSettingsV5;
+use super::v6::KnowledgeSettingsV6;
 use super::{
-    ChannelSettings, ExplorationSettings, KnowledgeSettings, LearningSettings, PerformanceSettings,
-    SelectionSettings, TdFalconParams, TrustSettings,
+    ChannelSettings, ExplorationSettings, LearningSettings, PerformanceSettings, SelectionSettings,
+    TdFalconParams, TrustSettings,
 };
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -23,7 +24,7 @@ pub(crate) struct ParamsV4 {
     selection: SelectionSettings,
     performance: PerformanceSettings,
     exploration: ExplorationSettings,
-    knowledge: KnowledgeSettings,
+    knowledge: KnowledgeSettingsV6,
     trust: TrustSettingsV4,
 }
 
@@ -51,7 +52,7 @@ impl From<ParamsV4> for TdFalconParams {
             selection: p.selection,
             performance: p.performance,
             exploration: p.exploration,
-            knowledge: p.knowledge,
+            knowledge: p.knowledge.into(),
             trust: TrustSettings {
                 rule_trust: t.rule_trust,
                 consistency: t.consistency,

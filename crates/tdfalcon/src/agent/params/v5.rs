@@ -1,14 +1,15 @@
 //! The parameter layout of agent file format version 5, field for field: postcard (the
 //! binary form) reads fields by position, so a version-5 binary file is read through this
-//! layout. Version 6 added where eligibility traces are cut (`td.trace_cut`); a version-5
-//! file takes its default (never).
+//! layout. Version 6 added where eligibility traces are cut (`td.trace_cut`), version 7
+//! `knowledge.credit_advising_rules`; a version-5 file takes their defaults.
 
 use serde::Deserialize;
 
+use super::v6::KnowledgeSettingsV6;
 use super::{
-    ChannelSettings, ExplorationSettings, KnowledgeSettings, LearningRateSchedule,
-    LearningSettings, PerformanceSettings, QUpdate, SelectionSettings, TdAlgorithm, TdFalconParams,
-    TdSettings, TerminalUpdate, TraceCut, TrustSettings,
+    ChannelSettings, ExplorationSettings, LearningRateSchedule, LearningSettings,
+    PerformanceSettings, QUpdate, SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings,
+    TerminalUpdate, TraceCut, TrustSettings,
 };
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -22,7 +23,7 @@ pub(crate) struct ParamsV5 {
     selection: SelectionSettings,
     performance: PerformanceSettings,
     exploration: ExplorationSettings,
-    knowledge: KnowledgeSettings,
+    knowledge: KnowledgeSettingsV6,
     trust: TrustSettings,
 }
 
@@ -67,7 +68,7 @@ impl From<ParamsV5> for TdFalconParams {
             selection: p.selection,
             performance: p.performance,
             exploration: p.exploration,
-            knowledge: p.knowledge,
+            knowledge: p.knowledge.into(),
             trust: p.trust,
         }
     }

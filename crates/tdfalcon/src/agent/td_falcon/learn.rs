@@ -225,6 +225,7 @@ impl TdFalcon {
             .count_update(schedule, learned.node, target.td_error);
         self.learn_traces(t, target.td_error, learned.node)?;
         self.credit_decision(t, target.q_new, learned.node)?;
+        self.credit_advisers(t, target.q_new, learned.node)?;
         self.track_decision(t, target.q_new, learned.node)?;
         self.greedy_cache.valid = false;
         Ok(LearnReport {
@@ -258,6 +259,31 @@ impl TdFalcon {
             && node < self.state.network.node_count()
         {
             self.set_node_q(node, q_new)?;
+        }
+        Ok(())
+    }
+
+    /// `knowledge.credit_advising_rules`: at a terminal transition, every rule node that
+    /// advised its action, besides the deciding and the learning node, is credited with the
+    /// target as the decider is.
+    fn credit_advisers(
+        &mut self,
+        t: &Transition<'_>,
+        q_new: f32,
+        learner: usize,
+    ) -> Result<(), AgentError> {
+        if !t.terminated || !self.state.params.knowledge.credit_advising_rules {
+            return Ok(());
+        }
+        for i in 0..self.rule_nodes_in_force().len() {
+            let node = self.rule_nodes_in_force()[i];
+            if node != learner
+                && Some(node) != t.decided_by
+                && node < self.state.network.node_count()
+                && self.advises(t.state, node, t.action)?
+            {
+                self.set_node_q(node, q_new)?;
+            }
         }
         Ok(())
     }
