@@ -16,7 +16,7 @@ use super::{
 use crate::overrides::OverrideError;
 
 /// Every flat name with the `section.key` it stands for.
-pub const FLAT_KEYS: [(&str, &str); 47] = [
+pub const FLAT_KEYS: [(&str, &str); 48] = [
     ("learning_rate", "td.learning_rate"),
     ("discount", "td.discount"),
     ("initial_q", "td.initial_q"),
@@ -66,6 +66,7 @@ pub const FLAT_KEYS: [(&str, &str); 47] = [
         "knowledge.rule_state_learning_rate",
     ),
     ("rule_choice_bonus", "knowledge.rule_choice_bonus"),
+    ("credit_advising_rules", "knowledge.credit_advising_rules"),
     ("rule_trust", "trust.rule_trust"),
     ("rule_trust_consistency", "trust.consistency"),
     ("rule_trust_prior", "trust.prior"),
