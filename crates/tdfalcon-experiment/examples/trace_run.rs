@@ -112,17 +112,7 @@ fn advice(agent: &TdFalcon, state: &[f32], action: usize) -> String {
     let advising: Vec<String> = agent
         .rule_nodes()
         .into_iter()
-        .filter(|&n| {
-            agent
-                .state_coverage(state, n)
-                .is_ok_and(|c| c >= 1.0 - 1e-6)
-        })
-        .filter(|&n| {
-            agent
-                .network()
-                .weights(n, tdfalcon::channels::ACTION)
-                .is_ok_and(|w| w.get(action).is_some_and(|&x| x >= 1.0))
-        })
+        .filter(|&n| agent.advises(state, n, action).unwrap_or(false))
         .map(|n| agent.provenance(n).map_or("?".into(), |p| p.to_string()))
         .collect();
     format!(

@@ -307,13 +307,9 @@ impl TdFalcon {
     }
 
     /// Whether rule node `node` advises `action` in `state`: the state satisfies its
-    /// antecedent and its action template holds `action`.
-    pub(super) fn advises(
-        &self,
-        state: &[f32],
-        node: usize,
-        action: usize,
-    ) -> Result<bool, AgentError> {
+    /// antecedent (coverage at least `knowledge.rule_coverage`) and its action template holds
+    /// `action`.
+    pub fn advises(&self, state: &[f32], node: usize, action: usize) -> Result<bool, AgentError> {
         let holds_action = self
             .network()
             .weights_iter(node, ACTION)?
