@@ -43,8 +43,10 @@ Algorithms (docs/results/gymnasium-baselines.md):
   equal values broken uniformly at random (acting and evaluating), ε linear from 1 to 0.05
   over a fraction of the budget; learning rate and that fraction from :data:`TUNED`.
 
-Every ``EVAL_EVERY[task]`` environment steps (the same grid for every algorithm of a task)
-the greedy policy is evaluated for ``--eval-episodes`` episodes from fixed starts
+Every ``EVAL_EVERY[task]`` environment steps (the same grid for every algorithm of a task),
+at that step, inside the training episode under way (``tdfalcon.train``'s
+``eval_every_steps`` for TD-FALCON, SB3's callback, Q-learning's loop), the greedy policy is
+evaluated for ``--eval-episodes`` episodes from fixed starts
 (``seed + tdfalcon.training.EVAL_SEED_OFFSET + k``); after the budget, for
 ``--final-episodes``. "Steps to threshold" is the first evaluation after learning began at or
 above the task's threshold. Each run appends one line to ``--out`` (a JSON-lines file): the curve,
@@ -123,6 +125,48 @@ DQN_GRID: Dict[str, Dict[str, Any]] = {
     "zoo-acrobot": {k: v for k, v in ZOO[("dqn", "Acrobot-v1")].items() if k != "n_timesteps"},
 }
 
+
+def zoo_dqn_space(count: int, seed: int = 0) -> Dict[str, Dict[str, Any]]:
+    """``count`` DQN settings drawn from rl-baselines3-zoo's own search space for DQN
+    (``sample_dqn_params`` in ``rl_zoo3/hyperparams_opt.py`` at :data:`ZOO_COMMIT`, converted
+    as its ``convert_offpolicy_params`` does), independently and uniformly as Optuna's random
+    sampler draws them, and as the first 10 trials of the zoo's default TPE sampler are drawn;
+    what the space leaves out is SB3's default. Named ``zoo-space-NN``."""
+    rng = np.random.default_rng(seed)
+
+    def log_uniform(low: float, high: float) -> float:
+        return float(np.exp(rng.uniform(np.log(low), np.log(high))))
+
+    def log_int(low: int, high: int) -> int:
+        # Optuna's integer on a log scale: uniform in log space over [low - 0.5, high + 0.5].
+        return int(min(high, max(low, round(log_uniform(low - 0.5, high + 0.5)))))
+
+    out: Dict[str, Dict[str, Any]] = {}
+    for i in range(count):
+        one_minus_gamma = log_uniform(0.0001, 0.03)
+        batch_size_pow = int(rng.integers(2, 12))
+        learning_rate = log_uniform(1e-5, 0.002)
+        train_freq = int(rng.integers(1, 11))
+        subsample_steps = int(rng.integers(1, min(train_freq, 8) + 1))
+        exploration_final_eps = float(rng.uniform(0.0, 0.2))
+        exploration_fraction = float(rng.uniform(0.0, 0.5))
+        target_update_interval = log_int(1, 20000)
+        net_arch = ["small", "medium", "big"][int(rng.integers(3))]
+        out[f"zoo-space-{i:02d}"] = {
+            "policy": "MlpPolicy", "gamma": 1 - one_minus_gamma, "batch_size": 2**batch_size_pow,
+            "learning_rate": learning_rate, "train_freq": train_freq,
+            "gradient_steps": max(train_freq // subsample_steps, 1),
+            "exploration_final_eps": exploration_final_eps, "exploration_fraction": exploration_fraction,
+            "target_update_interval": target_update_interval,
+            "policy_kwargs": {"net_arch": {"small": [64, 64], "medium": [256, 256], "big": [400, 300]}[net_arch]},
+        }
+    return out
+
+
+#: The zoo's search space, 16 draws: with the four settings above, 20 DQN settings tried,
+#: as many as TD-FALCON's settings rule was chosen from on a discrete task (19-22).
+DQN_GRID.update(zoo_dqn_space(16))
+
 #: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
 #: from 1 to 0.05): 21 settings, as many as TD-FALCON's settings rule was chosen from on a
 #: discrete task (6-9 settings and 13 learning-rate schedules,
@@ -138,10 +182,10 @@ QLEARNING_GRID: Dict[str, Dict[str, float]] = {
 #: (docs/gymnasium/baselines-tuning.jsonl): task -> {algorithm: setting name}.
 TUNED: Dict[str, Dict[str, str]] = {
     "cliffwalking": {"qlearning": "a0.5-f0.1", "dqn": "zoo-acrobot"},
-    "frozenlake": {"qlearning": "a0.5-f0.5", "dqn": "zoo-acrobot"},
+    "frozenlake": {"qlearning": "a0.02-f0.25", "dqn": "zoo-acrobot"},
     "frozenlake-slippery": {"qlearning": "a0.1-f0.25", "dqn": "zoo-acrobot"},
     "taxi": {"qlearning": "a0.2-f0.1", "dqn": "zoo-acrobot"},
-    "frozenlake8x8": {"qlearning": "a1.0-f0.5"},
+    "frozenlake8x8": {"qlearning": "a0.02-f0.5"},
 }
 
 #: Seeds reserved for tuning: never reported.
@@ -371,22 +415,23 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
         out["rules_alone"] = tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]
     curve: List[List[float]] = []
     policies: List[List[List[int]]] = []
-    marks = Marks(every, budget)
     tabular = isinstance(eval_env.env.observation_space, gym.spaces.Discrete)
 
-    def evaluate(episodes: int, steps: int) -> None:
-        curve.append([steps, tdfalcon.evaluate(agent, eval_env, episodes, seed=seed)["mean_return"]])
-        if tabular:
-            policies.append(falcon_policy(agent, eval_env))
-
     def on_record(record):
-        if record["kind"] == "episode" and record["env_steps"] < budget and marks.due(record["env_steps"]):
-            evaluate(eval_episodes, record["env_steps"])
+        # train's evaluations at every `every` steps, at the step (the end's is replaced below
+        # by the final evaluation over final_episodes).
+        if record["kind"] == "eval" and record["env_steps"] < budget:
+            curve.append([record["env_steps"], record["mean_return"]])
+            if tabular:
+                policies.append(falcon_policy(agent, eval_env))
 
     start = time.perf_counter()
-    tdfalcon.train(agent, env, 10**9, eval_episodes=0, callbacks=[on_record], reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False)
+    tdfalcon.train(agent, env, 10**9, eval_every_steps=every, eval_episodes=eval_episodes, eval_env=eval_env, callbacks=[on_record],
+                   reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False)
     seconds = time.perf_counter() - start
-    evaluate(final_episodes, budget)
+    curve.append([budget, tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]])
+    if tabular:
+        policies.append(falcon_policy(agent, eval_env))
     if tabular:
         out["policies"] = policies
     out.update(
@@ -440,9 +485,9 @@ def run_qlearning(make_env: Callable[[], gym.Env], seed: int, budget: int, every
         target = r if term else r + gamma * q[nxt].max()
         q[obs, a] += alpha * (target - q[obs, a])
         obs = nxt
+        if steps < budget and marks.due(steps):
+            evaluate(eval_episodes, steps)
         if term or trunc:
-            if steps < budget and marks.due(steps):
-                evaluate(eval_episodes, steps)
             obs, _ = env.reset()
     seconds = time.perf_counter() - start
     evaluate(final_episodes, budget)

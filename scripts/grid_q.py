@@ -12,7 +12,7 @@ values outside are clipped to the edge cells), ``--grid`` cells per attribute in
 the observation. Tabular Q-learning as the comparison's baseline (Q initialised to 0, ties
 broken uniformly, the raw reward, discount 0.99, ε from 1 (``--epsilon-start``) to 0.05 over half the budget,
 constant learning rate): ``compare_gym.run_qlearning`` itself, with 20 greedy episodes every
-tenth of the budget (at the end of the episode running then) and 100 after it. One JSON line per
+tenth of the budget (at that step, inside the episode under way) and 100 after it. One JSON line per
 seed, then one for the grid; ``--table`` prints the table of such lines.
 """
 

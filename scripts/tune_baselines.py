@@ -3,13 +3,19 @@
     python scripts/tune_baselines.py --out docs/gymnasium/baselines-tuning.jsonl
     python scripts/tune_baselines.py --algos qlearning --tasks taxi
     python scripts/tune_baselines.py --table --out docs/gymnasium/baselines-tuning.jsonl
+    python scripts/tune_baselines.py --algos dqn --tasks frozenlake --halving zoo-space
 
 Every setting of ``compare_gym.QLEARNING_GRID`` (tabular Q-learning) and
 ``compare_gym.DQN_GRID`` (SB3 DQN) runs on the tuning seeds (``compare_gym.TUNING_SEEDS``,
 100-104, never reported) with the task's budget and evaluations, one line per run in
 ``--out``. The choice per task and algorithm: the largest mean final return over the tuning
 seeds, ties broken by the smaller median steps to threshold (a seed that never reached it
-counts as never). The choices are printed as ``compare_gym.TUNED``, where they are copied.
+counts as never), then by the smaller mean steps (never counting as the budget), then by
+name, among the settings run on every tuning seed. The choices are printed as
+``compare_gym.TUNED``, where they are copied. ``--halving PREFIX`` runs the settings named
+``PREFIX-*`` (``compare_gym.zoo_dqn_space``) by successive halving over the seeds instead:
+all on seed 100, the best 4 also on 101-102, the best of those also on 103-104 (ties broken
+by name), so that only that one can be chosen.
 """
 
 from __future__ import annotations
@@ -27,10 +33,23 @@ def median_steps(runs: List[dict]) -> float:
     return statistics.median(r["steps_to_threshold"] if r["steps_to_threshold"] is not None else float("inf") for r in runs)
 
 
+def rank_key(runs: List[dict]) -> tuple:
+    """The choice's order: the largest mean final return, then the smaller median steps to
+    threshold, then the smaller mean steps (a run that never reached it counting as its
+    budget); a tie left after that goes to the first setting by name."""
+    mean_steps = statistics.fmean(r["steps_to_threshold"] if r["steps_to_threshold"] is not None else r["budget"] for r in runs)
+    return (-round(statistics.fmean(r["final"] for r in runs), 9), median_steps(runs), mean_steps)
+
+
 def choose(runs: List[dict]) -> Dict[str, Dict[str, str]]:
+    """The best setting per task and algorithm among those run on all its tuning seeds (a
+    setting that successive halving left on fewer seeds is shown, not chosen)."""
     groups: Dict[tuple, List[dict]] = {}
     for r in runs:
         groups.setdefault((r["task"], r["algo"], r["hyperparams"]["setting"]), []).append(r)
+    full: Dict[tuple, int] = {}
+    for (task, algo, _), rs in groups.items():
+        full[(task, algo)] = max(full.get((task, algo), 0), len(rs))
     best: Dict[tuple, tuple] = {}
     print("| task | algorithm | setting | seeds | final (mean) | reached | median steps to threshold |")
     print("|---|---|---|---|---|---|---|")
@@ -39,8 +58,8 @@ def choose(runs: List[dict]) -> Dict[str, Dict[str, str]]:
         med = median_steps(rs)
         reached = sum(r["steps_to_threshold"] is not None for r in rs)
         print(f"| {task} | {algo} | {setting} | {len(rs)} | {mean:.3f} | {reached}/{len(rs)} | {med if med != float('inf') else 'never'} |")
-        key = (-round(mean, 9), med)
-        if (task, algo) not in best or key < best[(task, algo)][0]:
+        key = rank_key(rs)
+        if len(rs) == full[(task, algo)] and ((task, algo) not in best or key < best[(task, algo)][0]):
             best[(task, algo)] = (key, setting)
     tuned: Dict[str, Dict[str, str]] = {}
     for (task, algo), (_, setting) in sorted(best.items()):
@@ -53,6 +72,9 @@ def main() -> None:
     p.add_argument("--tasks", help="comma-separated (default: every discrete task)")
     p.add_argument("--algos", default="qlearning,dqn")
     p.add_argument("--settings", help="comma-separated grid settings (default: the whole grid)")
+    p.add_argument("--halving", metavar="PREFIX",
+                   help="successive halving over the settings named PREFIX-*: all on the first tuning seed, "
+                        "the best 4 on the next two, the best 1 on the last two")
     p.add_argument("--seed-list", help="comma-separated tuning seeds (default: all of them)")
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--final-episodes", type=int, default=100)
@@ -62,11 +84,42 @@ def main() -> None:
     args = p.parse_args()
     out = pathlib.Path(args.out)
     runs = [json.loads(line) for line in out.read_text().splitlines()] if out.exists() else []
-    if not (args.summary or args.table):
+    if args.halving:
+        run_halving(args, out, runs)
+    elif not (args.summary or args.table):
         run_sweep(args, out, runs)
     tuned = choose([r for r in runs if r["algo"] in args.algos.split(",")])
     if not args.table:
         print("\nTUNED =", json.dumps(tuned, indent=4))
+
+
+def run_halving(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -> None:
+    """Successive halving over the tuning seeds: every setting named ``PREFIX-*`` on seed 100,
+    the best 4 (by :func:`rank_key`) also on 101 and 102, the best of those also on 103 and
+    104, so that it can be chosen beside the settings run on all five."""
+    import compare_gym
+
+    grids = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_GRID}
+    seeds = list(compare_gym.TUNING_SEEDS)
+    stages = [(seeds[:1], None), (seeds[1:3], 4), (seeds[3:], 1)]
+    algos, tasks = args.algos, args.tasks
+    if not tasks or "," in algos:
+        raise SystemExit("--halving takes one algorithm (--algos) and --tasks")
+    for task in tasks.split(","):
+        for algo in [algos]:
+            alive = [name for name in grids[algo] if name.startswith(args.halving + "-")]
+            so_far: List[int] = []
+            for stage_seeds, keep in stages:
+                if keep is not None:
+                    # Ranked on the seeds of the stages so far.
+                    ran = {name: [r for r in runs if (r["task"], r["algo"], r["hyperparams"]["setting"]) == (task, algo, name)
+                                  and r["seed"] in so_far] for name in alive}
+                    alive = sorted(alive, key=lambda name: (rank_key(ran[name]), name))[:keep]
+                args.settings, args.seed_list = ",".join(alive), ",".join(map(str, stage_seeds))
+                args.tasks = task
+                run_sweep(args, out, runs)
+                so_far += stage_seeds
+    args.tasks = tasks
 
 
 def run_sweep(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -> None:

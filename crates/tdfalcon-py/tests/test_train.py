@@ -220,3 +220,57 @@ def test_rule_fidelity_reads_rules_against_the_task_schema():
     with pytest.raises(tdfalcon.RulesError) as caught:
         agent.rule_fidelity("IF PoleAngle >= 0 THEN Push Right\nIF PoleAngle >= 9 THEN Push Left", states, schema=env.schema)
     assert (caught.value.line, caught.value.errors[0]["line"]) == (2, 2)
+
+
+def _taxi():
+    return tdfalcon.FalconObservation(gym.make("Taxi-v4"))
+
+
+@pytest.mark.parametrize("make, scaling", [(cartpole, DiscountedMinMax(0, 1)), (_taxi, DiscountedMinMax(-10, 20))])
+def test_evaluations_at_a_step_grid_fall_mid_episode_and_move_no_learning(make, scaling):
+    """``eval_every_steps``: an evaluation at every multiple of it, at that very step (inside
+    an episode), of the agent as it stands then; the agent and the episodes are those of a
+    run without them."""
+    budget, every = 3000, 700
+    plain_env, env = make(), make()
+    plain = tdfalcon.agent_for(plain_env, seed=3, **CARTPOLE_AGENT) if make is cartpole else tdfalcon.agent_for(plain_env, seed=3)
+    agent = tdfalcon.agent_for(env, seed=3, **CARTPOLE_AGENT) if make is cartpole else tdfalcon.agent_for(env, seed=3)
+    h0 = tdfalcon.train(plain, plain_env, 10**6, eval_episodes=0, reward_scaling=scaling, seed=5, max_env_steps=budget, progress=False)
+    eval_env = make()
+    seen = []
+
+    def at_eval(record):
+        if record["kind"] == "eval":
+            # The callback runs between steps, with the agent free to use: its evaluation now
+            # is the record's.
+            again = tdfalcon.evaluate(agent, eval_env, 3, seed=5)["mean_return"]
+            seen.append((record["env_steps"], record["mean_return"], again))
+
+    h = tdfalcon.train(agent, env, 10**6, eval_episodes=3, eval_every_steps=every, callbacks=[at_eval], eval_env=eval_env,
+                       reward_scaling=scaling, seed=5, max_env_steps=budget, progress=False)
+    assert agent.to_bytes() == plain.to_bytes()
+    assert [(e["return"], e["length"], e["env_steps"]) for e in h.episodes] == [(e["return"], e["length"], e["env_steps"]) for e in h0.episodes]
+    assert [s for s, _, _ in seen] == [700, 1400, 2100, 2800, budget]
+    assert all(recorded == again for _, recorded, again in seen)
+    ends = {e["env_steps"] for e in h.episodes}
+    assert any(s not in ends for s, _, _ in seen[:-1]), "no evaluation fell inside an episode"
+
+
+def test_a_step_grid_on_a_vector_environment_evaluates_after_the_vector_step_that_reaches_each_mark():
+    envs = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync")
+    agent = tdfalcon.agent_for(cartpole(), seed=0, **CARTPOLE_AGENT)
+    h = tdfalcon.train(agent, envs, 10**6, eval_episodes=2, eval_every_steps=300, reward_scaling=DiscountedMinMax(0, 1),
+                       max_env_steps=1000, encoder=tdfalcon.SpaceEncoder(envs.single_observation_space, names=NAMES, bounds=BOUNDS),
+                       progress=False)
+    assert [e["env_steps"] for e in h.evaluations] == [300, 600, 900, 1000]
+
+
+def test_a_step_grid_is_checked_and_is_not_given_with_an_episode_one():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=0, **CARTPOLE_AGENT)
+    with pytest.raises(ValueError, match="eval_every_steps"):
+        tdfalcon.train(agent, env, 5, eval_every_steps=0, reward_scaling=DiscountedMinMax(0, 1), progress=False)
+    with pytest.raises(ValueError, match="not both"):
+        tdfalcon.train(agent, env, 5, eval_every=1, eval_every_steps=10, reward_scaling=DiscountedMinMax(0, 1), progress=False)
+    with pytest.raises(TypeError, match="eval_every_steps"):
+        tdfalcon.train(agent, env, 5, eval_every_steps=10.0, reward_scaling=DiscountedMinMax(0, 1), progress=False)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import gymnasium as gym
 import numpy as np
@@ -428,13 +428,17 @@ class _Training:
     progress bar, and what happens when an episode ends (records, callbacks, evaluations)."""
 
     def __init__(self, agent, callbacks, progress, episodes, max_env_steps, max_episode_steps,
-                 evaluation_env, eval_every, eval_episodes, seed, eval_max_steps, eval_encoder):
+                 evaluation_env, eval_every, eval_episodes, seed, eval_max_steps, eval_encoder,
+                 eval_every_steps=None):
         self.agent = agent
         self.callbacks = callbacks
         self.max_env_steps = max_env_steps
         self.max_episode_steps = max_episode_steps
         self.evaluation_env = evaluation_env
         self.eval_every = eval_every
+        self.eval_every_steps = eval_every_steps
+        #: The environment step count of the next step-grid evaluation.
+        self.next_mark = eval_every_steps
         self.eval_episodes = eval_episodes
         self.seed = seed
         self.eval_max_steps = eval_max_steps
@@ -474,6 +478,18 @@ class _Training:
         self.history.evaluations.append({k: v for k, v in record.items() if k != "kind"})
         return self.emit(record)
 
+    def evaluate_at_marks(self) -> bool:
+        """With ``eval_every_steps``: evaluate once when the step count has reached the next
+        multiple of it (below ``max_env_steps``, whose end has its own evaluation); whether a
+        callback asked to stop."""
+        if self.evaluation_env is None or self.next_mark is None or self.env_steps < self.next_mark:
+            return False
+        while self.next_mark <= self.env_steps:
+            self.next_mark += self.eval_every_steps
+        if self.max_env_steps is not None and self.env_steps >= self.max_env_steps:
+            return False
+        return self.run_evaluation(len(self.history.episodes))
+
     def record_episode(self, totals, success: Optional[bool]) -> bool:
         """Record a finished training episode; whether training stops after it."""
         agent, history = self.agent, self.history
@@ -510,6 +526,34 @@ class _Training:
         return budget if self.max_episode_steps is None else min(budget, self.max_episode_steps)
 
 
+def _train_episode_marked(run: _Training, env: Any, obs: Any, info: Dict[str, Any], scale: RewardScaling,
+                          start_action: int) -> Tuple[tuple, Dict[str, Any], bool]:
+    """One training episode of :func:`train` a step at a time in Python (``begin_episode``,
+    then the agent's fused ``step`` after each environment step: the transitions, actions
+    and nodes of the one-call episode), evaluating at the step grid of ``eval_every_steps``
+    between steps. Returns the totals of ``_train_episode``, the last info, and whether a
+    callback asked to stop."""
+    agent, left = run.agent, run.left()
+    total, steps, clipped, stop = 0.0, 0, int(info.get("clipped", 0)), False
+    terminated = truncated = False
+    action = agent.begin_episode(obs, info.get("action_mask"))
+    while action is not None:
+        obs, reward, terminated, truncated, info = env.step(start_action + action)
+        info = _info(info, "step")
+        for name, flag in (("terminated", terminated), ("truncated", truncated)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise TypeError(f"env.step returned {name} = {flag!r} of type {type(flag).__name__}, expected a bool")
+        steps += 1
+        run.env_steps += 1
+        total += float(reward)
+        clipped += int(info.get("clipped", 0))
+        truncated = bool(truncated) or (left is not None and steps >= left)
+        action = agent.step(scale(float(reward), bool(terminated)), obs, bool(terminated), truncated,
+                            info.get("action_mask"))
+        stop = run.evaluate_at_marks() or stop
+    return (total, steps, bool(terminated), truncated, clipped), info, stop
+
+
 def train(
     agent: "_tdfalcon.TDFalcon",
     env: Any,
@@ -517,6 +561,7 @@ def train(
     *,
     eval_every: Optional[int] = None,
     eval_episodes: int = 10,
+    eval_every_steps: Optional[int] = None,
     callbacks: Sequence[Callback] = (),
     progress: bool = True,
     reward_scaling: Optional[RewardScaling] = None,
@@ -538,6 +583,13 @@ def train(
         eval_every: evaluate the greedy policy after every ``eval_every`` training episodes
             (a positive integer; ``None``: only once, at the end).
         eval_episodes: episodes per evaluation (0: no evaluation).
+        eval_every_steps: instead of ``eval_every``, evaluate when training has taken
+            every ``eval_every_steps`` environment steps (a positive integer), at that step,
+            in the middle of an episode if one is under way, as Stable-Baselines3's
+            ``EvalCallback`` does; the episode then goes on as if nothing had happened. A
+            callback that stops training at such an evaluation stops it when the episode
+            ends. Each step is then a Python call into the library, slower than the
+            one-call episode; the transitions learned are the same.
         callbacks: called with every record, training episode (``record["kind"] ==
             "episode"``) and evaluation (``"eval"``); one returning ``True`` stops training.
         progress: show a tqdm progress bar.
@@ -598,6 +650,9 @@ def train(
         _check_env(eval_env, "eval_env")
     episodes = _count(episodes, "episodes", 0)
     eval_every = _count(eval_every, "eval_every", 1, optional=True)
+    eval_every_steps = _count(eval_every_steps, "eval_every_steps", 1, optional=True)
+    if eval_every is not None and eval_every_steps is not None:
+        raise ValueError("give eval_every (episodes) or eval_every_steps (environment steps), not both")
     eval_episodes = _count(eval_episodes, "eval_episodes", 0)
     seed = _seed(seed)
     max_env_steps = _count(max_env_steps, "max_env_steps", 1, optional=True)
@@ -615,6 +670,7 @@ def train(
         agent, callbacks, progress, episodes, max_env_steps, max_episode_steps, evaluation_env,
         eval_every, eval_episodes, seed, eval_max_steps,
         native if vector and isinstance(evaluation_env, VectorEnv) else None,
+        eval_every_steps,
     )
     history = run.history
     native_scale = _native_scaling(scale)
@@ -634,28 +690,37 @@ def train(
                 run.env_steps += transitions
                 for i in ended:
                     stop = run.record_episode(loop.episode(i), _vector_success(infos, i)) or stop
+                stop = run.evaluate_at_marks() or stop
                 if max_env_steps is not None and run.env_steps >= max_env_steps:
                     break
         else:
             stepped, native = _stepped(env)
             for episode in range(episodes):
-                obs, info = stepped.reset(seed=seed if episode == 0 else None)
-                info = _info(info, "reset")
-                # The library's loop (`begin_episode`, then `step` until the episode ends) in
-                # one call: act in s', then learn the transition into s' with the next action
-                # and the node that decided the last one, as `run_episode` does.
-                *totals, info = agent._train_episode(
-                    stepped.step, obs, info, native, native_scale, start_action, run.left()
-                )
-                run.env_steps += totals[1]
-                if native is not None:
-                    env.clipped += totals[4]
+                if eval_every_steps is not None:
+                    obs, info = env.reset(seed=seed if episode == 0 else None)
+                    totals, info, stop = _train_episode_marked(run, env, obs, _info(info, "reset"), scale, start_action)
+                else:
+                    obs, info = stepped.reset(seed=seed if episode == 0 else None)
+                    info = _info(info, "reset")
+                    # The library's loop (`begin_episode`, then `step` until the episode ends)
+                    # in one call: act in s', then learn the transition into s' with the next
+                    # action and the node that decided the last one, as `run_episode` does.
+                    *totals, info = agent._train_episode(
+                        stepped.step, obs, info, native, native_scale, start_action, run.left()
+                    )
+                    run.env_steps += totals[1]
+                    if native is not None:
+                        env.clipped += totals[4]
+                    stop = False
                 agent.end_trial()
-                stop = run.record_episode(totals, _success(info))
+                stop = run.record_episode(totals, _success(info)) or stop
                 if stop or (max_env_steps is not None and run.env_steps >= max_env_steps):
                     break
         last = len(history.episodes)
-        if evaluation_env is not None and (not history.evaluations or history.evaluations[-1]["episode"] != last):
+        if evaluation_env is not None and (
+            not history.evaluations
+            or (history.evaluations[-1]["episode"], history.evaluations[-1]["env_steps"]) != (last, run.env_steps)
+        ):
             run.run_evaluation(last)
     finally:
         if run.bar is not None:
