@@ -163,9 +163,13 @@ def zoo_dqn_space(count: int, seed: int = 0) -> Dict[str, Dict[str, Any]]:
     return out
 
 
-#: The zoo's search space, 16 draws: with the four settings above, 20 DQN settings tried,
-#: as many as TD-FALCON's settings rule was chosen from on a discrete task (19-22).
-DQN_GRID.update(zoo_dqn_space(16))
+#: The zoo's search space, 16 draws (``scripts/tune_baselines.py --halving zoo-space``): with
+#: the four settings above, 20 DQN settings tried, as many as TD-FALCON's settings rule was
+#: chosen from on a discrete task (19-22).
+DQN_SPACE: Dict[str, Dict[str, Any]] = zoo_dqn_space(16)
+
+#: Every DQN setting by name.
+DQN_SETTINGS: Dict[str, Dict[str, Any]] = {**DQN_GRID, **DQN_SPACE}
 
 #: Tabular Q-learning settings tried (learning rate, fraction of the budget over which ε falls
 #: from 1 to 0.05): 21 settings, as many as TD-FALCON's settings rule was chosen from on a
@@ -531,7 +535,7 @@ def sb3_entry(algo: str, task_name: str, task: gym_tasks.Task) -> Tuple[Dict[str
         return entry, f"rl-baselines3-zoo hyperparams/{algo}.yml @ {ZOO_COMMIT}", int(entry["n_timesteps"])
     if algo == "dqn" and task_name in TUNED and "dqn" in TUNED[task_name]:
         name = TUNED[task_name]["dqn"]
-        return DQN_GRID[name], f"tuned: {name} (scripts/tune_baselines.py)", None
+        return DQN_SETTINGS[name], f"tuned: {name} (scripts/tune_baselines.py)", None
     raise SystemExit(f"no {algo} setting for {task_name}: neither a zoo entry nor a tuned one")
 
 
@@ -620,7 +624,7 @@ def run_one(name: str, algo: str, seed: int, eval_episodes: int, final_episodes:
         result["source"] = f"grid: {chosen}" if setting else f"tuned: {chosen} (scripts/tune_baselines.py)"
     elif algo in ("dqn", "ppo"):
         if setting is not None:
-            entry, source, zoo_budget = DQN_GRID[setting], f"grid: {setting}", None
+            entry, source, zoo_budget = DQN_SETTINGS[setting], f"grid: {setting}", None
         else:
             entry, source, zoo_budget = sb3_entry(algo, name, task)
         budget = max(1, int((zoo_budget or task.steps) * scale))

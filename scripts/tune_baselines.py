@@ -99,7 +99,7 @@ def run_halving(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -
     104, so that it can be chosen beside the settings run on all five."""
     import compare_gym
 
-    grids = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_GRID}
+    grids = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_SPACE}
     seeds = list(compare_gym.TUNING_SEEDS)
     stages = [(seeds[:1], None), (seeds[1:3], 4), (seeds[3:], 1)]
     algos, tasks = args.algos, args.tasks
