@@ -94,38 +94,32 @@ def main() -> None:
 
 
 def run_halving(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -> None:
-    """Successive halving over the tuning seeds: every setting named ``PREFIX-*`` on seed 100,
-    the best 4 (by :func:`rank_key`) also on 101 and 102, the best of those also on 103 and
-    104, so that it can be chosen beside the settings run on all five."""
+    """Successive halving over the tuning seeds: every DQN setting of
+    ``compare_gym.DQN_SPACE`` named ``PREFIX-*`` on seed 100, the best 4 (by :func:`rank_key`
+    on the seeds run so far) also on 101 and 102, the best of those also on 103 and 104, so
+    that it can be chosen beside the settings run on all five."""
     import compare_gym
 
-    grids = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_SPACE}
+    if args.algos != "dqn" or not args.tasks:
+        raise SystemExit("--halving draws DQN settings: give --algos dqn and --tasks")
     seeds = list(compare_gym.TUNING_SEEDS)
     stages = [(seeds[:1], None), (seeds[1:3], 4), (seeds[3:], 1)]
-    algos, tasks = args.algos, args.tasks
-    if not tasks or "," in algos:
-        raise SystemExit("--halving takes one algorithm (--algos) and --tasks")
-    for task in tasks.split(","):
-        for algo in [algos]:
-            alive = [name for name in grids[algo] if name.startswith(args.halving + "-")]
-            so_far: List[int] = []
-            for stage_seeds, keep in stages:
-                if keep is not None:
-                    # Ranked on the seeds of the stages so far.
-                    ran = {name: [r for r in runs if (r["task"], r["algo"], r["hyperparams"]["setting"]) == (task, algo, name)
-                                  and r["seed"] in so_far] for name in alive}
-                    alive = sorted(alive, key=lambda name: (rank_key(ran[name]), name))[:keep]
-                args.settings, args.seed_list = ",".join(alive), ",".join(map(str, stage_seeds))
-                args.tasks = task
-                run_sweep(args, out, runs)
-                so_far += stage_seeds
-    args.tasks = tasks
+    for task in args.tasks.split(","):
+        alive = [name for name in compare_gym.DQN_SPACE if name.startswith(args.halving + "-")]
+        so_far: List[int] = []
+        for stage_seeds, keep in stages:
+            if keep is not None:
+                ran = {name: [r for r in runs if (r["task"], r["algo"], r["hyperparams"]["setting"]) == (task, "dqn", name)
+                              and r["seed"] in so_far] for name in alive}
+                alive = sorted(alive, key=lambda name: (rank_key(ran[name]), name))[:keep]
+            run_cells(args, out, runs, task, "dqn", alive, stage_seeds)
+            so_far += stage_seeds
 
 
 def run_sweep(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -> None:
-    """Run every setting not yet in ``out`` on every tuning seed, appending to ``out`` and
-    ``runs``. (Imports the comparison, and with it Gymnasium, only here: printing the table
-    needs neither.)"""
+    """Run every setting of ``--settings`` (default: the algorithm's grid) on every seed of
+    ``--seed-list`` (default: all tuning seeds) not yet in ``out``. (Imports the comparison,
+    and with it Gymnasium, only here: printing the table needs neither.)"""
     import compare_gym
 
     grids = {"qlearning": compare_gym.QLEARNING_GRID, "dqn": compare_gym.DQN_GRID}
@@ -133,18 +127,26 @@ def run_sweep(args: argparse.Namespace, out: pathlib.Path, runs: List[dict]) -> 
     seeds = [int(s) for s in args.seed_list.split(",")] if args.seed_list else list(compare_gym.TUNING_SEEDS)
     if any(s not in compare_gym.TUNING_SEEDS for s in seeds):
         raise SystemExit(f"tuning seeds are {list(compare_gym.TUNING_SEEDS)}")
-    done = {(r["task"], r["algo"], r["hyperparams"]["setting"], r["seed"]) for r in runs}
     for task in tasks.split(","):
         for algo in args.algos.split(","):
             settings = args.settings.split(",") if args.settings else list(grids[algo])
-            for setting in settings:
-                for seed in seeds:
-                    if (task, algo, setting, seed) in done:
-                        continue
-                    r = compare_gym.run_one(task, algo, seed, args.eval_episodes, args.final_episodes, setting=setting)
-                    compare_gym.append_line(out, r)
-                    runs.append(r)
-                    print(f"{task:20} {algo:10} {setting:26} seed {seed}: final {r['final']:.3f}, to threshold {r['steps_to_threshold']}, {r['seconds']:.1f} s", flush=True)
+            run_cells(args, out, runs, task, algo, settings, seeds)
+
+
+def run_cells(args: argparse.Namespace, out: pathlib.Path, runs: List[dict], task: str, algo: str,
+              settings: List[str], seeds: List[int]) -> None:
+    """Run each (setting, seed) not yet in ``runs``, appending to ``out`` and ``runs``."""
+    import compare_gym
+
+    done = {(r["task"], r["algo"], r["hyperparams"]["setting"], r["seed"]) for r in runs}
+    for setting in settings:
+        for seed in seeds:
+            if (task, algo, setting, seed) in done:
+                continue
+            r = compare_gym.run_one(task, algo, seed, args.eval_episodes, args.final_episodes, setting=setting)
+            compare_gym.append_line(out, r)
+            runs.append(r)
+            print(f"{task:20} {algo:10} {setting:26} seed {seed}: final {r['final']:.3f}, to threshold {r['steps_to_threshold']}, {r['seconds']:.1f} s", flush=True)
 
 
 if __name__ == "__main__":
