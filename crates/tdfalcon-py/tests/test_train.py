@@ -256,6 +256,18 @@ def test_evaluations_at_a_step_grid_fall_mid_episode_and_move_no_learning(make, 
     assert any(s not in ends for s, _, _ in seen[:-1]), "no evaluation fell inside an episode"
 
 
+def test_a_stop_at_a_mid_episode_evaluation_ends_training_with_that_episode():
+    env = cartpole()
+    agent = tdfalcon.agent_for(env, seed=3, **CARTPOLE_AGENT)
+    h = tdfalcon.train(agent, env, 10**6, eval_episodes=1, eval_every_steps=700, callbacks=[lambda r: r["kind"] == "eval"],
+                       reward_scaling=DiscountedMinMax(0, 1), seed=5, max_env_steps=20_000, progress=False)
+    steps = [e["env_steps"] for e in h.episodes]
+    # The episode under way at step 700 runs to its end (the pole falls; it is not cut at
+    # 700), and no other starts.
+    assert steps[-2] < 700 < steps[-1] and h.episodes[-1]["terminated"]
+    assert [e["env_steps"] for e in h.evaluations] == [700, steps[-1]]
+
+
 def test_a_step_grid_on_a_vector_environment_evaluates_after_the_vector_step_that_reaches_each_mark():
     envs = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync")
     agent = tdfalcon.agent_for(cartpole(), seed=0, **CARTPOLE_AGENT)
