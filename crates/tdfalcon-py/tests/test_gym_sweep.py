@@ -181,6 +181,27 @@ def test_a_factory_env_rules_from_a_file_and_per_cell_settings(two_cpus):
     assert summary.loc["none-no-eval", "episodes"] == 100
 
 
+def test_evaluations_every_n_steps_replace_the_cells_schedule(two_cpus, tmp_path):
+    """``eval_every_steps`` given to the sweep replaces a cell's ``eval_every``: each run is
+    ``tdfalcon.train(..., eval_every_steps=N)`` with its seed, evaluated at every N-th step."""
+    cell = dict(BASE, train={"eval_every": 6})
+    result = gym_sweep("CartPole-v1", {"steps": cell}, runs=1, episodes=12, eval_every_steps=100,
+                       eval_episodes=2, seed=5, out=tmp_path, progress=False)
+    assert result.settings["steps"]["eval_every"] is None
+    assert result.settings["steps"]["eval_every_steps"] == 100
+    seed = _tdfalcon.sweep_run_seed(5, 0)
+    env = tdfalcon.FalconObservation(gym.make("CartPole-v1"), **OBSERVATION)
+    agent = tdfalcon.agent_for(env, seed=seed, **AGENT)
+    history = tdfalcon.train(agent, env, 12, eval_every_steps=100, eval_episodes=2, seed=seed,
+                             reward_scaling=DiscountedMinMax(0, 1), progress=False)
+    mine = result.history("steps", 1)
+    assert mine.evaluations == history.evaluations
+    steps = [e["env_steps"] for e in mine.evaluations]
+    total = mine.episodes[-1]["env_steps"]
+    assert steps == [100 * k for k in range(1, total // 100 + 1) if 100 * k < total] + [total]
+    assert "every 100 environment steps and at the end" in (tmp_path / "steps" / "report.md").read_text()
+
+
 def test_grid_axes_may_be_labelled():
     cells = grid({"agent": {"discount": 0.9}}, **{"agent.discount": [0.9, 0.99],
                                                   "rules": {"none": None, "pole": RULES}})
@@ -207,6 +228,12 @@ def test_grid_axes_may_be_labelled():
      r"gym_sweep: episodes must be a positive integer, got 2.5"),
     ("CartPole-v1", dict(BASE, train={"eval_episodes": -1}), {}, ValueError,
      r"cell cell: train.eval_episodes must be an integer >= 0, got -1"),
+    ("CartPole-v1", dict(BASE, train={"eval_every": 2, "eval_every_steps": 50}), {}, ValueError,
+     r"cell cell: give train.eval_every \(episodes\) or train.eval_every_steps \(environment steps\), not both"),
+    ("CartPole-v1", BASE, {"eval_every_steps": 0}, ValueError,
+     r"gym_sweep: eval_every_steps must be a positive integer, got 0"),
+    ("CartPole-v1", BASE, {"eval_every": 2, "eval_every_steps": 50}, ValueError,
+     r"gym_sweep: give eval_every \(episodes\) or eval_every_steps"),
     ("CartPole-v1", dict(BASE, rules="IF PoleAngle >= 0.5 THEN Push Up"), {}, tdfalcon.RulesError,
      r"(?s)cell cell: rules: .*unknown value `Up` for attribute `Push`"),
     ("CartPole-v1", dict(BASE, observation={"names": ["a"]}), {}, ValueError,

@@ -28,7 +28,8 @@ from ._sweep_ray import (
 GYM_CELL_KEYS = ("env", "observation", "preset", "agent", "rules", "reward_scaling", "train")
 """The keys of a Gymnasium sweep's cell (see :func:`gym_sweep`)."""
 
-GYM_TRAIN_KEYS = ("runs", "episodes", "eval_every", "eval_episodes", "max_env_steps", "seed")
+GYM_TRAIN_KEYS = ("runs", "episodes", "eval_every", "eval_every_steps", "eval_episodes", "max_env_steps",
+                  "seed")
 """The keys of a cell's ``train`` table, which :func:`gym_sweep`'s keywords of the same names win over."""
 
 EnvSpec = Union[str, Callable[..., Any]]
@@ -86,14 +87,17 @@ def _gym_setup(env: EnvSpec, config: Mapping[str, Any], seed: int):
 def _check_train(settings: Mapping[str, Any], prefix: str = "") -> None:
     """The training settings given (None: not given) are integers in range; an error names
     the setting as ``prefix + key``."""
-    for key, minimum in (("runs", 1), ("episodes", 1), ("eval_every", 1), ("eval_episodes", 0),
-                         ("max_env_steps", 1), ("seed", 0)):
+    for key, minimum in (("runs", 1), ("episodes", 1), ("eval_every", 1), ("eval_every_steps", 1),
+                         ("eval_episodes", 0), ("max_env_steps", 1), ("seed", 0)):
         value = settings.get(key)
         if value is None:
             continue
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
             kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
             raise ValueError(f"{prefix}{key} must be {kind}, got {value!r}")
+    if settings.get("eval_every") is not None and settings.get("eval_every_steps") is not None:
+        raise ValueError(f"give {prefix}eval_every (episodes) or {prefix}eval_every_steps "
+                         "(environment steps), not both")
     if settings.get("seed") is not None and settings["seed"] >= 2**64:
         raise ValueError(f"{prefix}seed must be below 2**64, got {settings['seed']}")
 
@@ -108,10 +112,14 @@ def _gym_settings(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
     if unknown:
         raise ValueError(f"train: unknown key `{unknown[0]}` (expected one of {', '.join(GYM_TRAIN_KEYS)})")
     _check_train(table, prefix="train.")   # the sweep's keywords are checked by gym_sweep
-    s = {"runs": None, "episodes": None, "eval_every": None, "eval_episodes": 10,
-         "max_env_steps": None, "seed": 0}
+    s = {"runs": None, "episodes": None, "eval_every": None, "eval_every_steps": None,
+         "eval_episodes": 10, "max_env_steps": None, "seed": 0}
     s.update({k: int(v) for k, v in table.items() if v is not None})
-    s.update({k: int(v) for k, v in overrides.items() if v is not None})
+    given = {k: int(v) for k, v in overrides.items() if v is not None}
+    # The sweep's evaluation schedule replaces the cell's whole: one kind of schedule per run.
+    if "eval_every" in given or "eval_every_steps" in given:
+        s["eval_every"] = s["eval_every_steps"] = None
+    s.update(given)
     for key in ("runs", "episodes"):
         if s[key] is None:
             raise ValueError(f"give {key}= to gym_sweep (or the cell's train.{key})")
@@ -171,6 +179,7 @@ def _gym_run(env: EnvSpec, config: Mapping[str, Any], cell: str, run: int, seed:
     start = time.perf_counter()
     try:
         history = train(agent, wrapped, settings["episodes"], eval_every=settings["eval_every"],
+                        eval_every_steps=settings["eval_every_steps"],
                         eval_episodes=settings["eval_episodes"],
                         reward_scaling=config.get("reward_scaling"), seed=seed,
                         max_env_steps=settings["max_env_steps"], progress=False)
@@ -194,8 +203,9 @@ class GymSweepResult:
     cells: dict[str, dict]
     """The cells, in order (rule files read into their text)."""
     settings: dict[str, dict]
-    """Per cell, the resolved ``runs``, ``episodes``, ``eval_every``, ``eval_episodes``,
-    ``max_env_steps``, ``seed`` and ``run_seeds`` (run ``r``'s seed, 0-based)."""
+    """Per cell, the resolved ``runs``, ``episodes``, ``eval_every``, ``eval_every_steps``,
+    ``eval_episodes``, ``max_env_steps``, ``seed`` and ``run_seeds`` (run ``r``'s seed,
+    0-based)."""
     runs: dict[str, list[dict]]
     """Per cell, its runs in order: ``{"episodes", "evaluations"}`` (the records of
     :class:`tdfalcon.History`) and ``seconds`` (the run's wall time)."""
@@ -314,8 +324,9 @@ class GymSweepResult:
             *_cell_lines(self.cells[cell]),
             "",
             f"Evaluation: {s['eval_episodes']} greedy episodes "
-            + (f"every {s['eval_every']} training episodes and at the end"
-               if s["eval_every"] else "at the end")
+            + (f"every {s['eval_every']} training episodes and at the end" if s["eval_every"]
+               else f"every {s['eval_every_steps']} environment steps and at the end"
+               if s["eval_every_steps"] else "at the end")
             + f". Sweep seed {s['seed']}; run seeds (`tdfalcon._tdfalcon.sweep_run_seed(seed, "
             f"run - 1)`): {', '.join(str(x) for x in s['run_seeds'])}.",
             "",
@@ -375,6 +386,7 @@ def gym_sweep(
     runs: Optional[int] = None,
     episodes: Optional[int] = None,
     eval_every: Optional[int] = None,
+    eval_every_steps: Optional[int] = None,
     eval_episodes: Optional[int] = None,
     max_env_steps: Optional[int] = None,
     seed: Optional[int] = None,
@@ -398,10 +410,12 @@ def gym_sweep(
       ``rules`` (rule text, or a path: an ``os.PathLike`` is read on the driver, a string
       path by each worker as ``insert_rules`` reads it; None: no rules),
       ``reward_scaling`` (a :mod:`tdfalcon.rewards` scaling), ``train`` (``runs``,
-      ``episodes``, ``eval_every``, ``eval_episodes``, ``max_env_steps``, ``seed``).
+      ``episodes``, ``eval_every``, ``eval_every_steps``, ``eval_episodes``,
+      ``max_env_steps``, ``seed``).
       :func:`grid` builds a product, e.g. over ``agent.state.vigilance`` and ``rules``.
-    - ``runs``, ``episodes``, ``eval_every``, ``eval_episodes`` (10), ``max_env_steps``,
-      ``seed`` (0): as for :func:`tdfalcon.train`, winning over every cell's ``train``.
+    - ``runs``, ``episodes``, ``eval_every``, ``eval_every_steps``, ``eval_episodes`` (10),
+      ``max_env_steps``, ``seed`` (0): as for :func:`tdfalcon.train`, winning over every
+      cell's ``train`` (a schedule given here, in episodes or in steps, replaces the cell's).
     - ``out``, ``force``, ``address``, ``num_cpus``, ``max_retries``, ``progress``: as for
       :func:`sweep`; ``before_run(cell, run)`` (0-based run) is called in the worker first.
 
@@ -419,7 +433,8 @@ def gym_sweep(
     if not cells:
         raise ValueError("gym_sweep: no cell to run")
     overrides = {"runs": runs, "episodes": episodes, "eval_every": eval_every,
-                 "eval_episodes": eval_episodes, "max_env_steps": max_env_steps, "seed": seed}
+                 "eval_every_steps": eval_every_steps, "eval_episodes": eval_episodes,
+                 "max_env_steps": max_env_steps, "seed": seed}
     try:
         _check_train(overrides)
     except ValueError as e:
