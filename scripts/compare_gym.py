@@ -23,6 +23,10 @@ Algorithms (docs/results/gymnasium-baselines.md):
 - ``falcon-auto-traces``: ``falcon-auto`` with eligibility traces, ``td.trace_decay = 0.5``.
 - ``falcon-auto-watkins``: ``falcon-auto-traces`` with the traces cut at every action that
   was not an exploited decision (``td.trace_cut = "watkins"``, Watkins's Q(λ)).
+- ``falcon-auto-replay``: ``falcon-auto`` with experience replay, ``tdfalcon.train(...,
+  replay=1)``, and ``td.terminal_update = "td"`` (:data:`AUTO_TRAIN`); ``-replay-4`` four
+  replays a step; ``-replay-direct`` replay with the rule's terminal update;
+  ``-terminal-td`` the terminal update alone (the tuning runs, ``--tuning``).
 - ``falcon-rules-trust``: ``falcon-rules-keep`` with rule trust labelled by each decision's
   TD error (``gym_tasks.RULES_TRUST``).
 - ``falcon-auto-rules``: the rules inserted into ``falcon-auto``'s agent and kept under its
@@ -262,6 +266,10 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-auto-constant": (False, None),
     "falcon-auto-traces": (False, None),
     "falcon-auto-watkins": (False, None),
+    "falcon-auto-terminal-td": (False, None),
+    "falcon-auto-replay": (False, None),
+    "falcon-auto-replay-4": (False, None),
+    "falcon-auto-replay-direct": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
@@ -279,12 +287,23 @@ AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-constant": {"td": {"learning_rate_schedule": "constant", "learning_rate": 0.5}},
     "falcon-auto-traces": {"td": {"trace_decay": 0.5}},
     "falcon-auto-watkins": {"td": {"trace_decay": 0.5, "trace_cut": "watkins"}},
+    "falcon-auto-terminal-td": {"td": {"terminal_update": "td"}},
+    "falcon-auto-replay": {"td": {"terminal_update": "td"}},
+    "falcon-auto-replay-4": {"td": {"terminal_update": "td"}},
     "falcon-auto-rules": dict(gym_tasks.RULES_OFFER, td={"trace_decay": 0.5}),
     "falcon-auto-rules-alternatives": dict(
         gym_tasks.RULES_OFFER,
         td={"trace_decay": 0.5},
         trust=dict(gym_tasks.RULES_OFFER["trust"], evidence="alternatives", refutation_margin=0.25),
     ),
+}
+#: Options of ``tdfalcon.train`` per variant: experience replay, one or four stored
+#: transitions learned again after every step (docs/results/gymnasium-settings.md,
+#: "Experience replay"); ``-direct`` keeps the rule's terminal update.
+AUTO_TRAIN: Dict[str, Dict[str, Any]] = {
+    "falcon-auto-replay": {"replay": 1},
+    "falcon-auto-replay-4": {"replay": 4},
+    "falcon-auto-replay-direct": {"replay": 1},
 }
 #: Budgets of the settings_for variant where they differ from the task's: CartPole-v1's
 #: 100 000 steps, within which the goal asks for 475 (the rule's ε schedule spans half the
@@ -430,8 +449,9 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
                 policies.append(falcon_policy(agent, eval_env))
 
     start = time.perf_counter()
+    train_options = AUTO_TRAIN.get(variant, {})
     tdfalcon.train(agent, env, 10**9, eval_every_steps=every, eval_episodes=eval_episodes, eval_env=eval_env, callbacks=[on_record],
-                   reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False)
+                   reward_scaling=task.scaling(), seed=seed, max_env_steps=budget, progress=False, **train_options)
     seconds = time.perf_counter() - start
     curve.append([budget, tdfalcon.evaluate(agent, eval_env, final_episodes, seed=seed)["mean_return"]])
     if tabular:
@@ -440,9 +460,11 @@ def run_falcon(task: gym_tasks.Task, seed: int, budget: int, every: int, eval_ep
         out["policies"] = policies
     out.update(
         curve=curve, seconds=seconds, model_bytes=len(agent.to_bytes()), nodes=agent.node_count,
-        hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rule_file(rule_set).name if rules else None),
+        hyperparams=dict(settings=settings, params=agent.params, reward_scaling=repr(task.scaling()), rules=task.rule_file(rule_set).name if rules else None,
+                         **({"train": train_options} if train_options else {})),
         source=(
-            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" + (f", with {AUTO_OVERRIDES[variant]}" if variant in AUTO_OVERRIDES else "") if extra is None
+            "tdfalcon.settings_for (docs/results/gymnasium-settings.md)" + (f", with {AUTO_OVERRIDES[variant]}" if variant in AUTO_OVERRIDES else "")
+            + (f", train {train_options}" if train_options else "") if extra is None
             else "crates/tdfalcon-py/examples/gym_tasks.py (docs/results/gymnasium.md)" if task is not TAXI
             else "scripts/compare_gym.py TAXI (gym_tasks.tabular)"
         ),
@@ -698,14 +720,20 @@ def main() -> None:
     p.add_argument("--final-episodes", type=int, default=100)
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("baselines-runs.jsonl"), help="the runs file (appended to; runs already in it are skipped); a folder: its runs.jsonl")
     p.add_argument("--check-zoo", type=pathlib.Path, help="compare the zoo entries with this rl-baselines3-zoo checkout and exit")
+    p.add_argument("--tuning", action="store_true", help="run tuning seeds (--seed-list among 100-104) instead of reported ones")
     args = p.parse_args()
     if args.check_zoo:
         check_zoo(args.check_zoo)
         return
     seeds = [int(s) for s in args.seed_list.split(",")] if args.seed_list else list(range(args.seeds))
-    reported = [s for s in seeds if s in TUNING_SEEDS]
-    if reported:
-        raise SystemExit(f"seeds {reported} are tuning seeds (scripts/tune_baselines.py); report others")
+    if args.tuning:
+        others = [s for s in seeds if s not in TUNING_SEEDS]
+        if not args.seed_list or others:
+            raise SystemExit(f"--tuning runs tuning seeds only: give --seed-list among {list(TUNING_SEEDS)}")
+    else:
+        reported = [s for s in seeds if s in TUNING_SEEDS]
+        if reported:
+            raise SystemExit(f"seeds {reported} are tuning seeds (scripts/tune_baselines.py, --tuning); report others")
     runs_path = args.out / "runs.jsonl" if args.out.is_dir() else args.out
     for name in args.tasks.split(","):
         for algo in args.algos.split(","):

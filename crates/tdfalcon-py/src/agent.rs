@@ -8,7 +8,7 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use tdfalcon::agent::{
-    AgentFile, FileProblem, Format, Metadata, Preset, STATE, TdFalcon, Transition,
+    AgentFile, FileProblem, Format, LearnReport, Metadata, Preset, STATE, TdFalcon, Transition,
 };
 use tdfalcon::limits::{MAX_AGENT_FILE_BYTES, MAX_NETWORK_WIDTH};
 
@@ -60,6 +60,17 @@ pub struct PyTdFalcon {
     inputs: StepInputs,
     /// The transition `step` will learn (not part of the agent: not saved or pickled).
     episode: OpenEpisode,
+}
+
+/// What `learn` and `relearn` return: `{"q_old", "q_new", "td_error", "node", "committed"}`.
+fn learn_report_dict<'py>(py: Python<'py>, report: &LearnReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item(intern!(py, "q_old"), report.q_old)?;
+    d.set_item(intern!(py, "q_new"), report.q_new)?;
+    d.set_item(intern!(py, "td_error"), report.td_error)?;
+    d.set_item(intern!(py, "node"), report.node)?;
+    d.set_item(intern!(py, "committed"), report.committed)?;
+    Ok(d)
 }
 
 /// The preset an agent's metadata names, if any.
@@ -326,13 +337,55 @@ impl PyTdFalcon {
                 Ok(report)
             },
         )?;
-        let d = PyDict::new(py);
-        d.set_item(intern!(py, "q_old"), report.q_old)?;
-        d.set_item(intern!(py, "q_new"), report.q_new)?;
-        d.set_item(intern!(py, "td_error"), report.td_error)?;
-        d.set_item(intern!(py, "node"), report.node)?;
-        d.set_item(intern!(py, "committed"), report.committed)?;
-        Ok(d)
+        learn_report_dict(py, &report)
+    }
+
+    /// Learn a stored transition again (experience replay): the TD target from the network
+    /// as it is now and its learning presentation, counted in the learning node's rate. No
+    /// eligibility trace, credit or trust label, and the step is not ended (ε does not
+    /// decay). The arguments are `learn`'s, without `decided_by`. Returns `{"q_old",
+    /// "q_new", "td_error", "node", "committed"}`.
+    #[pyo3(signature = (obs, action, reward, next_obs, terminated, next_action_mask=None, next_action=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn relearn<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        obs: &Bound<'py, PyAny>,
+        action: i64,
+        reward: f64,
+        next_obs: &Bound<'py, PyAny>,
+        terminated: bool,
+        next_action_mask: Option<&Bound<'py, PyAny>>,
+        next_action: Option<i64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let report = Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
+                let action = action_index(action, count)?;
+                let reward = unit_reward(reward)?;
+                next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
+                let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
+                Ok((action, reward, next_action))
+            },
+            |this, (action, reward, next_action)| {
+                let inputs = &this.inputs;
+                this.agent
+                    .relearn(&Transition {
+                        state: &inputs.state,
+                        action,
+                        reward,
+                        next_state: &inputs.next_state,
+                        next_mask: &inputs.next_mask,
+                        terminated,
+                        next_action,
+                        decided_by: None,
+                    })
+                    .map_err(agent_error)
+            },
+        )?;
+        learn_report_dict(py, &report)
     }
 
     /// Learn a given value: a learning presentation of `(obs, action, (q, 1 − q))`, as `learn`

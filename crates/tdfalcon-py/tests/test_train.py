@@ -286,3 +286,81 @@ def test_a_step_grid_is_checked_and_is_not_given_with_an_episode_one():
         tdfalcon.train(agent, env, 5, eval_every=1, eval_every_steps=10, reward_scaling=DiscountedMinMax(0, 1), progress=False)
     with pytest.raises(TypeError, match="eval_every_steps"):
         tdfalcon.train(agent, env, 5, eval_every_steps=10.0, reward_scaling=DiscountedMinMax(0, 1), progress=False)
+
+
+def _taxi_rule_agent(env, budget):
+    """The settings rule on Taxi, terminal targets learned at the node's rate (the replay rows)."""
+    settings = tdfalcon.settings_for(env, budget, DiscountedMinMax(-10, 20))
+    settings["td"] = dict(settings["td"], terminal_update="td")
+    return tdfalcon.agent_for(env, seed=3, **settings)
+
+
+def test_replay_is_the_step_loop_with_stored_transitions_learned_again():
+    """``replay=k``: after every step, k transitions drawn from the last ``replay_capacity``
+    (the newest included) are learned again with ``relearn``; ε and the episodes are the
+    environment's. A loop written from that description gives the same agent byte for byte."""
+    budget, k, capacity, seed = 1500, 2, 50, 5
+    env = _taxi()
+    agent = _taxi_rule_agent(env, budget)
+    h = tdfalcon.train(agent, env, 10**6, eval_episodes=0, reward_scaling=DiscountedMinMax(-10, 20), seed=seed,
+                       max_env_steps=budget, progress=False, replay=k, replay_capacity=capacity)
+
+    ref_env = _taxi()
+    ref = _taxi_rule_agent(ref_env, budget)
+    scale = DiscountedMinMax(-10, 20).with_discount(ref.params["td"]["discount"])
+    rng = np.random.default_rng([seed, 0x7265706C6179])
+    stored, slot, steps, episode = [], 0, 0, 0
+    while steps < budget:
+        obs, info = ref_env.reset(seed=seed if episode == 0 else None)
+        action = ref.begin_episode(obs, info.get("action_mask"))
+        while action is not None:
+            next_obs, reward, terminated, truncated, info = ref_env.step(action)
+            steps += 1
+            r = scale(float(reward), terminated)
+            last = (obs, action, r, next_obs, terminated, info.get("action_mask"))
+            action = ref.step(r, next_obs, terminated, truncated or steps >= budget, info.get("action_mask"))
+            if len(stored) < capacity:
+                stored.append(last)
+            else:   # a ring: the newest takes the oldest's slot
+                stored[slot] = last
+                slot = (slot + 1) % capacity
+            for i in rng.integers(len(stored), size=k):
+                ref.relearn(*stored[i])
+            obs = next_obs
+        ref.end_trial()
+        episode += 1
+    assert h.episodes[-1]["env_steps"] == budget and len(h.episodes) == episode
+    assert agent.to_bytes() == ref.to_bytes()
+
+    plain_env = _taxi()
+    plain = _taxi_rule_agent(plain_env, budget)
+    tdfalcon.train(plain, plain_env, 10**6, eval_episodes=0, reward_scaling=DiscountedMinMax(-10, 20), seed=seed,
+                   max_env_steps=budget, progress=False)
+    assert plain.epsilon == agent.epsilon   # replay decays no ε
+    assert plain.to_bytes() != agent.to_bytes()
+
+
+def test_replay_carries_taxis_rewards_back_sooner():
+    """On Taxi the values of a route travel back one visit at a time; with a replay a step
+    the greedy policy of the settings rule is better at 20 000 steps."""
+    returns = {}
+    for k in (0, 1):
+        env = _taxi()
+        agent = _taxi_rule_agent(env, 100_000)
+        tdfalcon.train(agent, env, 10**6, eval_episodes=0, reward_scaling=DiscountedMinMax(-10, 20), seed=100,
+                       max_env_steps=20_000, progress=False, replay=k)
+        returns[k] = tdfalcon.evaluate(agent, _taxi(), 20, seed=100)["mean_return"]
+    assert returns[1] > returns[0] + 5, returns
+
+
+def test_replay_settings_are_checked():
+    env = _taxi()
+    agent = tdfalcon.agent_for(env, seed=0)
+    for kwargs, error in [(dict(replay=-1), ValueError), (dict(replay=1.0), TypeError),
+                          (dict(replay=1, replay_capacity=0), ValueError)]:
+        with pytest.raises(error, match="replay"):
+            tdfalcon.train(agent, env, 1, progress=False, reward_scaling=DiscountedMinMax(-10, 20), **kwargs)
+    envs = gym.make_vec("CartPole-v1", num_envs=2, vectorization_mode="sync")
+    with pytest.raises(ValueError, match="replay is for a single environment"):
+        tdfalcon.train(tdfalcon.agent_for(cartpole(), seed=0), envs, 1, replay=1, reward_scaling=DiscountedMinMax(0, 1),
+                       encoder=tdfalcon.SpaceEncoder(envs.single_observation_space, names=NAMES, bounds=BOUNDS), progress=False)

@@ -598,6 +598,29 @@ class TDFalcon:
         dict
             ``{"q_old", "q_new", "td_error", "node", "committed"}``.
         """
+    def relearn(
+        self,
+        obs: ArrayLike,
+        action: int,
+        reward: float,
+        next_obs: ArrayLike,
+        terminated: bool,
+        next_action_mask: Optional[ArrayLike] = None,
+        next_action: Optional[int] = None,
+    ) -> Dict[str, Any]:
+        """Learn a stored transition again (experience replay; ``train(..., replay=k)``).
+
+        The TD target from the network as it is now, then the learning presentation of
+        ``(obs, action, Q_new)``, counted in the learning node's rate
+        (``td.learning_rate_schedule``). Unlike ``learn`` it moves no eligibility trace,
+        credits no deciding or advising node, labels no rule's trust and does not end the
+        step (ε does not decay). The arguments are ``learn``'s, without ``decided_by``.
+
+        Returns
+        -------
+        dict
+            ``{"q_old", "q_new", "td_error", "node", "committed"}``.
+        """
     def learn_value(self, obs: ArrayLike, action: int, q: float) -> Dict[str, Any]:
         """Learn a given value: a learning presentation of ``(obs, action, (q, 1 − q))``, as
         ``learn`` presents its TD target, for targets the caller works out (a Monte Carlo

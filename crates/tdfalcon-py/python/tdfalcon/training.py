@@ -423,14 +423,40 @@ def _eval_env(env: Any, eval_env: Any, vector: bool = False) -> Any:
         return env
 
 
+class _Replay:
+    """Experience replay for :func:`train` (``replay=k``): the last ``capacity`` transitions
+    of the call in a ring (once it is full the newest takes the oldest's slot), ``k`` slots
+    drawn uniformly (with replacement, the newest included) and learned again with
+    ``relearn`` after every environment step. Its own random stream,
+    seeded from ``train``'s seed, so that the agent's draws are those of a run without it."""
+
+    def __init__(self, per_step: int, capacity: int, seed: int) -> None:
+        self.per_step = per_step
+        self.capacity = capacity
+        self.stored: List[tuple] = []
+        self.next = 0
+        self.rng = np.random.default_rng([seed, 0x7265706C6179])
+
+    def add_and_replay(self, agent, transition: tuple) -> None:
+        if len(self.stored) < self.capacity:
+            self.stored.append(transition)
+        else:
+            self.stored[self.next] = transition
+            self.next = (self.next + 1) % self.capacity
+        for i in self.rng.integers(len(self.stored), size=self.per_step):
+            agent.relearn(*self.stored[i])
+
+
 class _Training:
     """The state of one :func:`train` call: its history, the environment steps taken, the
     progress bar, and what happens when an episode ends (records, callbacks, evaluations)."""
 
     def __init__(self, agent, callbacks, progress, episodes, max_env_steps, max_episode_steps,
                  evaluation_env, eval_every, eval_episodes, seed, eval_max_steps, eval_encoder,
-                 eval_every_steps=None):
+                 eval_every_steps=None, replay=None):
         self.agent = agent
+        #: Experience replay (a :class:`_Replay`), or None.
+        self.replay = replay
         self.callbacks = callbacks
         self.max_env_steps = max_env_steps
         self.max_episode_steps = max_episode_steps
@@ -531,13 +557,14 @@ def _train_episode_marked(run: _Training, env: Any, obs: Any, info: Dict[str, An
     """One training episode of :func:`train` a step at a time in Python (``begin_episode``,
     then the agent's fused ``step`` after each environment step: the transitions, actions
     and nodes of the one-call episode), evaluating at the step grid of ``eval_every_steps``
-    between steps. Returns the totals of ``_train_episode``, the last info, and whether a
+    and replaying stored transitions (``replay``) between steps. Returns the totals of ``_train_episode``, the last info, and whether a
     callback asked to stop."""
     agent, left = run.agent, run.left()
     total, steps, clipped, stop = 0.0, 0, int(info.get("clipped", 0)), False
     terminated = truncated = False
     action = agent.begin_episode(obs, info.get("action_mask"))
     while action is not None:
+        last_obs, last_action = obs, action
         obs, reward, terminated, truncated, info = env.step(start_action + action)
         info = _info(info, "step")
         for name, flag in (("terminated", terminated), ("truncated", truncated)):
@@ -548,8 +575,11 @@ def _train_episode_marked(run: _Training, env: Any, obs: Any, info: Dict[str, An
         total += float(reward)
         clipped += int(info.get("clipped", 0))
         truncated = bool(truncated) or (left is not None and steps >= left)
-        action = agent.step(scale(float(reward), bool(terminated)), obs, bool(terminated), truncated,
-                            info.get("action_mask"))
+        scaled = scale(float(reward), bool(terminated))
+        action = agent.step(scaled, obs, bool(terminated), truncated, info.get("action_mask"))
+        if run.replay is not None:
+            run.replay.add_and_replay(agent, (last_obs, last_action, scaled, obs, bool(terminated),
+                                              info.get("action_mask")))
         stop = run.evaluate_at_marks() or stop
     return (total, steps, bool(terminated), truncated, clipped), info, stop
 
@@ -570,6 +600,8 @@ def train(
     eval_env: Any = None,
     max_episode_steps: Optional[int] = None,
     encoder: Any = None,
+    replay: int = 0,
+    replay_capacity: int = 100_000,
 ) -> History:
     """Train ``agent`` on ``env`` for ``episodes`` episodes and return the :class:`History`.
 
@@ -607,6 +639,18 @@ def train(
         encoder: for a vector environment, how its raw observations become state vectors:
             a :class:`SpaceEncoder` of ``env.single_observation_space`` (names, bounds), or
             ``None`` for ``SpaceEncoder(env.single_observation_space)``.
+        replay: experience replay (our design; docs/results/gymnasium-settings.md): after
+            every environment step, learn this many transitions again (an integer >= 0),
+            drawn uniformly from the last ``replay_capacity`` of this call with
+            ``TDFalcon.relearn`` (the TD target from the network as it is then; no trace,
+            credit or trust label; ε and the step counts are the environment's). The draws
+            have their own random stream from ``seed``. A single environment only; each
+            step is then a Python call, as with ``eval_every_steps``. With
+            ``td.terminal_update = "direct"`` a replayed ending sets its pair's Q to the
+            sampled outcome again, which on a stochastic task undoes the averaging: use
+            ``"td"`` there.
+        replay_capacity: how many of the call's latest transitions replay draws from (a
+            positive integer).
 
     **Vector environments.** ``env`` may be a ``gymnasium.vector.VectorEnv`` of ``N`` copies
     (``SyncVectorEnv``, ``AsyncVectorEnv``, ``gymnasium.make_vec(...)``, autoreset in the
@@ -654,6 +698,10 @@ def train(
     if eval_every is not None and eval_every_steps is not None:
         raise ValueError("give eval_every (episodes) or eval_every_steps (environment steps), not both")
     eval_episodes = _count(eval_episodes, "eval_episodes", 0)
+    replay = _count(replay, "replay", 0)
+    replay_capacity = _count(replay_capacity, "replay_capacity", 1)
+    if replay and vector:
+        raise ValueError("replay is for a single environment, not a vector one")
     seed = _seed(seed)
     max_env_steps = _count(max_env_steps, "max_env_steps", 1, optional=True)
     max_episode_steps = _count(max_episode_steps, "max_episode_steps", 1, optional=True)
@@ -671,6 +719,7 @@ def train(
         eval_every, eval_episodes, seed, eval_max_steps,
         native if vector and isinstance(evaluation_env, VectorEnv) else None,
         eval_every_steps,
+        _Replay(replay, replay_capacity, seed) if replay else None,
     )
     history = run.history
     native_scale = _native_scaling(scale)
@@ -696,7 +745,7 @@ def train(
         else:
             stepped, native = _stepped(env)
             for episode in range(episodes):
-                if eval_every_steps is not None:
+                if eval_every_steps is not None or replay:
                     obs, info = env.reset(seed=seed if episode == 0 else None)
                     totals, info, stop = _train_episode_marked(run, env, obs, _info(info, "reset"), scale, start_action)
                 else:

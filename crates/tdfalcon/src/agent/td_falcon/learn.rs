@@ -12,6 +12,15 @@ use crate::agent::params::{
 use crate::art::network::PrefixPass;
 use crate::art::{ArtError, SearchOptions, arg_max_of};
 
+/// What a learning presentation of a transition is part of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Presentation {
+    /// The step as it happens ([`TdFalcon::learn`]): traces, credit and trust follow it.
+    Step,
+    /// A stored transition learned again ([`TdFalcon::relearn`]): the presentation alone.
+    Replay,
+}
+
 impl TdFalcon {
     /// The TD target `Q_new` for a transition (docs/concepts/td-falcon.md §2.3 and the options of 2.4).
     pub fn td_target(&self, t: &Transition<'_>) -> Result<TdTarget, AgentError> {
@@ -163,7 +172,18 @@ impl TdFalcon {
     /// reward term added once the target is known, the search's candidates.
     pub fn learn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
         self.check_transition(t)?;
-        self.learn_checked(t)
+        self.learn_checked(t, Presentation::Step)
+    }
+
+    /// Learn a stored transition again (experience replay, our design;
+    /// docs/results/gymnasium-settings.md): its TD target from the network as it is now and
+    /// the learning presentation that stores it, counted in the learning node's rate
+    /// (`td.learning_rate_schedule`). Unlike [`TdFalcon::learn`] it moves no eligibility
+    /// trace, credits no deciding or advising node, labels no rule's trust and notes no
+    /// ending: those belong to the step as it happened. [`Transition::decided_by`] is ignored.
+    pub fn relearn(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
+        self.check_transition(t)?;
+        self.learn_checked(t, Presentation::Replay)
     }
 
     /// [`TdFalcon::learn`] of a transition whose next state [`TdFalcon::act`] has just
@@ -174,17 +194,21 @@ impl TdFalcon {
         t: &Transition<'_>,
     ) -> Result<LearnReport, AgentError> {
         self.check_transition_but_next(t)?;
-        self.learn_checked(t)
+        self.learn_checked(t, Presentation::Step)
     }
 
-    /// [`TdFalcon::learn`] of a checked transition.
-    fn learn_checked(&mut self, t: &Transition<'_>) -> Result<LearnReport, AgentError> {
+    /// [`TdFalcon::learn`] or [`TdFalcon::relearn`] of a checked transition.
+    fn learn_checked(
+        &mut self,
+        t: &Transition<'_>,
+        presentation: Presentation,
+    ) -> Result<LearnReport, AgentError> {
         let mut a = std::mem::take(&mut self.one_hot);
         a.clear();
         a.resize(self.action_count(), 0.0);
         a[t.action] = 1.0;
         let mut pass = std::mem::take(&mut self.sa_pass);
-        let result = self.learn_sharing(t, &a, &mut pass);
+        let result = self.learn_sharing(t, &a, &mut pass, presentation);
         // Room for the network's size now (it grows only when this step committed a node),
         // so the next step's pass allocates nothing.
         pass.reserve(self.node_count());
@@ -198,6 +222,7 @@ impl TdFalcon {
         t: &Transition<'_>,
         a: &[f32],
         pass: &mut PrefixPass,
+        presentation: Presentation,
     ) -> Result<LearnReport, AgentError> {
         // The transition was checked (`learn`); the one-hot `a` is valid by construction.
         self.state
@@ -212,10 +237,13 @@ impl TdFalcon {
             arg_max_of(pass.choices()).map(|(node, _)| node)
         };
         let target = self.td_target_from(t, read)?;
-        if t.terminated {
-            self.note_terminal(t.reward);
+        let step = presentation == Presentation::Step;
+        if step {
+            if t.terminated {
+                self.note_terminal(t.reward);
+            }
+            self.label_decision(t, &target)?;
         }
-        self.label_decision(t, &target)?;
         let r = [target.q_new, 1.0 - target.q_new];
         let learned = self.present(t.state, a, &r, Some(pass))?;
         self.note_new_nodes();
@@ -223,10 +251,12 @@ impl TdFalcon {
         self.state
             .learning_state
             .count_update(schedule, learned.node, target.td_error);
-        self.learn_traces(t, target.td_error, learned.node)?;
-        self.credit_decision(t, target.q_new, learned.node)?;
-        self.credit_advisers(t, target.q_new, learned.node)?;
-        self.track_decision(t, target.q_new, learned.node)?;
+        if step {
+            self.learn_traces(t, target.td_error, learned.node)?;
+            self.credit_decision(t, target.q_new, learned.node)?;
+            self.credit_advisers(t, target.q_new, learned.node)?;
+            self.track_decision(t, target.q_new, learned.node)?;
+        }
         self.greedy_cache.valid = false;
         Ok(LearnReport {
             q_old: target.q_old,
