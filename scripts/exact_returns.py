@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
+import statistics
 import sys
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -150,6 +151,14 @@ def exact_curve(model: Model, record: dict) -> Optional[List[Tuple[int, float]]]
     return curve
 
 
+def second_half(record: dict) -> float:
+    """The mean exact return of a run's evaluations from half its budget on (the final one
+    included): how good its policy is while it keeps learning, where the final return is one
+    snapshot of it."""
+    values = [value for steps, value in record["curve"] if steps >= record["budget"] / 2]
+    return statistics.fmean(values)
+
+
 def detail(model: Model, record: dict) -> None:
     """One run: its exact curve, and where its final policy falls short of the optimum."""
     curve = exact_curve(model, record)
@@ -190,8 +199,8 @@ def main() -> None:
     groups: Dict[tuple, List[dict]] = {}
     for r in records:
         groups.setdefault((r["task"], r["algo"]), []).append(r)
-    print("| task | algorithm | runs | final, sampled (mean ± sd) | final, exact (mean ± sd) | exact, worst – best run | median steps to threshold, sampled | median steps, exact | median steps to within 5 % of the optimum, exact |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| task | algorithm | runs | final, sampled (mean ± sd) | final, exact (mean ± sd) | exact, worst – best run | exact, second half (mean ± sd) | median steps to threshold, sampled | median steps, exact | median steps to within 5 % of the optimum, exact |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for task in tasks:
         keys = sorted((k for k in groups if k[0] == task), key=lambda k: baselines_table.ORDER.index(k[1]) if k[1] in baselines_table.ORDER else len(baselines_table.ORDER))
         if not keys:
@@ -204,14 +213,14 @@ def main() -> None:
             exact = [dict(r, curve=c) for r in runs if (c := exact_curve(model, r)) is not None]
             finals = [r["curve"][-1][1] for r in exact]
             cells = (
-                (baselines_table.mean_sd(finals), f"{min(finals):.3f} – {max(finals):.3f}", baselines_table.median_steps(exact),
-                 baselines_table.median_steps([dict(r, threshold=near) for r in exact]))
-                if exact else ("—",) * 4
+                (baselines_table.mean_sd(finals), f"{min(finals):.3f} – {max(finals):.3f}", baselines_table.mean_sd([second_half(r) for r in exact]),
+                 baselines_table.median_steps(exact), baselines_table.median_steps([dict(r, threshold=near) for r in exact]))
+                if exact else ("—",) * 5
             )
             count = f"{len(runs)}" + (f" ({len(runs) - len(exact)} without policies)" if len(exact) < len(runs) else "")
-            print(f"| {task} | {key[1]} | {count} | {baselines_table.mean_sd([r['final'] for r in runs])} | {' | '.join(cells[:2])} | {baselines_table.median_steps(runs)} | {' | '.join(cells[2:])} |")
-        print(f"| {task} | the best policy for γ 0.99 | — | — | {model.expected_return(model.discounted_optimal_policy()):.3f} | — | — | — | — |")
-        print(f"| {task} | the optimum within the time limit (within 5 %: {near:.3f}) | — | — | {optimum:.3f} | — | — | — | — |")
+            print(f"| {task} | {key[1]} | {count} | {baselines_table.mean_sd([r['final'] for r in runs])} | {' | '.join(cells[:3])} | {baselines_table.median_steps(runs)} | {' | '.join(cells[3:])} |")
+        print(f"| {task} | the best policy for γ 0.99 | — | — | {model.expected_return(model.discounted_optimal_policy()):.3f} | — | — | — | — | — |")
+        print(f"| {task} | the optimum within the time limit (within 5 %: {near:.3f}) | — | — | {optimum:.3f} | — | — | — | — | — |")
 
 
 if __name__ == "__main__":

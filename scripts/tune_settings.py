@@ -12,6 +12,14 @@ trains for ``--budget`` steps (default: the task's; CartPole 100 000) and is eva
 greedily for ``--eval-episodes`` episodes every tenth of the budget and at the end. Prints
 one line per seed (the evaluations, the best, the final, the node count). Only the tuning
 seeds (``compare_gym.TUNING_SEEDS``) are accepted.
+
+``--comparison`` (with ``--base rule``, no rules) runs the settings as a variant of the
+comparison's ``falcon-auto`` instead (``compare_gym.run_one``: its budget, its grid of
+evaluations at the step, 100 final episodes) and prints each seed's final return and steps
+to threshold, and on the tabular tasks their exact values (``exact_returns.py``), then the
+means and medians::
+
+    python scripts/tune_settings.py taxi --comparison --set '{"exploration.epsilon_decay": 0.00019}' --seeds 100,101,102,103,104
 """
 
 from __future__ import annotations
@@ -61,6 +69,36 @@ def run(task, agent_settings: Dict[str, Any], seed: int, budget: int, eval_episo
     return dict(curve=curve, best=max(v for _, v in curve), final=curve[-1][1], nodes=agent.node_count)
 
 
+def run_comparison(name: str, overrides: Dict[str, Any], seeds: List[int]) -> None:
+    """The settings rule with ``overrides`` as a ``falcon-auto`` variant of the comparison."""
+    import statistics
+
+    import exact_returns
+
+    variant = "falcon-auto-tuning"
+    nested: Dict[str, Dict[str, Any]] = {}
+    for key, value in overrides.items():
+        section, dot, entry = key.partition(".")
+        if not dot:
+            raise SystemExit(f"--comparison takes section.name keys, got {key!r}")
+        nested.setdefault(section, {})[entry] = value
+    compare_gym.FALCON_VARIANTS[variant] = (False, None)
+    compare_gym.AUTO_OVERRIDES[variant] = nested
+    task = compare_gym.TASKS[name]
+    model = exact_returns.Model({"env_id": task.env_id, "make_kwargs": task.make_kwargs}) if name in exact_returns.DISCRETE else None
+    never = float("inf")
+    rows = []
+    for seed in seeds:
+        r = compare_gym.run_one(name, variant, seed, 20, 100)
+        exact = [[steps, model.expected_return(policy)] for (steps, _), policy in zip(r["curve"], r["policies"])] if model else None
+        rows.append((r["final"], r["steps_to_threshold"], exact and exact[-1][1], exact and compare_gym.steps_to(exact, task.threshold)))
+        print(f"seed {seed}: final {r['final']:.4g}, steps to threshold {r['steps_to_threshold']}"
+              + (f"; exact final {exact[-1][1]:.4f}, exact steps {rows[-1][3]}" if model else "") + f", {r['nodes']} nodes", flush=True)
+    median = lambda xs: statistics.median(never if x is None else x for x in xs)  # noqa: E731
+    print(f"mean final {statistics.fmean(r[0] for r in rows):.4g}, median steps {median(r[1] for r in rows)}"
+          + (f"; exact: mean final {statistics.fmean(r[2] for r in rows):.4f}, median steps {median(r[3] for r in rows)}" if model else ""))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("task", choices=sorted(compare_gym.TASKS))
@@ -70,10 +108,16 @@ def main() -> None:
     p.add_argument("--seeds", default="100,101,102")
     p.add_argument("--budget", type=int)
     p.add_argument("--eval-episodes", type=int, default=20)
+    p.add_argument("--comparison", action="store_true", help="run as a falcon-auto variant on the comparison's grid (see above)")
     args = p.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     if any(s not in compare_gym.TUNING_SEEDS for s in seeds):
         raise SystemExit(f"tuning seeds are {list(compare_gym.TUNING_SEEDS)}")
+    if args.comparison:
+        if args.base != "rule" or args.rules or args.budget:
+            raise SystemExit("--comparison runs the settings rule without rules, at the comparison's budget")
+        run_comparison(args.task, json.loads(args.set), seeds)
+        return
     task = compare_gym.TASKS[args.task]
     budget = args.budget or compare_gym.AUTO_BUDGETS.get(args.task, task.steps)
     agent_settings = settings(task, args.base, args.rules is not None, budget, json.loads(args.set))
