@@ -202,6 +202,21 @@ def test_evaluations_every_n_steps_replace_the_cells_schedule(two_cpus, tmp_path
     assert "every 100 environment steps and at the end" in (tmp_path / "steps" / "report.md").read_text()
 
 
+def test_a_cell_may_ask_for_experience_replay(two_cpus):
+    """A cell's ``train.replay`` is ``tdfalcon.train(..., replay=k)`` with the run's seed."""
+    cell = dict(BASE, train={"replay": 2})
+    result = gym_sweep("CartPole-v1", {"replay": cell}, runs=1, episodes=8, eval_episodes=2, seed=5,
+                       progress=False)
+    seed = _tdfalcon.sweep_run_seed(5, 0)
+    env = tdfalcon.FalconObservation(gym.make("CartPole-v1"), **OBSERVATION)
+    agent = tdfalcon.agent_for(env, seed=seed, **AGENT)
+    history = tdfalcon.train(agent, env, 8, eval_episodes=2, seed=seed, replay=2,
+                             reward_scaling=DiscountedMinMax(0, 1), progress=False)
+    mine = result.history("replay", 1)
+    assert mine.evaluations == history.evaluations
+    assert [e["nodes"] for e in mine.episodes] == [e["nodes"] for e in history.episodes]
+
+
 def test_grid_axes_may_be_labelled():
     cells = grid({"agent": {"discount": 0.9}}, **{"agent.discount": [0.9, 0.99],
                                                   "rules": {"none": None, "pole": RULES}})
@@ -230,6 +245,8 @@ def test_grid_axes_may_be_labelled():
      r"cell cell: train.eval_episodes must be an integer >= 0, got -1"),
     ("CartPole-v1", dict(BASE, train={"eval_every": 2, "eval_every_steps": 50}), {}, ValueError,
      r"cell cell: give train.eval_every \(episodes\) or train.eval_every_steps \(environment steps\), not both"),
+    ("CartPole-v1", dict(BASE, train={"replay": -1}), {}, ValueError,
+     r"cell cell: train.replay must be an integer >= 0, got -1"),
     ("CartPole-v1", BASE, {"eval_every_steps": 0}, ValueError,
      r"gym_sweep: eval_every_steps must be a positive integer, got 0"),
     ("CartPole-v1", BASE, {"eval_every": 2, "eval_every_steps": 50}, ValueError,

@@ -29,7 +29,7 @@ GYM_CELL_KEYS = ("env", "observation", "preset", "agent", "rules", "reward_scali
 """The keys of a Gymnasium sweep's cell (see :func:`gym_sweep`)."""
 
 GYM_TRAIN_KEYS = ("runs", "episodes", "eval_every", "eval_every_steps", "eval_episodes", "max_env_steps",
-                  "seed")
+                  "seed", "replay")
 """The keys of a cell's ``train`` table, which :func:`gym_sweep`'s keywords of the same names win over."""
 
 EnvSpec = Union[str, Callable[..., Any]]
@@ -88,7 +88,7 @@ def _check_train(settings: Mapping[str, Any], prefix: str = "") -> None:
     """The training settings given (None: not given) are integers in range; an error names
     the setting as ``prefix + key``."""
     for key, minimum in (("runs", 1), ("episodes", 1), ("eval_every", 1), ("eval_every_steps", 1),
-                         ("eval_episodes", 0), ("max_env_steps", 1), ("seed", 0)):
+                         ("eval_episodes", 0), ("max_env_steps", 1), ("seed", 0), ("replay", 0)):
         value = settings.get(key)
         if value is None:
             continue
@@ -113,7 +113,7 @@ def _gym_settings(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
         raise ValueError(f"train: unknown key `{unknown[0]}` (expected one of {', '.join(GYM_TRAIN_KEYS)})")
     _check_train(table, prefix="train.")   # the sweep's keywords are checked by gym_sweep
     s = {"runs": None, "episodes": None, "eval_every": None, "eval_every_steps": None,
-         "eval_episodes": 10, "max_env_steps": None, "seed": 0}
+         "eval_episodes": 10, "max_env_steps": None, "seed": 0, "replay": 0}
     s.update({k: int(v) for k, v in table.items() if v is not None})
     given = {k: int(v) for k, v in overrides.items() if v is not None}
     # The sweep's evaluation schedule replaces the cell's whole: one kind of schedule per run.
@@ -179,7 +179,7 @@ def _gym_run(env: EnvSpec, config: Mapping[str, Any], cell: str, run: int, seed:
     start = time.perf_counter()
     try:
         history = train(agent, wrapped, settings["episodes"], eval_every=settings["eval_every"],
-                        eval_every_steps=settings["eval_every_steps"],
+                        eval_every_steps=settings["eval_every_steps"], replay=settings["replay"],
                         eval_episodes=settings["eval_episodes"],
                         reward_scaling=config.get("reward_scaling"), seed=seed,
                         max_env_steps=settings["max_env_steps"], progress=False)
@@ -327,6 +327,7 @@ class GymSweepResult:
             + (f"every {s['eval_every']} training episodes and at the end" if s["eval_every"]
                else f"every {s['eval_every_steps']} environment steps and at the end"
                if s["eval_every_steps"] else "at the end")
+            + (f". Experience replay: {s['replay']} stored transitions learned again a step" if s["replay"] else "")
             + f". Sweep seed {s['seed']}; run seeds (`tdfalcon._tdfalcon.sweep_run_seed(seed, "
             f"run - 1)`): {', '.join(str(x) for x in s['run_seeds'])}.",
             "",
@@ -411,7 +412,7 @@ def gym_sweep(
       path by each worker as ``insert_rules`` reads it; None: no rules),
       ``reward_scaling`` (a :mod:`tdfalcon.rewards` scaling), ``train`` (``runs``,
       ``episodes``, ``eval_every``, ``eval_every_steps``, ``eval_episodes``,
-      ``max_env_steps``, ``seed``).
+      ``max_env_steps``, ``seed``, ``replay``: :func:`tdfalcon.train`'s experience replay).
       :func:`grid` builds a product, e.g. over ``agent.state.vigilance`` and ``rules``.
     - ``runs``, ``episodes``, ``eval_every``, ``eval_every_steps``, ``eval_episodes`` (10),
       ``max_env_steps``, ``seed`` (0): as for :func:`tdfalcon.train`, winning over every
