@@ -189,7 +189,7 @@ QLEARNING_GRID: Dict[str, Dict[str, float]] = {
 #: The settings scripts/tune_baselines.py chose on the tuning seeds 100-104
 #: (docs/gymnasium/baselines-tuning.jsonl): task -> {algorithm: setting name}.
 TUNED: Dict[str, Dict[str, str]] = {
-    "cliffwalking": {"qlearning": "a0.5-f0.1", "dqn": "zoo-acrobot"},
+    "cliffwalking": {"qlearning": "a0.5-f0.1", "dqn": "zoo-space-05"},
     "frozenlake": {"qlearning": "a0.02-f0.25", "dqn": "zoo-acrobot"},
     "frozenlake-slippery": {"qlearning": "a0.1-f0.25", "dqn": "zoo-acrobot"},
     "taxi": {"qlearning": "a0.2-f0.1", "dqn": "zoo-acrobot"},
