@@ -62,6 +62,26 @@ pub struct PyTdFalcon {
     episode: OpenEpisode,
 }
 
+/// A transition as `learn` and `relearn` take it from Python, before it is read and checked.
+struct GivenTransition<'a, 'py> {
+    obs: &'a Bound<'py, PyAny>,
+    action: i64,
+    reward: f64,
+    next_obs: &'a Bound<'py, PyAny>,
+    terminated: bool,
+    next_action_mask: Option<&'a Bound<'py, PyAny>>,
+    next_action: Option<i64>,
+}
+
+/// How a given transition is learned.
+#[derive(Clone, Copy)]
+enum Learning {
+    /// The step as it happens (`learn`), crediting `decided_by`; the step is then ended.
+    Step { decided_by: Option<isize> },
+    /// A stored transition learned again (`relearn`).
+    Replay,
+}
+
 /// What `learn` and `relearn` return: `{"q_old", "q_new", "td_error", "node", "committed"}`.
 fn learn_report_dict<'py>(py: Python<'py>, report: &LearnReport) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -79,6 +99,64 @@ fn preset_of(metadata: &Metadata) -> Option<Preset> {
 }
 
 impl PyTdFalcon {
+    /// `learn` or `relearn` (as `how` says) of a transition given from Python, its values read
+    /// into the step buffers and checked.
+    fn learn_given(
+        slf: &Bound<'_, Self>,
+        given: GivenTransition<'_, '_>,
+        how: Learning,
+    ) -> PyResult<LearnReport> {
+        let GivenTransition {
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated,
+            next_action_mask,
+            next_action,
+        } = given;
+        Self::read_then(
+            slf,
+            |inputs, count| {
+                unit_vector_into(obs, "obs", &mut inputs.state)?;
+                unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
+                let action = action_index(action, count)?;
+                let reward = unit_reward(reward)?;
+                next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
+                let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
+                Ok((action, reward, next_action))
+            },
+            |this, (action, reward, next_action)| {
+                let decided_by = match how {
+                    Learning::Step { decided_by } => decided_by
+                        .map(|n| py_index(n, this.agent.node_count(), "decided_by"))
+                        .transpose()?,
+                    Learning::Replay => None,
+                };
+                let inputs = &this.inputs;
+                let t = Transition {
+                    state: &inputs.state,
+                    action,
+                    reward,
+                    next_state: &inputs.next_state,
+                    next_mask: &inputs.next_mask,
+                    terminated,
+                    next_action,
+                    decided_by,
+                };
+                let report = match how {
+                    Learning::Step { .. } => this.agent.learn(&t),
+                    Learning::Replay => this.agent.relearn(&t),
+                }
+                .map_err(agent_error)?;
+                if let Learning::Step { .. } = how {
+                    this.agent.end_step();
+                }
+                Ok(report)
+            },
+        )
+    }
+
     /// The schema rules are read against: the one given (`tdfalcon.Schema`), else the
     /// minefield's.
     /// (A schema that does not fit the agent's widths is refused by the library.)
@@ -304,39 +382,16 @@ impl PyTdFalcon {
         next_action: Option<i64>,
         decided_by: Option<isize>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let report = Self::read_then(
-            slf,
-            |inputs, count| {
-                unit_vector_into(obs, "obs", &mut inputs.state)?;
-                unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
-                let action = action_index(action, count)?;
-                let reward = unit_reward(reward)?;
-                next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
-                let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
-                Ok((action, reward, next_action))
-            },
-            |this, (action, reward, next_action)| {
-                let decided_by = decided_by
-                    .map(|n| py_index(n, this.agent.node_count(), "decided_by"))
-                    .transpose()?;
-                let inputs = &this.inputs;
-                let report = this
-                    .agent
-                    .learn(&Transition {
-                        state: &inputs.state,
-                        action,
-                        reward,
-                        next_state: &inputs.next_state,
-                        next_mask: &inputs.next_mask,
-                        terminated,
-                        next_action,
-                        decided_by,
-                    })
-                    .map_err(agent_error)?;
-                this.agent.end_step();
-                Ok(report)
-            },
-        )?;
+        let given = GivenTransition {
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated,
+            next_action_mask,
+            next_action,
+        };
+        let report = Self::learn_given(slf, given, Learning::Step { decided_by })?;
         learn_report_dict(py, &report)
     }
 
@@ -358,33 +413,16 @@ impl PyTdFalcon {
         next_action_mask: Option<&Bound<'py, PyAny>>,
         next_action: Option<i64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let report = Self::read_then(
-            slf,
-            |inputs, count| {
-                unit_vector_into(obs, "obs", &mut inputs.state)?;
-                unit_vector_into(next_obs, "next_obs", &mut inputs.next_state)?;
-                let action = action_index(action, count)?;
-                let reward = unit_reward(reward)?;
-                next_mask_into(next_action_mask, terminated, count, &mut inputs.next_mask)?;
-                let next_action = next_action.map(|a| action_index(a, count)).transpose()?;
-                Ok((action, reward, next_action))
-            },
-            |this, (action, reward, next_action)| {
-                let inputs = &this.inputs;
-                this.agent
-                    .relearn(&Transition {
-                        state: &inputs.state,
-                        action,
-                        reward,
-                        next_state: &inputs.next_state,
-                        next_mask: &inputs.next_mask,
-                        terminated,
-                        next_action,
-                        decided_by: None,
-                    })
-                    .map_err(agent_error)
-            },
-        )?;
+        let given = GivenTransition {
+            obs,
+            action,
+            reward,
+            next_obs,
+            terminated,
+            next_action_mask,
+            next_action,
+        };
+        let report = Self::learn_given(slf, given, Learning::Replay)?;
         learn_report_dict(py, &report)
     }
 

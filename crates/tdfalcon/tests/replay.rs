@@ -3,21 +3,11 @@
 
 mod q_table;
 
-use tdfalcon::agent::{
-    AgentFile, Credit, Format, QUpdate, TdFalcon, TdFalconParams, TerminalUpdate, Transition,
-};
+use tdfalcon::agent::{AgentFile, Credit, Format, TdFalcon, Transition};
 
-/// A Q table ([`q_table::q_table_params`]) over three one-hot cells and two actions,
-/// `Q + α·TD` with α 1, discount 1 and initial Q 0.
-fn params() -> TdFalconParams {
-    let mut p = q_table::q_table_params();
-    p.td.q_update = QUpdate::UnboundedClamped;
-    p.td.terminal_update = TerminalUpdate::Td;
-    p.td.initial_q = 0.0;
-    p.td.learning_rate = 1.0;
-    p.td.discount = 1.0;
-    p
-}
+// A Q table over three one-hot cells and two actions whose steps set Q to the target
+// (`q_table::unit_step_params`).
+use q_table::unit_step_params as params;
 
 const CELLS: [[f32; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 const BOTH: [bool; 2] = [true, true];

@@ -3,23 +3,16 @@
 
 mod q_table;
 
-use tdfalcon::agent::{
-    Credit, QUpdate, TdFalcon, TdFalconParams, TerminalUpdate, TraceCut, Transition,
-};
+use tdfalcon::agent::{Credit, TdFalcon, TdFalconParams, TraceCut, Transition};
 
-/// A Q-table agent ([`q_table::q_table_params`]) over three one-hot cells and two actions,
+/// A Q-table agent ([`q_table::unit_step_params`]) over three one-hot cells and two actions,
 /// `Q + α·TD` with α 1, discount 1 and initial Q 0.
 fn agent(trace_decay: f32) -> TdFalcon {
     TdFalcon::new(params(trace_decay), 3, 2, 5).unwrap()
 }
 
 fn params(trace_decay: f32) -> TdFalconParams {
-    let mut p = q_table::q_table_params();
-    p.td.q_update = QUpdate::UnboundedClamped;
-    p.td.terminal_update = TerminalUpdate::Td;
-    p.td.initial_q = 0.0;
-    p.td.learning_rate = 1.0;
-    p.td.discount = 1.0;
+    let mut p = q_table::unit_step_params();
     p.td.trace_decay = trace_decay;
     p
 }

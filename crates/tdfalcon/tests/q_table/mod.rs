@@ -2,7 +2,9 @@
 //! node per one-hot cell and action, and the load check of an edited saved agent.
 #![allow(dead_code)]
 
-use tdfalcon::agent::{RewardLearning, Selection, TdFalcon, TdFalconParams};
+use tdfalcon::agent::{
+    QUpdate, RewardLearning, Selection, TdFalcon, TdFalconParams, TerminalUpdate,
+};
 
 /// The `default` preset as a Q table: per-action evaluation with action vigilance 1, state
 /// vigilance 1 (a node per one-hot cell and action), overwrite reward learning and no reward
@@ -15,6 +17,18 @@ pub fn q_table_params() -> TdFalconParams {
     p.reward.vigilance = 0.0;
     p.performance.reward_vigilance = 0.0;
     p.learning.reward_learning = RewardLearning::Overwrite;
+    p
+}
+
+/// [`q_table_params`] with worked-out updates: `Q + α·TD` with α 1, discount 1, initial Q 0,
+/// terminal targets learned as every other (so a step's Q is its target exactly).
+pub fn unit_step_params() -> TdFalconParams {
+    let mut p = q_table_params();
+    p.td.q_update = QUpdate::UnboundedClamped;
+    p.td.terminal_update = TerminalUpdate::Td;
+    p.td.initial_q = 0.0;
+    p.td.learning_rate = 1.0;
+    p.td.discount = 1.0;
     p
 }
 
