@@ -340,6 +340,31 @@ def test_replay_is_the_step_loop_with_stored_transitions_learned_again():
     assert plain.to_bytes() != agent.to_bytes()
 
 
+class _OneBuffer(gym.ObservationWrapper):
+    """An environment that hands out one observation array, rewritten at every step."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.buffer = np.zeros(env.observation_space.shape, dtype=np.float32)
+
+    def observation(self, observation):
+        self.buffer[:] = observation
+        return self.buffer
+
+
+def test_replay_stores_copies_of_observations_an_environment_rewrites():
+    budget = 1500
+    runs = []
+    for wrap in (False, True):
+        inner = _taxi()
+        env = _OneBuffer(inner) if wrap else inner
+        agent = _taxi_rule_agent(inner, budget)
+        tdfalcon.train(agent, env, 10**6, eval_episodes=0, reward_scaling=DiscountedMinMax(-10, 20), seed=5,
+                       max_env_steps=budget, progress=False, replay=2)
+        runs.append(agent.to_bytes())
+    assert runs[0] == runs[1]
+
+
 def test_replay_carries_taxis_rewards_back_sooner():
     """On Taxi the values of a route travel back one visit at a time; with a replay a step
     the greedy policy of the settings rule is better at 20 000 steps."""

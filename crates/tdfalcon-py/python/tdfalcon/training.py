@@ -437,6 +437,11 @@ class _Replay:
         self.next = 0
         self.rng = np.random.default_rng([seed, 0x7265706C6179])
 
+    @staticmethod
+    def keep(x: Any) -> Any:
+        """A copy of an observation or mask to store (``None`` stays ``None``)."""
+        return None if x is None else np.array(x, copy=True)
+
     def add_and_replay(self, agent, transition: tuple) -> None:
         if len(self.stored) < self.capacity:
             self.stored.append(transition)
@@ -562,9 +567,12 @@ def _train_episode_marked(run: _Training, env: Any, obs: Any, info: Dict[str, An
     agent, left = run.agent, run.left()
     total, steps, clipped, stop = 0.0, 0, int(info.get("clipped", 0)), False
     terminated = truncated = False
+    replay = run.replay
+    # Replay keeps copies: an environment may hand out one buffer, rewritten at every step.
+    kept = None if replay is None else replay.keep(obs)
     action = agent.begin_episode(obs, info.get("action_mask"))
     while action is not None:
-        last_obs, last_action = obs, action
+        last_action = action
         obs, reward, terminated, truncated, info = env.step(start_action + action)
         info = _info(info, "step")
         for name, flag in (("terminated", terminated), ("truncated", truncated)):
@@ -577,9 +585,11 @@ def _train_episode_marked(run: _Training, env: Any, obs: Any, info: Dict[str, An
         truncated = bool(truncated) or (left is not None and steps >= left)
         scaled = scale(float(reward), bool(terminated))
         action = agent.step(scaled, obs, bool(terminated), truncated, info.get("action_mask"))
-        if run.replay is not None:
-            run.replay.add_and_replay(agent, (last_obs, last_action, scaled, obs, bool(terminated),
-                                              info.get("action_mask")))
+        if replay is not None:
+            now = replay.keep(obs)
+            replay.add_and_replay(agent, (kept, last_action, scaled, now, bool(terminated),
+                                          replay.keep(info.get("action_mask"))))
+            kept = now
         stop = run.evaluate_at_marks() or stop
     return (total, steps, bool(terminated), truncated, clipped), info, stop
 
