@@ -100,15 +100,19 @@ class Model:
         """The best expected return within the time limit (a policy of the steps left)."""
         return float(self.start @ self.state_values())
 
-    def discounted_optimal_policy(self, gamma: float = 0.99) -> List[List[int]]:
-        """The greedy policy of the optimal Q for ``gamma`` (value iteration), ties kept."""
+    def discounted_optimal_q(self, gamma: float = 0.99) -> np.ndarray:
+        """The optimal Q for ``gamma``, with no time limit (value iteration)."""
         v = np.zeros(self.prob.shape[0])
         for _ in range(100_000):
             q = self.q_backup(v, gamma)
             if np.abs(q.max(-1) - v).max() < 1e-13:
                 break
             v = q.max(-1)
-        return [np.flatnonzero(row >= row.max() - 1e-9).tolist() for row in q]
+        return q
+
+    def discounted_optimal_policy(self, gamma: float = 0.99) -> List[List[int]]:
+        """The greedy policy of the optimal Q for ``gamma``, ties kept."""
+        return [np.flatnonzero(row >= row.max() - 1e-9).tolist() for row in self.discounted_optimal_q(gamma)]
 
     def replay(self, policy: Sequence[Sequence[int]], episodes: int, seed: int) -> float:
         """The policy's mean return on a run's evaluation episodes (the draws among several
@@ -159,8 +163,9 @@ def second_half(record: dict) -> float:
     return statistics.fmean(values)
 
 
-def detail(model: Model, record: dict) -> None:
-    """One run: its exact curve, and where its final policy falls short of the optimum."""
+def detail(model: Model, record: dict, values: bool = False) -> None:
+    """One run: its exact curve, and where its final policy falls short of the optimum; with
+    ``values``, the Q the run's final agent reads in those states (see :func:`print_values`)."""
     curve = exact_curve(model, record)
     if curve is None:
         raise SystemExit(f"{record['task']} {record['algo']} seed {record['seed']} has no policies")
@@ -175,6 +180,35 @@ def detail(model: Model, record: dict) -> None:
     q = model.q_backup(best)
     wrong = [s for s, actions in enumerate(policy) if all(q[s, a] < q[s].max() - 1e-6 for a in actions)]
     print(f"states whose every greedy action is below the best: {len(wrong)}")
+    if values:
+        print_values(model, record, wrong)
+
+
+def print_values(model: Model, record: dict, states: List[int]) -> None:
+    """Train the run's TD-FALCON agent again (its variant, seed and budget; evaluations do not
+    change what it learns) and print, in each of ``states``, its ``q_values`` beside the
+    optimal Q for the agent's discount in the same scale (``DiscountedMinMax``: ``((1 - γ) Q
+    - low) / (high - low)``)."""
+    import tdfalcon
+    from tdfalcon.rewards import DiscountedMinMax
+
+    falcon = compare_gym.falcon_algo(record["algo"])
+    if falcon is None:
+        raise SystemExit("--values is for a TD-FALCON run")
+    task = compare_gym.TASKS[record["task"]]
+    env = task.make()
+    agent, _ = compare_gym.falcon_agent(task, env, record["seed"], record["budget"], *falcon)
+    tdfalcon.train(agent, env, 10**9, eval_episodes=0, reward_scaling=task.scaling(), seed=record["seed"],
+                   max_env_steps=record["budget"], progress=False, **compare_gym.AUTO_TRAIN.get(falcon[0], {}))
+    scaling, gamma = task.scaling(), float(agent.params["td"]["discount"])
+    if not isinstance(scaling, DiscountedMinMax):
+        raise SystemExit(f"--values needs a DiscountedMinMax scaling, {record['task']} has {scaling!r}")
+    optimal = ((1 - gamma) * model.discounted_optimal_q(gamma) - scaling.low) / (scaling.high - scaling.low)
+    decode = getattr(env.unwrapped, "decode", None)
+    for s in states:
+        where = f" {list(decode(s))}" if decode else ""
+        print(f"state {s}{where}: agent Q {[round(float(x), 5) for x in agent.q_values(env.observation(s))]}, "
+              f"optimal Q {[round(float(x), 5) for x in optimal[s]]}")
 
 
 def main() -> None:
@@ -184,6 +218,7 @@ def main() -> None:
     p.add_argument("--algos", help="comma-separated (default: every algorithm of the file)")
     p.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1")
     p.add_argument("--detail", metavar="ALGO:SEED", help="one run of the one task of --tasks: its exact curve and where its final policy loses")
+    p.add_argument("--values", action="store_true", help="with --detail of a TD-FALCON run: train its agent again and print its Q in those states")
     args = p.parse_args()
     tasks = args.tasks.split(",")
     if args.detail:
@@ -191,7 +226,7 @@ def main() -> None:
         run = [r for r in map(json.loads, args.runs.read_text().splitlines()) if r["task"] == tasks[0] and r["algo"] == algo and r["seed"] == int(seed)]
         if len(tasks) != 1 or len(run) != 1:
             raise SystemExit("--detail needs one task in --tasks and one run of it in the file")
-        detail(Model(run[0]), run[0])
+        detail(Model(run[0]), run[0], args.values)
         return
     records = [r for r in map(json.loads, args.runs.read_text().splitlines()) if r["task"] in tasks and r["seed"] < args.seeds]
     if args.algos:
