@@ -27,6 +27,10 @@ Algorithms (docs/results/gymnasium-baselines.md):
   replay=1)``, and ``td.terminal_update = "td"`` (:data:`AUTO_TRAIN`); ``-replay-4`` four
   replays a step; ``-replay-direct`` replay with the rule's terminal update;
   ``-terminal-td`` the terminal update alone (the tuning runs, ``--tuning``).
+- ``falcon-auto-split``: ``falcon-auto`` with state splitting (``split.statistic = 3``, which
+  needs ``state.vigilance = 0`` and ``performance.coverage = 1``) and ``td.terminal_update =
+  "td"``, on the tasks with numeric states (docs/results/gymnasium-settings.md, "State
+  splitting"); ``-split-direct`` with the rule's terminal update.
 - ``falcon-rules-trust``: ``falcon-rules-keep`` with rule trust labelled by each decision's
   TD error (``gym_tasks.RULES_TRUST``).
 - ``falcon-auto-rules``: the rules inserted into ``falcon-auto``'s agent and kept under its
@@ -270,6 +274,8 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-auto-replay": (False, None),
     "falcon-auto-replay-4": (False, None),
     "falcon-auto-replay-direct": (False, None),
+    "falcon-auto-split": (False, None),
+    "falcon-auto-split-direct": (False, None),
     "falcon-rules": (True, {}),
     "falcon-rules-keep": (True, gym_tasks.RULES_KEEP),
     "falcon-rules-refine": (True, gym_tasks.RULES_REFINE),
@@ -277,6 +283,9 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-auto-rules": (True, None),
     "falcon-auto-rules-alternatives": (True, None),
 }
+#: State splitting and the settings it needs (docs/results/gymnasium-settings.md, "State
+#: splitting").
+SPLIT: Dict[str, Dict[str, Any]] = {"split": {"statistic": 3.0}, "state": {"vigilance": 0.0}, "performance": {"coverage": 1.0}}
 #: Options on top of settings_for's, per variant whose settings are settings_for's:
 #: ``falcon-auto-untried`` counts the actions no node answers for at the initial Q, with random
 #: tie-breaking (docs/results/gymnasium-settings.md, "Outside the table: FrozenLake 8 × 8");
@@ -290,6 +299,8 @@ AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-terminal-td": {"td": {"terminal_update": "td"}},
     "falcon-auto-replay": {"td": {"terminal_update": "td"}},
     "falcon-auto-replay-4": {"td": {"terminal_update": "td"}},
+    "falcon-auto-split": dict(SPLIT, td={"terminal_update": "td"}),
+    "falcon-auto-split-direct": SPLIT,
     "falcon-auto-rules": dict(gym_tasks.RULES_OFFER, td={"trace_decay": 0.5}),
     "falcon-auto-rules-alternatives": dict(
         gym_tasks.RULES_OFFER,
@@ -704,6 +715,9 @@ def applicable(name: str, algo: str) -> bool:
     if algo == "dqn":
         return (algo, task.env_id) in ZOO or "dqn" in TUNED.get(name, {})
     falcon = falcon_algo(algo)
+    if falcon is not None and falcon[0].startswith("falcon-auto-split"):
+        # Splitting cuts numeric attributes: the one-hot tasks have none.
+        return not task.discrete
     if falcon is not None and FALCON_VARIANTS[falcon[0]][0]:
         return bool(task.rules) and task.rule_file(falcon[1]).exists()
     return True

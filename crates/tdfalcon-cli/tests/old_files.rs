@@ -2,7 +2,7 @@
 //! have: a saved agent continued by `tdfalcon train --from` becomes the agent the writing
 //! build saved after the same trials, and a configuration file with the flat `[agent]` keys
 //! trains the agent it trained. The fixtures and their commands:
-//! `crates/tdfalcon/tests/fixtures/format-v2`, `format-v4`, `format-v5` and `format-v6`.
+//! `crates/tdfalcon/tests/fixtures/format-v2`, `format-v4` to `format-v7`.
 
 use std::path::{Path, PathBuf};
 
@@ -60,6 +60,8 @@ fn an_old_agent_trains_on_as_it_did() {
         "format-v5/evidence-traces.json",
         "format-v6/watkins-trust.falcon",
         "format-v6/watkins-trust.json",
+        "format-v7/advising-trust.falcon",
+        "format-v7/advising-trust.json",
     ] {
         let out = dir.path().join(format!("{}.json", name.replace('/', "-")));
         let from = fixture(name);

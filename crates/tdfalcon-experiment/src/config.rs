@@ -29,7 +29,10 @@ use anyhow::{Context, Result, anyhow, bail};
 use minefield::MinefieldConfig;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-use tdfalcon::agent::{Preset, TdFalconParams};
+use tdfalcon::agent::{
+    ChannelSettings, ExplorationSettings, KnowledgeSettings, LearningSettings, PerformanceSettings,
+    Preset, SelectionSettings, SplitSettings, TdFalconParams, TdSettings, TrustSettings,
+};
 use tdfalcon::overrides::with_overrides;
 use tdfalcon::rules::InsertOptions;
 
@@ -157,18 +160,72 @@ impl Config {
         #[derive(Serialize)]
         struct Out<'a> {
             preset: &'a str,
-            agent: &'a TdFalconParams,
+            agent: AgentOut<'a>,
             rules: &'a InsertOptions,
             minefield: &'a MinefieldConfig,
             experiment: &'a ExperimentSettings,
         }
         Ok(toml::to_string(&Out {
             preset: self.preset.name(),
-            agent: &self.agent,
+            agent: AgentOut::of(&self.agent),
             rules: &self.rules,
             minefield: &self.minefield,
             experiment: &self.experiment,
         })?)
+    }
+}
+
+/// The agent's parameters as a configuration records them: every section, and state
+/// splitting only when it is on (the minefield's one-hot attributes cannot be split, so
+/// its experiments leave it off and their reports do not list it).
+#[derive(Serialize)]
+struct AgentOut<'a> {
+    state: &'a ChannelSettings,
+    action: &'a ChannelSettings,
+    reward: &'a ChannelSettings,
+    match_tracking_epsilon: f32,
+    td: &'a TdSettings,
+    learning: &'a LearningSettings,
+    selection: &'a SelectionSettings,
+    performance: &'a PerformanceSettings,
+    exploration: &'a ExplorationSettings,
+    knowledge: &'a KnowledgeSettings,
+    trust: &'a TrustSettings,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    split: Option<&'a SplitSettings>,
+}
+
+impl<'a> AgentOut<'a> {
+    fn of(p: &'a TdFalconParams) -> Self {
+        // Destructured, so that a new section of the parameters is not left out unnoticed.
+        let TdFalconParams {
+            state,
+            action,
+            reward,
+            match_tracking_epsilon,
+            td,
+            learning,
+            selection,
+            performance,
+            exploration,
+            knowledge,
+            trust,
+            split,
+        } = p;
+        Self {
+            state,
+            action,
+            reward,
+            match_tracking_epsilon: *match_tracking_epsilon,
+            td,
+            learning,
+            selection,
+            performance,
+            exploration,
+            knowledge,
+            trust,
+            split: split.on().then_some(split),
+        }
     }
 }
 

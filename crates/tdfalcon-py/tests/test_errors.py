@@ -249,7 +249,7 @@ def test_corrupt_agent_files(agent, tmp_path):
         (b"", "empty"),
         (data[: len(data) // 2], "truncated"),
         (bytes(flipped), "checksum"),
-        (data[:8] + b"\x08\x00\x00\x00" + data[12:], "format version 8 is not supported"),
+        (data[:8] + b"\x09\x00\x00\x00" + data[12:], "format version 9 is not supported"),
         (b'{"format": "something-else", "version": 1}', "not `falcon-agent`"),
     ]
     for content, message in cases:

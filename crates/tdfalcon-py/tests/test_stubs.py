@@ -187,6 +187,8 @@ SECTIONS = {
     "knowledge": "KnowledgeOverrides",
     "trust": "TrustOverrides",
 }
+#: With the sections added after agent file format version 2, which have no flat names.
+ALL_SECTIONS = dict(SECTIONS, split="SplitOverrides")
 
 
 def test_the_stubs_keywords_are_the_agents_parameters():
@@ -195,7 +197,7 @@ def test_the_stubs_keywords_are_the_agents_parameters():
         tdfalcon.TDFalcon(no_such_parameter=1)
     assert sorted(keys) == sorted(expected_names(error.value))
     sections = {"state": "ChannelOverrides", "action": "ChannelOverrides",
-                "reward": "ChannelOverrides", **SECTIONS}
+                "reward": "ChannelOverrides", **ALL_SECTIONS}
     assert sorted(k for k in keys if k != "match_tracking_epsilon") == sorted(sections)
     for section, typed_dict in sections.items():
         with pytest.raises(ValueError) as error:
@@ -203,7 +205,7 @@ def test_the_stubs_keywords_are_the_agents_parameters():
         assert sorted(typed_dict_keys(typed_dict)) == sorted(expected_names(error.value)), section
     # Every key the stubs name is accepted with the preset's own value.
     params = tdfalcon.TDFalcon.preset_params("knowledge")
-    for section, typed_dict in SECTIONS.items():
+    for section, typed_dict in ALL_SECTIONS.items():
         for key in typed_dict_keys(typed_dict):
             tdfalcon.TDFalcon(preset="knowledge", **{section: {key: params[section][key]}})
 

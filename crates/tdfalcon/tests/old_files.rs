@@ -1,4 +1,4 @@
-//! Agent files written in format versions 2 (the flat parameter layout) and 4 to 6 load to the
+//! Agent files written in format versions 2 (the flat parameter layout) and 4 to 7 load to the
 //! agent that was saved: the parameters of its preset, its nodes, and in either form the same
 //! agent. The fixtures and the commands that made them are in `tests/fixtures/format-v*`.
 
@@ -144,6 +144,27 @@ fn both_forms_of_a_version_6_file_load_to_the_saved_agent() {
         assert_eq!(file.agent.rule_base().len(), 16);
         assert_eq!(file.agent.node_count(), 35);
         assert!((0..35).any(|n| file.agent.rate_count(n) > 0));
+    }
+    assert_eq!(state(&json.agent), state(&binary.agent));
+}
+
+#[test]
+fn both_forms_of_a_version_7_file_load_to_the_saved_agent() {
+    // Written before state splitting: it takes its default (off), with no split statistics.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v7");
+    let json = AgentFile::load(dir.join("advising-trust.json")).unwrap_or_else(|e| panic!("{e}"));
+    let binary =
+        AgentFile::load(dir.join("advising-trust.falcon")).unwrap_or_else(|e| panic!("{e}"));
+    let mut params = TdFalconParams::trust();
+    params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
+    params.td.trace_decay = 0.5;
+    params.knowledge.credit_advising_rules = true;
+    for file in [&json, &binary] {
+        assert_eq!(file.agent.params(), &params);
+        assert!(!file.agent.params().split.on());
+        assert_eq!(file.agent.rule_base().len(), 16);
+        assert_eq!(file.agent.node_count(), 41);
+        assert!((0..41).any(|n| file.agent.rate_count(n) > 0));
     }
     assert_eq!(state(&json.agent), state(&binary.agent));
 }

@@ -169,6 +169,18 @@ class TrustOverrides(TypedDict, total=False):
     refutation_rate: float
     """Under ``evidence="td-error"``: the fraction of refuted decisions at which a rule's trust neither rises nor falls."""
 
+class SplitOverrides(TypedDict, total=False):
+    """State splitting: ``split={...}``. A box is cut in two along one numeric attribute where its TD errors say the two parts differ; needs ``state["vigilance"] = 0``, ``performance["coverage"] = 1``, per-action evaluation with action vigilance 1, overwrite reward learning, reward vigilance 0 and a state of complement-coded numbers."""
+
+    statistic: float
+    """The Welch statistic a cut needs; 0 (the default) turns splitting off."""
+    bins: int
+    """Candidate cuts per attribute: the inner boundaries of this many equal bins of a box's side (2 to 64)."""
+    interval: int
+    """A node's cuts are tested every this many of its TD updates; each side of a cut needs as many."""
+    narrowest: float
+    """The narrowest bin, as a fraction of an attribute's range."""
+
 class AgentOverrides(TypedDict, total=False):
     """Every keyword of ``TDFalcon(...)`` and ``agent_for(...)`` besides the preset and sizes.
 
@@ -204,6 +216,8 @@ class AgentOverrides(TypedDict, total=False):
     """How inserted rules take part."""
     trust: TrustOverrides
     """Rule trust and decision tracking."""
+    split: SplitOverrides
+    """State splitting."""
 
 class RulesError(ValueError):
     """Rule text that does not parse or check, or rules that contradict each other.

@@ -19,8 +19,9 @@ pub use params::{
     AgentParamError, ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice,
     ExplorationSettings, KnowledgeSettings, LearningRateSchedule, LearningSettings,
     MismatchLearning, PerformanceSettings, Preset, QReadout, QUpdate, RewardLearning, RuleMatch,
-    Selection, SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate,
-    TraceCut, TrustEvidence, TrustSettings, UnknownPreset, UntriedActions, ValidTdFalconParams,
+    Selection, SelectionSettings, SplitSettings, TdAlgorithm, TdFalconParams, TdSettings,
+    TerminalUpdate, TraceCut, TrustEvidence, TrustSettings, UnknownPreset, UntriedActions,
+    ValidTdFalconParams,
 };
 pub use td_falcon::{
     ACTION, AgentError, Choice, Decision, GreedyAction, LearnReport, Learned, REWARD, STATE,

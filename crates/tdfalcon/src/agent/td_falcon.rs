@@ -17,8 +17,10 @@ use crate::rules::RuleBase;
 mod learn;
 mod learning_state;
 mod select;
+mod split;
 
 pub use learning_state::LearningState;
+pub(crate) use learning_state::LearningStateV7;
 
 /// Errors of the agent.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -399,6 +401,12 @@ impl TdFalcon {
         seed: u64,
     ) -> Result<Self, AgentError> {
         let art = params.art_params(state_width, action_count)?;
+        if params.split.on() && !state_width.is_multiple_of(2) {
+            return Err(AgentParamError::Split(format!(
+                "state splitting needs a state of complement-coded pairs (v, 1 - v): an even width, got {state_width}"
+            ))
+            .into());
+        }
         Ok(Self::from_data(TdFalconData {
             epsilon: params.exploration.epsilon_start,
             params,

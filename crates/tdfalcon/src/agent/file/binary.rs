@@ -8,8 +8,8 @@ use super::{
     BINARY_HEADER_LEN, BINARY_VERSIONS_READ, FORMAT_VERSION, FileProblem, LAST_FLAT_VERSION, MAGIC,
     Metadata,
 };
-use crate::agent::params::{FlatParams, ParamsV4, ParamsV5, ParamsV6};
-use crate::agent::td_falcon::RawAgentData;
+use crate::agent::params::{FlatParams, ParamsV4, ParamsV5, ParamsV6, ParamsV7};
+use crate::agent::td_falcon::{LearningStateV7, RawAgentData};
 use crate::agent::{LearningState, TdFalcon, TdFalconParams};
 
 #[derive(Serialize)]
@@ -105,20 +105,34 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
     }
     if version == 4 {
         // Version 4: trust without its TD-error evidence options.
-        let data: BinaryIn<RawAgentData<ParamsV4, LearningState>> = decode_payload(payload)?;
-        let agent = data.agent.convert(TdFalconParams::from, |state| state);
+        let data: BinaryIn<RawAgentData<ParamsV4, LearningStateV7>> = decode_payload(payload)?;
+        let agent = data
+            .agent
+            .convert(TdFalconParams::from, LearningState::from);
         return Ok((data.falcon, data.metadata, agent));
     }
     if version == 5 {
         // Version 5: traces without `td.trace_cut`.
-        let data: BinaryIn<RawAgentData<ParamsV5, LearningState>> = decode_payload(payload)?;
-        let agent = data.agent.convert(TdFalconParams::from, |state| state);
+        let data: BinaryIn<RawAgentData<ParamsV5, LearningStateV7>> = decode_payload(payload)?;
+        let agent = data
+            .agent
+            .convert(TdFalconParams::from, LearningState::from);
         return Ok((data.falcon, data.metadata, agent));
     }
     if version == 6 {
         // Version 6: knowledge settings without `knowledge.credit_advising_rules`.
-        let data: BinaryIn<RawAgentData<ParamsV6, LearningState>> = decode_payload(payload)?;
-        let agent = data.agent.convert(TdFalconParams::from, |state| state);
+        let data: BinaryIn<RawAgentData<ParamsV6, LearningStateV7>> = decode_payload(payload)?;
+        let agent = data
+            .agent
+            .convert(TdFalconParams::from, LearningState::from);
+        return Ok((data.falcon, data.metadata, agent));
+    }
+    if version == 7 {
+        // Version 7: no state splitting.
+        let data: BinaryIn<RawAgentData<ParamsV7, LearningStateV7>> = decode_payload(payload)?;
+        let agent = data
+            .agent
+            .convert(TdFalconParams::from, LearningState::from);
         return Ok((data.falcon, data.metadata, agent));
     }
     let data: BinaryIn = decode_payload(payload)?;

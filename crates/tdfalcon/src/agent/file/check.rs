@@ -119,7 +119,17 @@ fn check_counts(agent: &TdFalcon) -> Result<(), String> {
             "{since} node creation trials (`node_since`) for {nodes} nodes (one per node, or none)"
         ));
     }
-    agent.learning_state().check(nodes, COUNTER_LIMIT)
+    agent.learning_state().check(nodes, COUNTER_LIMIT)?;
+    let split = &agent.params().split;
+    if split.on() && !agent.state_width().is_multiple_of(2) {
+        return Err(format!(
+            "state splitting needs a state of complement-coded pairs, but the state is {} wide",
+            agent.state_width()
+        ));
+    }
+    agent
+        .learning_state()
+        .check_split(agent.state_width() / 2, split.bins as usize)
 }
 
 /// A recorded rule holds what insertion records: vectors of the channels' widths with values

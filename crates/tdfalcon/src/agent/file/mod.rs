@@ -101,15 +101,16 @@ pub const FORMAT_NAME: &str = "falcon-agent";
 /// stay fixed. Version 5 adds rule trust's TD-error evidence (`trust.evidence`,
 /// `trust.refutation_margin`, `trust.refutation_rate`), version 6 where eligibility traces
 /// are cut (`td.trace_cut`), version 7 the credit of advising rules
-/// (`knowledge.credit_advising_rules`); version-4 to version-6 files are read in both forms
-/// (the options take their defaults).
-pub const FORMAT_VERSION: u32 = 7;
+/// (`knowledge.credit_advising_rules`), version 8 state splitting (`split`) and the TD errors
+/// it counts; version-4 to version-7 files are read in both forms (the options take their
+/// defaults).
+pub const FORMAT_VERSION: u32 = 8;
 
 /// The JSON format versions this library reads (see [`FORMAT_VERSION`]).
-pub const JSON_VERSIONS_READ: [u64; 7] = [1, 2, 3, 4, 5, 6, 7];
+pub const JSON_VERSIONS_READ: [u64; 8] = [1, 2, 3, 4, 5, 6, 7, 8];
 
 /// The binary format versions this library reads (see [`FORMAT_VERSION`]).
-pub const BINARY_VERSIONS_READ: [u32; 5] = [2, 4, 5, 6, 7];
+pub const BINARY_VERSIONS_READ: [u32; 6] = [2, 4, 5, 6, 7, 8];
 
 /// The last format version with the flat parameter layout.
 const LAST_FLAT_VERSION: u64 = 2;
@@ -174,7 +175,7 @@ pub enum FileProblem {
     },
     /// Another format version.
     #[error(
-        "format version {found} is not supported: this build of tdfalcon reads versions 2, 4, 5, 6 and {FORMAT_VERSION}, and versions 1 and 3 in JSON form (a version-1 or version-3 binary file can be saved as JSON by the build that wrote it)"
+        "format version {found} is not supported: this build of tdfalcon reads versions 2, 4, 5, 6, 7 and {FORMAT_VERSION}, and versions 1 and 3 in JSON form (a version-1 or version-3 binary file can be saved as JSON by the build that wrote it)"
     )]
     UnsupportedVersion {
         /// The file's version.
@@ -485,7 +486,7 @@ mod tests {
     fn other_versions_are_refused() {
         let mut bytes = AgentFile::new(agent()).to_bytes(Format::Binary).unwrap();
         // Version 3's binary layout is not read (it changed within the version).
-        for version in [1, 3, 8] {
+        for version in [1, 3, 9] {
             bytes[8] = version;
             assert!(matches!(
                 AgentFile::from_bytes(&bytes),
@@ -494,10 +495,10 @@ mod tests {
         }
         let json = String::from_utf8(AgentFile::new(agent()).to_bytes(Format::Json).unwrap())
             .unwrap()
-            .replace("\"version\": 7", "\"version\": 8");
+            .replace("\"version\": 8", "\"version\": 9");
         assert!(matches!(
             AgentFile::from_bytes(json.as_bytes()),
-            Err(FileProblem::UnsupportedVersion { found: 8 })
+            Err(FileProblem::UnsupportedVersion { found: 9 })
         ));
     }
 

@@ -10,8 +10,8 @@ use super::{
     ChannelSettings, Credit, DecayUnit, Exploration, ExplorationChoice, ExplorationSettings,
     KnowledgeSettings, LearningRateSchedule, LearningSettings, MismatchLearning,
     PerformanceSettings, QReadout, QUpdate, RewardLearning, RuleMatch, Selection,
-    SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate, TraceCut,
-    TrustSettings, UntriedActions,
+    SelectionSettings, SplitSettings, TdAlgorithm, TdFalconParams, TdSettings, TerminalUpdate,
+    TraceCut, TrustSettings, UntriedActions,
 };
 use crate::overrides::OverrideError;
 
@@ -300,6 +300,7 @@ impl From<FlatParams> for TdFalconParams {
                 decision_tracking_rules: p.decision_tracking_rules,
                 ..TrustSettings::off()
             },
+            split: SplitSettings::default(),
         }
     }
 }

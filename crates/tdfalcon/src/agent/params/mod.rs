@@ -17,6 +17,7 @@ mod flat;
 mod v4;
 mod v5;
 mod v6;
+mod v7;
 mod variants;
 
 pub(crate) use flat::FlatParams;
@@ -24,6 +25,7 @@ pub use flat::{FLAT_KEYS, migrate_flat_keys};
 pub(crate) use v4::ParamsV4;
 pub(crate) use v5::ParamsV5;
 pub(crate) use v6::ParamsV6;
+pub(crate) use v7::ParamsV7;
 pub use variants::{
     Credit, DecayUnit, Exploration, ExplorationChoice, LearningRateSchedule, MismatchLearning,
     QUpdate, RewardLearning, RuleMatch, Selection, TdAlgorithm, TerminalUpdate, TraceCut,
@@ -78,6 +80,58 @@ pub struct TdFalconParams {
     pub knowledge: KnowledgeSettings,
     /// Trust that follows evidence, and decision tracking (docs/results/imperfect-knowledge.md).
     pub trust: TrustSettings,
+    /// State splitting: boxes cut where the TD errors say their parts differ.
+    #[serde(default)]
+    pub split: SplitSettings,
+}
+
+/// State splitting (our design after adaptive tile coding, Whiteson, Taylor & Stone 2007;
+/// docs/results/gymnasium-settings.md#state-splitting): a node's box is cut in two along one
+/// numeric attribute where the TD errors of its learning presentations say that the two parts
+/// are worth different amounts, so that resolution goes where the values differ. Each node
+/// counts, per attribute and per bin of its box's side, its TD errors, their sum and their sum
+/// of squares; every `interval` updates, the cut between bins with the largest Welch statistic
+/// `|mean_low − mean_high| / sqrt(var_low / n_low + var_high / n_high)`, both sides with at
+/// least `interval` updates, is made if the statistic exceeds `statistic`. The two halves keep
+/// the node's action; each starts from the node's Q plus the mean TD error of its side.
+///
+/// The nodes then partition the state space: a new node covers every state, a node answers
+/// and learns only for the states inside its box. That needs `state.vigilance` 0,
+/// `performance.coverage` 1, per-action evaluation with `selection.per_action_action_vigilance`
+/// 1, overwrite reward learning and `reward.vigilance` 0, and a state of complement-coded
+/// numbers `(v, 1 − v)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SplitSettings {
+    /// The Welch statistic a cut needs; 0 turns splitting off (the paper).
+    pub statistic: f32,
+    /// Candidate cuts per attribute: the inner boundaries of this many equal bins of a box's
+    /// side (2 to 64).
+    pub bins: u32,
+    /// A node's cuts are tested after every this many of its TD updates, and each side of a
+    /// cut needs at least as many.
+    pub interval: u32,
+    /// The narrowest bin, as a fraction of an attribute's range: a side narrower than `bins ×
+    /// narrowest` is not cut.
+    pub narrowest: f32,
+}
+
+impl Default for SplitSettings {
+    fn default() -> Self {
+        Self {
+            statistic: 0.0,
+            bins: 8,
+            interval: 100,
+            narrowest: 0.03,
+        }
+    }
+}
+
+impl SplitSettings {
+    /// Whether state splitting is on.
+    pub fn on(&self) -> bool {
+        self.statistic > 0.0
+    }
 }
 
 /// The temporal-difference update (docs/concepts/td-falcon.md §2.3).
@@ -484,6 +538,7 @@ impl TdFalconParams {
                 credit_advising_rules: false,
             },
             trust: TrustSettings::off(),
+            split: SplitSettings::default(),
         }
     }
 
@@ -658,6 +713,7 @@ impl TdFalconParams {
                 value: tr.prior,
             });
         }
+        self.check_split()?;
         if ex.epsilon_floor > ex.epsilon_start {
             return Err(AgentParamError::EpsilonFloor {
                 floor: ex.epsilon_floor,
@@ -665,6 +721,63 @@ impl TdFalconParams {
             });
         }
         Ok(())
+    }
+
+    /// The split settings' ranges and, with splitting on, the settings it needs
+    /// ([`SplitSettings`]).
+    fn check_split(&self) -> Result<(), AgentParamError> {
+        let split = &self.split;
+        if !(split.statistic.is_finite() && split.statistic >= 0.0) {
+            return Err(AgentParamError::NotNonNegative {
+                name: "split.statistic",
+                value: split.statistic,
+            });
+        }
+        if !(2..=64).contains(&split.bins) {
+            return Err(AgentParamError::Split(format!(
+                "split.bins = {} must be 2 to 64",
+                split.bins
+            )));
+        }
+        if !(1..=1_000_000).contains(&split.interval) {
+            return Err(AgentParamError::Split(format!(
+                "split.interval = {} must be 1 to 1000000",
+                split.interval
+            )));
+        }
+        if !(split.narrowest > 0.0 && split.narrowest <= 1.0) {
+            return Err(AgentParamError::Split(format!(
+                "split.narrowest = {} must be above 0 and at most 1",
+                split.narrowest
+            )));
+        }
+        if !split.on() {
+            return Ok(());
+        }
+        let needs = [
+            (self.state.vigilance == 0.0, "state.vigilance = 0"),
+            (self.performance.coverage == 1.0, "performance.coverage = 1"),
+            (
+                self.selection.mode == Selection::PerActionEvaluation,
+                "selection.mode = \"per-action-evaluation\"",
+            ),
+            (
+                self.selection.per_action_action_vigilance == 1.0,
+                "selection.per_action_action_vigilance = 1",
+            ),
+            (
+                self.learning.reward_learning == RewardLearning::Overwrite,
+                "learning.reward_learning = \"overwrite\"",
+            ),
+            (self.reward.vigilance == 0.0, "reward.vigilance = 0"),
+        ];
+        match needs.iter().find(|(met, _)| !met) {
+            Some((_, need)) => Err(AgentParamError::Split(format!(
+                "split.statistic = {} (state splitting) needs {need}: the nodes partition the state space",
+                split.statistic
+            ))),
+            None => Ok(()),
+        }
     }
 
     /// The performance vigilances `(state, action, reward)` used by direct code access.
@@ -735,6 +848,9 @@ pub enum AgentParamError {
         /// The value given.
         value: f32,
     },
+    /// A split setting out of range, or splitting with settings it cannot work under.
+    #[error("{0}")]
+    Split(String),
     /// The consistency of rule trust outside (0.5, 1).
     #[error("trust.consistency = {0} must be above 0.5 and below 1")]
     Consistency(f32),

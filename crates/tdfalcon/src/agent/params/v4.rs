@@ -10,7 +10,7 @@ use super::v5::TdSettingsV5;
 use super::v6::KnowledgeSettingsV6;
 use super::{
     ChannelSettings, ExplorationSettings, LearningSettings, PerformanceSettings, SelectionSettings,
-    TdFalconParams, TrustSettings,
+    SplitSettings, TdFalconParams, TrustSettings,
 };
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -63,6 +63,7 @@ impl From<ParamsV4> for TdFalconParams {
                 decision_tracking_rules: t.decision_tracking_rules,
                 ..TrustSettings::off()
             },
+            split: SplitSettings::default(),
         }
     }
 }

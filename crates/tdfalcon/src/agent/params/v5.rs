@@ -8,8 +8,8 @@ use serde::Deserialize;
 use super::v6::KnowledgeSettingsV6;
 use super::{
     ChannelSettings, ExplorationSettings, LearningRateSchedule, LearningSettings,
-    PerformanceSettings, QUpdate, SelectionSettings, TdAlgorithm, TdFalconParams, TdSettings,
-    TerminalUpdate, TraceCut, TrustSettings,
+    PerformanceSettings, QUpdate, SelectionSettings, SplitSettings, TdAlgorithm, TdFalconParams,
+    TdSettings, TerminalUpdate, TraceCut, TrustSettings,
 };
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -70,6 +70,7 @@ impl From<ParamsV5> for TdFalconParams {
             exploration: p.exploration,
             knowledge: p.knowledge.into(),
             trust: p.trust,
+            split: SplitSettings::default(),
         }
     }
 }

@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use super::{
     ChannelSettings, ExplorationSettings, KnowledgeSettings, LearningSettings, PerformanceSettings,
-    RuleMatch, SelectionSettings, TdFalconParams, TdSettings, TrustSettings,
+    RuleMatch, SelectionSettings, SplitSettings, TdFalconParams, TdSettings, TrustSettings,
 };
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -62,6 +62,7 @@ impl From<ParamsV6> for TdFalconParams {
             exploration: p.exploration,
             knowledge: p.knowledge.into(),
             trust: p.trust,
+            split: SplitSettings::default(),
         }
     }
 }

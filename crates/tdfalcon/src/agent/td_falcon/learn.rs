@@ -10,7 +10,7 @@ use crate::agent::params::{
     TerminalUpdate, TraceCut,
 };
 use crate::art::network::PrefixPass;
-use crate::art::{ArtError, SearchOptions, arg_max_of};
+use crate::art::{ArtError, MatchTracking, SearchOptions, arg_max_of};
 
 /// What a learning presentation of a transition is part of.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,6 +43,7 @@ impl TdFalcon {
             return Err(AgentError::Reward(t.reward));
         }
         self.state.network.check_channel(STATE, t.state)?;
+        self.check_split_state(t.state)?;
         if t.next_state.len() != self.state_width() {
             return Err(ArtError::Width {
                 channel: STATE,
@@ -251,6 +252,7 @@ impl TdFalcon {
         self.state
             .learning_state
             .count_update(schedule, learned.node, target.td_error);
+        self.count_for_split(learned.node, t.state, target.td_error)?;
         if step {
             self.learn_traces(t, target.td_error, learned.node)?;
             self.credit_decision(t, target.q_new, learned.node)?;
@@ -331,6 +333,18 @@ impl TdFalcon {
         Ok(())
     }
 
+    /// Room for the selection and decision counts and the learning state of every node, so
+    /// that `act` and a warm step never allocate.
+    pub(super) fn reserve_for_nodes(&mut self) {
+        let nodes = self.state.network.node_count();
+        let selections = &mut self.state.selections;
+        selections.reserve(nodes.saturating_sub(selections.len()));
+        let decisions = &mut self.state.trust.decision_counts;
+        decisions.reserve(nodes.saturating_sub(decisions.len()));
+        let schedule = self.state.params.td.learning_rate_schedule;
+        self.state.learning_state.reserve(schedule, nodes);
+    }
+
     /// Present `(S, one-hot a, (q, 1 − q))` for learning, with the variation points of
     /// docs/concepts/td-falcon.md §2.4 (reward in the choice, reward learning, perfect-mismatch handling).
     pub fn learn_value(
@@ -347,13 +361,15 @@ impl TdFalcon {
         a[action] = 1.0;
         let r = [q, 1.0 - q];
         // `present` takes its input as checked.
-        let result = match self
+        let checked = self
             .state
             .network
             .check_input(&[Some(state), Some(&a), Some(&r)])
-        {
+            .map_err(AgentError::from)
+            .and_then(|()| self.check_split_state(state));
+        let result = match checked {
             Ok(()) => self.present(state, &a, &r, None),
-            Err(e) => Err(e.into()),
+            Err(e) => Err(e),
         };
         self.one_hot = a;
         self.note_new_nodes();
@@ -372,8 +388,19 @@ impl TdFalcon {
     ) -> Result<Learned, AgentError> {
         let input = [Some(state), Some(a), Some(&r[..])];
         let in_choice = [true, true, self.state.params.learning.reward_in_choice];
+        // Under state splitting a node learns only the states inside its box, and a reset
+        // (another action's node) raises no vigilance: the box holding the state, however
+        // large, matches it.
+        let split = self.state.params.split.on();
+        let coverage = [1.0, 0.0, 0.0];
         let options = SearchOptions {
             in_choice: Some(&in_choice),
+            coverage: split.then_some(&coverage[..]),
+            match_tracking: if split {
+                MatchTracking::Off
+            } else {
+                MatchTracking::On
+            },
             ..SearchOptions::default()
         };
         let network = &self.state.network;
@@ -422,15 +449,12 @@ impl TdFalcon {
             }
             _ => {
                 let node = self.state.network.commit(&input)?;
-                // Room for the new node's selection and decision counts, so that `act` never
-                // allocates.
-                let nodes = self.state.network.node_count();
-                let selections = &mut self.state.selections;
-                selections.reserve(nodes.saturating_sub(selections.len()));
-                let decisions = &mut self.state.trust.decision_counts;
-                decisions.reserve(nodes.saturating_sub(decisions.len()));
-                let schedule = self.state.params.td.learning_rate_schedule;
-                self.state.learning_state.reserve(schedule, nodes);
+                if self.state.params.split.on() {
+                    // A new node covers every state; splitting cuts it up.
+                    let whole = vec![0.0; state.len()];
+                    self.state.network.overwrite(node, STATE, &whole)?;
+                }
+                self.reserve_for_nodes();
                 Ok(learned(node, true, perfect_mismatch))
             }
         }

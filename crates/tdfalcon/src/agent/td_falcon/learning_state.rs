@@ -1,6 +1,7 @@
 //! What TD learning carries from step to step besides the network: the per-node counts of
-//! `td.learning_rate_schedule` and the running episode's eligibility traces
-//! (`td.trace_decay`). Saved with the agent, so a loaded agent learns on at the same rates.
+//! `td.learning_rate_schedule`, the running episode's eligibility traces (`td.trace_decay`)
+//! and the TD errors state splitting counts (`split`). Saved with the agent, so a loaded
+//! agent learns on as it would have.
 
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +31,43 @@ pub struct LearningState {
     /// empty between episodes.
     #[serde(default)]
     pub(crate) traces: Vec<(usize, f32)>,
+    /// Per node, the TD errors state splitting counts (`split`); empty with splitting off.
+    #[serde(default)]
+    pub(crate) split_stats: Vec<SplitStats>,
+}
+
+/// A node's TD errors for state splitting, counted since its box last changed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplitStats {
+    /// TD updates since its cuts were last tested.
+    pub(crate) since_test: u32,
+    /// Per attribute, then per bin of the box's side: the count, the sum and the sum of
+    /// squares of the TD errors (empty before the node's first update).
+    pub(crate) bins: Vec<[f64; 3]>,
+}
+
+/// The learning state of agent file format versions 4 to 7, which had no split statistics.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct LearningStateV7 {
+    #[serde(default)]
+    rate_counts: Vec<u64>,
+    #[serde(default)]
+    td_signs: Vec<i8>,
+    #[serde(default)]
+    traces: Vec<(usize, f32)>,
+}
+
+impl From<LearningStateV7> for LearningState {
+    fn from(s: LearningStateV7) -> Self {
+        Self {
+            rate_counts: s.rate_counts,
+            td_signs: s.td_signs,
+            traces: s.traces,
+            split_stats: Vec::new(),
+        }
+    }
 }
 
 impl LearningState {
@@ -82,12 +120,42 @@ impl LearningState {
         }
     }
 
+    /// Whether the split statistics fit states of `attributes` numeric attributes cut into
+    /// `bins` bins: each node's empty or one entry per attribute and bin, with whole counts
+    /// and finite sums.
+    pub(crate) fn check_split(&self, attributes: usize, bins: usize) -> Result<(), String> {
+        for (node, stats) in self.split_stats.iter().enumerate() {
+            if !stats.bins.is_empty() && stats.bins.len() != attributes * bins {
+                return Err(format!(
+                    "node {node}'s split statistics have {} bins; {attributes} attributes of {bins} bins need {}",
+                    stats.bins.len(),
+                    attributes * bins
+                ));
+            }
+            let bad = stats.bins.iter().any(|[n, sum, squares]| {
+                !(n.is_finite()
+                    && *n >= 0.0
+                    && n.fract() == 0.0
+                    && sum.is_finite()
+                    && squares.is_finite()
+                    && *squares >= 0.0)
+            });
+            if bad {
+                return Err(format!(
+                    "node {node}'s split statistics hold a count that is not a whole number at least 0, or a sum that is not finite"
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Whether the state fits a network of `nodes` nodes: at most one count and sign per
     /// node, counts below `limit`, signs −1, 0 or 1, traces at existing nodes and in (0, 1].
     pub(crate) fn check(&self, nodes: usize, limit: u64) -> Result<(), String> {
         for (what, len) in [
             ("learning-rate counts", self.rate_counts.len()),
             ("TD error signs", self.td_signs.len()),
+            ("split statistics", self.split_stats.len()),
         ] {
             if len > nodes {
                 return Err(format!(
