@@ -23,7 +23,7 @@ import pathlib
 import statistics
 from typing import Dict, List, Optional
 
-ORDER = ["falcon", "falcon-auto", "falcon-auto-untried", "falcon-auto-constant", "falcon-auto-traces", "falcon-auto-watkins", "falcon-auto-terminal-td", "falcon-auto-replay", "falcon-auto-replay-4", "falcon-auto-replay-direct", "falcon-auto-split", "falcon-auto-split-direct", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
+ORDER = ["falcon", "falcon-auto", "falcon-auto-untried", "falcon-auto-constant", "falcon-auto-traces", "falcon-auto-watkins", "falcon-auto-terminal-td", "falcon-auto-replay", "falcon-auto-replay-4", "falcon-auto-replay-direct", "falcon-auto-split", "falcon-auto-split-direct", "falcon-auto-rules-split", "falcon-rules", "falcon-rules-keep", "qlearning", "dqn", "ppo"]
 
 
 def load(path: pathlib.Path, seeds: int) -> List[dict]:

@@ -37,6 +37,8 @@ Algorithms (docs/results/gymnasium-baselines.md):
   per-action evaluation, with the same trust (``gym_tasks.RULES_OFFER``), and eligibility
   traces ``td.trace_decay = 0.5`` (chosen on the tuning seeds,
   docs/results/imperfect-knowledge.md).
+- ``falcon-auto-rules-split``: the rules inserted into ``falcon-auto-split``'s agent, kept as
+  ``falcon-auto-rules`` keeps them (no traces).
 - ``falcon-auto-rules-alternatives``: ``falcon-auto-rules`` with the trust evidence
   ``"alternatives"`` (a decision refuted against the other actions' values) at margin 0.25.
 - ``falcon-rules:partial``, ``falcon-rules-keep:wrong`` and so on: a rules variant with an
@@ -282,6 +284,7 @@ FALCON_VARIANTS: Dict[str, Tuple[bool, Optional[Dict[str, Any]]]] = {
     "falcon-rules-trust": (True, gym_tasks.RULES_TRUST),
     "falcon-auto-rules": (True, None),
     "falcon-auto-rules-alternatives": (True, None),
+    "falcon-auto-rules-split": (True, None),
 }
 #: State splitting and the settings it needs (docs/results/gymnasium-settings.md, "State
 #: splitting").
@@ -302,6 +305,7 @@ AUTO_OVERRIDES: Dict[str, Dict[str, Dict[str, Any]]] = {
     "falcon-auto-split": dict(SPLIT, td={"terminal_update": "td"}),
     "falcon-auto-split-direct": SPLIT,
     "falcon-auto-rules": dict(gym_tasks.RULES_OFFER, td={"trace_decay": 0.5}),
+    "falcon-auto-rules-split": dict(gym_tasks.RULES_OFFER, **SPLIT, td={"terminal_update": "td"}),
     "falcon-auto-rules-alternatives": dict(
         gym_tasks.RULES_OFFER,
         td={"trace_decay": 0.5},
@@ -715,9 +719,9 @@ def applicable(name: str, algo: str) -> bool:
     if algo == "dqn":
         return (algo, task.env_id) in ZOO or "dqn" in TUNED.get(name, {})
     falcon = falcon_algo(algo)
-    if falcon is not None and falcon[0].startswith("falcon-auto-split"):
+    if falcon is not None and "split" in falcon[0] and task.discrete:
         # Splitting cuts numeric attributes: the one-hot tasks have none.
-        return not task.discrete
+        return False
     if falcon is not None and FALCON_VARIANTS[falcon[0]][0]:
         return bool(task.rules) and task.rule_file(falcon[1]).exists()
     return True

@@ -39,9 +39,10 @@ import pathlib
 import statistics
 from typing import Any, Dict, List
 
-import numpy as np
-
 import grid_q
+
+#: numpy, imported when a run starts: printing the table needs neither Gymnasium nor numpy.
+np: Any = None
 
 
 class SplitTable:
@@ -193,10 +194,13 @@ def episode_ends(policy, env, episodes: int, seed: int) -> Dict[str, int]:
 
 def run(task: str, grid: List[int], alpha: float, seed: int, split_t: float, min_visits: int, min_width: float, max_cells: int, bins: int = 4, epsilon_start: float = 1.0, average: float = 1.0, gamma: float = 0.99) -> Dict[str, Any]:
     """Q-learning on a :class:`SplitTable`, evaluated as ``grid_q.run`` evaluates a grid."""
+    global np
     import gymnasium as gym
+    import numpy
 
     import compare_gym
 
+    np = numpy
     spec = grid_q.TASKS[task]
     bounds = np.array(spec["bounds"])
     lows, widths = bounds[:, 0], bounds[:, 1] - bounds[:, 0]

@@ -116,6 +116,63 @@ fn a_state_beside_a_smaller_box_is_learned_by_the_box_that_holds_it() {
 }
 
 #[test]
+fn every_action_of_a_box_is_cut_with_it() {
+    let mut p = params();
+    p.td.learning_rate = 0.1;
+    let mut agent = TdFalcon::new(p, 2, 2, 1).unwrap();
+    // Action 1 learns once, at 0.6; then action 0's TD errors cut the box at the middle.
+    let s = state(0.6);
+    let mut t = ending(&s, 0.5);
+    t.action = 1;
+    t.next_mask = &[true, true];
+    agent.learn(&t).unwrap();
+    let q1 = agent.q_value(&s, 1).unwrap();
+    for k in 0..40 {
+        let x = (k % 2) as f32 * 0.5 + (k / 2) as f32 * 0.025;
+        let s = state(x);
+        let mut t = ending(&s, if x < 0.5 { 0.0 } else { 1.0 });
+        t.next_mask = &[true, true];
+        agent.learn(&t).unwrap();
+    }
+    assert_eq!(agent.node_count(), 4, "both actions' nodes cut");
+    for node in 0..4 {
+        let (low, high) = box_of(&agent, node);
+        assert!(
+            (low, high) == (0.0, 0.5) || (low, high) == (0.5, 1.0),
+            "node {node}: {low}..{high}"
+        );
+    }
+    // Action 1's part below the cut had no TD error: it keeps the Q; the part above adds the
+    // mean of its one TD error there, 0.5 (from the initial Q 0).
+    assert_eq!(agent.q_value(&state(0.2), 1).unwrap(), q1);
+    assert_eq!(agent.q_value(&state(0.8), 1).unwrap(), q1 + 0.5);
+}
+
+#[test]
+fn a_node_of_the_box_that_never_had_a_td_error_is_cut_too() {
+    let mut p = params();
+    p.td.learning_rate = 0.1;
+    let mut agent = TdFalcon::new(p, 2, 2, 1).unwrap();
+    let s = state(0.1);
+    let mut t = ending(&s, 0.0);
+    t.next_mask = &[true, true];
+    agent.learn(&t).unwrap();
+    // Action 1's node, made by a given value: it has no TD errors counted.
+    agent.learn_value(&state(0.7), 1, 0.3).unwrap();
+    assert_eq!(agent.node_count(), 2);
+    for k in 1..40 {
+        let x = (k % 2) as f32 * 0.5 + (k / 2) as f32 * 0.025;
+        let s = state(x);
+        let mut t = ending(&s, if x < 0.5 { 0.0 } else { 1.0 });
+        t.next_mask = &[true, true];
+        agent.learn(&t).unwrap();
+    }
+    assert_eq!(agent.node_count(), 4);
+    assert_eq!(agent.q_value(&state(0.2), 1).unwrap(), 0.3);
+    assert_eq!(agent.q_value(&state(0.8), 1).unwrap(), 0.3);
+}
+
+#[test]
 fn a_box_whose_parts_are_worth_the_same_is_not_cut() {
     let mut p = params();
     p.td.learning_rate = 0.1;

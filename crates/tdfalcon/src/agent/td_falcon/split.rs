@@ -197,7 +197,9 @@ impl TdFalcon {
         self.note_new_nodes();
         self.reserve_for_nodes();
         let learning = &mut self.state.learning_state;
-        learning.split_stats[node] = SplitStats::default();
+        if let Some(stats) = learning.split_stats.get_mut(node) {
+            *stats = SplitStats::default();
+        }
         // Both parts are new cells: their learning rates start again (the new node has no
         // count yet).
         if let Some(count) = learning.rate_counts.get_mut(node) {
