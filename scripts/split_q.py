@@ -25,7 +25,8 @@ is made if it exceeds ``--split-t``. Each part starts from the cell's Q of each 
 the mean TD error of that action's updates in the part, with no statistics. A cell whose bins
 would be narrower than ``--min-width`` (a fraction of the attribute's range) is not cut along
 that attribute, and no cut is made past ``--max-cells`` cells. ``--average`` lets greedy
-policies read an exponential average of each Q over its updates instead of the Q itself.
+policies read an exponential average of each Q over its updates instead of the Q itself;
+``--freeze-after`` stops cutting after that fraction of the budget.
 
 It is a measurement of the idea written apart from TD-FALCON's network: cells here partition
 the state space (a k-d tree) and hold every action's Q, so all actions share one partition.
@@ -65,6 +66,8 @@ class SplitTable:
         root = self._new(np.zeros(dims), np.ones(dims), np.zeros(actions))
         self.cells = 1
         self.updates_since_test: Dict[int, int] = {}
+        #: Whether cuts are still made (``--freeze-after``).
+        self.cutting = True
         # The starting grid: split the root evenly, one attribute after the other.
         for d, n in enumerate(grid):
             for leaf in [i for i in range(len(self.attr)) if self.attr[i] < 0]:
@@ -135,7 +138,7 @@ class SplitTable:
         self.action_sums[c][rows, b, a, 0] += 1
         self.action_sums[c][rows, b, a, 1] += delta
         self.updates_since_test[c] = self.updates_since_test.get(c, 0) + 1
-        if self.cells < self.max_cells and self.updates_since_test[c] >= self.min_visits:
+        if self.cutting and self.cells < self.max_cells and self.updates_since_test[c] >= self.min_visits:
             self.updates_since_test[c] = 0
             self._maybe_split(c)
 
@@ -192,7 +195,7 @@ def episode_ends(policy, env, episodes: int, seed: int) -> Dict[str, int]:
     return ends
 
 
-def run(task: str, grid: List[int], alpha: float, seed: int, split_t: float, min_visits: int, min_width: float, max_cells: int, bins: int = 4, epsilon_start: float = 1.0, average: float = 1.0, gamma: float = 0.99) -> Dict[str, Any]:
+def run(task: str, grid: List[int], alpha: float, seed: int, split_t: float, min_visits: int, min_width: float, max_cells: int, bins: int = 4, epsilon_start: float = 1.0, average: float = 1.0, gamma: float = 0.99, freeze_after: float = 1.0) -> Dict[str, Any]:
     """Q-learning on a :class:`SplitTable`, evaluated as ``grid_q.run`` evaluates a grid."""
     global np
     import gymnasium as gym
@@ -231,6 +234,7 @@ def run(task: str, grid: List[int], alpha: float, seed: int, split_t: float, min
     c = table.cell(x)
     while steps < budget:
         eps = max(eps1, epsilon_start - (epsilon_start - eps1) * steps / decay_steps)
+        table.cutting = steps < freeze_after * budget
         a = int(rng.integers(n_a)) if rng.random() < eps else compare_gym.random_argmax(table.q[c], rng)
         nxt, r, term, trunc, _ = env.step(a)
         steps += 1
@@ -254,7 +258,7 @@ def run(task: str, grid: List[int], alpha: float, seed: int, split_t: float, min
         task=task, grid=grid, alpha=alpha, gamma=gamma, epsilon_start=epsilon_start, seed=seed, curve=curve, final=curve[-1][1],
         best=max(v for _, v in curve), steps_to_threshold=reached, cells=cells,
         splits_per_attribute=np.bincount([d for d in table.attr if d >= 0], minlength=len(bounds)).tolist(), final_episode_ends=ends,
-        split=dict(split_t=split_t, min_visits=min_visits, min_width=min_width, max_cells=max_cells, bins=bins, average=average),
+        split=dict(split_t=split_t, min_visits=min_visits, min_width=min_width, max_cells=max_cells, bins=bins, average=average, freeze_after=freeze_after),
         versions=compare_gym.versions(),
     )
 
@@ -266,8 +270,8 @@ def table(path: pathlib.Path) -> None:
         r = json.loads(line)
         key = json.dumps([r["task"], r["grid"], r["alpha"], r["gamma"], r["epsilon_start"], r["split"]])
         groups.setdefault(key, []).append(r)
-    print("| task | split statistic | bins | updates between tests | narrowest bin | α | γ | greedy on the average (rate) | ε start | seeds | final (mean ± sd) | final range | final at threshold | reached threshold | median steps to threshold | cells at the end |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| task | split statistic | bins | updates between tests | narrowest bin | α | γ | greedy on the average (rate) | cuts until | ε start | seeds | final (mean ± sd) | final range | final at threshold | reached threshold | median steps to threshold | cells at the end |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for rs in groups.values():
         r0 = rs[0]
         threshold = grid_q.TASKS[r0["task"]]["threshold"]
@@ -277,8 +281,10 @@ def table(path: pathlib.Path) -> None:
         cells = [r["cells"][-1][1] for r in rs]
         sp = r0["split"]
         alpha = f"Kesten, floor {-r0['alpha']}" if r0["alpha"] < 0 else r0["alpha"]
+        freeze = sp.get("freeze_after", 1.0)
+        until = "the end" if freeze >= 1 else f"{freeze:g} of the budget"
         print(
-            f"| {r0['task']} | {sp['split_t']} | {sp['bins']} | {sp['min_visits']} | {sp['min_width']:.3g} | {alpha} | {r0['gamma']} | {'no' if sp['average'] == 1 else sp['average']} | {r0['epsilon_start']} | {', '.join(str(r['seed']) for r in rs)} | "
+            f"| {r0['task']} | {sp['split_t']} | {sp['bins']} | {sp['min_visits']} | {sp['min_width']:.3g} | {alpha} | {r0['gamma']} | {'no' if sp['average'] == 1 else sp['average']} | {until} | {r0['epsilon_start']} | {', '.join(str(r['seed']) for r in rs)} | "
             f"{statistics.fmean(finals):.1f} ± {statistics.stdev(finals):.1f} | {min(finals):.1f}–{max(finals):.1f} | "
             f"{sum(f >= threshold for f in finals)}/{len(rs)} | {sum(s != float('inf') for s in steps)}/{len(rs)} | "
             f"{'never' if median == float('inf') else f'{median:.0f}'} | {min(cells)}–{max(cells)} |"
@@ -298,6 +304,7 @@ def main() -> None:
     p.add_argument("--max-cells", type=int, default=4096)
     p.add_argument("--bins", type=int, default=4, help="candidate cuts per attribute: the bin boundaries of a cell's side")
     p.add_argument("--average", type=float, default=1.0, help="greedy policies read an average of each Q over its updates, at this rate (1: the Q itself)")
+    p.add_argument("--freeze-after", type=float, default=1.0, help="no cut after this fraction of the budget")
     p.add_argument("--seeds", default="100,101,102")
     p.add_argument("--table", type=pathlib.Path, help="print the table of this file's lines instead of running")
     args = p.parse_args()
@@ -311,7 +318,7 @@ def main() -> None:
     if len(grid) != width or min(grid) < 1:
         raise SystemExit(f"--grid needs {width} positive integers for {args.task}, got {args.grid!r}")
     for seed in grid_q.seed_list(args.seeds):
-        r = run(args.task, grid, args.alpha, seed, args.split_t, args.min_visits, args.min_width, args.max_cells, args.bins, args.epsilon_start, args.average, args.gamma)
+        r = run(args.task, grid, args.alpha, seed, args.split_t, args.min_visits, args.min_width, args.max_cells, args.bins, args.epsilon_start, args.average, args.gamma, args.freeze_after)
         print(json.dumps(r), flush=True)
 
 
