@@ -91,3 +91,13 @@ def test_a_one_hot_state_is_refused_when_learning():
     with pytest.raises(ValueError, match="complement-coded pairs"):
         tdfalcon.train(agent, env, 10**9, eval_episodes=0, reward_scaling=DiscountedMinMax(0.0, 1.0), seed=0, max_env_steps=100, progress=False)
     assert agent.node_count == 0
+
+
+def test_the_partition_reads_back_as_rules():
+    agent = _trained(5000)
+    env = _cartpole()
+    text = agent.extract_rules(schema=env.schema, decimals=3)
+    rules = [line for line in text.splitlines() if line.startswith("N")]
+    # One rule per box and action; the boxes are cut, so some rule bounds an attribute.
+    assert len(rules) == agent.node_count
+    assert any("<=" in rule or ">=" in rule or " in [" in rule for rule in rules)
