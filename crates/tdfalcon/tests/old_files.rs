@@ -83,88 +83,77 @@ fn an_old_agent_acts_as_the_saved_one_did() {
     );
 }
 
+/// The JSON and binary forms of `name` in `tests/fixtures/format-vN`: both load, to the same
+/// agent, with `params`, `rules` recorded rules and `nodes` nodes, and the learning state came
+/// along (some node has counted sign changes).
+fn both_forms(
+    version: &str,
+    name: &str,
+    params: &TdFalconParams,
+    rules: usize,
+    nodes: usize,
+) -> AgentFile {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(version);
+    let json = AgentFile::load(dir.join(format!("{name}.json"))).unwrap_or_else(|e| panic!("{e}"));
+    let binary =
+        AgentFile::load(dir.join(format!("{name}.falcon"))).unwrap_or_else(|e| panic!("{e}"));
+    for file in [&json, &binary] {
+        assert_eq!(file.agent.params(), params, "{version}/{name}");
+        assert_eq!(file.agent.rule_base().len(), rules, "{version}/{name}");
+        assert_eq!(file.agent.node_count(), nodes, "{version}/{name}");
+        assert!(
+            (0..nodes).any(|n| file.agent.rate_count(n) > 0),
+            "{version}/{name}"
+        );
+    }
+    assert_eq!(state(&json.agent), state(&binary.agent), "{version}/{name}");
+    json
+}
+
 #[test]
 fn both_forms_of_a_version_4_file_load_to_the_saved_agent() {
     // Written before rule trust's TD-error evidence: the options take their defaults.
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v4");
-    let json = AgentFile::load(dir.join("trust-traces.json")).unwrap_or_else(|e| panic!("{e}"));
-    let binary = AgentFile::load(dir.join("trust-traces.falcon")).unwrap_or_else(|e| panic!("{e}"));
     let mut params = trust_before_v7();
     params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
     params.td.trace_decay = 0.5;
-    for file in [&json, &binary] {
-        assert_eq!(file.agent.params(), &params);
-        assert_eq!(file.agent.params().trust.evidence, TrustEvidence::Outcome);
-        assert_eq!(file.agent.rule_base().len(), 13);
-        assert_eq!(file.agent.node_count(), 35);
-        // The learning state came along: some node has counted sign changes.
-        assert!((0..35).any(|n| file.agent.rate_count(n) > 0));
-    }
-    assert_eq!(state(&json.agent), state(&binary.agent));
+    let file = both_forms("format-v4", "trust-traces", &params, 13, 35);
+    assert_eq!(file.agent.params().trust.evidence, TrustEvidence::Outcome);
 }
 
 #[test]
 fn both_forms_of_a_version_5_file_load_to_the_saved_agent() {
     // Written before `td.trace_cut`: it takes its default.
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v5");
-    let json = AgentFile::load(dir.join("evidence-traces.json")).unwrap_or_else(|e| panic!("{e}"));
-    let binary =
-        AgentFile::load(dir.join("evidence-traces.falcon")).unwrap_or_else(|e| panic!("{e}"));
     let mut params = trust_before_v7();
     params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
     params.td.trace_decay = 0.5;
     params.trust.evidence = TrustEvidence::TdError;
     params.trust.refutation_margin = 0.3;
-    for file in [&json, &binary] {
-        assert_eq!(file.agent.params(), &params);
-        assert_eq!(file.agent.params().td.trace_cut, TraceCut::Never);
-        assert_eq!(file.agent.rule_base().len(), 13);
-        assert_eq!(file.agent.node_count(), 38);
-        assert!((0..38).any(|n| file.agent.rate_count(n) > 0));
-    }
-    assert_eq!(state(&json.agent), state(&binary.agent));
+    let file = both_forms("format-v5", "evidence-traces", &params, 13, 38);
+    assert_eq!(file.agent.params().td.trace_cut, TraceCut::Never);
 }
 
 #[test]
 fn both_forms_of_a_version_6_file_load_to_the_saved_agent() {
     // Written before `knowledge.credit_advising_rules`: it takes its default.
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v6");
-    let json = AgentFile::load(dir.join("watkins-trust.json")).unwrap_or_else(|e| panic!("{e}"));
-    let binary =
-        AgentFile::load(dir.join("watkins-trust.falcon")).unwrap_or_else(|e| panic!("{e}"));
     let mut params = trust_before_v7();
     params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
     params.td.trace_decay = 0.5;
     params.td.trace_cut = TraceCut::Watkins;
     params.trust.evidence = TrustEvidence::TdError;
     params.trust.refutation_margin = 0.3;
-    for file in [&json, &binary] {
-        assert_eq!(file.agent.params(), &params);
-        assert!(!file.agent.params().knowledge.credit_advising_rules);
-        assert_eq!(file.agent.rule_base().len(), 16);
-        assert_eq!(file.agent.node_count(), 35);
-        assert!((0..35).any(|n| file.agent.rate_count(n) > 0));
-    }
-    assert_eq!(state(&json.agent), state(&binary.agent));
+    let file = both_forms("format-v6", "watkins-trust", &params, 16, 35);
+    assert!(!file.agent.params().knowledge.credit_advising_rules);
 }
 
 #[test]
 fn both_forms_of_a_version_7_file_load_to_the_saved_agent() {
-    // Written before state splitting: it takes its default (off), with no split statistics.
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format-v7");
-    let json = AgentFile::load(dir.join("advising-trust.json")).unwrap_or_else(|e| panic!("{e}"));
-    let binary =
-        AgentFile::load(dir.join("advising-trust.falcon")).unwrap_or_else(|e| panic!("{e}"));
+    // Written before state splitting: it takes its default (off).
     let mut params = TdFalconParams::trust();
     params.td.learning_rate_schedule = LearningRateSchedule::SignChanges;
     params.td.trace_decay = 0.5;
     params.knowledge.credit_advising_rules = true;
-    for file in [&json, &binary] {
-        assert_eq!(file.agent.params(), &params);
-        assert!(!file.agent.params().split.on());
-        assert_eq!(file.agent.rule_base().len(), 16);
-        assert_eq!(file.agent.node_count(), 41);
-        assert!((0..41).any(|n| file.agent.rate_count(n) > 0));
-    }
-    assert_eq!(state(&json.agent), state(&binary.agent));
+    let file = both_forms("format-v7", "advising-trust", &params, 16, 41);
+    assert!(!file.agent.params().split.on());
 }

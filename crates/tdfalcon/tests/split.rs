@@ -6,7 +6,7 @@ mod q_table;
 
 use tdfalcon::agent::{AgentFile, Format, TdFalcon, TdFalconParams, Transition};
 
-const ONE: [bool; 1] = [true];
+const ALL: [bool; 2] = [true, true];
 
 /// One numeric attribute, complement coded.
 fn state(x: f32) -> [f32; 2] {
@@ -26,29 +26,45 @@ fn params() -> TdFalconParams {
     p
 }
 
-/// A one-step episode at `x` of the single action, paying `reward`.
-fn ending(s: &[f32; 2], reward: f32) -> Transition<'_> {
+/// A one-step episode at `s` taking `action` of an agent with `actions` actions (at most 2),
+/// paying `reward`.
+fn ending_of(s: &[f32; 2], actions: usize, action: usize, reward: f32) -> Transition<'_> {
     Transition {
         state: s,
-        action: 0,
+        action,
         reward,
         next_state: s,
-        next_mask: &ONE,
+        next_mask: &ALL[..actions],
         terminated: true,
         next_action: None,
         decided_by: None,
     }
 }
 
-/// 40 endings spread over [0, 1), paying `pay(x)`, with a learning rate of `rate` (so that a
-/// node's Q averages its targets and its TD errors keep telling the parts apart).
-fn learn_endings(agent: &mut TdFalcon, pay: impl Fn(f32) -> f32) {
-    for k in 0..40 {
-        // 0, 0.5, 0.025, 0.525, …: both halves alternately.
+/// [`ending_of`] the single action.
+fn ending(s: &[f32; 2], reward: f32) -> Transition<'_> {
+    ending_of(s, 1, 0, reward)
+}
+
+/// Endings of action 0 at 0, 0.5, 0.025, 0.525, … (both halves alternately; the `k`-th for
+/// `k` in `first..40`), paying `pay(x)`.
+fn learn_endings_from(agent: &mut TdFalcon, first: usize, pay: impl Fn(f32) -> f32) {
+    let actions = agent.action_count();
+    for k in first..40 {
         let x = (k % 2) as f32 * 0.5 + (k / 2) as f32 * 0.025;
         let s = state(x);
-        agent.learn(&ending(&s, pay(x))).unwrap();
+        agent.learn(&ending_of(&s, actions, 0, pay(x))).unwrap();
     }
+}
+
+/// The 40 endings of [`learn_endings_from`].
+fn learn_endings(agent: &mut TdFalcon, pay: impl Fn(f32) -> f32) {
+    learn_endings_from(agent, 0, pay);
+}
+
+/// Worth 0 below the middle, 1 above.
+fn halves(x: f32) -> f32 {
+    if x < 0.5 { 0.0 } else { 1.0 }
 }
 
 fn box_of(agent: &TdFalcon, node: usize) -> (f32, f32) {
@@ -74,7 +90,7 @@ fn a_box_is_cut_where_the_values_of_its_parts_differ() {
     p.td.learning_rate = 0.1;
     let mut agent = TdFalcon::new(p, 2, 1, 1).unwrap();
     // Worth 0 below the middle, 1 above: the 20 TD errors of each half differ.
-    learn_endings(&mut agent, |x| if x < 0.5 { 0.0 } else { 1.0 });
+    learn_endings(&mut agent, halves);
     assert_eq!(agent.node_count(), 2, "one cut");
     assert_eq!(box_of(&agent, 0), (0.0, 0.5));
     assert_eq!(box_of(&agent, 1), (0.5, 1.0));
@@ -122,18 +138,9 @@ fn every_action_of_a_box_is_cut_with_it() {
     let mut agent = TdFalcon::new(p, 2, 2, 1).unwrap();
     // Action 1 learns once, at 0.6; then action 0's TD errors cut the box at the middle.
     let s = state(0.6);
-    let mut t = ending(&s, 0.5);
-    t.action = 1;
-    t.next_mask = &[true, true];
-    agent.learn(&t).unwrap();
+    agent.learn(&ending_of(&s, 2, 1, 0.5)).unwrap();
     let q1 = agent.q_value(&s, 1).unwrap();
-    for k in 0..40 {
-        let x = (k % 2) as f32 * 0.5 + (k / 2) as f32 * 0.025;
-        let s = state(x);
-        let mut t = ending(&s, if x < 0.5 { 0.0 } else { 1.0 });
-        t.next_mask = &[true, true];
-        agent.learn(&t).unwrap();
-    }
+    learn_endings(&mut agent, halves);
     assert_eq!(agent.node_count(), 4, "both actions' nodes cut");
     for node in 0..4 {
         let (low, high) = box_of(&agent, node);
@@ -154,19 +161,12 @@ fn a_node_of_the_box_that_never_had_a_td_error_is_cut_too() {
     p.td.learning_rate = 0.1;
     let mut agent = TdFalcon::new(p, 2, 2, 1).unwrap();
     let s = state(0.1);
-    let mut t = ending(&s, 0.0);
-    t.next_mask = &[true, true];
-    agent.learn(&t).unwrap();
+    agent.learn(&ending_of(&s, 2, 0, 0.0)).unwrap();
     // Action 1's node, made by a given value: it has no TD errors counted.
     agent.learn_value(&state(0.7), 1, 0.3).unwrap();
     assert_eq!(agent.node_count(), 2);
-    for k in 1..40 {
-        let x = (k % 2) as f32 * 0.5 + (k / 2) as f32 * 0.025;
-        let s = state(x);
-        let mut t = ending(&s, if x < 0.5 { 0.0 } else { 1.0 });
-        t.next_mask = &[true, true];
-        agent.learn(&t).unwrap();
-    }
+    // The first ending above stands for the series' first (k = 0), so the cut is due at 40.
+    learn_endings_from(&mut agent, 1, halves);
     assert_eq!(agent.node_count(), 4);
     assert_eq!(agent.q_value(&state(0.2), 1).unwrap(), 0.3);
     assert_eq!(agent.q_value(&state(0.8), 1).unwrap(), 0.3);
@@ -194,14 +194,14 @@ fn a_saved_agent_keeps_its_split_statistics() {
     p.td.learning_rate = 0.1;
     p.split.interval = 30;
     let mut agent = TdFalcon::new(p, 2, 1, 1).unwrap();
-    learn_endings(&mut agent, |x| if x < 0.5 { 0.0 } else { 1.0 });
+    learn_endings(&mut agent, halves);
     assert_eq!(agent.node_count(), 1, "not yet tested");
     for form in [Format::Json, Format::Binary] {
         let bytes = AgentFile::new(agent.clone()).to_bytes(form).unwrap();
         let mut loaded = AgentFile::from_bytes(&bytes).unwrap().agent;
         let mut original = agent.clone();
-        learn_endings(&mut loaded, |x| if x < 0.5 { 0.0 } else { 1.0 });
-        learn_endings(&mut original, |x| if x < 0.5 { 0.0 } else { 1.0 });
+        learn_endings(&mut loaded, halves);
+        learn_endings(&mut original, halves);
         assert_eq!(loaded.node_count(), 2, "{form}: the counts went on");
         assert_eq!(
             AgentFile::new(loaded).to_bytes(Format::Json).unwrap(),

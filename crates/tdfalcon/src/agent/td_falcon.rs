@@ -401,12 +401,7 @@ impl TdFalcon {
         seed: u64,
     ) -> Result<Self, AgentError> {
         let art = params.art_params(state_width, action_count)?;
-        if params.split.on() && !state_width.is_multiple_of(2) {
-            return Err(AgentParamError::Split(format!(
-                "state splitting needs a state of complement-coded pairs (v, 1 - v): an even width, got {state_width}"
-            ))
-            .into());
-        }
+        params.check_state_width(state_width)?;
         Ok(Self::from_data(TdFalconData {
             epsilon: params.exploration.epsilon_start,
             params,

@@ -103,40 +103,34 @@ pub(super) fn decode(bytes: &[u8]) -> Result<(String, Metadata, RawAgentData), F
             .convert(TdFalconParams::from, |()| LearningState::default());
         return Ok((data.falcon, data.metadata, agent));
     }
-    if version == 4 {
+    match version {
         // Version 4: trust without its TD-error evidence options.
-        let data: BinaryIn<RawAgentData<ParamsV4, LearningStateV7>> = decode_payload(payload)?;
-        let agent = data
-            .agent
-            .convert(TdFalconParams::from, LearningState::from);
-        return Ok((data.falcon, data.metadata, agent));
-    }
-    if version == 5 {
+        4 => decode_older::<ParamsV4>(payload),
         // Version 5: traces without `td.trace_cut`.
-        let data: BinaryIn<RawAgentData<ParamsV5, LearningStateV7>> = decode_payload(payload)?;
-        let agent = data
-            .agent
-            .convert(TdFalconParams::from, LearningState::from);
-        return Ok((data.falcon, data.metadata, agent));
-    }
-    if version == 6 {
+        5 => decode_older::<ParamsV5>(payload),
         // Version 6: knowledge settings without `knowledge.credit_advising_rules`.
-        let data: BinaryIn<RawAgentData<ParamsV6, LearningStateV7>> = decode_payload(payload)?;
-        let agent = data
-            .agent
-            .convert(TdFalconParams::from, LearningState::from);
-        return Ok((data.falcon, data.metadata, agent));
-    }
-    if version == 7 {
+        6 => decode_older::<ParamsV6>(payload),
         // Version 7: no state splitting.
-        let data: BinaryIn<RawAgentData<ParamsV7, LearningStateV7>> = decode_payload(payload)?;
-        let agent = data
-            .agent
-            .convert(TdFalconParams::from, LearningState::from);
-        return Ok((data.falcon, data.metadata, agent));
+        7 => decode_older::<ParamsV7>(payload),
+        _ => {
+            let data: BinaryIn = decode_payload(payload)?;
+            Ok((data.falcon, data.metadata, data.agent))
+        }
     }
-    let data: BinaryIn = decode_payload(payload)?;
-    Ok((data.falcon, data.metadata, data.agent))
+}
+
+/// A payload of format versions 4 to 7: parameters in layout `P`, a learning state without
+/// split statistics.
+fn decode_older<P>(payload: &[u8]) -> Result<(String, Metadata, RawAgentData), FileProblem>
+where
+    P: DeserializeOwned,
+    TdFalconParams: From<P>,
+{
+    let data: BinaryIn<RawAgentData<P, LearningStateV7>> = decode_payload(payload)?;
+    let agent = data
+        .agent
+        .convert(TdFalconParams::from, LearningState::from);
+    Ok((data.falcon, data.metadata, agent))
 }
 
 /// The whole payload as `T` (postcard is not self-describing: `T` is the layout of the

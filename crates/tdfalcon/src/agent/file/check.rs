@@ -120,16 +120,13 @@ fn check_counts(agent: &TdFalcon) -> Result<(), String> {
         ));
     }
     agent.learning_state().check(nodes, COUNTER_LIMIT)?;
-    let split = &agent.params().split;
-    if split.on() && !agent.state_width().is_multiple_of(2) {
-        return Err(format!(
-            "state splitting needs a state of complement-coded pairs, but the state is {} wide",
-            agent.state_width()
-        ));
-    }
+    let params = agent.params();
+    params
+        .check_state_width(agent.state_width())
+        .map_err(|e| e.to_string())?;
     agent
         .learning_state()
-        .check_split(agent.state_width() / 2, split.bins as usize)
+        .check_split(agent.state_width() / 2, params.split.bins as usize)
 }
 
 /// A recorded rule holds what insertion records: vectors of the channels' widths with values

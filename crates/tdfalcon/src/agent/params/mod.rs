@@ -780,6 +780,17 @@ impl TdFalconParams {
         }
     }
 
+    /// Whether a state of `width` elements suits these parameters: under state splitting, an
+    /// even width (complement-coded pairs).
+    pub fn check_state_width(&self, width: usize) -> Result<(), AgentParamError> {
+        if self.split.on() && !width.is_multiple_of(2) {
+            return Err(AgentParamError::Split(format!(
+                "state splitting needs a state of complement-coded pairs (v, 1 - v): an even width, got {width}"
+            )));
+        }
+        Ok(())
+    }
+
     /// The performance vigilances `(state, action, reward)` used by direct code access.
     pub fn performance_vigilance(&self) -> [f32; 3] {
         [
