@@ -10,6 +10,9 @@ seed that never reached it counts as never, so the median is "never" when fewer 
 did), the rule set's return before learning (its own column), mean wall time, and where the
 settings come from.
 
+``--nodes`` adds the range of TD-FALCON's node counts at the end (and each seed's, with
+``--per-seed``).
+
 ``--stored FILE``: TD-FALCON's rows of the tasks FILE has are taken from it, all seeds (the
 records docs/results/gymnasium.md reports, same settings and seeds); the runs of the first file with
 the same task, algorithm and seed are printed beside them as a reproduction check.
@@ -67,6 +70,12 @@ def median_steps(rs: List[dict]) -> str:
     return "never" if m == float("inf") else f"{m:.0f}"
 
 
+def node_range(rs: List[dict]) -> str:
+    """The least and the most nodes of TD-FALCON runs at the end (— for other algorithms)."""
+    nodes = [r["nodes"] for r in rs if r.get("nodes") is not None]
+    return f"{min(nodes)}–{max(nodes)}" if nodes else "—"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", type=pathlib.Path)
@@ -75,6 +84,7 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=10, help="only seeds 0..N-1 (the reported ones)")
     p.add_argument("--tasks", help="only these tasks (comma-separated)")
     p.add_argument("--algos", help="only these algorithms (comma-separated; a name ending in * is a prefix)")
+    p.add_argument("--nodes", action="store_true", help="add TD-FALCON's node counts at the end (the range over seeds; per seed with --per-seed)")
     args = p.parse_args()
     runs = load(args.runs, args.seeds)
     groups: Dict[tuple, List[dict]] = {}
@@ -99,8 +109,9 @@ def main() -> None:
     # The algorithms of ORDER first, then any other (rule-set variants such as
     # falcon-rules-keep:partial) in name order.
     algos = ORDER + sorted({algo for _, algo in groups} - set(ORDER))
-    print("| task | algorithm | seeds | budget | final return (mean ± sd) | reached threshold | median steps to threshold | rules alone (mean) | wall s (mean) | settings |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    nodes_head = " nodes at the end |" if args.nodes else ""
+    print(f"| task | algorithm | seeds | budget | final return (mean ± sd) | reached threshold | median steps to threshold | rules alone (mean) | wall s (mean) | settings |{nodes_head}")
+    print("|---|---|---|---|---|---|---|---|---|---|" + ("---|" if args.nodes else ""))
     for task in tasks:
         for algo in algos:
             rs = sorted(groups.get((task, algo), []), key=lambda r: r["seed"])
@@ -114,6 +125,7 @@ def main() -> None:
                 f"| {task} | {algo} | {len(rs)} | {'/'.join(str(b) for b in budgets)} | {mean_sd(finals)} | "
                 f"{reached}/{len(rs)} (≥ {rs[0]['threshold']:g}) | {median_steps(rs)} | "
                 f"{f'{statistics.fmean(alone):.3f}' if alone else '—'} | {statistics.fmean(r['seconds'] for r in rs):.1f} | {rs[0].get('source', '').split(' @ ')[0]} |"
+                + (f" {node_range(rs)} |" if args.nodes else "")
             )
     if args.per_seed:
         print("\n| task | algorithm | final return by seed (steps to threshold) |")
@@ -122,7 +134,8 @@ def main() -> None:
             for algo in algos:
                 rs = sorted(groups.get((task, algo), []), key=lambda r: r["seed"])
                 if rs:
-                    values = ", ".join(f"{r['seed']}: {r['final']:.3g} ({steps_to_threshold(r) or 'never'})" for r in rs)
+                    nodes = (lambda r: f", {r['nodes']} nodes" if r.get("nodes") is not None else "") if args.nodes else (lambda r: "")
+                    values = ", ".join(f"{r['seed']}: {r['final']:.3g} ({steps_to_threshold(r) or 'never'}{nodes(r)})" for r in rs)
                     print(f"| {task} | {algo} | {values} |")
     if checks:
         print("\n| task | algorithm | seed | final, run again | final, stored |")

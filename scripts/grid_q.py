@@ -24,11 +24,11 @@ import pathlib
 import statistics
 from typing import Any, Dict, List
 
-#: Per task: the environment, the encoder's bounds of its attributes (examples/gym_tasks.py),
-#: the budget and the threshold of the goals.
+#: Per task: the environment, its attributes' names and the encoder's bounds of them
+#: (examples/gym_tasks.py), the budget and the threshold of the goals.
 TASKS: Dict[str, Dict[str, Any]] = {
-    "cartpole": dict(env_id="CartPole-v1", bounds=[(-2.4, 2.4), (-3.0, 3.0), (-0.21, 0.21), (-3.5, 3.5)], budget=100_000, threshold=475.0),
-    "mountaincar": dict(env_id="MountainCar-v0", bounds=[(-1.2, 0.6), (-0.07, 0.07)], budget=120_000, threshold=-110.0),
+    "cartpole": dict(env_id="CartPole-v1", attributes=["cart position", "cart velocity", "pole angle", "pole angular velocity"], bounds=[(-2.4, 2.4), (-3.0, 3.0), (-0.21, 0.21), (-3.5, 3.5)], budget=100_000, threshold=475.0),
+    "mountaincar": dict(env_id="MountainCar-v0", attributes=["position", "velocity"], bounds=[(-1.2, 0.6), (-0.07, 0.07)], budget=120_000, threshold=-110.0),
 }
 
 

@@ -263,8 +263,9 @@ def run(task: str, grid: List[int], alpha: float, seed: int, split_t: float, min
     )
 
 
-def table(path: pathlib.Path) -> None:
-    """The table of the per-seed lines in ``path``, one row per setting."""
+def table(path: pathlib.Path, per_seed: bool = False) -> None:
+    """The table of the per-seed lines in ``path``, one row per setting; with ``per_seed``,
+    then one row per run: its cuts per attribute and how its final episodes ended."""
     groups: Dict[str, List[dict]] = {}
     for line in path.read_text().splitlines():
         r = json.loads(line)
@@ -290,6 +291,16 @@ def table(path: pathlib.Path) -> None:
             f"{'never' if median == float('inf') else f'{median:.0f}'} | {min(cells)}–{max(cells)} |"
         )
 
+    if per_seed:
+        print("\n| task | seed | final | steps to threshold | cells | cuts per attribute | final episodes ending by cart, pole, time limit |")
+        print("|---|---|---|---|---|---|---|")
+        for rs in groups.values():
+            for r in sorted(rs, key=lambda r: r["seed"]):
+                names = grid_q.TASKS[r["task"]]["attributes"]
+                cuts = ", ".join(f"{n} {c}" for n, c in zip(names, r["splits_per_attribute"]))
+                ends = r.get("final_episode_ends")
+                ends_text = f"{ends['cart']}, {ends['pole']}, {ends['time limit']}" if ends else "—"
+                print(f"| {r['task']} | {r['seed']} | {r['final']:.1f} | {r['steps_to_threshold'] or 'never'} | {r['cells'][-1][1]} | {cuts} | {ends_text} |")
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -307,9 +318,10 @@ def main() -> None:
     p.add_argument("--freeze-after", type=float, default=1.0, help="no cut after this fraction of the budget")
     p.add_argument("--seeds", default="100,101,102")
     p.add_argument("--table", type=pathlib.Path, help="print the table of this file's lines instead of running")
+    p.add_argument("--per-seed", action="store_true", help="with --table: each run's cuts and final episodes too")
     args = p.parse_args()
     if args.table:
-        table(args.table)
+        table(args.table, args.per_seed)
         return
     if args.task is None:
         raise SystemExit("give a task (or --table FILE)")

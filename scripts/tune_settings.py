@@ -20,6 +20,9 @@ to threshold, and on the tabular tasks their exact values (``exact_returns.py``)
 means and medians::
 
     python scripts/tune_settings.py taxi --comparison --set '{"exploration.epsilon_decay": 0.00019}' --seeds 100,101,102,103,104
+
+``--label NAME --out FILE`` appends each run's record, named ``NAME``, to a runs file that
+``baselines_table.py`` prints.
 """
 
 from __future__ import annotations
@@ -69,13 +72,17 @@ def run(task, agent_settings: Dict[str, Any], seed: int, budget: int, eval_episo
     return dict(curve=curve, best=max(v for _, v in curve), final=curve[-1][1], nodes=agent.node_count)
 
 
-def run_comparison(name: str, overrides: Dict[str, Any], seeds: List[int]) -> None:
-    """The settings rule with ``overrides`` as a ``falcon-auto`` variant of the comparison."""
+def run_comparison(name: str, overrides: Dict[str, Any], seeds: List[int], label: Optional[str] = None, out: Optional[pathlib.Path] = None) -> None:
+    """The settings rule with ``overrides`` as a ``falcon-auto`` variant of the comparison,
+    named ``label`` in the records appended to ``out`` (``compare_gym.py``'s runs file
+    format, for ``baselines_table.py``)."""
     import statistics
 
     import exact_returns
 
-    variant = "falcon-auto-tuning"
+    variant = label or "falcon-auto-tuning"
+    if variant in compare_gym.FALCON_VARIANTS:
+        raise SystemExit(f"--label {variant!r} is a variant of compare_gym.py already")
     nested: Dict[str, Dict[str, Any]] = {}
     for key, value in overrides.items():
         section, dot, entry = key.partition(".")
@@ -90,6 +97,8 @@ def run_comparison(name: str, overrides: Dict[str, Any], seeds: List[int]) -> No
     rows = []
     for seed in seeds:
         r = compare_gym.run_one(name, variant, seed, 20, 100)
+        if out is not None:
+            compare_gym.append_line(out, r)
         exact = [[steps, model.expected_return(policy)] for (steps, _), policy in zip(r["curve"], r["policies"])] if model else None
         rows.append((r["final"], r["steps_to_threshold"], exact and exact[-1][1], exact and compare_gym.steps_to(exact, task.threshold)))
         print(f"seed {seed}: final {r['final']:.4g}, steps to threshold {r['steps_to_threshold']}"
@@ -109,6 +118,8 @@ def main() -> None:
     p.add_argument("--budget", type=int)
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--comparison", action="store_true", help="run as a falcon-auto variant on the comparison's grid (see above)")
+    p.add_argument("--label", help="with --comparison: the variant's name in the records (default falcon-auto-tuning)")
+    p.add_argument("--out", type=pathlib.Path, help="with --comparison: append each run's record to this runs file")
     args = p.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     if any(s not in compare_gym.TUNING_SEEDS for s in seeds):
@@ -116,8 +127,10 @@ def main() -> None:
     if args.comparison:
         if args.base != "rule" or args.rules or args.budget:
             raise SystemExit("--comparison runs the settings rule without rules, at the comparison's budget")
-        run_comparison(args.task, json.loads(args.set), seeds)
+        run_comparison(args.task, json.loads(args.set), seeds, args.label, args.out)
         return
+    if args.label or args.out:
+        raise SystemExit("--label and --out go with --comparison")
     task = compare_gym.TASKS[args.task]
     budget = args.budget or compare_gym.AUTO_BUDGETS.get(args.task, task.steps)
     agent_settings = settings(task, args.base, args.rules is not None, budget, json.loads(args.set))

@@ -58,6 +58,7 @@ def test_the_boxes_of_each_action_partition_the_state_space():
 
 def test_the_same_seed_cuts_the_same_boxes():
     a, b = _trained(3000), _trained(3000)
+    assert a.node_count > 2  # boxes were cut: one whole box per action to begin with
     assert all(np.array_equal(a.network.weights_array(k), b.network.weights_array(k)) for k in range(3))
 
 
