@@ -448,12 +448,15 @@ impl TdFalcon {
                 Ok(learned(pm.node, false, perfect_mismatch))
             }
             _ => {
-                let node = self.state.network.commit(&input)?;
-                if self.state.params.split.on() {
-                    // A new node covers every state; splitting cuts it up.
+                let node = if split {
+                    // A new node covers every state (state weights 0); splitting cuts it up.
                     let whole = vec![0.0; state.len()];
-                    self.state.network.overwrite(node, STATE, &whole)?;
-                }
+                    self.state
+                        .network
+                        .commit(&[Some(&whole), Some(a), Some(&r[..])])?
+                } else {
+                    self.state.network.commit(&input)?
+                };
                 self.reserve_for_nodes();
                 Ok(learned(node, true, perfect_mismatch))
             }
